@@ -1,0 +1,478 @@
+//! The CPU side of clustered shading: view-space light bounds, frustum
+//! culling, ranking under the budget N, and cluster assignment. Pure glam, no
+//! wgpu, so every step is testable without a device.
+//!
+//! # The grid
+//! The view frustum is cut into `x × y` screen tiles and `z` depth slices
+//! ([`ClusterGrid`]). Slice 0 spans `[near, first_slice_depth]`; slices
+//! `1..z` are exponential from `first_slice_depth` to `far`:
+//!
+//! ```text
+//! slice(depth) = 0                                             if depth < first
+//!              = 1 + floor(ln(depth / first) · (z − 1) / ln(far / first))   otherwise
+//! ```
+//!
+//! The fragment shader computes the same index from the pixel and the view
+//! depth (`dot(P, camera_forward)`), so cluster bounds here are inflated by a
+//! relative 1e-4 to stay conservative against f32 rounding at cluster edges.
+//!
+//! # Per frame
+//! 1. [`LightBound`]: a sphere for a point light; a sphere plus a cone for a
+//!    spot light. The radius is the light's range, or `r_cull` from `E_min`.
+//! 2. [`ClusterLayout::sphere_visible`]: sphere against the six frustum planes.
+//! 3. [`rank_lights`]: when more than N survive, keep the N with the largest
+//!    [`contribution_estimate`], ties broken by entity bits.
+//! 4. [`assign_lights`]: for each light, the candidate clusters from its
+//!    depth and slope extent, each tested tightly (sphere against the
+//!    cluster's AABB; for spots also the cone against the cluster's bounding
+//!    sphere). Pairs are counted, prefix-summed and filled into flat arrays.
+
+use crate::gpu::GpuCluster;
+use crate::settings::ClusterGrid;
+use glam::{Mat3, Vec3};
+
+/// Relative inflation of cluster bounds against rounding in the shader's lookup.
+const INFLATE: f32 = 1e-4;
+
+/// A light's influence volume in view space (camera at the origin, looking down −Z).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightBound {
+    /// Bounding sphere centre.
+    pub center: Vec3,
+    /// Bounding sphere radius.
+    pub radius: f32,
+    /// For spot lights: the cone.
+    pub cone: Option<ConeBound>,
+}
+
+/// A spot light's cone (a spherical sector: within `range` of the apex and `outer` of the axis).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConeBound {
+    /// Apex (the light's position).
+    pub apex: Vec3,
+    /// Unit axis.
+    pub axis: Vec3,
+    /// Reach along any ray from the apex.
+    pub range: f32,
+    /// `cos φ`.
+    pub cos_outer: f32,
+    /// `sin φ`.
+    pub sin_outer: f32,
+}
+
+impl LightBound {
+    /// A point light at `position` (view space) reaching `radius`.
+    pub fn point(position: Vec3, radius: f32) -> Self {
+        Self {
+            center: position,
+            radius,
+            cone: None,
+        }
+    }
+
+    /// A spot light: apex, unit axis, reach and outer half-angle φ ≤ π/2.
+    /// The sphere is the smallest of the two classic bounds of a spherical sector.
+    pub fn spot(apex: Vec3, axis: Vec3, range: f32, outer: f32) -> Self {
+        let (sin, cos) = outer.sin_cos();
+        let (offset, radius) = if cos > std::f32::consts::FRAC_1_SQRT_2 {
+            // Narrow cone: the sphere through the apex and the rim circle.
+            let r = range / (2.0 * cos);
+            (r, r)
+        } else {
+            // Wide cone: the sphere around the rim circle.
+            (range * cos, range * sin)
+        };
+        // Never worse than the sphere around the apex.
+        let (offset, radius) = if radius > range {
+            (0.0, range)
+        } else {
+            (offset, radius)
+        };
+        Self {
+            center: apex + axis * offset,
+            radius,
+            cone: Some(ConeBound {
+                apex,
+                axis,
+                range,
+                cos_outer: cos,
+                sin_outer: sin,
+            }),
+        }
+    }
+}
+
+/// The grid fitted to one camera and viewport.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClusterLayout {
+    /// Tiles across, tiles down, depth slices (each ≥ 1).
+    pub dims: [u32; 3],
+    /// Near plane distance.
+    pub near: f32,
+    /// Far plane distance.
+    pub far: f32,
+    /// End of slice 0, clamped into `[near, far]`.
+    pub first_slice_depth: f32,
+    /// `(z − 1) / ln(far / first_slice_depth)`.
+    pub slice_scale: f32,
+    /// `tan(fov_x / 2)`.
+    pub tan_half_x: f32,
+    /// `tan(fov_y / 2)`.
+    pub tan_half_y: f32,
+    /// Frustum side planes (outward unit normals through the origin): right, left, top, bottom.
+    side_planes: [Vec3; 4],
+}
+
+impl ClusterLayout {
+    /// Fits `grid` to a perspective view with vertical field of view `fov_y`, `aspect = w / h`.
+    pub fn new(grid: &ClusterGrid, fov_y: f32, aspect: f32, near: f32, far: f32) -> Self {
+        let dims = [grid.x.max(1), grid.y.max(1), grid.z.max(1)];
+        let first = grid.first_slice_depth.clamp(near, far);
+        let slice_scale = if dims[2] > 1 && far > first {
+            (dims[2] - 1) as f32 / (far / first).ln()
+        } else {
+            0.0
+        };
+        let tan_half_y = (fov_y * 0.5).tan();
+        let tan_half_x = tan_half_y * aspect;
+        let plane = |n: Vec3| n.normalize();
+        Self {
+            dims,
+            near,
+            far,
+            first_slice_depth: first,
+            slice_scale,
+            tan_half_x,
+            tan_half_y,
+            side_planes: [
+                plane(Vec3::new(1.0, 0.0, tan_half_x)),
+                plane(Vec3::new(-1.0, 0.0, tan_half_x)),
+                plane(Vec3::new(0.0, 1.0, tan_half_y)),
+                plane(Vec3::new(0.0, -1.0, tan_half_y)),
+            ],
+        }
+    }
+
+    /// Number of clusters.
+    pub fn cluster_count(&self) -> usize {
+        self.dims.iter().map(|&d| d as usize).product()
+    }
+
+    /// Flat index of cluster `(x, y, z)`, as the shader computes it.
+    pub fn index(&self, x: u32, y: u32, z: u32) -> usize {
+        ((z * self.dims[1] + y) * self.dims[0] + x) as usize
+    }
+
+    /// The depth slice of a view depth (mirrors the shader).
+    pub fn slice_of(&self, depth: f32) -> u32 {
+        if depth < self.first_slice_depth || self.dims[2] == 1 {
+            return 0;
+        }
+        let k = 1.0 + ((depth / self.first_slice_depth).ln() * self.slice_scale).floor();
+        (k.max(0.0) as u32).min(self.dims[2] - 1)
+    }
+
+    /// Near and far view depth of slice `k`.
+    pub fn slice_depths(&self, k: u32) -> (f32, f32) {
+        let z = self.dims[2];
+        if z == 1 {
+            return (self.near, self.far);
+        }
+        if k == 0 {
+            return (self.near, self.first_slice_depth);
+        }
+        let at = |i: u32| {
+            if i >= z {
+                self.far
+            } else {
+                self.first_slice_depth * ((i - 1) as f32 / self.slice_scale).exp()
+            }
+        };
+        (at(k), at(k + 1))
+    }
+
+    /// The view-space AABB of cluster `(x, y, z)`, inflated for rounding.
+    pub fn cluster_aabb(&self, x: u32, y: u32, z: u32) -> (Vec3, Vec3) {
+        let (zn, zf) = self.slice_depths(z);
+        let (zn, zf) = (zn * (1.0 - INFLATE), zf * (1.0 + INFLATE));
+        let [gx, gy, _] = self.dims;
+        let sx0 = (-1.0 + 2.0 * x as f32 / gx as f32) * self.tan_half_x;
+        let sx1 = (-1.0 + 2.0 * (x + 1) as f32 / gx as f32) * self.tan_half_x;
+        // Row 0 is the top of the screen.
+        let sy1 = (1.0 - 2.0 * y as f32 / gy as f32) * self.tan_half_y;
+        let sy0 = (1.0 - 2.0 * (y + 1) as f32 / gy as f32) * self.tan_half_y;
+        let pad_x = INFLATE * self.tan_half_x;
+        let pad_y = INFLATE * self.tan_half_y;
+        let (sx0, sx1, sy0, sy1) = (sx0 - pad_x, sx1 + pad_x, sy0 - pad_y, sy1 + pad_y);
+        let lo = |s: f32| if s < 0.0 { s * zf } else { s * zn };
+        let hi = |s: f32| if s > 0.0 { s * zf } else { s * zn };
+        (
+            Vec3::new(lo(sx0), lo(sy0), -zf),
+            Vec3::new(hi(sx1), hi(sy1), -zn),
+        )
+    }
+
+    /// Whether a sphere touches the view frustum (conservative: exact for the
+    /// near, far and side planes taken one at a time).
+    pub fn sphere_visible(&self, center: Vec3, radius: f32) -> bool {
+        let depth = -center.z;
+        if depth + radius < self.near || depth - radius > self.far {
+            return false;
+        }
+        self.side_planes.iter().all(|n| n.dot(center) <= radius)
+    }
+
+    /// Inclusive range of tiles along one axis covered by view-space extent
+    /// `[lo, hi]` over depths `[d0, d1]` (d0 > 0), for a half-slope `tan_half` and `n` tiles.
+    fn tile_range(
+        lo: f32,
+        hi: f32,
+        d0: f32,
+        d1: f32,
+        tan_half: f32,
+        n: u32,
+        flip: bool,
+    ) -> (u32, u32) {
+        let s_lo = if lo < 0.0 { lo / d0 } else { lo / d1 };
+        let s_hi = if hi > 0.0 { hi / d0 } else { hi / d1 };
+        let to_tile = |s: f32| ((s / tan_half + 1.0) * 0.5 * n as f32).floor();
+        let (mut a, mut b) = (to_tile(s_lo), to_tile(s_hi));
+        if flip {
+            // Screen rows grow downwards.
+            (a, b) = (n as f32 - 1.0 - b, n as f32 - 1.0 - a);
+        }
+        let clamp = |t: f32| t.clamp(0.0, n as f32 - 1.0) as u32;
+        (clamp(a - 1.0), clamp(b + 1.0))
+    }
+
+    /// Calls `f(cluster_index)` for every cluster the bound touches, in ascending cluster order.
+    pub fn for_each_cluster(&self, bound: &LightBound, mut f: impl FnMut(usize)) {
+        let (c, r) = (bound.center, bound.radius);
+        let d_lo = (-c.z - r).max(self.near);
+        let d_hi = (-c.z + r).min(self.far);
+        if d_lo > d_hi {
+            return;
+        }
+        let (z0, z1) = (
+            self.slice_of(d_lo * (1.0 - INFLATE)),
+            self.slice_of(d_hi * (1.0 + INFLATE)),
+        );
+        let (x0, x1) = Self::tile_range(
+            c.x - r,
+            c.x + r,
+            d_lo,
+            d_hi,
+            self.tan_half_x,
+            self.dims[0],
+            false,
+        );
+        let (y0, y1) = Self::tile_range(
+            c.y - r,
+            c.y + r,
+            d_lo,
+            d_hi,
+            self.tan_half_y,
+            self.dims[1],
+            true,
+        );
+        let r2 = r * r;
+        for z in z0..=z1 {
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    let (lo, hi) = self.cluster_aabb(x, y, z);
+                    if c.clamp(lo, hi).distance_squared(c) > r2 {
+                        continue;
+                    }
+                    if let Some(cone) = &bound.cone {
+                        if !cone_touches_sphere(cone, (lo + hi) * 0.5, (hi - lo).length() * 0.5) {
+                            continue;
+                        }
+                    }
+                    f(self.index(x, y, z));
+                }
+            }
+        }
+    }
+}
+
+/// Whether a spherical-sector cone can touch a sphere (conservative).
+pub fn cone_touches_sphere(cone: &ConeBound, center: Vec3, radius: f32) -> bool {
+    let v = center - cone.apex;
+    let len_sq = v.length_squared();
+    let along = v.dot(cone.axis);
+    let across = (len_sq - along * along).max(0.0).sqrt();
+    let closest = cone.cos_outer * across - along * cone.sin_outer;
+    !(closest > radius || along > radius + cone.range || along < -radius)
+}
+
+/// The budget estimator: peak irradiance the light can deliver to the
+/// visible part of its bound, `I / max(d_min, near)²`, where `I` is the largest
+/// channel of `i_d` and `i_s` and `d_min` is the distance from the camera to
+/// the nearest point of the bounding sphere.
+pub fn contribution_estimate(intensity: f32, bound: &LightBound, near: f32) -> f32 {
+    let d_min = (bound.center.length() - bound.radius).max(near);
+    intensity / (d_min * d_min)
+}
+
+/// Keeps the `budget` candidates with the largest score; ties break by the
+/// smaller key. `candidates` holds `(score, key, payload)`. The kept set is
+/// sorted by (score descending, key ascending), so it is the same on every run.
+/// Returns how many were dropped.
+pub fn rank_lights<T>(candidates: &mut Vec<(f32, u64, T)>, budget: usize) -> usize {
+    let order = |a: &(f32, u64, T), b: &(f32, u64, T)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
+    let dropped = candidates.len().saturating_sub(budget);
+    if dropped > 0 {
+        if budget == 0 {
+            candidates.clear();
+            return dropped;
+        }
+        candidates.select_nth_unstable_by(budget - 1, order);
+        candidates.truncate(budget);
+    }
+    candidates.sort_unstable_by(order);
+    dropped
+}
+
+/// Flat per-cluster light lists.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ClusterLists {
+    /// `(offset, count)` into `indices`, one per cluster.
+    pub ranges: Vec<GpuCluster>,
+    /// Light indices, cluster by cluster.
+    pub indices: Vec<u32>,
+}
+
+impl ClusterLists {
+    /// The lights listed by one cluster.
+    pub fn lights(&self, cluster: usize) -> &[u32] {
+        let r = self.ranges[cluster];
+        &self.indices[r.offset as usize..(r.offset + r.count) as usize]
+    }
+
+    /// Largest list.
+    pub fn max_count(&self) -> usize {
+        self.ranges
+            .iter()
+            .map(|r| r.count as usize)
+            .max()
+            .unwrap_or(0)
+    }
+}
+
+/// Builds the cluster lists for `bounds`. Light `i` is written as `index_base + i`.
+/// Count pass, prefix sum, fill pass; within a cluster, lights are ascending.
+pub fn assign_lights(
+    layout: &ClusterLayout,
+    bounds: &[LightBound],
+    index_base: u32,
+    out: &mut ClusterLists,
+) {
+    let n = layout.cluster_count();
+    out.ranges.clear();
+    out.ranges.resize(n, GpuCluster::default());
+    let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(bounds.len() * 4);
+    for (i, b) in bounds.iter().enumerate() {
+        layout.for_each_cluster(b, |c| {
+            out.ranges[c].count += 1;
+            pairs.push((c as u32, index_base + i as u32));
+        });
+    }
+    let mut offset = 0;
+    for r in &mut out.ranges {
+        r.offset = offset;
+        offset += r.count;
+    }
+    out.indices.clear();
+    out.indices.resize(pairs.len(), 0);
+    let mut cursor: Vec<u32> = out.ranges.iter().map(|r| r.offset).collect();
+    for (c, light) in pairs {
+        let slot = &mut cursor[c as usize];
+        out.indices[*slot as usize] = light;
+        *slot += 1;
+    }
+}
+
+/// World (camera-relative) to view space for a camera rotation.
+pub fn view_rotation(camera_rotation: glam::Quat) -> Mat3 {
+    Mat3::from_quat(camera_rotation.inverse())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn layout(grid: ClusterGrid) -> ClusterLayout {
+        ClusterLayout::new(&grid, 1.0, 16.0 / 9.0, 0.1, 100.0)
+    }
+
+    #[test]
+    fn slices_partition_the_depth_range() {
+        let l = layout(ClusterGrid::default());
+        assert_eq!(l.slice_of(0.1), 0);
+        assert_eq!(l.slice_of(4.999), 0);
+        assert_eq!(l.slice_of(5.0), 1);
+        assert_eq!(l.slice_of(100.0), 23);
+        for k in 0..24 {
+            let (a, b) = l.slice_depths(k);
+            assert!(a < b);
+            let mid = (a * b).sqrt();
+            assert_eq!(l.slice_of(mid), k, "slice {k} [{a}, {b}]");
+            if k + 1 < 24 {
+                assert!((l.slice_depths(k + 1).0 - b).abs() <= 1e-4 * b);
+            }
+        }
+        let tiny = ClusterLayout::new(&ClusterGrid::default(), 1.0, 1.0, 1e-3, 1e5);
+        assert_eq!(tiny.slice_of(1e-3), 0);
+        assert_eq!(tiny.slice_of(1e5), 23);
+    }
+
+    #[test]
+    fn rank_is_top_n_with_entity_ties() {
+        let mut c: Vec<(f32, u64, ())> = vec![
+            (1.0, 5, ()),
+            (3.0, 9, ()),
+            (3.0, 2, ()),
+            (0.5, 1, ()),
+            (2.0, 7, ()),
+        ];
+        let dropped = rank_lights(&mut c, 3);
+        assert_eq!(dropped, 2);
+        assert_eq!(c.iter().map(|x| x.1).collect::<Vec<_>>(), vec![2, 9, 7]);
+        let mut none: Vec<(f32, u64, ())> = vec![(1.0, 1, ())];
+        assert_eq!(rank_lights(&mut none, 0), 1);
+        assert!(none.is_empty());
+    }
+
+    #[test]
+    fn a_light_in_front_reaches_its_clusters_only() {
+        let l = layout(ClusterGrid::default());
+        let mut lists = ClusterLists::default();
+        let far_left = LightBound::point(Vec3::new(-8.0, 0.0, -10.0), 0.5);
+        let centre = LightBound::point(Vec3::new(0.0, 0.0, -10.0), 0.5);
+        assign_lights(&l, &[far_left, centre], 3, &mut lists);
+        let centre_cluster = l.index(8, 4, l.slice_of(10.0));
+        assert!(lists.lights(centre_cluster).contains(&4));
+        assert!(!lists.lights(centre_cluster).contains(&3));
+        assert!(lists.indices.len() < 40, "{} pairs", lists.indices.len());
+        let brute = layout(ClusterGrid::BRUTE_FORCE);
+        assign_lights(&brute, &[far_left, centre], 0, &mut lists);
+        assert_eq!(lists.lights(0), &[0, 1]);
+    }
+
+    #[test]
+    fn spot_bounds_contain_the_sector() {
+        for outer in [0.05f32, 0.4, 0.785, 1.0, 1.5707] {
+            let b = LightBound::spot(Vec3::ZERO, Vec3::NEG_Z, 2.0, outer);
+            for i in 0..=20 {
+                let a = outer * i as f32 / 20.0;
+                for dist in [0.0, 1.0, 2.0] {
+                    let p = Vec3::new(a.sin(), 0.0, -a.cos()) * dist;
+                    assert!(
+                        p.distance(b.center) <= b.radius * 1.0001,
+                        "outer {outer} a {a} d {dist}"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,392 @@
+//! Validation: the one place where bad input is stopped.
+//!
+//! Implements the "Invalid input" rules of `shared/LIGHTING.md`. A rejected
+//! light or material is left out of the frame, counted in
+//! [`LightingStats`](crate::LightingStats), recorded in [`LightingErrors`] and
+//! logged once (not every frame). Nothing else is affected, so the GPU may
+//! assume finite maths.
+
+use crate::light::{DirectionalLight, PointLight, SpotLight};
+use crate::material::{MAX_SHININESS, PhongMaterial};
+use crate::transform::Transform;
+use bevy_ecs::prelude::*;
+use glam::Vec3;
+use std::collections::HashMap;
+use std::f32::consts::FRAC_PI_2;
+
+/// Why a light or material was rejected. Each variant names the entity and the field.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum LightingError {
+    /// A NaN or ±Inf value.
+    #[error("entity {entity}: field `{field}` is not finite")]
+    NonFinite {
+        /// The offending entity.
+        entity: Entity,
+        /// The field, e.g. `PointLight.diffuse` or `Transform.translation`.
+        field: &'static str,
+    },
+    /// A colour with a negative channel.
+    #[error("entity {entity}: colour `{field}` is negative ({value:?})")]
+    NegativeColor {
+        /// The offending entity.
+        entity: Entity,
+        /// The field.
+        field: &'static str,
+        /// The colour given.
+        value: Vec3,
+    },
+    /// A range ≤ 0.
+    #[error("entity {entity}: `{field}` must be > 0, got {value}")]
+    NonPositiveRange {
+        /// The offending entity.
+        entity: Entity,
+        /// The field.
+        field: &'static str,
+        /// The range given.
+        value: f32,
+    },
+    /// Shininess outside `[0, 2048]`.
+    #[error("entity {entity}: `PhongMaterial.shininess` must be in [0, 2048], got {value}")]
+    ShininessOutOfRange {
+        /// The offending entity.
+        entity: Entity,
+        /// The shininess given.
+        value: f32,
+    },
+    /// A light direction of zero length (a degenerate rotation).
+    #[error("entity {entity}: `{field}` gives a zero-length light direction")]
+    ZeroDirection {
+        /// The offending entity.
+        entity: Entity,
+        /// The field the direction comes from.
+        field: &'static str,
+    },
+    /// Spot angles outside `0 ≤ inner ≤ outer ≤ π/2`.
+    #[error(
+        "entity {entity}: spot angles need 0 <= inner <= outer <= pi/2, got inner {inner}, outer {outer}"
+    )]
+    InvalidConeAngles {
+        /// The offending entity.
+        entity: Entity,
+        /// θ given.
+        inner: f32,
+        /// φ given.
+        outer: f32,
+    },
+}
+
+impl LightingError {
+    /// The entity the error is about.
+    pub fn entity(&self) -> Entity {
+        match *self {
+            Self::NonFinite { entity, .. }
+            | Self::NegativeColor { entity, .. }
+            | Self::NonPositiveRange { entity, .. }
+            | Self::ShininessOutOfRange { entity, .. }
+            | Self::ZeroDirection { entity, .. }
+            | Self::InvalidConeAngles { entity, .. } => entity,
+        }
+    }
+}
+
+/// The errors standing after the last frame, by entity. An entry is logged
+/// when it first appears, and removed at the start of the first frame after
+/// the entity becomes valid or is despawned.
+#[derive(Resource, Default, Debug)]
+pub struct LightingErrors {
+    current: HashMap<Entity, LightingError>,
+    seen_this_frame: Vec<Entity>,
+}
+
+impl LightingErrors {
+    /// The standing error for an entity, if any.
+    pub fn get(&self, entity: Entity) -> Option<&LightingError> {
+        self.current.get(&entity)
+    }
+
+    /// Every standing error.
+    pub fn iter(&self) -> impl Iterator<Item = &LightingError> {
+        self.current.values()
+    }
+
+    /// Number of standing errors.
+    pub fn len(&self) -> usize {
+        self.current.len()
+    }
+
+    /// Whether there is no standing error.
+    pub fn is_empty(&self) -> bool {
+        self.current.is_empty()
+    }
+
+    /// Records an error; logs it only if it is new for this entity.
+    pub(crate) fn report(&mut self, error: LightingError) {
+        let entity = error.entity();
+        self.seen_this_frame.push(entity);
+        if self.current.get(&entity) != Some(&error) {
+            log::warn!("lantern: {error}; it is left out of the frame");
+            self.current.insert(entity, error);
+        }
+    }
+
+    /// Starts a new frame: forgets errors the last frame did not report again (fixed or despawned).
+    pub(crate) fn end_frame(&mut self) {
+        if self.current.len() != self.seen_this_frame.len() {
+            let seen: std::collections::HashSet<Entity> =
+                self.seen_this_frame.iter().copied().collect();
+            self.current.retain(|e, _| seen.contains(e));
+        }
+        self.seen_this_frame.clear();
+    }
+}
+
+fn finite3(entity: Entity, field: &'static str, v: Vec3) -> Result<(), LightingError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(LightingError::NonFinite { entity, field })
+    }
+}
+
+fn color(entity: Entity, field: &'static str, v: Vec3) -> Result<(), LightingError> {
+    finite3(entity, field, v)?;
+    if v.min_element() < 0.0 {
+        return Err(LightingError::NegativeColor {
+            entity,
+            field,
+            value: v,
+        });
+    }
+    Ok(())
+}
+
+fn range(entity: Entity, field: &'static str, r: Option<f32>) -> Result<(), LightingError> {
+    match r {
+        None => Ok(()),
+        Some(r) if !r.is_finite() => Err(LightingError::NonFinite { entity, field }),
+        Some(r) if r <= 0.0 => Err(LightingError::NonPositiveRange {
+            entity,
+            field,
+            value: r,
+        }),
+        Some(_) => Ok(()),
+    }
+}
+
+/// Checks the direction a transform gives (its −Z) and returns it normalized.
+fn direction(entity: Entity, t: &Transform) -> Result<Vec3, LightingError> {
+    let q = glam::Vec4::from(t.rotation);
+    if !q.is_finite() {
+        return Err(LightingError::NonFinite {
+            entity,
+            field: "Transform.rotation",
+        });
+    }
+    let d = t.forward();
+    if d.length_squared() < 1e-12 {
+        return Err(LightingError::ZeroDirection {
+            entity,
+            field: "Transform.rotation",
+        });
+    }
+    Ok(d.normalize())
+}
+
+fn position(entity: Entity, t: &Transform) -> Result<(), LightingError> {
+    finite3(entity, "Transform.translation", t.translation)
+}
+
+/// Validates a directional light; returns its unit direction of travel.
+pub fn validate_directional(
+    entity: Entity,
+    l: &DirectionalLight,
+    t: &Transform,
+) -> Result<Vec3, LightingError> {
+    color(entity, "DirectionalLight.diffuse", l.diffuse)?;
+    color(entity, "DirectionalLight.specular", l.specular)?;
+    direction(entity, t)
+}
+
+/// Validates a point light.
+pub fn validate_point(entity: Entity, l: &PointLight, t: &Transform) -> Result<(), LightingError> {
+    color(entity, "PointLight.diffuse", l.diffuse)?;
+    color(entity, "PointLight.specular", l.specular)?;
+    range(entity, "PointLight.range", l.range)?;
+    position(entity, t)
+}
+
+/// Validates a spot light; returns its unit axis.
+pub fn validate_spot(entity: Entity, l: &SpotLight, t: &Transform) -> Result<Vec3, LightingError> {
+    color(entity, "SpotLight.diffuse", l.diffuse)?;
+    color(entity, "SpotLight.specular", l.specular)?;
+    range(entity, "SpotLight.range", l.range)?;
+    if !l.inner_angle.is_finite() {
+        return Err(LightingError::NonFinite {
+            entity,
+            field: "SpotLight.inner_angle",
+        });
+    }
+    if !l.outer_angle.is_finite() {
+        return Err(LightingError::NonFinite {
+            entity,
+            field: "SpotLight.outer_angle",
+        });
+    }
+    let (inner, outer) = (l.inner_angle, l.outer_angle);
+    if !(0.0 <= inner && inner <= outer && outer <= FRAC_PI_2) {
+        return Err(LightingError::InvalidConeAngles {
+            entity,
+            inner,
+            outer,
+        });
+    }
+    position(entity, t)?;
+    direction(entity, t)
+}
+
+/// Validates a material.
+pub fn validate_material(entity: Entity, m: &PhongMaterial) -> Result<(), LightingError> {
+    color(entity, "PhongMaterial.k_a", m.k_a)?;
+    color(entity, "PhongMaterial.k_d", m.k_d)?;
+    color(entity, "PhongMaterial.k_s", m.k_s)?;
+    if !m.shininess.is_finite() {
+        return Err(LightingError::NonFinite {
+            entity,
+            field: "PhongMaterial.shininess",
+        });
+    }
+    if !(0.0..=MAX_SHININESS).contains(&m.shininess) {
+        return Err(LightingError::ShininessOutOfRange {
+            entity,
+            value: m.shininess,
+        });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn e() -> Entity {
+        Entity::from_raw_u32(7).unwrap()
+    }
+
+    #[test]
+    fn rejects_each_rule() {
+        let t = Transform::IDENTITY;
+        let p = PointLight::new(Vec3::ONE);
+        assert!(validate_point(e(), &p, &t).is_ok());
+        let bad = PointLight {
+            diffuse: Vec3::new(f32::NAN, 0.0, 0.0),
+            ..p
+        };
+        assert_eq!(
+            validate_point(e(), &bad, &t),
+            Err(LightingError::NonFinite {
+                entity: e(),
+                field: "PointLight.diffuse"
+            })
+        );
+        let bad = PointLight {
+            specular: Vec3::new(0.0, -1.0, 0.0),
+            ..p
+        };
+        assert!(matches!(
+            validate_point(e(), &bad, &t),
+            Err(LightingError::NegativeColor {
+                field: "PointLight.specular",
+                ..
+            })
+        ));
+        for r in [0.0, -1.0] {
+            let bad = p.with_range(r);
+            assert!(matches!(
+                validate_point(e(), &bad, &t),
+                Err(LightingError::NonPositiveRange { .. })
+            ));
+        }
+        let bad = p.with_range(f32::INFINITY);
+        assert!(matches!(
+            validate_point(e(), &bad, &t),
+            Err(LightingError::NonFinite {
+                field: "PointLight.range",
+                ..
+            })
+        ));
+        let far = Transform::from_xyz(f32::INFINITY, 0.0, 0.0);
+        assert!(matches!(
+            validate_point(e(), &p, &far),
+            Err(LightingError::NonFinite {
+                field: "Transform.translation",
+                ..
+            })
+        ));
+
+        let s = SpotLight::new(Vec3::ONE);
+        assert!(validate_spot(e(), &s, &t).is_ok());
+        assert!(
+            validate_spot(e(), &s.with_angles(0.3, 0.3), &t).is_ok(),
+            "inner == outer is a hard edge"
+        );
+        assert!(validate_spot(e(), &s.with_angles(0.0, FRAC_PI_2), &t).is_ok());
+        for (i, o) in [(0.5, 0.4), (-0.1, 0.4), (0.1, 1.6)] {
+            assert!(matches!(
+                validate_spot(e(), &s.with_angles(i, o), &t),
+                Err(LightingError::InvalidConeAngles { .. })
+            ));
+        }
+        let zero = Transform {
+            rotation: glam::Quat::from_xyzw(0.0, 0.0, 0.0, 0.0),
+            ..t
+        };
+        assert!(matches!(
+            validate_spot(e(), &s, &zero),
+            Err(LightingError::ZeroDirection { .. })
+        ));
+        let d = DirectionalLight::new(Vec3::ONE);
+        assert!(matches!(
+            validate_directional(e(), &d, &zero),
+            Err(LightingError::ZeroDirection { .. })
+        ));
+
+        let m = PhongMaterial::default();
+        assert!(validate_material(e(), &m).is_ok());
+        for a in [-1.0, 2048.5] {
+            let bad = PhongMaterial { shininess: a, ..m };
+            assert!(matches!(
+                validate_material(e(), &bad),
+                Err(LightingError::ShininessOutOfRange { .. })
+            ));
+        }
+        assert!(
+            validate_material(
+                e(),
+                &PhongMaterial {
+                    shininess: 2048.0,
+                    ..m
+                }
+            )
+            .is_ok()
+        );
+        let msg = LightingError::NonFinite {
+            entity: e(),
+            field: "PointLight.diffuse",
+        }
+        .to_string();
+        assert!(msg.contains("PointLight.diffuse"), "{msg}");
+    }
+
+    #[test]
+    fn errors_are_forgotten_when_fixed() {
+        let mut errs = LightingErrors::default();
+        errs.report(LightingError::ZeroDirection {
+            entity: e(),
+            field: "x",
+        });
+        errs.end_frame();
+        assert_eq!(errs.len(), 1);
+        errs.end_frame();
+        assert!(errs.is_empty());
+    }
+}

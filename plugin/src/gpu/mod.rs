@@ -1,0 +1,188 @@
+//! `Gpu*` structs: the one source of truth for every buffer layout shared with WGSL.
+//!
+//! Each struct is `#[repr(C)]` and `Pod`, with a compile-time size assert.
+//! [`SHARED_LAYOUTS`] lists every field offset; a test parses the WGSL with
+//! naga and checks that each struct there has exactly these sizes and offsets.
+//! All positions are **camera-relative** (the camera sits at the origin, axes
+//! stay world axes), so scenes far from the world origin keep f32 precision.
+
+use bytemuck::{Pod, Zeroable};
+use std::mem::{offset_of, size_of};
+
+/// `GpuLight::kind` of a directional light.
+pub const LIGHT_DIRECTIONAL: u32 = 0;
+/// `GpuLight::kind` of a point light.
+pub const LIGHT_POINT: u32 = 1;
+/// `GpuLight::kind` of a spot light.
+pub const LIGHT_SPOT: u32 = 2;
+
+/// One light, any kind. Directional lights come first in the light array.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuLight {
+    /// Camera-relative position (unused for directional lights).
+    pub position: [f32; 3],
+    /// One of `LIGHT_DIRECTIONAL`, `LIGHT_POINT`, `LIGHT_SPOT`.
+    pub kind: u32,
+    /// Unit direction the light travels (spot axis; directional travel direction).
+    pub direction: [f32; 3],
+    /// `1 / range`, or 0 for infinite range (window = 1).
+    pub inv_range: f32,
+    /// Diffuse colour `i_d`.
+    pub diffuse: [f32; 3],
+    /// `cos φ` (outer angle) for spot lights.
+    pub cos_outer: f32,
+    /// Specular colour `i_s`.
+    pub specular: [f32; 3],
+    /// `1 / max(cos θ − cos φ, 1e-4)` for spot lights.
+    pub inv_cone_span: f32,
+}
+const _: () = assert!(size_of::<GpuLight>() == 64);
+
+/// One cluster's slice of the index list.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct GpuCluster {
+    /// First entry in the index list.
+    pub offset: u32,
+    /// Number of entries.
+    pub count: u32,
+}
+const _: () = assert!(size_of::<GpuCluster>() == 8);
+
+/// Per-frame constants.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuFrame {
+    /// Camera-relative view-projection (reversed Z).
+    pub view_proj: [[f32; 4]; 4],
+    /// Unit camera forward (−Z) in world axes; view depth is `dot(P, forward)`.
+    pub camera_forward: [f32; 3],
+    /// Number of directional lights at the start of the light array.
+    pub directional_count: u32,
+    /// Ambient `i_a`.
+    pub ambient: [f32; 3],
+    /// Total lights in the light array (directional + clustered).
+    pub light_count: u32,
+    /// Cluster grid size across, down and in depth.
+    pub grid: [u32; 3],
+    /// View depth where slice 0 ends.
+    pub first_slice_depth: f32,
+    /// Render target size in pixels.
+    pub viewport: [f32; 2],
+    /// `(z − 1) / ln(far / first_slice_depth)`: slice = 1 + floor(ln(depth / first) · scale).
+    pub slice_scale: f32,
+    /// Number of clusters (`x · y · z`).
+    pub cluster_count: u32,
+}
+const _: () = assert!(size_of::<GpuFrame>() == 128);
+
+/// Per-object constants, indexed by instance index.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuObject {
+    /// Camera-relative model matrix.
+    pub model: [[f32; 4]; 4],
+    /// Inverse-transpose of the model's 3×3 part, columns padded to vec4 (WGSL `mat3x3<f32>`).
+    pub normal_matrix: [[f32; 4]; 3],
+    /// `k_a`.
+    pub k_a: [f32; 3],
+    /// Shininess `a`.
+    pub shininess: f32,
+    /// `k_d`.
+    pub k_d: [f32; 3],
+    /// Index of the object in this frame's draw list, written to the position AOV (`w = id + 1`).
+    pub object_id: u32,
+    /// `k_s`.
+    pub k_s: [f32; 3],
+    /// Unused; keeps the struct a multiple of 16 bytes (checked against WGSL).
+    pub _pad: u32,
+}
+const _: () = assert!(size_of::<GpuObject>() == 160);
+
+/// One vertex: object-space position and normal. A vertex buffer, not a WGSL
+/// struct: its attribute offsets come from [`GpuVertex::ATTRIBUTES`].
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuVertex {
+    /// Position.
+    pub position: [f32; 3],
+    /// Normal.
+    pub normal: [f32; 3],
+}
+const _: () = assert!(size_of::<GpuVertex>() == 24);
+
+impl GpuVertex {
+    /// Vertex attributes at `@location(0)` (position) and `@location(1)` (normal).
+    pub const ATTRIBUTES: [wgpu::VertexAttribute; 2] = [
+        wgpu::VertexAttribute {
+            format: wgpu::VertexFormat::Float32x3,
+            offset: offset_of!(GpuVertex, position) as u64,
+            shader_location: 0,
+        },
+        wgpu::VertexAttribute {
+            format: wgpu::VertexFormat::Float32x3,
+            offset: offset_of!(GpuVertex, normal) as u64,
+            shader_location: 1,
+        },
+    ];
+}
+
+/// A struct layout as Rust lays it out: `(WGSL struct name, size, [(field, offset)])`.
+pub type StructLayout = (&'static str, usize, &'static [(&'static str, usize)]);
+
+/// Every struct shared with WGSL, with its size and field offsets.
+pub const SHARED_LAYOUTS: &[StructLayout] = &[
+    (
+        "GpuLight",
+        size_of::<GpuLight>(),
+        &[
+            ("position", offset_of!(GpuLight, position)),
+            ("kind", offset_of!(GpuLight, kind)),
+            ("direction", offset_of!(GpuLight, direction)),
+            ("inv_range", offset_of!(GpuLight, inv_range)),
+            ("diffuse", offset_of!(GpuLight, diffuse)),
+            ("cos_outer", offset_of!(GpuLight, cos_outer)),
+            ("specular", offset_of!(GpuLight, specular)),
+            ("inv_cone_span", offset_of!(GpuLight, inv_cone_span)),
+        ],
+    ),
+    (
+        "GpuCluster",
+        size_of::<GpuCluster>(),
+        &[
+            ("offset", offset_of!(GpuCluster, offset)),
+            ("count", offset_of!(GpuCluster, count)),
+        ],
+    ),
+    (
+        "GpuFrame",
+        size_of::<GpuFrame>(),
+        &[
+            ("view_proj", offset_of!(GpuFrame, view_proj)),
+            ("camera_forward", offset_of!(GpuFrame, camera_forward)),
+            ("directional_count", offset_of!(GpuFrame, directional_count)),
+            ("ambient", offset_of!(GpuFrame, ambient)),
+            ("light_count", offset_of!(GpuFrame, light_count)),
+            ("grid", offset_of!(GpuFrame, grid)),
+            ("first_slice_depth", offset_of!(GpuFrame, first_slice_depth)),
+            ("viewport", offset_of!(GpuFrame, viewport)),
+            ("slice_scale", offset_of!(GpuFrame, slice_scale)),
+            ("cluster_count", offset_of!(GpuFrame, cluster_count)),
+        ],
+    ),
+    (
+        "GpuObject",
+        size_of::<GpuObject>(),
+        &[
+            ("model", offset_of!(GpuObject, model)),
+            ("normal_matrix", offset_of!(GpuObject, normal_matrix)),
+            ("k_a", offset_of!(GpuObject, k_a)),
+            ("shininess", offset_of!(GpuObject, shininess)),
+            ("k_d", offset_of!(GpuObject, k_d)),
+            ("object_id", offset_of!(GpuObject, object_id)),
+            ("k_s", offset_of!(GpuObject, k_s)),
+            ("_pad", offset_of!(GpuObject, _pad)),
+        ],
+    ),
+];

@@ -1,0 +1,194 @@
+//! # Lantern
+//!
+//! Exact, clustered direct lighting for games built on `bevy_ecs` /
+//! `bevy_app`, rendered with wgpu.
+//!
+//! Lights ([`DirectionalLight`], [`PointLight`], [`SpotLight`]) and materials
+//! ([`PhongMaterial`]) are ECS components; the scene's ambient term is the
+//! [`AmbientLight`] resource. Each frame, in `PostUpdate`, the
+//! [`LanternSystems`] sets run in order:
+//!
+//! 1. **Prepare**: validate every light ([`LightingError`] for bad input),
+//!    compute view-space bounds;
+//! 2. **Cull**: frustum test, then rank and keep the best N
+//!    ([`LightingSettings::max_lights`]);
+//! 3. **Assign**: build the per-cluster light lists ([`cluster`]);
+//! 4. **Pack**: the [`gpu`] arrays;
+//! 5. **Render**: upload what changed and draw ([`render`]).
+//!
+//! The shading follows `shared/LIGHTING.md`; [`reference`] is its f64 twin.
+//!
+//! ```
+//! use bevy_app::App;
+//! use glam::Vec3;
+//! use lantern::prelude::*;
+//!
+//! let mut app = App::new();
+//! // Headless: renders offscreen; without a GPU the lighting systems still run.
+//! app.add_plugins(LanternPlugin::headless(320, 180));
+//! app.insert_resource(AmbientLight { color: Vec3::splat(0.05) });
+//!
+//! let world = app.world_mut();
+//! let sphere = world.resource_mut::<Meshes>().add(Mesh::uv_sphere(1.0, 48, 24));
+//! world.spawn((sphere, Transform::IDENTITY, PhongMaterial::glossy(Vec3::new(0.8, 0.2, 0.2), 0.5, 64.0)));
+//! world.spawn((Camera::default(), Transform::from_xyz(0.0, 1.0, 4.0).looking_at(Vec3::ZERO, Vec3::Y)));
+//! world.spawn((PointLight::new(Vec3::splat(4.0)).with_range(10.0), Transform::from_xyz(2.0, 2.0, 2.0)));
+//! world.spawn((
+//!     SpotLight::new(Vec3::new(0.2, 0.4, 1.0)).with_angles(0.2, 0.35).with_range(20.0),
+//!     Transform::from_xyz(0.0, 5.0, 0.0).looking_at(Vec3::ZERO, Vec3::Z),
+//! ));
+//!
+//! app.update();
+//! let stats = app.world().resource::<LightingStats>();
+//! assert_eq!(stats.lights_kept, 2);
+//! ```
+
+pub mod cluster;
+pub mod error;
+pub mod gpu;
+pub mod light;
+pub mod material;
+pub mod mesh;
+pub mod reference;
+pub mod render;
+pub mod settings;
+pub mod systems;
+pub mod transform;
+
+pub use error::{LightingError, LightingErrors};
+pub use light::{AmbientLight, DirectionalLight, PointLight, SpotLight};
+pub use material::PhongMaterial;
+pub use mesh::{Mesh, MeshHandle, Meshes};
+pub use render::{FrameImage, GpuContext, RenderError, Renderer};
+pub use settings::{ClusterGrid, LightingSettings, LightingStats, ShadingMode};
+pub use systems::{LanternRenderer, PackedLights, ViewportSize};
+pub use transform::{Camera, Transform};
+
+use bevy_app::{App, Plugin, PostUpdate};
+use bevy_ecs::prelude::*;
+
+/// The everyday imports.
+pub mod prelude {
+    pub use crate::{
+        AmbientLight, Camera, ClusterGrid, DirectionalLight, LanternPlugin, LanternRenderer,
+        LanternSystems, LightingError, LightingErrors, LightingSettings, LightingStats, Mesh,
+        MeshHandle, Meshes, PhongMaterial, PointLight, ShadingMode, SpotLight, Transform,
+        ViewportSize,
+    };
+}
+
+/// Lantern's per-frame stages, chained in this order in `PostUpdate`.
+/// Order a game's systems against them with `.before(..)` / `.after(..)`.
+#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum LanternSystems {
+    /// Validate lights, compute view-space bounds.
+    Prepare,
+    /// Frustum culling and ranking under the budget N.
+    Cull,
+    /// Cluster assignment.
+    Assign,
+    /// Packing of the GPU arrays.
+    Pack,
+    /// Upload and draw.
+    Render,
+}
+
+/// Adds Lantern's resources and systems.
+///
+/// A GPU device is taken from a [`GpuContext`] resource if the app already has
+/// one, or created. Without an adapter, the lighting systems still run (and
+/// [`LightingStats`] fills in); only drawing is skipped, with a warning.
+#[derive(Clone, Debug)]
+pub struct LanternPlugin {
+    /// Offscreen target size in pixels.
+    pub width: u32,
+    /// Offscreen target height in pixels.
+    pub height: u32,
+    /// Also write position and normal AOVs (for checking against the reference).
+    pub aov: bool,
+    /// Create a renderer at all (`false`: CPU lighting systems only).
+    pub render: bool,
+}
+
+impl Default for LanternPlugin {
+    fn default() -> Self {
+        Self::headless(1280, 720)
+    }
+}
+
+impl LanternPlugin {
+    /// Renders offscreen at `width × height`.
+    pub fn headless(width: u32, height: u32) -> Self {
+        Self {
+            width,
+            height,
+            aov: false,
+            render: true,
+        }
+    }
+
+    /// Also writes position and normal AOVs.
+    pub fn with_aov(mut self) -> Self {
+        self.aov = true;
+        self
+    }
+
+    /// Runs the lighting systems without a renderer.
+    pub fn without_renderer(mut self) -> Self {
+        self.render = false;
+        self
+    }
+}
+
+impl Plugin for LanternPlugin {
+    fn build(&self, app: &mut App) {
+        app.init_resource::<AmbientLight>()
+            .init_resource::<LightingSettings>()
+            .init_resource::<LightingStats>()
+            .init_resource::<LightingErrors>()
+            .init_resource::<Meshes>()
+            .init_resource::<PackedLights>()
+            .insert_resource(ViewportSize {
+                width: self.width,
+                height: self.height,
+            })
+            .configure_sets(
+                PostUpdate,
+                (
+                    LanternSystems::Prepare,
+                    LanternSystems::Cull,
+                    LanternSystems::Assign,
+                    LanternSystems::Pack,
+                    LanternSystems::Render,
+                )
+                    .chain(),
+            )
+            .add_systems(
+                PostUpdate,
+                (
+                    systems::prepare_lights.in_set(LanternSystems::Prepare),
+                    systems::cull_lights.in_set(LanternSystems::Cull),
+                    systems::assign_clusters.in_set(LanternSystems::Assign),
+                    systems::pack_lights.in_set(LanternSystems::Pack),
+                    systems::render_frame.in_set(LanternSystems::Render),
+                ),
+            );
+        if !self.render {
+            return;
+        }
+        let ctx = match app.world().get_resource::<GpuContext>() {
+            Some(ctx) => Ok(ctx.clone()),
+            None => GpuContext::new_headless(),
+        };
+        match ctx.and_then(|ctx| Renderer::new(ctx, self.width, self.height, self.aov)) {
+            Ok(renderer) => {
+                log::info!("lantern: rendering on {}", renderer.context().describe());
+                app.insert_resource(LanternRenderer {
+                    renderer,
+                    last_error: None,
+                });
+            }
+            Err(e) => log::warn!("lantern: {e}; lighting runs, drawing is skipped"),
+        }
+    }
+}

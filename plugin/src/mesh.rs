@@ -1,0 +1,177 @@
+//! Triangle meshes and the [`Meshes`] store.
+
+use bevy_ecs::prelude::*;
+use glam::Vec3;
+use std::f32::consts::PI;
+
+/// An indexed triangle list with per-vertex normals.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Mesh {
+    /// Vertex positions, object space.
+    pub positions: Vec<Vec3>,
+    /// Vertex normals, object space (need not be unit; the shader renormalizes).
+    pub normals: Vec<Vec3>,
+    /// Triangle indices, three per triangle, counter-clockwise front faces.
+    pub indices: Vec<u32>,
+}
+
+impl Mesh {
+    /// A square in the XZ plane, centred at the origin, facing +Y,
+    /// split into `subdivisions × subdivisions` quads.
+    pub fn plane(size: f32, subdivisions: u32) -> Self {
+        let n = subdivisions.max(1);
+        let mut mesh = Mesh::default();
+        for j in 0..=n {
+            for i in 0..=n {
+                let u = i as f32 / n as f32 - 0.5;
+                let v = j as f32 / n as f32 - 0.5;
+                mesh.positions.push(Vec3::new(u * size, 0.0, v * size));
+                mesh.normals.push(Vec3::Y);
+            }
+        }
+        let row = n + 1;
+        for j in 0..n {
+            for i in 0..n {
+                let a = j * row + i;
+                let (b, c, d) = (a + 1, a + row, a + row + 1);
+                mesh.indices.extend_from_slice(&[a, c, b, b, c, d]);
+            }
+        }
+        mesh
+    }
+
+    /// An axis-aligned cube of edge `size` centred at the origin, with flat faces.
+    pub fn cube(size: f32) -> Self {
+        let h = size * 0.5;
+        let mut mesh = Mesh::default();
+        let faces = [
+            (Vec3::X, Vec3::Y),
+            (Vec3::NEG_X, Vec3::Y),
+            (Vec3::Y, Vec3::Z),
+            (Vec3::NEG_Y, Vec3::Z),
+            (Vec3::Z, Vec3::Y),
+            (Vec3::NEG_Z, Vec3::Y),
+        ];
+        for (normal, up) in faces {
+            let right = up.cross(normal);
+            let base = mesh.positions.len() as u32;
+            for (su, sv) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+                mesh.positions.push((normal + right * su + up * sv) * h);
+                mesh.normals.push(normal);
+            }
+            mesh.indices
+                .extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
+        }
+        mesh
+    }
+
+    /// A UV sphere of `radius` with `sectors` segments around Y and `stacks`
+    /// from pole to pole (the tessellation; both are clamped to at least 3 and 2).
+    pub fn uv_sphere(radius: f32, sectors: u32, stacks: u32) -> Self {
+        let (sectors, stacks) = (sectors.max(3), stacks.max(2));
+        let mut mesh = Mesh::default();
+        for j in 0..=stacks {
+            let theta = PI * j as f32 / stacks as f32;
+            for i in 0..=sectors {
+                let phi = 2.0 * PI * i as f32 / sectors as f32;
+                let n = Vec3::new(
+                    theta.sin() * phi.cos(),
+                    theta.cos(),
+                    -theta.sin() * phi.sin(),
+                );
+                mesh.positions.push(n * radius);
+                mesh.normals.push(n);
+            }
+        }
+        let row = sectors + 1;
+        for j in 0..stacks {
+            for i in 0..sectors {
+                let a = j * row + i;
+                let (b, c, d) = (a + 1, a + row, a + row + 1);
+                if j != 0 {
+                    mesh.indices.extend_from_slice(&[a, c, b]);
+                }
+                if j != stacks - 1 {
+                    mesh.indices.extend_from_slice(&[b, c, d]);
+                }
+            }
+        }
+        mesh
+    }
+
+    /// Number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.indices.len() / 3
+    }
+}
+
+/// Refers to a mesh stored in [`Meshes`]. Put it on an entity together with a
+/// [`Transform`](crate::Transform) and a [`PhongMaterial`](crate::PhongMaterial) to draw it.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct MeshHandle(pub u32);
+
+/// Every mesh the world can draw. Meshes are uploaded to the GPU once, the
+/// first frame after they are added.
+#[derive(Resource, Default, Debug)]
+pub struct Meshes {
+    meshes: Vec<Mesh>,
+}
+
+impl Meshes {
+    /// Stores a mesh and returns its handle.
+    pub fn add(&mut self, mesh: Mesh) -> MeshHandle {
+        self.meshes.push(mesh);
+        MeshHandle(self.meshes.len() as u32 - 1)
+    }
+
+    /// The mesh behind a handle, if it exists.
+    pub fn get(&self, handle: MeshHandle) -> Option<&Mesh> {
+        self.meshes.get(handle.0 as usize)
+    }
+
+    /// Number of stored meshes.
+    pub fn len(&self) -> usize {
+        self.meshes.len()
+    }
+
+    /// Whether no mesh is stored.
+    pub fn is_empty(&self) -> bool {
+        self.meshes.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn builders_are_consistent() {
+        for mesh in [
+            Mesh::plane(2.0, 4),
+            Mesh::cube(1.0),
+            Mesh::uv_sphere(1.0, 16, 8),
+        ] {
+            assert_eq!(mesh.positions.len(), mesh.normals.len());
+            assert_eq!(mesh.indices.len() % 3, 0);
+            assert!(
+                mesh.indices
+                    .iter()
+                    .all(|&i| (i as usize) < mesh.positions.len())
+            );
+            // Counter-clockwise triangles face along their vertex normals.
+            for t in mesh.indices.chunks(3) {
+                let [a, b, c] = [0, 1, 2].map(|k| mesh.positions[t[k] as usize]);
+                let face = (b - a).cross(c - a);
+                let n = mesh.normals[t[0] as usize]
+                    + mesh.normals[t[1] as usize]
+                    + mesh.normals[t[2] as usize];
+                assert!(
+                    face.dot(n) > 0.0,
+                    "triangle {t:?} winds against its normals"
+                );
+            }
+        }
+        assert_eq!(Mesh::plane(1.0, 3).triangle_count(), 18);
+        assert_eq!(Mesh::cube(1.0).triangle_count(), 12);
+    }
+}

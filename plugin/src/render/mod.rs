@@ -1,0 +1,673 @@
+//! The render stage: a wgpu device, the specialized Phong pipelines and the
+//! forward pass into an HDR offscreen target.
+//!
+//! [`Renderer`] knows nothing about the ECS: it takes a [`FrameData`] (packed
+//! lights, cluster lists, draws) and draws it. That is the seam tests use with
+//! their own device; [`crate::LanternPlugin`] drives the same type from its
+//! `Render` system set.
+//!
+//! # Targets
+//! Colour is `Rgba32Float` and stores the raw linear value (no tone mapping).
+//! With AOVs on, two more `Rgba32Float` targets receive the camera-relative
+//! position and the unit normal each pixel was shaded with, so the shading can
+//! be recomputed independently ([`crate::reference`]). Depth is reversed-Z
+//! `Depth32Float`, which keeps a 1e-3 near plane with a 1e5 far plane usable.
+//! A window surface is a later consumer of the same HDR target.
+//!
+//! # Specialization
+//! Pipelines are cached per [`PipelineKey`]: shading mode, AOVs, which light
+//! kinds the frame holds, and whether the material has a specular term. Those
+//! reach WGSL as `override` constants, so dead branches compile away.
+
+mod context;
+mod image;
+
+pub use context::GpuContext;
+pub use image::{FrameImage, srgb_encode};
+
+use crate::gpu::{GpuCluster, GpuFrame, GpuLight, GpuObject, GpuVertex};
+use crate::mesh::{MeshHandle, Meshes};
+use crate::settings::ShadingMode;
+use std::collections::HashMap;
+
+/// The one WGSL source, from `shaders/`.
+pub const PHONG_WGSL: &str = include_str!("../../../shaders/phong.wgsl");
+
+/// HDR colour and AOV format.
+pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+/// Depth format (reversed Z: cleared to 0, compare `Greater`).
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// What can go wrong in the render stage.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum RenderError {
+    /// No GPU adapter is available.
+    #[error("no GPU adapter: {0}")]
+    NoAdapter(String),
+    /// The adapter refused a device.
+    #[error("could not open a GPU device: {0}")]
+    RequestDevice(String),
+    /// A zero-sized target (e.g. a minimized window). The previous size is kept.
+    #[error("render target size {width}x{height} has a zero dimension; keeping the previous size")]
+    ZeroSize {
+        /// Width asked for.
+        width: u32,
+        /// Height asked for.
+        height: u32,
+    },
+    /// Reading the frame back failed.
+    #[error("reading the frame back failed: {0}")]
+    Readback(String),
+    /// Writing an image failed.
+    #[error("writing an image failed: {0}")]
+    Image(String),
+}
+
+/// Which light kinds a frame holds (the shader skips the others).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct LightKinds {
+    /// Any directional light.
+    pub directional: bool,
+    /// Any point light.
+    pub point: bool,
+    /// Any spot light.
+    pub spot: bool,
+}
+
+/// A pipeline variant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct PipelineKey {
+    /// Per-pixel or per-vertex.
+    pub mode: ShadingMode,
+    /// Whether position and normal AOVs are written.
+    pub aov: bool,
+    /// Light kinds compiled in.
+    pub kinds: LightKinds,
+    /// Whether the specular term is compiled in.
+    pub specular: bool,
+}
+
+/// One object to draw.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DrawItem {
+    /// Its mesh.
+    pub mesh: MeshHandle,
+    /// Its constants (camera-relative model matrix and material).
+    pub object: GpuObject,
+}
+
+/// Everything one frame needs, already packed.
+#[derive(Clone, Copy, Debug)]
+pub struct FrameData<'a> {
+    /// Per-frame constants.
+    pub frame: GpuFrame,
+    /// Directional lights first, then the clustered lights.
+    pub lights: &'a [GpuLight],
+    /// One range per cluster.
+    pub clusters: &'a [GpuCluster],
+    /// The cluster index list.
+    pub indices: &'a [u32],
+    /// Objects to draw.
+    pub draws: &'a [DrawItem],
+    /// Light kinds present.
+    pub kinds: LightKinds,
+    /// Shading mode.
+    pub mode: ShadingMode,
+}
+
+/// What one [`Renderer::render`] call did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RenderReport {
+    /// Bytes written to GPU buffers.
+    pub bytes_uploaded: usize,
+    /// Draw calls.
+    pub draws: usize,
+}
+
+/// A storage or uniform buffer that grows geometrically and remembers what it holds,
+/// so unchanged data is not uploaded again.
+struct SyncedBuffer {
+    label: &'static str,
+    usage: wgpu::BufferUsages,
+    buffer: wgpu::Buffer,
+    shadow: Vec<u8>,
+}
+
+impl SyncedBuffer {
+    fn new(
+        device: &wgpu::Device,
+        label: &'static str,
+        usage: wgpu::BufferUsages,
+        min_size: u64,
+    ) -> Self {
+        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: min_size,
+            usage: usage | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        Self {
+            label,
+            usage,
+            buffer,
+            shadow: Vec::new(),
+        }
+    }
+
+    /// Makes the buffer hold `data`. Returns (bytes uploaded, whether the buffer was replaced).
+    fn sync(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, data: &[u8]) -> (usize, bool) {
+        let mut grown = false;
+        if data.len() as u64 > self.buffer.size() {
+            let size = (data.len() as u64).next_power_of_two();
+            self.buffer = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(self.label),
+                size,
+                usage: self.usage | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            self.shadow.clear();
+            grown = true;
+        }
+        if !grown && self.shadow == data {
+            return (0, false);
+        }
+        if !data.is_empty() {
+            queue.write_buffer(&self.buffer, 0, data);
+        }
+        self.shadow.clear();
+        self.shadow.extend_from_slice(data);
+        (data.len(), grown)
+    }
+}
+
+struct Targets {
+    width: u32,
+    height: u32,
+    color: wgpu::Texture,
+    position: wgpu::Texture,
+    normal: wgpu::Texture,
+    depth: wgpu::Texture,
+}
+
+impl Targets {
+    fn new(device: &wgpu::Device, width: u32, height: u32) -> Self {
+        let tex = |label, format, usage| {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d {
+                    width,
+                    height,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let hdr = wgpu::TextureUsages::RENDER_ATTACHMENT
+            | wgpu::TextureUsages::COPY_SRC
+            | wgpu::TextureUsages::TEXTURE_BINDING;
+        Self {
+            width,
+            height,
+            color: tex("lantern hdr colour", HDR_FORMAT, hdr),
+            position: tex("lantern position aov", HDR_FORMAT, hdr),
+            normal: tex("lantern normal aov", HDR_FORMAT, hdr),
+            depth: tex(
+                "lantern depth",
+                DEPTH_FORMAT,
+                wgpu::TextureUsages::RENDER_ATTACHMENT,
+            ),
+        }
+    }
+}
+
+struct GpuMesh {
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    index_count: u32,
+}
+
+/// The headless renderer. See the module docs.
+pub struct Renderer {
+    ctx: GpuContext,
+    aov: bool,
+    targets: Targets,
+    shader: wgpu::ShaderModule,
+    bind_group_layout: wgpu::BindGroupLayout,
+    pipeline_layout: wgpu::PipelineLayout,
+    pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
+    frame: SyncedBuffer,
+    lights: SyncedBuffer,
+    clusters: SyncedBuffer,
+    indices: SyncedBuffer,
+    objects: SyncedBuffer,
+    bind_group: Option<wgpu::BindGroup>,
+    meshes: Vec<GpuMesh>,
+}
+
+impl Renderer {
+    /// A renderer drawing into a `width × height` HDR target, with position
+    /// and normal AOVs when `aov` is set.
+    pub fn new(ctx: GpuContext, width: u32, height: u32, aov: bool) -> Result<Self, RenderError> {
+        if width == 0 || height == 0 {
+            return Err(RenderError::ZeroSize { width, height });
+        }
+        let device = &ctx.device;
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("phong.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(PHONG_WGSL.into()),
+        });
+        let vis = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
+        let storage = |binding| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: vis,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Storage { read_only: true },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let bind_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("lantern frame"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: vis,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                storage(1),
+                storage(2),
+                storage(3),
+                storage(4),
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("lantern"),
+            bind_group_layouts: &[Some(&bind_group_layout)],
+            immediate_size: 0,
+        });
+        let st = wgpu::BufferUsages::STORAGE;
+        let frame = SyncedBuffer::new(
+            device,
+            "lantern frame",
+            wgpu::BufferUsages::UNIFORM,
+            size_of::<GpuFrame>() as u64,
+        );
+        let lights = SyncedBuffer::new(
+            device,
+            "lantern lights",
+            st,
+            64 * size_of::<GpuLight>() as u64,
+        );
+        let clusters = SyncedBuffer::new(
+            device,
+            "lantern clusters",
+            st,
+            4096 * size_of::<GpuCluster>() as u64,
+        );
+        let indices = SyncedBuffer::new(device, "lantern light indices", st, 4096 * 4);
+        let objects = SyncedBuffer::new(
+            device,
+            "lantern objects",
+            st,
+            64 * size_of::<GpuObject>() as u64,
+        );
+        let targets = Targets::new(device, width, height);
+        Ok(Self {
+            ctx,
+            aov,
+            targets,
+            shader,
+            bind_group_layout,
+            pipeline_layout,
+            pipelines: HashMap::new(),
+            frame,
+            lights,
+            clusters,
+            indices,
+            objects,
+            bind_group: None,
+            meshes: Vec::new(),
+        })
+    }
+
+    /// The device this renderer draws with.
+    pub fn context(&self) -> &GpuContext {
+        &self.ctx
+    }
+
+    /// Target size in pixels.
+    pub fn size(&self) -> (u32, u32) {
+        (self.targets.width, self.targets.height)
+    }
+
+    /// The HDR colour target (for a later pass, such as presenting to a window).
+    pub fn color_target(&self) -> &wgpu::Texture {
+        &self.targets.color
+    }
+
+    /// Resizes the targets. A zero dimension is refused with
+    /// [`RenderError::ZeroSize`] and the previous size is kept.
+    pub fn resize(&mut self, width: u32, height: u32) -> Result<(), RenderError> {
+        if width == 0 || height == 0 {
+            return Err(RenderError::ZeroSize { width, height });
+        }
+        if (width, height) != self.size() {
+            self.targets = Targets::new(&self.ctx.device, width, height);
+        }
+        Ok(())
+    }
+
+    /// Uploads meshes added since the last call. Returns the bytes uploaded.
+    pub fn sync_meshes(&mut self, meshes: &Meshes) -> usize {
+        let mut bytes = 0;
+        while self.meshes.len() < meshes.len() {
+            let mesh = meshes
+                .get(MeshHandle(self.meshes.len() as u32))
+                .expect("index below len");
+            let verts: Vec<GpuVertex> = mesh
+                .positions
+                .iter()
+                .zip(&mesh.normals)
+                .map(|(p, n)| GpuVertex {
+                    position: p.to_array(),
+                    normal: n.to_array(),
+                })
+                .collect();
+            let device = &self.ctx.device;
+            let make = |label, contents: &[u8], usage| {
+                let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some(label),
+                    size: (contents.len() as u64).max(4).next_multiple_of(4),
+                    usage: usage | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                });
+                if !contents.is_empty() {
+                    self.ctx.queue.write_buffer(&buffer, 0, contents);
+                }
+                buffer
+            };
+            let vb = bytemuck::cast_slice(&verts);
+            let ib = bytemuck::cast_slice(&mesh.indices);
+            bytes += vb.len() + ib.len();
+            self.meshes.push(GpuMesh {
+                vertices: make("lantern vertices", vb, wgpu::BufferUsages::VERTEX),
+                indices: make("lantern indices", ib, wgpu::BufferUsages::INDEX),
+                index_count: mesh.indices.len() as u32,
+            });
+        }
+        bytes
+    }
+
+    fn pipeline(&mut self, key: PipelineKey) -> &wgpu::RenderPipeline {
+        let (shader, layout, device) = (&self.shader, &self.pipeline_layout, &self.ctx.device);
+        self.pipelines.entry(key).or_insert_with(|| {
+            let flag = |b: bool| if b { 1.0 } else { 0.0 };
+            let constants = [
+                ("HAS_DIRECTIONAL", flag(key.kinds.directional)),
+                ("HAS_POINT", flag(key.kinds.point)),
+                ("HAS_SPOT", flag(key.kinds.spot)),
+                ("HAS_SPECULAR", flag(key.specular)),
+            ];
+            let options = wgpu::PipelineCompilationOptions {
+                constants: &constants,
+                ..Default::default()
+            };
+            let (vs, fs) = match (key.mode, key.aov) {
+                (ShadingMode::PerPixel, false) => ("vs_pixel", "fs_pixel"),
+                (ShadingMode::PerPixel, true) => ("vs_pixel", "fs_pixel_aov"),
+                (ShadingMode::PerVertex, false) => ("vs_vertex", "fs_vertex"),
+                (ShadingMode::PerVertex, true) => ("vs_vertex", "fs_vertex_aov"),
+            };
+            let target = Some(wgpu::ColorTargetState {
+                format: HDR_FORMAT,
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            });
+            let targets: &[Option<wgpu::ColorTargetState>] = if key.aov {
+                &[target.clone(), target.clone(), target]
+            } else {
+                &[target]
+            };
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("lantern phong"),
+                layout: Some(layout),
+                vertex: wgpu::VertexState {
+                    module: shader,
+                    entry_point: Some(vs),
+                    compilation_options: options.clone(),
+                    buffers: &[Some(wgpu::VertexBufferLayout {
+                        array_stride: size_of::<GpuVertex>() as u64,
+                        step_mode: wgpu::VertexStepMode::Vertex,
+                        attributes: &GpuVertex::ATTRIBUTES,
+                    })],
+                },
+                primitive: wgpu::PrimitiveState {
+                    cull_mode: None,
+                    ..Default::default()
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH_FORMAT,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Greater),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: shader,
+                    entry_point: Some(fs),
+                    compilation_options: options,
+                    targets,
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        })
+    }
+
+    /// Uploads what changed and draws one frame into the HDR target.
+    pub fn render(&mut self, data: &FrameData<'_>) -> RenderReport {
+        let mut report = RenderReport::default();
+        let objects: Vec<GpuObject> = data.draws.iter().map(|d| d.object).collect();
+        let (device, queue) = (&self.ctx.device, &self.ctx.queue);
+        let mut rebind = self.bind_group.is_none();
+        for (buf, bytes) in [
+            (&mut self.frame, bytemuck::bytes_of(&data.frame)),
+            (&mut self.lights, bytemuck::cast_slice(data.lights)),
+            (&mut self.clusters, bytemuck::cast_slice(data.clusters)),
+            (&mut self.indices, bytemuck::cast_slice(data.indices)),
+            (&mut self.objects, bytemuck::cast_slice(&objects)),
+        ] {
+            let (n, grown) = buf.sync(device, queue, bytes);
+            report.bytes_uploaded += n;
+            rebind |= grown;
+        }
+        if rebind {
+            fn entry(binding: u32, b: &SyncedBuffer) -> wgpu::BindGroupEntry<'_> {
+                wgpu::BindGroupEntry {
+                    binding,
+                    resource: b.buffer.as_entire_binding(),
+                }
+            }
+            self.bind_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("lantern frame"),
+                layout: &self.bind_group_layout,
+                entries: &[
+                    entry(0, &self.frame),
+                    entry(1, &self.lights),
+                    entry(2, &self.clusters),
+                    entry(3, &self.indices),
+                    entry(4, &self.objects),
+                ],
+            }));
+        }
+        // Group draws by pipeline: one variant per (specular on/off).
+        let mut order: Vec<(bool, usize)> = data
+            .draws
+            .iter()
+            .enumerate()
+            .map(|(i, d)| (d.object.k_s.iter().any(|&k| k > 0.0), i))
+            .collect();
+        order.sort_unstable();
+        let keys: Vec<PipelineKey> = [false, true]
+            .iter()
+            .map(|&specular| PipelineKey {
+                mode: data.mode,
+                aov: self.aov,
+                kinds: data.kinds,
+                specular,
+            })
+            .collect();
+        for key in &keys {
+            self.pipeline(*key);
+        }
+        let views = [
+            &self.targets.color,
+            &self.targets.position,
+            &self.targets.normal,
+        ]
+        .map(|t| t.create_view(&Default::default()));
+        let depth_view = self.targets.depth.create_view(&Default::default());
+        let attachment = |view| {
+            Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                    store: wgpu::StoreOp::Store,
+                },
+            })
+        };
+        let color_attachments: Vec<_> = if self.aov {
+            views.iter().map(attachment).collect()
+        } else {
+            vec![attachment(&views[0])]
+        };
+        let mut encoder = self.ctx.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("lantern forward"),
+                color_attachments: &color_attachments,
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &depth_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(0.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_bind_group(0, self.bind_group.as_ref(), &[]);
+            let mut current = None;
+            for &(specular, i) in &order {
+                let draw = &data.draws[i];
+                let Some(mesh) = self.meshes.get(draw.mesh.0 as usize) else {
+                    continue;
+                };
+                if mesh.index_count == 0 {
+                    continue;
+                }
+                if current != Some(specular) {
+                    pass.set_pipeline(&self.pipelines[&keys[specular as usize]]);
+                    current = Some(specular);
+                }
+                pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+                pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..mesh.index_count, 0, i as u32..i as u32 + 1);
+                report.draws += 1;
+            }
+        }
+        self.ctx.queue.submit([encoder.finish()]);
+        report
+    }
+
+    /// Copies the targets back to the CPU and waits for them.
+    pub fn read_back(&self) -> Result<FrameImage, RenderError> {
+        let (w, h) = self.size();
+        let row = w as u64 * 16;
+        let padded = row.next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as u64);
+        let device = &self.ctx.device;
+        let mut textures = vec![&self.targets.color];
+        if self.aov {
+            textures.extend([&self.targets.position, &self.targets.normal]);
+        }
+        let mut encoder = device.create_command_encoder(&Default::default());
+        let staging: Vec<wgpu::Buffer> = textures
+            .iter()
+            .map(|tex| {
+                let buf = device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("lantern readback"),
+                    size: padded * h as u64,
+                    usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                    mapped_at_creation: false,
+                });
+                encoder.copy_texture_to_buffer(
+                    tex.as_image_copy(),
+                    wgpu::TexelCopyBufferInfo {
+                        buffer: &buf,
+                        layout: wgpu::TexelCopyBufferLayout {
+                            offset: 0,
+                            bytes_per_row: Some(padded as u32),
+                            rows_per_image: None,
+                        },
+                    },
+                    wgpu::Extent3d {
+                        width: w,
+                        height: h,
+                        depth_or_array_layers: 1,
+                    },
+                );
+                buf
+            })
+            .collect();
+        self.ctx.queue.submit([encoder.finish()]);
+        for buf in &staging {
+            buf.map_async(wgpu::MapMode::Read, .., |_| {});
+        }
+        device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        let mut planes = Vec::new();
+        for buf in &staging {
+            let view = buf
+                .get_mapped_range(..)
+                .map_err(|e| RenderError::Readback(format!("{e:?}")))?;
+            let mut pixels = Vec::with_capacity((w * h) as usize);
+            for y in 0..h as u64 {
+                let start = (y * padded) as usize;
+                let bytes = &view[start..start + row as usize];
+                pixels.extend(bytes.chunks_exact(16).map(|px| {
+                    let v: [f32; 4] = bytemuck::pod_read_unaligned(px);
+                    v
+                }));
+            }
+            drop(view);
+            buf.unmap();
+            planes.push(pixels);
+        }
+        let mut planes = planes.into_iter();
+        let color = planes.next().unwrap_or_default();
+        Ok(FrameImage {
+            width: w,
+            height: h,
+            color,
+            position: planes.next().unwrap_or_default(),
+            normal: planes.next().unwrap_or_default(),
+        })
+    }
+}

@@ -1,0 +1,121 @@
+//! Per-world configuration ([`LightingSettings`]) and per-frame counters ([`LightingStats`]).
+
+use bevy_ecs::prelude::*;
+
+/// How the Phong equation is evaluated.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum ShadingMode {
+    /// In the fragment shader, on the interpolated position and normal (exact; the default).
+    #[default]
+    PerPixel,
+    /// At each vertex, with the colour interpolated (Gouraud): cheaper, and it
+    /// misses highlights and light pools that fall between vertices. Per-vertex
+    /// shading loops over every kept light (no cluster lookup: vertices may lie
+    /// outside the view).
+    PerVertex,
+}
+
+/// The view-frustum cluster grid: `x × y` screen tiles and `z` depth slices.
+///
+/// Slice 0 spans `[near, first_slice_depth]`; slices `1..z` are spaced
+/// exponentially from `first_slice_depth` to the far plane, so a tiny near
+/// plane does not waste slices. `1×1×1` is brute force: every fragment loops
+/// over every kept light.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClusterGrid {
+    /// Screen tiles across. Default 16.
+    pub x: u32,
+    /// Screen tiles down. Default 9.
+    pub y: u32,
+    /// Depth slices. Default 24.
+    pub z: u32,
+    /// View depth where slice 0 ends (clamped into `(near, far)`). Default 5.0.
+    pub first_slice_depth: f32,
+}
+
+impl Default for ClusterGrid {
+    fn default() -> Self {
+        Self {
+            x: 16,
+            y: 9,
+            z: 24,
+            first_slice_depth: 5.0,
+        }
+    }
+}
+
+impl ClusterGrid {
+    /// The brute-force grid: one cluster holding every kept light.
+    pub const BRUTE_FORCE: Self = Self {
+        x: 1,
+        y: 1,
+        z: 1,
+        first_slice_depth: 5.0,
+    };
+
+    /// Total number of clusters (each dimension counts as at least 1).
+    pub fn cluster_count(&self) -> usize {
+        self.x.max(1) as usize * self.y.max(1) as usize * self.z.max(1) as usize
+    }
+}
+
+/// Lighting configuration, one per world.
+#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+pub struct LightingSettings {
+    /// Light budget N: at most this many point and spot lights are packed per
+    /// frame. When more survive culling, the N with the largest estimated
+    /// contribution are kept and the rest are counted in
+    /// [`LightingStats::dropped`]. Directional lights are not part of the budget.
+    /// Default 1024.
+    pub max_lights: usize,
+    /// The cluster grid. Default 16×9×24.
+    pub grid: ClusterGrid,
+    /// The error budget `E_min`: a light of infinite range is culled past
+    /// `r_cull = sqrt(max_channel(i_d, i_s) / E_min)`, where it adds less than
+    /// `E_min` irradiance. Must be > 0. Default 1e-3 (a quarter of an 8-bit step).
+    pub min_irradiance: f32,
+    /// Per-pixel (default) or per-vertex shading.
+    pub shading: ShadingMode,
+}
+
+impl Default for LightingSettings {
+    fn default() -> Self {
+        Self {
+            max_lights: 1024,
+            grid: ClusterGrid::default(),
+            min_irradiance: 1e-3,
+            shading: ShadingMode::PerPixel,
+        }
+    }
+}
+
+/// What the last frame did with the lights. Reset every frame.
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq)]
+pub struct LightingStats {
+    /// Light entities found (all kinds).
+    pub lights_seen: usize,
+    /// Lights that passed validation.
+    pub lights_valid: usize,
+    /// Lights rejected by validation (see [`LightingErrors`](crate::LightingErrors)).
+    pub lights_invalid: usize,
+    /// Valid lights whose bounds touch the view frustum (directional lights always do).
+    pub lights_visible: usize,
+    /// Lights packed for the GPU.
+    pub lights_kept: usize,
+    /// Visible lights left out because of the budget N.
+    pub lights_dropped: usize,
+    /// Drawable entities rejected because their material is invalid.
+    pub materials_invalid: usize,
+    /// Clusters in the grid.
+    pub clusters: usize,
+    /// Entries in the cluster index list.
+    pub cluster_light_pairs: usize,
+    /// Most lights listed by one cluster.
+    pub max_lights_per_cluster: usize,
+    /// Mean lights listed per cluster.
+    pub mean_lights_per_cluster: f32,
+    /// Bytes written to GPU buffers this frame (lights, clusters, objects, meshes).
+    pub bytes_uploaded: usize,
+    /// Draw calls issued this frame.
+    pub draws: usize,
+}

@@ -1,0 +1,379 @@
+//! The per-frame systems, one per [`LanternSystems`](crate::LanternSystems) set.
+//! Each is short; the maths lives in [`crate::cluster`] and [`crate::error`].
+
+use crate::cluster::{self, ClusterLayout, ClusterLists, LightBound};
+use crate::error::{self, LightingErrors};
+use crate::gpu::{GpuFrame, GpuLight, GpuObject, LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT};
+use crate::light::{AmbientLight, DirectionalLight, PointLight, SpotLight, peak_intensity};
+use crate::material::PhongMaterial;
+use crate::mesh::{MeshHandle, Meshes};
+use crate::render::{DrawItem, FrameData, LightKinds, RenderError, Renderer};
+use crate::settings::{LightingSettings, LightingStats};
+use crate::transform::{Camera, Transform};
+use bevy_ecs::prelude::*;
+use glam::{DMat3, DVec3, Mat3, Mat4, Vec3};
+
+/// Size of the render target in pixels; the renderer follows it.
+#[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ViewportSize {
+    /// Width.
+    pub width: u32,
+    /// Height.
+    pub height: u32,
+}
+
+/// The camera as the lighting systems see it this frame.
+#[derive(Clone, Debug)]
+pub struct ViewState {
+    /// Camera position (the origin of camera-relative space), f64.
+    pub origin: DVec3,
+    /// Camera-relative world to view space.
+    pub view_rotation: Mat3,
+    /// Unit forward (−Z) in world axes.
+    pub forward: Vec3,
+    /// Camera-relative view-projection, reversed Z.
+    pub view_proj: Mat4,
+    /// The cluster grid fitted to this view.
+    pub layout: ClusterLayout,
+}
+
+/// A point or spot light that passed validation, ready to cull.
+#[derive(Clone, Copy, Debug)]
+pub struct Candidate {
+    /// Its entity.
+    pub entity: Entity,
+    /// The packed light (camera-relative).
+    pub gpu: GpuLight,
+    /// Its influence volume in view space.
+    pub bound: LightBound,
+    /// Largest channel of `i_d` and `i_s`.
+    pub intensity: f32,
+}
+
+/// What the lighting systems hand each other within a frame, and the packed
+/// result that the render stage uploads.
+#[derive(Resource, Default, Debug)]
+pub struct PackedLights {
+    /// The view, if a camera exists.
+    pub view: Option<ViewState>,
+    /// Valid directional lights.
+    pub directional: Vec<GpuLight>,
+    /// Valid point and spot lights (Prepare), then the kept ones, ranked (Cull).
+    pub candidates: Vec<(f32, u64, Candidate)>,
+    /// Per-cluster lists; indices point into `lights`.
+    pub lists: ClusterLists,
+    /// Directional lights, then the kept clustered lights.
+    pub lights: Vec<GpuLight>,
+    /// Entities of `lights`, in the same order.
+    pub entities: Vec<Entity>,
+    /// Per-frame constants.
+    pub frame: GpuFrame,
+    /// Light kinds present in `lights`.
+    pub kinds: LightKinds,
+}
+
+/// The renderer, when a GPU is available.
+#[derive(Resource)]
+pub struct LanternRenderer {
+    /// The renderer.
+    pub renderer: Renderer,
+    /// The last render-stage error, logged once.
+    pub last_error: Option<RenderError>,
+}
+
+fn camera_view(
+    cam: &Camera,
+    t: &Transform,
+    settings: &LightingSettings,
+    size: ViewportSize,
+) -> ViewState {
+    let aspect = size.width.max(1) as f32 / size.height.max(1) as f32;
+    let view_rotation = cluster::view_rotation(t.rotation.normalize());
+    let view = Mat4::from_mat3(view_rotation);
+    ViewState {
+        origin: t.translation.as_dvec3(),
+        view_rotation,
+        forward: (t.rotation.normalize() * Vec3::NEG_Z).normalize(),
+        view_proj: cam.projection(aspect) * view,
+        layout: ClusterLayout::new(&settings.grid, cam.fov_y, aspect, cam.near, cam.far),
+    }
+}
+
+fn relative(p: Vec3, origin: DVec3) -> Vec3 {
+    (p.as_dvec3() - origin).as_vec3()
+}
+
+fn reach(range: Option<f32>, intensity: f32, e_min: f32) -> f32 {
+    range.unwrap_or_else(|| (intensity / e_min.max(f32::MIN_POSITIVE)).sqrt())
+}
+
+/// `Prepare`: find the camera, validate every light, compute view-space bounds.
+#[allow(clippy::too_many_arguments)]
+pub fn prepare_lights(
+    settings: Res<LightingSettings>,
+    size: Res<ViewportSize>,
+    mut stats: ResMut<LightingStats>,
+    mut errors: ResMut<LightingErrors>,
+    mut packed: ResMut<PackedLights>,
+    cameras: Query<(&Camera, &Transform)>,
+    directional: Query<(Entity, &DirectionalLight, &Transform)>,
+    points: Query<(Entity, &PointLight, &Transform)>,
+    spots: Query<(Entity, &SpotLight, &Transform)>,
+) {
+    *stats = LightingStats::default();
+    errors.end_frame();
+    let packed = &mut *packed;
+    packed.directional.clear();
+    packed.candidates.clear();
+    packed.view = cameras
+        .iter()
+        .next()
+        .map(|(c, t)| camera_view(c, t, &settings, *size));
+    stats.lights_seen = directional.iter().len() + points.iter().len() + spots.iter().len();
+    let Some(view) = &packed.view else { return };
+    let e_min = settings.min_irradiance;
+    for (entity, l, t) in &directional {
+        match error::validate_directional(entity, l, t) {
+            Ok(dir) => packed.directional.push(GpuLight {
+                kind: LIGHT_DIRECTIONAL,
+                direction: dir.to_array(),
+                diffuse: l.diffuse.to_array(),
+                specular: l.specular.to_array(),
+                ..Default::default()
+            }),
+            Err(e) => errors.report(e),
+        }
+    }
+    for (entity, l, t) in &points {
+        if let Err(e) = error::validate_point(entity, l, t) {
+            errors.report(e);
+            continue;
+        }
+        let intensity = peak_intensity(l.diffuse, l.specular);
+        let pos = relative(t.translation, view.origin);
+        let gpu = GpuLight {
+            position: pos.to_array(),
+            kind: LIGHT_POINT,
+            inv_range: l.range.map_or(0.0, |r| 1.0 / r),
+            diffuse: l.diffuse.to_array(),
+            specular: l.specular.to_array(),
+            ..Default::default()
+        };
+        let bound = LightBound::point(view.view_rotation * pos, reach(l.range, intensity, e_min));
+        packed.candidates.push((
+            0.0,
+            entity.to_bits(),
+            Candidate {
+                entity,
+                gpu,
+                bound,
+                intensity,
+            },
+        ));
+    }
+    for (entity, l, t) in &spots {
+        let axis = match error::validate_spot(entity, l, t) {
+            Ok(axis) => axis,
+            Err(e) => {
+                errors.report(e);
+                continue;
+            }
+        };
+        let intensity = peak_intensity(l.diffuse, l.specular);
+        let pos = relative(t.translation, view.origin);
+        let (cos_in, cos_out) = (l.inner_angle.cos(), l.outer_angle.cos());
+        let gpu = GpuLight {
+            position: pos.to_array(),
+            kind: LIGHT_SPOT,
+            direction: axis.to_array(),
+            inv_range: l.range.map_or(0.0, |r| 1.0 / r),
+            diffuse: l.diffuse.to_array(),
+            cos_outer: cos_out,
+            specular: l.specular.to_array(),
+            inv_cone_span: 1.0 / (cos_in - cos_out).max(1e-4),
+        };
+        let r = reach(l.range, intensity, e_min);
+        let bound = LightBound::spot(
+            view.view_rotation * pos,
+            view.view_rotation * axis,
+            r,
+            l.outer_angle,
+        );
+        packed.candidates.push((
+            0.0,
+            entity.to_bits(),
+            Candidate {
+                entity,
+                gpu,
+                bound,
+                intensity,
+            },
+        ));
+    }
+    stats.lights_valid = packed.directional.len() + packed.candidates.len();
+    stats.lights_invalid = stats.lights_seen - stats.lights_valid;
+}
+
+/// `Cull`: keep lights whose bounds touch the frustum; rank them under the budget N.
+pub fn cull_lights(
+    settings: Res<LightingSettings>,
+    mut stats: ResMut<LightingStats>,
+    mut packed: ResMut<PackedLights>,
+) {
+    let packed = &mut *packed;
+    let Some(view) = &packed.view else { return };
+    let layout = &view.layout;
+    packed.candidates.retain_mut(|(score, _, c)| {
+        let visible = layout.sphere_visible(c.bound.center, c.bound.radius);
+        *score = cluster::contribution_estimate(c.intensity, &c.bound, layout.near);
+        visible
+    });
+    stats.lights_visible = packed.directional.len() + packed.candidates.len();
+    stats.lights_dropped = cluster::rank_lights(&mut packed.candidates, settings.max_lights);
+}
+
+/// `Assign`: build the per-cluster light lists for the kept lights.
+pub fn assign_clusters(
+    mut stats: ResMut<LightingStats>,
+    mut packed: ResMut<PackedLights>,
+    mut bounds: Local<Vec<LightBound>>,
+) {
+    let packed = &mut *packed;
+    let Some(view) = &packed.view else {
+        packed.lists = ClusterLists::default();
+        return;
+    };
+    bounds.clear();
+    bounds.extend(packed.candidates.iter().map(|(_, _, c)| c.bound));
+    cluster::assign_lights(
+        &view.layout,
+        &bounds,
+        packed.directional.len() as u32,
+        &mut packed.lists,
+    );
+    let n = view.layout.cluster_count();
+    stats.clusters = n;
+    stats.cluster_light_pairs = packed.lists.indices.len();
+    stats.max_lights_per_cluster = packed.lists.max_count();
+    stats.mean_lights_per_cluster = packed.lists.indices.len() as f32 / n as f32;
+}
+
+/// `Pack`: the light array (directional first) and the per-frame constants.
+pub fn pack_lights(
+    ambient: Res<AmbientLight>,
+    size: Res<ViewportSize>,
+    mut stats: ResMut<LightingStats>,
+    mut packed: ResMut<PackedLights>,
+) {
+    let packed = &mut *packed;
+    packed.lights.clear();
+    packed.entities.clear();
+    let Some(view) = &packed.view else {
+        packed.kinds = LightKinds::default();
+        return;
+    };
+    packed.lights.extend_from_slice(&packed.directional);
+    packed
+        .lights
+        .extend(packed.candidates.iter().map(|(_, _, c)| c.gpu));
+    packed
+        .entities
+        .extend(packed.candidates.iter().map(|(_, _, c)| c.entity));
+    packed.kinds = LightKinds {
+        directional: !packed.directional.is_empty(),
+        point: packed
+            .candidates
+            .iter()
+            .any(|(_, _, c)| c.gpu.kind == LIGHT_POINT),
+        spot: packed
+            .candidates
+            .iter()
+            .any(|(_, _, c)| c.gpu.kind == LIGHT_SPOT),
+    };
+    stats.lights_kept = packed.lights.len();
+    let l = &view.layout;
+    packed.frame = GpuFrame {
+        view_proj: view.view_proj.to_cols_array_2d(),
+        camera_forward: view.forward.to_array(),
+        directional_count: packed.directional.len() as u32,
+        ambient: ambient.color.to_array(),
+        light_count: packed.lights.len() as u32,
+        grid: l.dims,
+        first_slice_depth: l.first_slice_depth,
+        viewport: [size.width as f32, size.height as f32],
+        slice_scale: l.slice_scale,
+        cluster_count: l.cluster_count() as u32,
+    };
+}
+
+/// The per-object constants for a drawable, camera-relative.
+pub fn gpu_object(t: &Transform, m: &PhongMaterial, origin: DVec3, object_id: u32) -> GpuObject {
+    let affine = t.relative_affine(origin);
+    let normal = affine.matrix3.inverse().transpose();
+    let normal = if normal.is_finite() {
+        normal
+    } else {
+        DMat3::IDENTITY
+    };
+    let col = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32, 0.0];
+    GpuObject {
+        model: glam::DMat4::from(affine).as_mat4().to_cols_array_2d(),
+        normal_matrix: [col(normal.x_axis), col(normal.y_axis), col(normal.z_axis)],
+        k_a: m.k_a.to_array(),
+        shininess: m.shininess,
+        k_d: m.k_d.to_array(),
+        object_id,
+        k_s: m.k_s.to_array(),
+        _pad: 0,
+    }
+}
+
+/// `Render`: collect the draws, upload what changed and draw the frame.
+#[allow(clippy::too_many_arguments)]
+pub fn render_frame(
+    renderer: Option<ResMut<LanternRenderer>>,
+    meshes: Res<Meshes>,
+    settings: Res<LightingSettings>,
+    size: Res<ViewportSize>,
+    packed: Res<PackedLights>,
+    mut stats: ResMut<LightingStats>,
+    mut errors: ResMut<LightingErrors>,
+    drawables: Query<(Entity, &MeshHandle, &Transform, &PhongMaterial)>,
+    mut draws: Local<Vec<DrawItem>>,
+) {
+    let Some(view) = &packed.view else { return };
+    draws.clear();
+    for (entity, mesh, t, m) in &drawables {
+        if let Err(e) = error::validate_material(entity, m) {
+            stats.materials_invalid += 1;
+            errors.report(e);
+            continue;
+        }
+        let object = gpu_object(t, m, view.origin, draws.len() as u32);
+        draws.push(DrawItem {
+            mesh: *mesh,
+            object,
+        });
+    }
+    let Some(mut r) = renderer else { return };
+    if let Err(e) = r.renderer.resize(size.width, size.height) {
+        if r.last_error.as_ref() != Some(&e) {
+            log::warn!("lantern: {e}");
+            r.last_error = Some(e);
+        }
+        return;
+    }
+    r.last_error = None;
+    stats.bytes_uploaded += r.renderer.sync_meshes(&meshes);
+    let report = r.renderer.render(&FrameData {
+        frame: packed.frame,
+        lights: &packed.lights,
+        clusters: &packed.lists.ranges,
+        indices: &packed.lists.indices,
+        draws: &draws,
+        kinds: packed.kinds,
+        mode: settings.shading,
+    });
+    stats.bytes_uploaded += report.bytes_uploaded;
+    stats.draws = report.draws;
+}

@@ -1,0 +1,247 @@
+// Lantern: clustered Phong direct lighting. Implements shared/LIGHTING.md;
+// plugin/src/reference.rs is the f64 twin of every function here.
+//
+// Pipeline specialization: the override constants below are set per pipeline
+// from what the frame actually contains, so a scene without spot lights never
+// runs cone code and a material with k_s == 0 never runs the specular term.
+
+override HAS_DIRECTIONAL: bool = true;
+override HAS_POINT: bool = true;
+override HAS_SPOT: bool = true;
+override HAS_SPECULAR: bool = true;
+
+const LIGHT_DIRECTIONAL: u32 = 0u;
+const LIGHT_POINT: u32 = 1u;
+const LIGHT_SPOT: u32 = 2u;
+const DEGENERATE_SQ: f32 = 1e-12;
+const MIN_DIST_SQ: f32 = 1e-4;
+const MIN_LIGHT_DIST: f32 = 1e-12;
+
+struct GpuFrame {
+    view_proj: mat4x4<f32>,
+    camera_forward: vec3<f32>,
+    directional_count: u32,
+    ambient: vec3<f32>,
+    light_count: u32,
+    grid: vec3<u32>,
+    first_slice_depth: f32,
+    viewport: vec2<f32>,
+    slice_scale: f32,
+    cluster_count: u32,
+}
+
+struct GpuLight {
+    position: vec3<f32>,
+    kind: u32,
+    direction: vec3<f32>,
+    inv_range: f32,
+    diffuse: vec3<f32>,
+    cos_outer: f32,
+    specular: vec3<f32>,
+    inv_cone_span: f32,
+}
+
+struct GpuCluster {
+    offset: u32,
+    count: u32,
+}
+
+struct GpuObject {
+    model: mat4x4<f32>,
+    normal_matrix: mat3x3<f32>,
+    k_a: vec3<f32>,
+    shininess: f32,
+    k_d: vec3<f32>,
+    object_id: u32,
+    k_s: vec3<f32>,
+    _pad: u32,
+}
+
+@group(0) @binding(0) var<uniform> frame: GpuFrame;
+@group(0) @binding(1) var<storage, read> lights: array<GpuLight>;
+@group(0) @binding(2) var<storage, read> clusters: array<GpuCluster>;
+@group(0) @binding(3) var<storage, read> light_indices: array<u32>;
+@group(0) @binding(4) var<storage, read> objects: array<GpuObject>;
+
+struct VertexIn {
+    @builtin(instance_index) instance: u32,
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+}
+
+// The contribution of one light at P (unit N, unit V). Camera-relative space.
+fn light_contribution(light: GpuLight, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, obj: GpuObject) -> vec3<f32> {
+    var l = -light.direction;
+    var factor = 1.0;
+    if (light.kind != LIGHT_DIRECTIONAL) {
+        let to_light = light.position - p;
+        let d2 = dot(to_light, to_light);
+        let d = sqrt(d2);
+        l = select(n, to_light / d, d >= MIN_LIGHT_DIST);
+        let x = d * light.inv_range;
+        let x2 = x * x;
+        let window = clamp(1.0 - x2 * x2, 0.0, 1.0);
+        factor = window / max(d2, MIN_DIST_SQ);
+        if (HAS_SPOT && light.kind == LIGHT_SPOT) {
+            let cd = dot(light.direction, -l);
+            let t = clamp((cd - light.cos_outer) * light.inv_cone_span, 0.0, 1.0);
+            factor = factor * t * t;
+        }
+    }
+    let ndl_raw = dot(n, l);
+    let ndl = max(ndl_raw, 0.0);
+    var c = obj.k_d * light.diffuse * ndl;
+    if (HAS_SPECULAR && ndl_raw > 0.0) {
+        // R = reflect(-L, N) = 2 (N.L) N - L. Never the lecture's min(0, R.E).
+        let r = 2.0 * ndl_raw * n - l;
+        let rv = min(dot(r, v), 1.0);
+        if (rv > 0.0) {
+            c = c + obj.k_s * light.specular * pow(rv, obj.shininess);
+        }
+    }
+    return factor * c;
+}
+
+fn view_vector(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
+    // The camera sits at the origin.
+    let d2 = dot(p, p);
+    return select(-p * inverseSqrt(d2), n, d2 < DEGENERATE_SQ);
+}
+
+fn directional_lights(p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, obj: GpuObject) -> vec3<f32> {
+    var c = vec3<f32>(0.0);
+    if (HAS_DIRECTIONAL) {
+        for (var i = 0u; i < frame.directional_count; i = i + 1u) {
+            c = c + light_contribution(lights[i], p, n, v, obj);
+        }
+    }
+    return c;
+}
+
+fn cluster_index(frag_xy: vec2<f32>, p: vec3<f32>) -> u32 {
+    let g = frame.grid;
+    let tile = min(vec2<u32>(frag_xy / frame.viewport * vec2<f32>(g.xy)), g.xy - vec2<u32>(1u));
+    let depth = dot(p, frame.camera_forward);
+    var slice = 0u;
+    if (depth >= frame.first_slice_depth && g.z > 1u) {
+        let k = 1.0 + floor(log(depth / frame.first_slice_depth) * frame.slice_scale);
+        slice = min(u32(max(k, 0.0)), g.z - 1u);
+    }
+    return (slice * g.y + tile.y) * g.x + tile.x;
+}
+
+// Per-pixel: directional lights, then the cluster's list only.
+fn shade_clustered(frag_xy: vec2<f32>, p: vec3<f32>, n: vec3<f32>, obj: GpuObject) -> vec3<f32> {
+    let v = view_vector(p, n);
+    var c = obj.k_a * frame.ambient + directional_lights(p, n, v, obj);
+    if (HAS_POINT || HAS_SPOT) {
+        let cluster = clusters[cluster_index(frag_xy, p)];
+        for (var j = 0u; j < cluster.count; j = j + 1u) {
+            c = c + light_contribution(lights[light_indices[cluster.offset + j]], p, n, v, obj);
+        }
+    }
+    return c;
+}
+
+// Per-vertex: every kept light (a vertex may lie outside the view, so no cluster lookup).
+fn shade_all(p: vec3<f32>, n: vec3<f32>, obj: GpuObject) -> vec3<f32> {
+    let v = view_vector(p, n);
+    var c = obj.k_a * frame.ambient + directional_lights(p, n, v, obj);
+    if (HAS_POINT || HAS_SPOT) {
+        for (var i = frame.directional_count; i < frame.light_count; i = i + 1u) {
+            c = c + light_contribution(lights[i], p, n, v, obj);
+        }
+    }
+    return c;
+}
+
+struct PixelVarying {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) @interpolate(flat) instance: u32,
+}
+
+@vertex
+fn vs_pixel(in: VertexIn) -> PixelVarying {
+    let obj = objects[in.instance];
+    let world = (obj.model * vec4<f32>(in.position, 1.0)).xyz;
+    var out: PixelVarying;
+    out.clip = frame.view_proj * vec4<f32>(world, 1.0);
+    out.world = world;
+    out.normal = obj.normal_matrix * in.normal;
+    out.instance = in.instance;
+    return out;
+}
+
+struct ShadedPixel {
+    color: vec3<f32>,
+    p: vec3<f32>,
+    n: vec3<f32>,
+}
+
+fn shade_pixel(in: PixelVarying) -> ShadedPixel {
+    // Derivatives in uniform control flow, before any branch.
+    let face = cross(dpdx(in.world), dpdy(in.world));
+    var n = in.normal;
+    if (dot(n, n) < DEGENERATE_SQ) {
+        // Face normal, turned towards the camera.
+        n = face * sign(dot(face, -in.world));
+    }
+    n = normalize(n);
+    let obj = objects[in.instance];
+    return ShadedPixel(shade_clustered(in.clip.xy, in.world, n, obj), in.world, n);
+}
+
+@fragment
+fn fs_pixel(in: PixelVarying) -> @location(0) vec4<f32> {
+    return vec4<f32>(shade_pixel(in).color, 1.0);
+}
+
+struct AovOut {
+    @location(0) color: vec4<f32>,
+    @location(1) position: vec4<f32>,
+    @location(2) normal: vec4<f32>,
+}
+
+@fragment
+fn fs_pixel_aov(in: PixelVarying) -> AovOut {
+    let s = shade_pixel(in);
+    let id = f32(objects[in.instance].object_id + 1u);
+    return AovOut(vec4<f32>(s.color, 1.0), vec4<f32>(s.p, id), vec4<f32>(s.n, 1.0));
+}
+
+struct VertexVarying {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) color: vec3<f32>,
+    @location(1) world: vec3<f32>,
+    @location(2) normal: vec3<f32>,
+    @location(3) @interpolate(flat) instance: u32,
+}
+
+@vertex
+fn vs_vertex(in: VertexIn) -> VertexVarying {
+    let obj = objects[in.instance];
+    let world = (obj.model * vec4<f32>(in.position, 1.0)).xyz;
+    var n = obj.normal_matrix * in.normal;
+    // No face normal at a vertex: a degenerate normal faces the camera.
+    n = select(normalize(n), view_vector(world, vec3<f32>(0.0, 0.0, 1.0)), dot(n, n) < DEGENERATE_SQ);
+    var out: VertexVarying;
+    out.clip = frame.view_proj * vec4<f32>(world, 1.0);
+    out.color = shade_all(world, n, obj);
+    out.world = world;
+    out.normal = n;
+    out.instance = in.instance;
+    return out;
+}
+
+@fragment
+fn fs_vertex(in: VertexVarying) -> @location(0) vec4<f32> {
+    return vec4<f32>(in.color, 1.0);
+}
+
+@fragment
+fn fs_vertex_aov(in: VertexVarying) -> AovOut {
+    let id = f32(objects[in.instance].object_id + 1u);
+    return AovOut(vec4<f32>(in.color, 1.0), vec4<f32>(in.world, id), vec4<f32>(normalize(in.normal), 1.0));
+}
