@@ -62,9 +62,7 @@ pub enum LightingError {
         field: &'static str,
     },
     /// Spot angles outside `0 ≤ inner ≤ outer ≤ π/2`.
-    #[error(
-        "entity {entity}: spot angles need 0 <= inner <= outer <= pi/2, got inner {inner}, outer {outer}"
-    )]
+    #[error("entity {entity}: spot angles need 0 <= inner <= outer <= pi/2, got inner {inner}, outer {outer}")]
     InvalidConeAngles {
         /// The offending entity.
         entity: Entity,
@@ -132,8 +130,7 @@ impl LightingErrors {
     /// Starts a new frame: forgets errors the last frame did not report again (fixed or despawned).
     pub(crate) fn end_frame(&mut self) {
         if self.current.len() != self.seen_this_frame.len() {
-            let seen: std::collections::HashSet<Entity> =
-                self.seen_this_frame.iter().copied().collect();
+            let seen: std::collections::HashSet<Entity> = self.seen_this_frame.iter().copied().collect();
             self.current.retain(|e, _| seen.contains(e));
         }
         self.seen_this_frame.clear();
@@ -197,11 +194,7 @@ fn position(entity: Entity, t: &Transform) -> Result<(), LightingError> {
 }
 
 /// Validates a directional light; returns its unit direction of travel.
-pub fn validate_directional(
-    entity: Entity,
-    l: &DirectionalLight,
-    t: &Transform,
-) -> Result<Vec3, LightingError> {
+pub fn validate_directional(entity: Entity, l: &DirectionalLight, t: &Transform) -> Result<Vec3, LightingError> {
     color(entity, "DirectionalLight.diffuse", l.diffuse)?;
     color(entity, "DirectionalLight.specular", l.specular)?;
     direction(entity, t)
@@ -234,11 +227,7 @@ pub fn validate_spot(entity: Entity, l: &SpotLight, t: &Transform) -> Result<Vec
     }
     let (inner, outer) = (l.inner_angle, l.outer_angle);
     if !(0.0 <= inner && inner <= outer && outer <= FRAC_PI_2) {
-        return Err(LightingError::InvalidConeAngles {
-            entity,
-            inner,
-            outer,
-        });
+        return Err(LightingError::InvalidConeAngles { entity, inner, outer });
     }
     position(entity, t)?;
     direction(entity, t)
@@ -359,16 +348,7 @@ mod tests {
                 Err(LightingError::ShininessOutOfRange { .. })
             ));
         }
-        assert!(
-            validate_material(
-                e(),
-                &PhongMaterial {
-                    shininess: 2048.0,
-                    ..m
-                }
-            )
-            .is_ok()
-        );
+        assert!(validate_material(e(), &PhongMaterial { shininess: 2048.0, ..m }).is_ok());
         let msg = LightingError::NonFinite {
             entity: e(),
             field: "PointLight.diffuse",

@@ -61,7 +61,7 @@ pub use material::PhongMaterial;
 pub use mesh::{Mesh, MeshHandle, Meshes};
 pub use render::{FrameImage, GpuContext, RenderError, Renderer};
 pub use settings::{ClusterGrid, LightingSettings, LightingStats, ShadingMode};
-pub use systems::{LanternRenderer, PackedLights, ViewportSize};
+pub use systems::{DrawList, LanternRenderer, PackedLights, ViewportSize};
 pub use transform::{Camera, Transform};
 
 use bevy_app::{App, Plugin, PostUpdate};
@@ -70,10 +70,9 @@ use bevy_ecs::prelude::*;
 /// The everyday imports.
 pub mod prelude {
     pub use crate::{
-        AmbientLight, Camera, ClusterGrid, DirectionalLight, LanternPlugin, LanternRenderer,
-        LanternSystems, LightingError, LightingErrors, LightingSettings, LightingStats, Mesh,
-        MeshHandle, Meshes, PhongMaterial, PointLight, ShadingMode, SpotLight, Transform,
-        ViewportSize,
+        AmbientLight, Camera, ClusterGrid, DirectionalLight, LanternPlugin, LanternRenderer, LanternSystems,
+        LightingError, LightingErrors, LightingSettings, LightingStats, Mesh, MeshHandle, Meshes, PhongMaterial,
+        PointLight, ShadingMode, SpotLight, Transform, ViewportSize,
     };
 }
 
@@ -148,6 +147,7 @@ impl Plugin for LanternPlugin {
             .init_resource::<LightingErrors>()
             .init_resource::<Meshes>()
             .init_resource::<PackedLights>()
+            .init_resource::<DrawList>()
             .insert_resource(ViewportSize {
                 width: self.width,
                 height: self.height,

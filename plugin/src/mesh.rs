@@ -74,11 +74,7 @@ impl Mesh {
             let theta = PI * j as f32 / stacks as f32;
             for i in 0..=sectors {
                 let phi = 2.0 * PI * i as f32 / sectors as f32;
-                let n = Vec3::new(
-                    theta.sin() * phi.cos(),
-                    theta.cos(),
-                    -theta.sin() * phi.sin(),
-                );
+                let n = Vec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
                 mesh.positions.push(n * radius);
                 mesh.normals.push(n);
             }
@@ -146,29 +142,16 @@ mod tests {
 
     #[test]
     fn builders_are_consistent() {
-        for mesh in [
-            Mesh::plane(2.0, 4),
-            Mesh::cube(1.0),
-            Mesh::uv_sphere(1.0, 16, 8),
-        ] {
+        for mesh in [Mesh::plane(2.0, 4), Mesh::cube(1.0), Mesh::uv_sphere(1.0, 16, 8)] {
             assert_eq!(mesh.positions.len(), mesh.normals.len());
             assert_eq!(mesh.indices.len() % 3, 0);
-            assert!(
-                mesh.indices
-                    .iter()
-                    .all(|&i| (i as usize) < mesh.positions.len())
-            );
+            assert!(mesh.indices.iter().all(|&i| (i as usize) < mesh.positions.len()));
             // Counter-clockwise triangles face along their vertex normals.
             for t in mesh.indices.chunks(3) {
                 let [a, b, c] = [0, 1, 2].map(|k| mesh.positions[t[k] as usize]);
                 let face = (b - a).cross(c - a);
-                let n = mesh.normals[t[0] as usize]
-                    + mesh.normals[t[1] as usize]
-                    + mesh.normals[t[2] as usize];
-                assert!(
-                    face.dot(n) > 0.0,
-                    "triangle {t:?} winds against its normals"
-                );
+                let n = mesh.normals[t[0] as usize] + mesh.normals[t[1] as usize] + mesh.normals[t[2] as usize];
+                assert!(face.dot(n) > 0.0, "triangle {t:?} winds against its normals");
             }
         }
         assert_eq!(Mesh::plane(1.0, 3).triangle_count(), 18);

@@ -138,8 +138,23 @@ impl RefLight {
     pub fn relative_to(mut self, origin: DVec3) -> Self {
         match &mut self.kind {
             RefLightKind::Directional { .. } => {}
-            RefLightKind::Point { position, .. } | RefLightKind::Spot { position, .. } => {
-                *position -= origin
+            RefLightKind::Point { position, .. } | RefLightKind::Spot { position, .. } => *position -= origin,
+        }
+        self
+    }
+
+    /// The light as an f32 pipeline can receive it: camera-relative position
+    /// and direction rounded to f32. Comparing a GPU frame against this
+    /// measures the shading error at the inputs the GPU was given; the
+    /// rounding itself is at most half an f32 ulp of the distance to the camera.
+    pub fn rounded_to_f32(mut self) -> Self {
+        let round = |v: &mut DVec3| *v = v.as_vec3().as_dvec3();
+        match &mut self.kind {
+            RefLightKind::Directional { direction } => round(direction),
+            RefLightKind::Point { position, .. } => round(position),
+            RefLightKind::Spot { position, axis, .. } => {
+                round(position);
+                round(axis);
             }
         }
         self
@@ -199,13 +214,7 @@ pub fn specular_factor(n: DVec3, l: DVec3, v: DVec3, shininess: f64) -> f64 {
 }
 
 /// The contribution of one light at `p` (unit `n`, unit `v`), without ambient.
-pub fn light_contribution(
-    light: &RefLight,
-    p: DVec3,
-    n: DVec3,
-    v: DVec3,
-    m: &RefMaterial,
-) -> DVec3 {
+pub fn light_contribution(light: &RefLight, p: DVec3, n: DVec3, v: DVec3, m: &RefMaterial) -> DVec3 {
     let (l, factor) = match light.kind {
         RefLightKind::Directional { direction } => (-direction, 1.0),
         RefLightKind::Point { position, range } => {
@@ -231,22 +240,11 @@ pub fn light_contribution(
 fn to_light(position: DVec3, p: DVec3, n: DVec3) -> (DVec3, f64) {
     let to = position - p;
     let d = to.length();
-    if d < MIN_LIGHT_DIST {
-        (n, d)
-    } else {
-        (to / d, d)
-    }
+    if d < MIN_LIGHT_DIST { (n, d) } else { (to / d, d) }
 }
 
 /// The full Phong equation at one surface point.
-pub fn shade(
-    p: DVec3,
-    n: DVec3,
-    v: DVec3,
-    m: &RefMaterial,
-    ambient: DVec3,
-    lights: &[RefLight],
-) -> DVec3 {
+pub fn shade(p: DVec3, n: DVec3, v: DVec3, m: &RefMaterial, ambient: DVec3, lights: &[RefLight]) -> DVec3 {
     let mut c = m.k_a * ambient;
     for light in lights {
         c += light_contribution(light, p, n, v, m);
@@ -303,14 +301,7 @@ mod tests {
         );
         // The far side gets ambient only.
         close(
-            shade(
-                -DVec3::Y,
-                -DVec3::Y,
-                -DVec3::Y,
-                &m,
-                DVec3::splat(0.25),
-                &[sun],
-            ),
+            shade(-DVec3::Y, -DVec3::Y, -DVec3::Y, &m, DVec3::splat(0.25), &[sun]),
             DVec3::new(0.25, 0.0, 0.0),
         );
     }
@@ -455,10 +446,7 @@ mod tests {
             shininess: 16.0,
         };
         let sun = white(RefLightKind::Directional { direction: -l });
-        close(
-            shade(DVec3::ZERO, n, mirror, &m, DVec3::ZERO, &[sun]),
-            DVec3::ONE,
-        );
+        close(shade(DVec3::ZERO, n, mirror, &m, DVec3::ZERO, &[sun]), DVec3::ONE);
     }
 
     #[test]
@@ -479,18 +467,9 @@ mod tests {
             assert!((c.x - expect).abs() < 1e-15, "eps {eps}: {c:?}");
         }
         // A back face (normal away from the light): ambient only.
-        let sun = white(RefLightKind::Directional {
-            direction: DVec3::Y,
-        });
+        let sun = white(RefLightKind::Directional { direction: DVec3::Y });
         close(
-            shade(
-                DVec3::ZERO,
-                DVec3::Y,
-                DVec3::Y,
-                &m,
-                DVec3::splat(0.1),
-                &[sun],
-            ),
+            shade(DVec3::ZERO, DVec3::Y, DVec3::Y, &m, DVec3::splat(0.1), &[sun]),
             DVec3::ZERO,
         );
     }
@@ -500,10 +479,7 @@ mod tests {
         // Camera at P: V = N.
         assert_eq!(view_vector(DVec3::ONE, DVec3::ONE, DVec3::Z), DVec3::Z);
         // A zero normal falls back to the face normal; a denormal component is fine.
-        assert_eq!(
-            surface_normal(DVec3::ZERO, DVec3::new(0.0, 2.0, 0.0)),
-            DVec3::Y
-        );
+        assert_eq!(surface_normal(DVec3::ZERO, DVec3::new(0.0, 2.0, 0.0)), DVec3::Y);
         let n = surface_normal(DVec3::new(1e-310, 1.0, 0.0), DVec3::X);
         assert!(n.is_finite() && (n.length() - 1.0).abs() < 1e-15);
         // Intensity 1e6 stays finite and linear.

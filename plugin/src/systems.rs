@@ -72,6 +72,16 @@ pub struct PackedLights {
     pub kinds: LightKinds,
 }
 
+/// The objects drawn last frame: `items[i]` has `object_id == i` (the position
+/// AOV stores `i + 1`), and `entities[i]` is its entity.
+#[derive(Resource, Default, Debug)]
+pub struct DrawList {
+    /// Packed draws.
+    pub items: Vec<DrawItem>,
+    /// Their entities.
+    pub entities: Vec<Entity>,
+}
+
 /// The renderer, when a GPU is available.
 #[derive(Resource)]
 pub struct LanternRenderer {
@@ -81,12 +91,7 @@ pub struct LanternRenderer {
     pub last_error: Option<RenderError>,
 }
 
-fn camera_view(
-    cam: &Camera,
-    t: &Transform,
-    settings: &LightingSettings,
-    size: ViewportSize,
-) -> ViewState {
+fn camera_view(cam: &Camera, t: &Transform, settings: &LightingSettings, size: ViewportSize) -> ViewState {
     let aspect = size.width.max(1) as f32 / size.height.max(1) as f32;
     let view_rotation = cluster::view_rotation(t.rotation.normalize());
     let view = Mat4::from_mat3(view_rotation);
@@ -125,10 +130,7 @@ pub fn prepare_lights(
     let packed = &mut *packed;
     packed.directional.clear();
     packed.candidates.clear();
-    packed.view = cameras
-        .iter()
-        .next()
-        .map(|(c, t)| camera_view(c, t, &settings, *size));
+    packed.view = cameras.iter().next().map(|(c, t)| camera_view(c, t, &settings, *size));
     stats.lights_seen = directional.iter().len() + points.iter().len() + spots.iter().len();
     let Some(view) = &packed.view else { return };
     let e_min = settings.min_irradiance;
@@ -193,12 +195,7 @@ pub fn prepare_lights(
             inv_cone_span: 1.0 / (cos_in - cos_out).max(1e-4),
         };
         let r = reach(l.range, intensity, e_min);
-        let bound = LightBound::spot(
-            view.view_rotation * pos,
-            view.view_rotation * axis,
-            r,
-            l.outer_angle,
-        );
+        let bound = LightBound::spot(view.view_rotation * pos, view.view_rotation * axis, r, l.outer_angle);
         packed.candidates.push((
             0.0,
             entity.to_bits(),
@@ -273,22 +270,14 @@ pub fn pack_lights(
         return;
     };
     packed.lights.extend_from_slice(&packed.directional);
-    packed
-        .lights
-        .extend(packed.candidates.iter().map(|(_, _, c)| c.gpu));
+    packed.lights.extend(packed.candidates.iter().map(|(_, _, c)| c.gpu));
     packed
         .entities
         .extend(packed.candidates.iter().map(|(_, _, c)| c.entity));
     packed.kinds = LightKinds {
         directional: !packed.directional.is_empty(),
-        point: packed
-            .candidates
-            .iter()
-            .any(|(_, _, c)| c.gpu.kind == LIGHT_POINT),
-        spot: packed
-            .candidates
-            .iter()
-            .any(|(_, _, c)| c.gpu.kind == LIGHT_SPOT),
+        point: packed.candidates.iter().any(|(_, _, c)| c.gpu.kind == LIGHT_POINT),
+        spot: packed.candidates.iter().any(|(_, _, c)| c.gpu.kind == LIGHT_SPOT),
     };
     stats.lights_kept = packed.lights.len();
     let l = &view.layout;
@@ -310,11 +299,7 @@ pub fn pack_lights(
 pub fn gpu_object(t: &Transform, m: &PhongMaterial, origin: DVec3, object_id: u32) -> GpuObject {
     let affine = t.relative_affine(origin);
     let normal = affine.matrix3.inverse().transpose();
-    let normal = if normal.is_finite() {
-        normal
-    } else {
-        DMat3::IDENTITY
-    };
+    let normal = if normal.is_finite() { normal } else { DMat3::IDENTITY };
     let col = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32, 0.0];
     GpuObject {
         model: glam::DMat4::from(affine).as_mat4().to_cols_array_2d(),
@@ -339,21 +324,20 @@ pub fn render_frame(
     mut stats: ResMut<LightingStats>,
     mut errors: ResMut<LightingErrors>,
     drawables: Query<(Entity, &MeshHandle, &Transform, &PhongMaterial)>,
-    mut draws: Local<Vec<DrawItem>>,
+    mut draws: ResMut<DrawList>,
 ) {
+    draws.items.clear();
+    draws.entities.clear();
     let Some(view) = &packed.view else { return };
-    draws.clear();
     for (entity, mesh, t, m) in &drawables {
         if let Err(e) = error::validate_material(entity, m) {
             stats.materials_invalid += 1;
             errors.report(e);
             continue;
         }
-        let object = gpu_object(t, m, view.origin, draws.len() as u32);
-        draws.push(DrawItem {
-            mesh: *mesh,
-            object,
-        });
+        let object = gpu_object(t, m, view.origin, draws.items.len() as u32);
+        draws.items.push(DrawItem { mesh: *mesh, object });
+        draws.entities.push(entity);
     }
     let Some(mut r) = renderer else { return };
     if let Err(e) = r.renderer.resize(size.width, size.height) {
@@ -370,7 +354,7 @@ pub fn render_frame(
         lights: &packed.lights,
         clusters: &packed.lists.ranges,
         indices: &packed.lists.indices,
-        draws: &draws,
+        draws: &draws.items,
         kinds: packed.kinds,
         mode: settings.shading,
     });

@@ -83,11 +83,7 @@ impl LightBound {
             (range * cos, range * sin)
         };
         // Never worse than the sphere around the apex.
-        let (offset, radius) = if radius > range {
-            (0.0, range)
-        } else {
-            (offset, radius)
-        };
+        let (offset, radius) = if radius > range { (0.0, range) } else { (offset, radius) };
         Self {
             center: apex + axis * offset,
             radius,
@@ -206,10 +202,7 @@ impl ClusterLayout {
         let (sx0, sx1, sy0, sy1) = (sx0 - pad_x, sx1 + pad_x, sy0 - pad_y, sy1 + pad_y);
         let lo = |s: f32| if s < 0.0 { s * zf } else { s * zn };
         let hi = |s: f32| if s > 0.0 { s * zf } else { s * zn };
-        (
-            Vec3::new(lo(sx0), lo(sy0), -zf),
-            Vec3::new(hi(sx1), hi(sy1), -zn),
-        )
+        (Vec3::new(lo(sx0), lo(sy0), -zf), Vec3::new(hi(sx1), hi(sy1), -zn))
     }
 
     /// Whether a sphere touches the view frustum (conservative: exact for the
@@ -224,15 +217,7 @@ impl ClusterLayout {
 
     /// Inclusive range of tiles along one axis covered by view-space extent
     /// `[lo, hi]` over depths `[d0, d1]` (d0 > 0), for a half-slope `tan_half` and `n` tiles.
-    fn tile_range(
-        lo: f32,
-        hi: f32,
-        d0: f32,
-        d1: f32,
-        tan_half: f32,
-        n: u32,
-        flip: bool,
-    ) -> (u32, u32) {
+    fn tile_range(lo: f32, hi: f32, d0: f32, d1: f32, tan_half: f32, n: u32, flip: bool) -> (u32, u32) {
         let s_lo = if lo < 0.0 { lo / d0 } else { lo / d1 };
         let s_hi = if hi > 0.0 { hi / d0 } else { hi / d1 };
         let to_tile = |s: f32| ((s / tan_half + 1.0) * 0.5 * n as f32).floor();
@@ -257,24 +242,8 @@ impl ClusterLayout {
             self.slice_of(d_lo * (1.0 - INFLATE)),
             self.slice_of(d_hi * (1.0 + INFLATE)),
         );
-        let (x0, x1) = Self::tile_range(
-            c.x - r,
-            c.x + r,
-            d_lo,
-            d_hi,
-            self.tan_half_x,
-            self.dims[0],
-            false,
-        );
-        let (y0, y1) = Self::tile_range(
-            c.y - r,
-            c.y + r,
-            d_lo,
-            d_hi,
-            self.tan_half_y,
-            self.dims[1],
-            true,
-        );
+        let (x0, x1) = Self::tile_range(c.x - r, c.x + r, d_lo, d_hi, self.tan_half_x, self.dims[0], false);
+        let (y0, y1) = Self::tile_range(c.y - r, c.y + r, d_lo, d_hi, self.tan_half_y, self.dims[1], true);
         let r2 = r * r;
         for z in z0..=z1 {
             for y in y0..=y1 {
@@ -351,22 +320,13 @@ impl ClusterLists {
 
     /// Largest list.
     pub fn max_count(&self) -> usize {
-        self.ranges
-            .iter()
-            .map(|r| r.count as usize)
-            .max()
-            .unwrap_or(0)
+        self.ranges.iter().map(|r| r.count as usize).max().unwrap_or(0)
     }
 }
 
 /// Builds the cluster lists for `bounds`. Light `i` is written as `index_base + i`.
 /// Count pass, prefix sum, fill pass; within a cluster, lights are ascending.
-pub fn assign_lights(
-    layout: &ClusterLayout,
-    bounds: &[LightBound],
-    index_base: u32,
-    out: &mut ClusterLists,
-) {
+pub fn assign_lights(layout: &ClusterLayout, bounds: &[LightBound], index_base: u32, out: &mut ClusterLists) {
     let n = layout.cluster_count();
     out.ranges.clear();
     out.ranges.resize(n, GpuCluster::default());
@@ -428,13 +388,7 @@ mod tests {
 
     #[test]
     fn rank_is_top_n_with_entity_ties() {
-        let mut c: Vec<(f32, u64, ())> = vec![
-            (1.0, 5, ()),
-            (3.0, 9, ()),
-            (3.0, 2, ()),
-            (0.5, 1, ()),
-            (2.0, 7, ()),
-        ];
+        let mut c: Vec<(f32, u64, ())> = vec![(1.0, 5, ()), (3.0, 9, ()), (3.0, 2, ()), (0.5, 1, ()), (2.0, 7, ())];
         let dropped = rank_lights(&mut c, 3);
         assert_eq!(dropped, 2);
         assert_eq!(c.iter().map(|x| x.1).collect::<Vec<_>>(), vec![2, 9, 7]);

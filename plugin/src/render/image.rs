@@ -41,24 +41,14 @@ impl FrameImage {
 
     /// Pixels with a non-finite colour channel (must be 0).
     pub fn non_finite_count(&self) -> usize {
-        self.color
-            .iter()
-            .filter(|c| !c.iter().all(|v| v.is_finite()))
-            .count()
+        self.color.iter().filter(|c| !c.iter().all(|v| v.is_finite())).count()
     }
 
     /// The clamped, sRGB-encoded 8-bit image (background stays black).
     pub fn to_srgb8(&self) -> image::RgbImage {
         let mut out = image::RgbImage::new(self.width, self.height);
         for (px, c) in out.pixels_mut().zip(&self.color) {
-            let enc = |v: f32| {
-                (srgb_encode(if v.is_finite() {
-                    v.clamp(0.0, 1.0)
-                } else {
-                    0.0
-                }) * 255.0)
-                    .round() as u8
-            };
+            let enc = |v: f32| (srgb_encode(if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 }) * 255.0).round() as u8;
             *px = image::Rgb([enc(c[0]), enc(c[1]), enc(c[2])]);
         }
         out
@@ -79,24 +69,12 @@ impl FrameImage {
     /// Writes the position and normal AOVs as `position.exr` and `normal.exr` in `dir`.
     pub fn save_aovs(&self, dir: impl AsRef<Path>) -> Result<(), RenderError> {
         if self.position.is_empty() {
-            return Err(RenderError::Image(
-                "the frame was rendered without AOVs".into(),
-            ));
+            return Err(RenderError::Image("the frame was rendered without AOVs".into()));
         }
         let dir = dir.as_ref();
         std::fs::create_dir_all(dir).map_err(|e| RenderError::Image(e.to_string()))?;
-        save_exr(
-            &dir.join("position.exr"),
-            self.width,
-            self.height,
-            &self.position,
-        )?;
-        save_exr(
-            &dir.join("normal.exr"),
-            self.width,
-            self.height,
-            &self.normal,
-        )
+        save_exr(&dir.join("position.exr"), self.width, self.height, &self.position)?;
+        save_exr(&dir.join("normal.exr"), self.width, self.height, &self.normal)
     }
 }
 

@@ -134,12 +134,7 @@ struct SyncedBuffer {
 }
 
 impl SyncedBuffer {
-    fn new(
-        device: &wgpu::Device,
-        label: &'static str,
-        usage: wgpu::BufferUsages,
-        min_size: u64,
-    ) -> Self {
+    fn new(device: &wgpu::Device, label: &'static str, usage: wgpu::BufferUsages, min_size: u64) -> Self {
         let buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(label),
             size: min_size,
@@ -216,11 +211,7 @@ impl Targets {
             color: tex("lantern hdr colour", HDR_FORMAT, hdr),
             position: tex("lantern position aov", HDR_FORMAT, hdr),
             normal: tex("lantern normal aov", HDR_FORMAT, hdr),
-            depth: tex(
-                "lantern depth",
-                DEPTH_FORMAT,
-                wgpu::TextureUsages::RENDER_ATTACHMENT,
-            ),
+            depth: tex("lantern depth", DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT),
         }
     }
 }
@@ -303,25 +294,10 @@ impl Renderer {
             wgpu::BufferUsages::UNIFORM,
             size_of::<GpuFrame>() as u64,
         );
-        let lights = SyncedBuffer::new(
-            device,
-            "lantern lights",
-            st,
-            64 * size_of::<GpuLight>() as u64,
-        );
-        let clusters = SyncedBuffer::new(
-            device,
-            "lantern clusters",
-            st,
-            4096 * size_of::<GpuCluster>() as u64,
-        );
+        let lights = SyncedBuffer::new(device, "lantern lights", st, 64 * size_of::<GpuLight>() as u64);
+        let clusters = SyncedBuffer::new(device, "lantern clusters", st, 4096 * size_of::<GpuCluster>() as u64);
         let indices = SyncedBuffer::new(device, "lantern light indices", st, 4096 * 4);
-        let objects = SyncedBuffer::new(
-            device,
-            "lantern objects",
-            st,
-            64 * size_of::<GpuObject>() as u64,
-        );
+        let objects = SyncedBuffer::new(device, "lantern objects", st, 64 * size_of::<GpuObject>() as u64);
         let targets = Targets::new(device, width, height);
         Ok(Self {
             ctx,
@@ -532,12 +508,8 @@ impl Renderer {
         for key in &keys {
             self.pipeline(*key);
         }
-        let views = [
-            &self.targets.color,
-            &self.targets.position,
-            &self.targets.normal,
-        ]
-        .map(|t| t.create_view(&Default::default()));
+        let views = [&self.targets.color, &self.targets.position, &self.targets.normal]
+            .map(|t| t.create_view(&Default::default()));
         let depth_view = self.targets.depth.create_view(&Default::default());
         let attachment = |view| {
             Some(wgpu::RenderPassColorAttachment {

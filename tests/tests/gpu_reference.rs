@@ -1,0 +1,277 @@
+//! GPU against the f64 reference, on a real adapter (lavapipe in CI): every
+//! light kind, a sweep of camera angles, and the hard cases of LIGHTING.md.
+//! Each pixel's colour is compared with the reference evaluated at the
+//! position and normal that pixel was shaded with (read back from the AOVs).
+
+use glam::Vec3;
+use lantern::prelude::*;
+use lantern_tests::*;
+
+const W: u32 = 192;
+const H: u32 = 108;
+
+#[test]
+fn showcase_matches_reference_from_every_angle() {
+    let ctx = require_gpu!();
+    let mut app = app(&ctx, W, H);
+    showcase(&mut app, Vec3::ZERO);
+    let mut worst = ErrorReport::default();
+    for i in 0..8 {
+        let a = i as f32 * std::f32::consts::TAU / 8.0;
+        let eye = Vec3::new(9.0 * a.cos(), 2.0 + 2.5 * (i % 3) as f32, 9.0 * a.sin());
+        set_camera(
+            &mut app,
+            Camera::default(),
+            Transform::from_translation(eye).looking_at(Vec3::ZERO, Vec3::Y),
+        );
+        let img = render(&mut app);
+        if i == 0 {
+            img.save_png(image_dir().join("showcase.png")).unwrap();
+        }
+        let r = compare_with_reference(&mut app, &img);
+        r.assert_within_target(&format!("showcase angle {i}"));
+        if r.max_rel > worst.max_rel {
+            worst = r;
+        }
+        let stats = *app.world().resource::<LightingStats>();
+        assert_eq!(stats.lights_invalid, 0);
+        assert!(stats.lights_kept >= 4, "{stats:?}");
+    }
+    worst.print("showcase worst angle");
+}
+
+#[test]
+fn far_from_the_origin_with_camera_relative_positions() {
+    let ctx = require_gpu!();
+    let mut app = app(&ctx, W, H);
+    let offset = Vec3::new(1e5, 0.0, -1e5);
+    showcase(&mut app, offset);
+    let eye = offset + Vec3::new(6.0, 5.0, 8.0);
+    set_camera(
+        &mut app,
+        Camera::default(),
+        Transform::from_translation(eye).looking_at(offset, Vec3::Y),
+    );
+    let img = render(&mut app);
+    img.save_png(image_dir().join("far_from_origin.png")).unwrap();
+    compare_with_reference(&mut app, &img).assert_within_target("scene at 1e5");
+}
+
+#[test]
+fn light_on_the_surface() {
+    let ctx = require_gpu!();
+    let mut app = app(&ctx, W, H);
+    let m = PhongMaterial::glossy(Vec3::ONE, 0.5, 16.0);
+    spawn_mesh(&mut app, Mesh::plane(4.0, 8), Transform::IDENTITY, m);
+    spawn_mesh(
+        &mut app,
+        Mesh::uv_sphere(0.5, 48, 24),
+        Transform::from_xyz(-1.0, 0.5, 0.0),
+        m,
+    );
+    // d = 1e-6 above the floor, and exactly on the sphere's surface (d = 0 there).
+    app.world_mut().spawn((
+        PointLight::new(Vec3::new(1.0, 0.5, 0.2)).with_range(2.0),
+        Transform::from_xyz(0.7, 1e-6, 0.3),
+    ));
+    app.world_mut().spawn((
+        PointLight::new(Vec3::ONE).with_range(3.0),
+        Transform::from_xyz(-1.0, 1.0, 0.0),
+    ));
+    set_camera(
+        &mut app,
+        Camera::default(),
+        Transform::from_xyz(0.0, 2.5, 2.5).looking_at(Vec3::ZERO, Vec3::Y),
+    );
+    let img = render(&mut app);
+    let r = compare_with_reference(&mut app, &img);
+    r.assert_within_target("light on the surface");
+    assert!(
+        r.max_ref > 1.0,
+        "the light 1e-6 above the floor should light it brightly: {}",
+        r.max_ref
+    );
+}
+
+#[test]
+fn light_in_the_plane_of_the_surface() {
+    // Every floor pixel sees this light at N·L = 0: all of them sit on the
+    // specular terminator. They must stay finite and within the jump bound.
+    let ctx = require_gpu!();
+    let mut app = app(&ctx, W, H);
+    spawn_mesh(
+        &mut app,
+        Mesh::plane(4.0, 8),
+        Transform::IDENTITY,
+        PhongMaterial::glossy(Vec3::ONE, 0.5, 16.0),
+    );
+    app.world_mut()
+        .spawn((PointLight::new(Vec3::ONE).with_range(3.0), Transform::IDENTITY));
+    set_camera(
+        &mut app,
+        Camera::default(),
+        Transform::from_xyz(0.0, 2.5, 2.5).looking_at(Vec3::ZERO, Vec3::Y),
+    );
+    let img = render(&mut app);
+    let r = compare_with_reference(&mut app, &img);
+    r.print("light in the plane");
+    assert_eq!(r.non_finite, 0);
+    assert_eq!(img.non_finite_count(), 0);
+    assert!(r.terminator_pixels > 1000, "{r:?}");
+}
+
+#[test]
+fn grazing_light() {
+    let ctx = require_gpu!();
+    let mut app = app(&ctx, W, H);
+    spawn_mesh(
+        &mut app,
+        Mesh::plane(6.0, 4),
+        Transform::IDENTITY,
+        PhongMaterial::glossy(Vec3::ONE, 1.0, 64.0),
+    );
+    spawn_mesh(
+        &mut app,
+        Mesh::uv_sphere(1.0, 64, 32),
+        Transform::from_xyz(0.0, 1.0, 0.0),
+        PhongMaterial::glossy(Vec3::ONE, 1.0, 2048.0),
+    );
+    for eps in [1e-7f32, -1e-7] {
+        app.world_mut().spawn((
+            DirectionalLight::new(Vec3::splat(0.5)),
+            Transform::IDENTITY.looking_to(Vec3::new(-1.0, -eps, 0.0), Vec3::Y),
+        ));
+    }
+    set_camera(
+        &mut app,
+        Camera::default(),
+        Transform::from_xyz(-1.0, 3.0, 5.0).looking_at(Vec3::ZERO, Vec3::Y),
+    );
+    let img = render(&mut app);
+    compare_with_reference(&mut app, &img).assert_within_target("grazing light");
+}
+
+#[test]
+fn tiny_near_plane_huge_far_plane() {
+    let ctx = require_gpu!();
+    let mut app = app(&ctx, W, H);
+    let m = PhongMaterial::glossy(Vec3::new(0.8, 0.7, 0.6), 0.4, 32.0);
+    // Objects from 1 cm to 10 km away, each with a light near it.
+    for (depth, radius) in [(0.01f32, 0.003f32), (1.0, 0.3), (100.0, 30.0), (1e4, 3e3)] {
+        let x = depth * 0.15;
+        spawn_mesh(
+            &mut app,
+            Mesh::uv_sphere(radius, 32, 16),
+            Transform::from_xyz(x, 0.0, -depth),
+            m,
+        );
+        app.world_mut().spawn((
+            PointLight::new(Vec3::splat(depth * depth)).with_range(depth * 2.0),
+            Transform::from_xyz(x + radius * 2.0, radius * 2.0, -depth + radius * 2.0),
+        ));
+    }
+    let cam = Camera {
+        near: 1e-3,
+        far: 1e5,
+        ..Camera::default()
+    };
+    set_camera(&mut app, cam, Transform::IDENTITY);
+    let img = render(&mut app);
+    img.save_png(image_dir().join("near_far.png")).unwrap();
+    compare_with_reference(&mut app, &img).assert_within_target("near 1e-3, far 1e5");
+}
+
+#[test]
+fn hdr_intensity_1e6() {
+    let ctx = require_gpu!();
+    let mut app = app(&ctx, W, H);
+    spawn_mesh(
+        &mut app,
+        Mesh::plane(10.0, 8),
+        Transform::IDENTITY,
+        PhongMaterial::glossy(Vec3::splat(0.5), 0.5, 32.0),
+    );
+    app.world_mut()
+        .spawn((PointLight::new(Vec3::splat(1e6)), Transform::from_xyz(0.0, 3.0, 0.0)));
+    set_camera(
+        &mut app,
+        Camera::default(),
+        Transform::from_xyz(0.0, 6.0, 6.0).looking_at(Vec3::ZERO, Vec3::Y),
+    );
+    let img = render(&mut app);
+    let r = compare_with_reference(&mut app, &img);
+    r.assert_within_target("intensity 1e6");
+    assert!(r.max_ref > 1e4);
+}
+
+#[test]
+fn degenerate_and_denormal_normals() {
+    let ctx = require_gpu!();
+    let mut app = app(&ctx, W, H);
+    // A quad whose normals are zero (face normal is used) and one with a denormal component.
+    let mut zero = Mesh::plane(2.0, 1);
+    zero.normals.iter_mut().for_each(|n| *n = Vec3::ZERO);
+    let mut denormal = Mesh::plane(2.0, 1);
+    denormal
+        .normals
+        .iter_mut()
+        .for_each(|n| *n = Vec3::new(1e-40, 1.0, 0.0));
+    let m = PhongMaterial::glossy(Vec3::ONE, 0.5, 8.0);
+    spawn_mesh(&mut app, zero, Transform::from_xyz(-1.2, 0.0, 0.0), m);
+    spawn_mesh(&mut app, denormal, Transform::from_xyz(1.2, 0.0, 0.0), m);
+    app.world_mut().spawn((
+        PointLight::new(Vec3::splat(2.0)).with_range(5.0),
+        Transform::from_xyz(0.0, 1.0, 0.5),
+    ));
+    set_camera(
+        &mut app,
+        Camera::default(),
+        Transform::from_xyz(0.0, 3.0, 3.0).looking_at(Vec3::ZERO, Vec3::Y),
+    );
+    let img = render(&mut app);
+    let r = compare_with_reference(&mut app, &img);
+    r.assert_within_target("zero and denormal normals");
+    // The face normal of the zero-normal quad faces the camera (+Y here).
+    let lit = img
+        .normal
+        .iter()
+        .zip(&img.position)
+        .filter(|(_, p)| p[3] == 1.0)
+        .all(|(n, _)| n[1] > 0.999);
+    assert!(lit, "zero normals must fall back to the camera-facing face normal");
+}
+
+#[test]
+fn zero_lights_is_ambient_only() {
+    let ctx = require_gpu!();
+    let mut app = app(&ctx, W, H);
+    app.insert_resource(AmbientLight {
+        color: Vec3::new(0.2, 0.3, 0.4),
+    });
+    spawn_mesh(
+        &mut app,
+        Mesh::cube(1.0),
+        Transform::IDENTITY,
+        PhongMaterial::matte(Vec3::new(1.0, 0.5, 0.25)),
+    );
+    set_camera(
+        &mut app,
+        Camera::default(),
+        Transform::from_xyz(2.0, 2.0, 2.0).looking_at(Vec3::ZERO, Vec3::Y),
+    );
+    let img = render(&mut app);
+    compare_with_reference(&mut app, &img).assert_within_target("zero lights");
+    let covered: Vec<_> = img
+        .color
+        .iter()
+        .zip(&img.position)
+        .filter(|(_, p)| p[3] > 0.5)
+        .map(|(c, _)| *c)
+        .collect();
+    assert!(!covered.is_empty());
+    assert!(
+        covered
+            .iter()
+            .all(|c| (c[0] - 0.2).abs() < 1e-6 && (c[1] - 0.15).abs() < 1e-6 && (c[2] - 0.1).abs() < 1e-6)
+    );
+}

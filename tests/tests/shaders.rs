@@ -1,0 +1,73 @@
+//! Every WGSL file parses and validates with naga, and every struct shared
+//! with Rust has exactly the Rust `Gpu*` layout.
+
+use lantern::gpu::SHARED_LAYOUTS;
+use std::path::Path;
+
+fn wgsl_files() -> Vec<std::path::PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shaders");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .expect("shaders/ exists")
+        .map(|e| e.expect("dir entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "wgsl"))
+        .collect();
+    files.sort();
+    assert!(!files.is_empty(), "no WGSL files in {}", dir.display());
+    files
+}
+
+fn validate(source: &str) -> (naga::Module, naga::valid::ModuleInfo) {
+    let module = naga::front::wgsl::parse_str(source).unwrap_or_else(|e| panic!("{}", e.emit_to_string(source)));
+    let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("{}", e.emit_to_string(source)));
+    (module, info)
+}
+
+#[test]
+fn every_wgsl_file_validates() {
+    for path in wgsl_files() {
+        let source = std::fs::read_to_string(&path).expect("read shader");
+        validate(&source);
+        println!("validated {}", path.display());
+    }
+}
+
+#[test]
+fn the_included_shader_is_the_file_on_disk() {
+    let disk = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../shaders/phong.wgsl")).unwrap();
+    assert_eq!(disk, lantern::render::PHONG_WGSL);
+}
+
+#[test]
+fn shared_struct_layouts_match_rust() {
+    let (module, _) = validate(lantern::render::PHONG_WGSL);
+    let mut layouter = naga::proc::Layouter::default();
+    layouter.update(module.to_ctx()).expect("layout");
+    for &(name, size, fields) in SHARED_LAYOUTS {
+        let (handle, ty) = module
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("struct {name} is not in the WGSL"));
+        let naga::TypeInner::Struct { members, span } = &ty.inner else {
+            panic!("{name} is not a struct")
+        };
+        assert_eq!(*span as usize, size, "{name}: WGSL size {span}, Rust size {size}");
+        assert_eq!(layouter[handle].size as usize, size, "{name}: layouter size");
+        let wgsl: Vec<(&str, usize)> = members
+            .iter()
+            .map(|m| (m.name.as_deref().unwrap_or("?"), m.offset as usize))
+            .collect();
+        assert_eq!(wgsl, fields.to_vec(), "{name}: field names and offsets differ");
+        println!("{name}: {size} bytes, {} fields match", fields.len());
+    }
+}
+
+#[test]
+fn no_lecture_min_bug() {
+    // The lecture's pow(min(0, R.E), p) never gives a highlight; the shader must use the gated max form.
+    let src = lantern::render::PHONG_WGSL;
+    assert!(!src.contains("min(0.0, dot"), "the min(0, R.E) bug is back");
+    assert!(src.contains("pow(rv, obj.shininess)"));
+}
