@@ -1,0 +1,192 @@
+//! The plugin in a headless App driven by `app.update()`: moving, despawning
+//! and invalid lights.
+
+use bevy_ecs::prelude::*;
+use glam::Vec3;
+use lantern::prelude::*;
+use lantern::{FrameImage, PackedLights};
+use lantern_tests::*;
+
+const W: u32 = 128;
+const H: u32 = 96;
+
+fn scene(ctx: &lantern::GpuContext) -> (bevy_app::App, Entity) {
+    let mut app = app(ctx, W, H);
+    app.insert_resource(AmbientLight {
+        color: Vec3::splat(0.1),
+    });
+    spawn_mesh(
+        &mut app,
+        Mesh::plane(8.0, 16),
+        Transform::IDENTITY,
+        PhongMaterial::glossy(Vec3::splat(0.8), 0.3, 16.0),
+    );
+    let light = app
+        .world_mut()
+        .spawn((
+            PointLight::new(Vec3::splat(2.0)).with_range(4.0),
+            Transform::from_xyz(-1.0, 1.0, 0.0),
+        ))
+        .id();
+    app.world_mut().spawn((
+        SpotLight::new(Vec3::new(0.2, 0.4, 1.5))
+            .with_angles(0.2, 0.4)
+            .with_range(8.0),
+        Transform::from_xyz(1.5, 3.0, 0.0).looking_at(Vec3::new(1.5, 0.0, 0.0), Vec3::Z),
+    ));
+    set_camera(
+        &mut app,
+        Camera::default(),
+        Transform::from_xyz(0.0, 4.0, 4.0).looking_at(Vec3::ZERO, Vec3::Y),
+    );
+    (app, light)
+}
+
+fn packed_lights(app: &bevy_app::App) -> Vec<lantern::gpu::GpuLight> {
+    app.world().resource::<PackedLights>().lights.clone()
+}
+
+#[test]
+fn moving_a_light_changes_the_buffer_and_the_image() {
+    let ctx = require_gpu!();
+    let (mut app, light) = scene(&ctx);
+    let before = render(&mut app);
+    let packed_before = packed_lights(&app);
+    // A static frame uploads no light data.
+    render(&mut app);
+    let static_bytes = app.world().resource::<LightingStats>().bytes_uploaded;
+    assert_eq!(static_bytes, 0, "a static scene must upload nothing");
+
+    app.world_mut().get_mut::<Transform>(light).unwrap().translation = Vec3::new(1.0, 1.0, 1.0);
+    let after = render(&mut app);
+    assert_ne!(packed_lights(&app), packed_before, "the packed light array must change");
+    assert!(app.world().resource::<LightingStats>().bytes_uploaded > 0);
+    let changed = before.color.iter().zip(&after.color).filter(|(a, b)| a != b).count();
+    println!("moving one light changed {changed} of {} pixels", before.len());
+    assert!(changed > 100);
+    compare_with_reference(&mut app, &after).assert_within_target("after the move");
+}
+
+#[test]
+fn despawning_every_light_leaves_ambient_only() {
+    let ctx = require_gpu!();
+    let (mut app, _) = scene(&ctx);
+    render(&mut app);
+    let world = app.world_mut();
+    let lights: Vec<Entity> = world
+        .query_filtered::<Entity, Or<(With<PointLight>, With<SpotLight>, With<DirectionalLight>)>>()
+        .iter(world)
+        .collect();
+    for e in lights {
+        world.despawn(e);
+    }
+    let img = render(&mut app);
+    assert_eq!(app.world().resource::<LightingStats>().lights_kept, 0);
+    let covered: Vec<[f32; 4]> = img
+        .color
+        .iter()
+        .zip(&img.position)
+        .filter(|(_, p)| p[3] > 0.5)
+        .map(|(c, _)| *c)
+        .collect();
+    assert!(covered.len() > 1000);
+    // k_a (0.8) ⊙ i_a (0.1) everywhere.
+    assert!(
+        covered.iter().all(|c| c[..3].iter().all(|&v| (v - 0.08).abs() < 1e-6)),
+        "{:?}",
+        covered[0]
+    );
+}
+
+#[test]
+fn an_invalid_light_changes_nothing_and_is_counted() {
+    let ctx = require_gpu!();
+    let (mut app, _) = scene(&ctx);
+    let before: FrameImage = render(&mut app);
+    let bad = app
+        .world_mut()
+        .spawn((
+            PointLight::new(Vec3::new(f32::NAN, 1.0, 1.0)),
+            Transform::from_xyz(0.0, 1.0, 0.0),
+        ))
+        .id();
+    let bad_spot = app
+        .world_mut()
+        .spawn((
+            SpotLight::new(Vec3::ONE).with_angles(0.6, 0.3),
+            Transform::from_xyz(0.0, 2.0, 0.0),
+        ))
+        .id();
+    let after = render(&mut app);
+    assert_eq!(before.color, after.color, "an invalid light must not change any pixel");
+    assert_eq!(after.non_finite_count(), 0);
+    let stats = *app.world().resource::<LightingStats>();
+    assert_eq!(stats.lights_invalid, 2, "{stats:?}");
+    assert_eq!(stats.lights_valid, 2);
+    let errors = app.world().resource::<LightingErrors>();
+    assert_eq!(
+        errors.get(bad),
+        Some(&LightingError::NonFinite {
+            entity: bad,
+            field: "PointLight.diffuse"
+        })
+    );
+    assert!(matches!(
+        errors.get(bad_spot),
+        Some(LightingError::InvalidConeAngles { .. })
+    ));
+    // Fixing the light brings it back, and the error goes away.
+    *app.world_mut().get_mut::<PointLight>(bad).unwrap() = PointLight::new(Vec3::ONE);
+    render(&mut app);
+    render(&mut app);
+    assert!(app.world().resource::<LightingErrors>().get(bad).is_none());
+    assert_eq!(app.world().resource::<LightingStats>().lights_valid, 3);
+}
+
+#[test]
+fn an_invalid_material_leaves_the_rest_of_the_scene() {
+    let ctx = require_gpu!();
+    let (mut app, _) = scene(&ctx);
+    let before = render(&mut app);
+    let bad = spawn_mesh(
+        &mut app,
+        Mesh::cube(1.0),
+        Transform::from_xyz(0.0, 0.5, 0.0),
+        PhongMaterial {
+            shininess: 5000.0,
+            ..Default::default()
+        },
+    );
+    let after = render(&mut app);
+    assert_eq!(before.color, after.color);
+    assert_eq!(app.world().resource::<LightingStats>().materials_invalid, 1);
+    assert!(matches!(
+        app.world().resource::<LightingErrors>().get(bad),
+        Some(LightingError::ShininessOutOfRange { value: 5000.0, .. })
+    ));
+}
+
+#[test]
+fn a_zero_sized_target_is_refused_and_rendering_resumes() {
+    let ctx = require_gpu!();
+    let (mut app, _) = scene(&ctx);
+    let before = render(&mut app);
+    app.insert_resource(ViewportSize { width: 0, height: H });
+    app.update();
+    let err = app.world().resource::<LanternRenderer>().last_error.clone();
+    assert_eq!(err, Some(lantern::RenderError::ZeroSize { width: 0, height: H }));
+    app.insert_resource(ViewportSize { width: W, height: H });
+    let after = render(&mut app);
+    assert_eq!(before.color, after.color);
+}
+
+#[test]
+fn budget_keeps_the_brightest_and_counts_the_rest() {
+    let ctx = require_gpu!();
+    let (mut app, _) = scene(&ctx);
+    app.world_mut().resource_mut::<LightingSettings>().max_lights = 1;
+    let img = render(&mut app);
+    let stats = *app.world().resource::<LightingStats>();
+    assert_eq!((stats.lights_kept, stats.lights_dropped), (1, 1), "{stats:?}");
+    assert_eq!(img.non_finite_count(), 0);
+}
