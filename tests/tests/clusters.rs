@@ -1,0 +1,182 @@
+//! Cluster assignment against an independent brute-force check, over
+//! thousands of random scenes: random grids and cameras (near planes down to
+//! 1e-3, far planes up to 1e5), lights behind the camera, straddling the near
+//! plane, and spot cones from every direction.
+//!
+//! Conservative: points sampled inside each light's true influence volume and
+//! inside the frustum are mapped to the cluster the fragment shader would look
+//! up; that cluster must list the light. Tight: for each listed pair, points
+//! sampled in the cluster's volume look for one inside the light's volume;
+//! pairs where none is found count as false positives (an over-estimate, since
+//! sampling can miss a thin overlap).
+
+use glam::Vec3;
+use lantern::ClusterGrid;
+use lantern::cluster::{ClusterLayout, ClusterLists, LightBound, assign_lights};
+
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f32 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+    fn range(&mut self, a: f32, b: f32) -> f32 {
+        a + (b - a) * self.next()
+    }
+    fn unit(&mut self) -> Vec3 {
+        loop {
+            let v = Vec3::new(self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0));
+            if v.length_squared() > 1e-4 && v.length_squared() <= 1.0 {
+                return v.normalize();
+            }
+        }
+    }
+}
+
+/// The light's true influence volume: inside the sphere, and for spots inside the cone.
+fn influences(light: &Light, p: Vec3) -> bool {
+    let d = p - light.position;
+    if d.length() > light.reach {
+        return false;
+    }
+    match light.spot {
+        None => true,
+        Some((axis, outer)) => d.length() < 1e-9 || d.normalize().dot(axis) >= outer.cos(),
+    }
+}
+
+struct Light {
+    position: Vec3,
+    reach: f32,
+    spot: Option<(Vec3, f32)>,
+}
+
+impl Light {
+    fn bound(&self) -> LightBound {
+        match self.spot {
+            None => LightBound::point(self.position, self.reach),
+            Some((axis, outer)) => LightBound::spot(self.position, axis, self.reach, outer),
+        }
+    }
+}
+
+/// The cluster the fragment shader picks for a view-space point inside the frustum.
+fn shader_cluster(l: &ClusterLayout, p: Vec3) -> Option<usize> {
+    let depth = -p.z;
+    if depth < l.near || depth > l.far {
+        return None;
+    }
+    let (nx, ny) = (p.x / (depth * l.tan_half_x), p.y / (depth * l.tan_half_y));
+    if nx.abs() > 1.0 || ny.abs() > 1.0 {
+        return None;
+    }
+    let [gx, gy, _] = l.dims;
+    let tx = (((nx + 1.0) * 0.5 * gx as f32) as u32).min(gx - 1);
+    let ty = (((1.0 - ny) * 0.5 * gy as f32) as u32).min(gy - 1);
+    Some(l.index(tx, ty, l.slice_of(depth)))
+}
+
+/// A random point inside cluster `(x, y, z)`'s frustum piece.
+fn point_in_cluster(l: &ClusterLayout, x: u32, y: u32, z: u32, rng: &mut Rng) -> Vec3 {
+    let (zn, zf) = l.slice_depths(z);
+    let depth = zn * (zf / zn).powf(rng.next());
+    let [gx, gy, _] = l.dims;
+    let nx = -1.0 + 2.0 * (x as f32 + rng.next()) / gx as f32;
+    let ny = 1.0 - 2.0 * (y as f32 + rng.next()) / gy as f32;
+    Vec3::new(nx * depth * l.tan_half_x, ny * depth * l.tan_half_y, -depth)
+}
+
+fn random_scene(rng: &mut Rng) -> (ClusterLayout, Vec<Light>) {
+    let near = [1e-3, 0.1, 1.0][(rng.next() * 3.0) as usize % 3];
+    let far = [20.0, 100.0, 1e5][(rng.next() * 3.0) as usize % 3];
+    let grid = ClusterGrid {
+        x: 1 + (rng.next() * 8.0) as u32,
+        y: 1 + (rng.next() * 6.0) as u32,
+        z: 1 + (rng.next() * 12.0) as u32,
+        first_slice_depth: rng.range(0.5, 8.0),
+    };
+    let layout = ClusterLayout::new(&grid, rng.range(0.3, 2.2), rng.range(0.5, 2.5), near, far);
+    let scale = far.min(100.0);
+    let lights = (0..12)
+        .map(|_| {
+            // From behind the camera to deep in the view, some straddling the near plane.
+            let depth = rng.range(-0.2, 1.0) * scale;
+            let lateral = depth.abs().max(1.0) * 1.5;
+            let position = Vec3::new(rng.range(-lateral, lateral), rng.range(-lateral, lateral), -depth);
+            let reach = scale * rng.range(0.002, 0.3);
+            let spot = (rng.next() < 0.5).then(|| (rng.unit(), rng.range(0.0, std::f32::consts::FRAC_PI_2)));
+            Light { position, reach, spot }
+        })
+        .collect();
+    (layout, lights)
+}
+
+#[test]
+fn assignment_is_conservative_and_reasonably_tight() {
+    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    let (mut checked, mut missed) = (0usize, 0usize);
+    let (mut pairs, mut false_pos) = (0usize, 0usize);
+    let mut lists = ClusterLists::default();
+    for scene in 0..2000 {
+        let (layout, lights) = random_scene(&mut rng);
+        let bounds: Vec<LightBound> = lights.iter().map(Light::bound).collect();
+        assign_lights(&layout, &bounds, 0, &mut lists);
+        for (i, light) in lights.iter().enumerate() {
+            for _ in 0..200 {
+                // Uniform in the ball, biased towards the rim where misses hide.
+                let r = light.reach * rng.next().powf(0.2);
+                let p = light.position + rng.unit() * r;
+                if !influences(light, p) {
+                    continue;
+                }
+                let Some(c) = shader_cluster(&layout, p) else { continue };
+                checked += 1;
+                if !lists.lights(c).contains(&(i as u32)) {
+                    missed += 1;
+                    assert!(
+                        missed < 1,
+                        "scene {scene}: light {i} reaches {p:?} in cluster {c} but is not listed"
+                    );
+                }
+            }
+        }
+        if scene % 4 == 0 {
+            let [gx, gy, gz] = layout.dims;
+            for z in 0..gz {
+                for y in 0..gy {
+                    for x in 0..gx {
+                        for &light in lists.lights(layout.index(x, y, z)) {
+                            pairs += 1;
+                            let hit = (0..300).any(|_| {
+                                influences(&lights[light as usize], point_in_cluster(&layout, x, y, z, &mut rng))
+                            });
+                            false_pos += usize::from(!hit);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let rate = false_pos as f64 / pairs.max(1) as f64;
+    println!("conservative: {checked} influenced samples checked, {missed} missed");
+    println!(
+        "tight: {pairs} pairs listed, {false_pos} with no sampled overlap ({:.1}%)",
+        100.0 * rate
+    );
+    assert!(checked > 100_000, "too few samples landed in view: {checked}");
+    assert!(rate < 0.5, "false-positive rate {rate}");
+}
+
+#[test]
+fn brute_force_grid_lists_every_visible_light() {
+    let layout = ClusterLayout::new(&ClusterGrid::BRUTE_FORCE, 1.0, 1.0, 0.1, 100.0);
+    let bounds = [
+        LightBound::point(Vec3::new(0.0, 0.0, -5.0), 1.0),
+        LightBound::point(Vec3::new(0.0, 0.0, 5.0), 1.0),
+    ];
+    let mut lists = ClusterLists::default();
+    assign_lights(&layout, &bounds, 2, &mut lists);
+    assert_eq!(lists.lights(0), &[2], "the light behind the camera is not listed");
+}
