@@ -1,1 +1,99 @@
-//! Benchmark helpers.
+//! Scenes for Lantern's benchmarks: headless apps with many moving lights.
+
+use bevy_app::{App, Update};
+use bevy_ecs::prelude::*;
+use glam::Vec3;
+use lantern::prelude::*;
+
+/// Where the lights are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Layout {
+    /// (a) Uniform by volume in the view frustum between depth 1 and 100, range 1.0.
+    Frustum,
+    /// (b) Bevy's many_lights stress layout: on a sphere of radius 50 around the camera, range 0.3.
+    ManyLights,
+}
+
+/// A light's rest position and a phase, so every light moves every frame.
+#[derive(Component)]
+pub struct Wobble {
+    rest: Vec3,
+    phase: f32,
+}
+
+/// Frame counter driving the motion.
+#[derive(Resource, Default)]
+pub struct Tick(pub f32);
+
+/// Moves every light a little every frame.
+pub fn wobble(mut tick: ResMut<Tick>, mut q: Query<(&Wobble, &mut Transform)>) {
+    tick.0 += 1.0 / 60.0;
+    let t = tick.0;
+    for (w, mut tr) in &mut q {
+        let a = w.phase + t;
+        tr.translation = w.rest + Vec3::new(a.sin(), (a * 1.3).cos(), (a * 0.7).sin()) * 0.05;
+    }
+}
+
+struct Lcg(u64);
+impl Lcg {
+    fn f(&mut self) -> f32 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+/// A headless app (no renderer) at 1920×1080 with `count` moving point lights.
+/// The budget is set to `count` so every visible light is kept.
+pub fn app(layout: Layout, count: usize, grid: ClusterGrid) -> App {
+    let mut app = App::new();
+    app.add_plugins(LanternPlugin::headless(1920, 1080).without_renderer())
+        .init_resource::<Tick>()
+        .add_systems(Update, wobble);
+    {
+        let mut s = app.world_mut().resource_mut::<LightingSettings>();
+        s.max_lights = count;
+        s.grid = grid;
+    }
+    let cam = Camera {
+        fov_y: std::f32::consts::FRAC_PI_4,
+        near: 0.1,
+        far: 1000.0,
+    };
+    app.world_mut().spawn((cam, Transform::IDENTITY));
+    let mut rng = Lcg(42);
+    let aspect = 1920.0 / 1080.0;
+    let tan_y = (cam.fov_y * 0.5).tan();
+    for i in 0..count {
+        let (rest, range) = match layout {
+            Layout::Frustum => {
+                // Uniform by volume: depth ∝ cube root between 1 and 100.
+                let u = rng.f();
+                let depth = (1.0 + u * (100f32.powi(3) - 1.0)).cbrt();
+                let x = (rng.f() * 2.0 - 1.0) * depth * tan_y * aspect;
+                let y = (rng.f() * 2.0 - 1.0) * depth * tan_y;
+                (Vec3::new(x, y, -depth), 1.0)
+            }
+            Layout::ManyLights => {
+                // Golden-angle spiral on the sphere, as Bevy's many_lights example does.
+                let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
+                let y = 1.0 - 2.0 * (i as f32 + 0.5) / count as f32;
+                let r = (1.0 - y * y).sqrt();
+                let theta = golden * i as f32;
+                (Vec3::new(r * theta.cos(), y, r * theta.sin()) * 50.0, 0.3)
+            }
+        };
+        app.world_mut().spawn((
+            PointLight::new(Vec3::splat(1.0)).with_range(range),
+            Transform::from_translation(rest),
+            Wobble {
+                rest,
+                phase: i as f32 * 0.618,
+            },
+        ));
+    }
+    app
+}

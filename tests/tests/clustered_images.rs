@@ -1,0 +1,57 @@
+//! A clustered render equals a brute-force render (one cluster holding every
+//! kept light) within 1e-5, on a scene with every light kind and many lights.
+
+use glam::Vec3;
+use lantern::prelude::*;
+use lantern_tests::*;
+
+#[test]
+fn clustered_equals_brute_force() {
+    let ctx = require_gpu!();
+    let mut app = app(&ctx, 256, 144);
+    showcase(&mut app, Vec3::ZERO);
+    // A field of small ranged lights, so clusters hold different lists.
+    for i in 0..150 {
+        let (x, z) = ((i % 15) as f32 - 7.0, (i / 15) as f32 - 5.0);
+        let color = Vec3::new(0.2 + 0.1 * (i % 3) as f32, 0.3, 0.2 + 0.1 * (i % 5) as f32);
+        app.world_mut().spawn((
+            PointLight::new(color).with_range(1.2),
+            Transform::from_xyz(x * 0.9, 0.3, z * 0.9),
+        ));
+    }
+    for (i, eye) in [
+        Vec3::new(0.0, 6.0, 9.0),
+        Vec3::new(-8.0, 2.0, 3.0),
+        Vec3::new(1.0, 0.5, 1.5),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        set_camera(
+            &mut app,
+            Camera::default(),
+            Transform::from_translation(eye).looking_at(Vec3::ZERO, Vec3::Y),
+        );
+        app.world_mut().resource_mut::<LightingSettings>().grid = ClusterGrid::default();
+        let clustered = render(&mut app);
+        let stats = *app.world().resource::<LightingStats>();
+        app.world_mut().resource_mut::<LightingSettings>().grid = ClusterGrid::BRUTE_FORCE;
+        let brute = render(&mut app);
+        let max = clustered
+            .color
+            .iter()
+            .zip(&brute.color)
+            .flat_map(|(a, b)| (0..3).map(move |k| (a[k] - b[k]).abs() / b[k].abs().max(1.0)))
+            .fold(0.0f32, f32::max);
+        println!(
+            "view {i}: clustered vs brute force max rel diff {max:.3e}; {} lights kept, {} pairs, max {} per cluster",
+            stats.lights_kept, stats.cluster_light_pairs, stats.max_lights_per_cluster
+        );
+        if i == 0 {
+            clustered.save_png(image_dir().join("clustered_field.png")).unwrap();
+        }
+        assert!(stats.lights_kept > 50, "{stats:?}");
+        assert!(max <= 1e-5, "view {i}: clustered differs from brute force by {max}");
+        compare_with_reference(&mut app, &clustered).assert_within_target(&format!("clustered view {i}"));
+    }
+}
