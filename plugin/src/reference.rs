@@ -213,9 +213,9 @@ pub fn specular_factor(n: DVec3, l: DVec3, v: DVec3, shininess: f64) -> f64 {
     if rv > 0.0 { rv.powf(shininess) } else { 0.0 }
 }
 
-/// The contribution of one light at `p` (unit `n`, unit `v`), without ambient.
-pub fn light_contribution(light: &RefLight, p: DVec3, n: DVec3, v: DVec3, m: &RefMaterial) -> DVec3 {
-    let (l, factor) = match light.kind {
+/// The unit vector `L` from `p` towards the light and the factor `att · cone`.
+pub fn incidence(light: &RefLight, p: DVec3, n: DVec3) -> (DVec3, f64) {
+    match light.kind {
         RefLightKind::Directional { direction } => (-direction, 1.0),
         RefLightKind::Point { position, range } => {
             let (l, d) = to_light(position, p, n);
@@ -231,7 +231,12 @@ pub fn light_contribution(light: &RefLight, p: DVec3, n: DVec3, v: DVec3, m: &Re
             let (l, d) = to_light(position, p, n);
             (l, attenuation(d, range) * cone(axis, l, inner, outer))
         }
-    };
+    }
+}
+
+/// The contribution of one light at `p` (unit `n`, unit `v`), without ambient.
+pub fn light_contribution(light: &RefLight, p: DVec3, n: DVec3, v: DVec3, m: &RefMaterial) -> DVec3 {
+    let (l, factor) = incidence(light, p, n);
     let ndl = n.dot(l).max(0.0);
     let spec = specular_factor(n, l, v, m.shininess);
     factor * (m.k_d * light.diffuse * ndl + m.k_s * light.specular * spec)

@@ -217,31 +217,10 @@ pub fn compare_with_reference(app: &mut App, image: &FrameImage) -> ErrorReport 
 /// The largest change the specular gate can cause at `p`: the sum over lights
 /// with |N·L| < 1e-5 of `att · cone · max(k_s ⊙ i_s)`; 0 if no light is that close to grazing.
 fn terminator_jump(lights: &[RefLight], p: DVec3, n: DVec3, m: &RefMaterial) -> f64 {
-    use lantern::reference::RefLightKind::*;
     let mut jump = 0.0;
     for light in lights {
-        let (l, factor) = match light.kind {
-            Directional { direction } => (-direction, 1.0),
-            Point { position, range } => {
-                let d = position.distance(p);
-                ((position - p) / d, reference::attenuation(d, range))
-            }
-            Spot {
-                position,
-                axis,
-                range,
-                inner,
-                outer,
-            } => {
-                let d = position.distance(p);
-                let l = (position - p) / d;
-                (
-                    l,
-                    reference::attenuation(d, range) * reference::cone(axis, l, inner, outer),
-                )
-            }
-        };
-        if l.is_finite() && n.dot(l).abs() < 1e-5 && factor > 0.0 {
+        let (l, factor) = reference::incidence(light, p, n);
+        if n.dot(l).abs() < 1e-5 && factor > 0.0 {
             jump += factor * (m.k_s * light.specular).max_element();
         }
     }
