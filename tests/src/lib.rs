@@ -227,6 +227,17 @@ fn terminator_jump(lights: &[RefLight], p: DVec3, n: DVec3, m: &RefMaterial) -> 
     jump
 }
 
+/// The colours of the pixels something was drawn on (position AOV `w > 0`).
+pub fn covered_colors(image: &FrameImage) -> Vec<[f32; 4]> {
+    image
+        .color
+        .iter()
+        .zip(&image.position)
+        .filter(|(_, p)| p[3] > 0.5)
+        .map(|(c, _)| *c)
+        .collect()
+}
+
 /// Where test images go: `target/test-images/` (created).
 pub fn image_dir() -> std::path::PathBuf {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/test-images");

@@ -82,13 +82,7 @@ fn despawning_every_light_leaves_ambient_only() {
     }
     let img = render(&mut app);
     assert_eq!(app.world().resource::<LightingStats>().lights_kept, 0);
-    let covered: Vec<[f32; 4]> = img
-        .color
-        .iter()
-        .zip(&img.position)
-        .filter(|(_, p)| p[3] > 0.5)
-        .map(|(c, _)| *c)
-        .collect();
+    let covered = covered_colors(&img);
     assert!(covered.len() > 1000);
     // k_a (0.8) ⊙ i_a (0.1) everywhere.
     assert!(

@@ -261,13 +261,7 @@ fn zero_lights_is_ambient_only() {
     );
     let img = render(&mut app);
     compare_with_reference(&mut app, &img).assert_within_target("zero lights");
-    let covered: Vec<_> = img
-        .color
-        .iter()
-        .zip(&img.position)
-        .filter(|(_, p)| p[3] > 0.5)
-        .map(|(c, _)| *c)
-        .collect();
+    let covered = covered_colors(&img);
     assert!(!covered.is_empty());
     assert!(
         covered
