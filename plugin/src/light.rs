@@ -144,6 +144,18 @@ impl SpotLight {
     }
 }
 
+macro_rules! impl_exposed {
+    ($($t:ty),*) => {$(
+        impl $t {
+            /// The same light with both colours scaled by `exposure`.
+            pub fn exposed(&self, exposure: f32) -> Self {
+                Self { diffuse: self.diffuse * exposure, specular: self.specular * exposure, ..*self }
+            }
+        }
+    )*};
+}
+impl_exposed!(DirectionalLight, PointLight, SpotLight);
+
 /// The largest channel of the two colours: the light's peak intensity.
 pub(crate) fn peak_intensity(diffuse: Vec3, specular: Vec3) -> f32 {
     diffuse.max(specular).max_element()

@@ -76,6 +76,17 @@ pub struct LightingSettings {
     pub min_irradiance: f32,
     /// Per-pixel (default) or per-vertex shading.
     pub shading: ShadingMode,
+    /// Linear scale applied to every light's diffuse and specular colour
+    /// before shading (the ambient term is not scaled). Default 1.0, which
+    /// leaves unitless colours as they are. Photometric scenes (candela, lux,
+    /// as glTF files carry) set it from an EV100 with [`exposure_from_ev100`].
+    pub exposure: f32,
+}
+
+/// The linear exposure for a camera at `ev100`: `1 / (1.2 · 2^ev100)`, the
+/// usual photometric convention (the luminance that maps to 1.0 is `1.2 · 2^ev100`).
+pub fn exposure_from_ev100(ev100: f32) -> f32 {
+    1.0 / (1.2 * 2f32.powf(ev100))
 }
 
 impl Default for LightingSettings {
@@ -85,6 +96,7 @@ impl Default for LightingSettings {
             grid: ClusterGrid::default(),
             min_irradiance: 1e-3,
             shading: ShadingMode::PerPixel,
+            exposure: 1.0,
         }
     }
 }

@@ -134,7 +134,9 @@ pub fn prepare_lights(
     stats.lights_seen = directional.iter().len() + points.iter().len() + spots.iter().len();
     let Some(view) = &packed.view else { return };
     let e_min = settings.min_irradiance;
+    let exposure = settings.exposure;
     for (entity, l, t) in &directional {
+        let l = &l.exposed(exposure);
         match error::validate_directional(entity, l, t) {
             Ok(dir) => packed.directional.push(GpuLight {
                 kind: LIGHT_DIRECTIONAL,
@@ -147,6 +149,7 @@ pub fn prepare_lights(
         }
     }
     for (entity, l, t) in &points {
+        let l = &l.exposed(exposure);
         if let Err(e) = error::validate_point(entity, l, t) {
             errors.report(e);
             continue;
@@ -174,6 +177,7 @@ pub fn prepare_lights(
         ));
     }
     for (entity, l, t) in &spots {
+        let l = &l.exposed(exposure);
         let axis = match error::validate_spot(entity, l, t) {
             Ok(axis) => axis,
             Err(e) => {

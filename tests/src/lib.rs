@@ -75,22 +75,23 @@ pub fn reference_lights(app: &mut App) -> (Vec<RefLight>, DVec3) {
         .1
         .translation
         .as_dvec3();
+    let exposure = world.resource::<LightingSettings>().exposure;
     let mut lights = Vec::new();
     let errors_has = |w: &bevy_ecs::world::World, e| w.resource::<LightingErrors>().get(e).is_some();
     let dirs: Vec<_> = world
         .query::<(bevy_ecs::entity::Entity, &DirectionalLight, &Transform)>()
         .iter(world)
-        .map(|(e, l, t)| (e, RefLight::directional(l, t)))
+        .map(|(e, l, t)| (e, RefLight::directional(&l.exposed(exposure), t)))
         .collect();
     let points: Vec<_> = world
         .query::<(bevy_ecs::entity::Entity, &PointLight, &Transform)>()
         .iter(world)
-        .map(|(e, l, t)| (e, RefLight::point(l, t)))
+        .map(|(e, l, t)| (e, RefLight::point(&l.exposed(exposure), t)))
         .collect();
     let spots: Vec<_> = world
         .query::<(bevy_ecs::entity::Entity, &SpotLight, &Transform)>()
         .iter(world)
-        .map(|(e, l, t)| (e, RefLight::spot(l, t)))
+        .map(|(e, l, t)| (e, RefLight::spot(&l.exposed(exposure), t)))
         .collect();
     for (e, l) in dirs.into_iter().chain(points).chain(spots) {
         if !errors_has(world, e) {

@@ -184,3 +184,19 @@ fn budget_keeps_the_brightest_and_counts_the_rest() {
     assert_eq!((stats.lights_kept, stats.lights_dropped), (1, 1), "{stats:?}");
     assert_eq!(img.non_finite_count(), 0);
 }
+
+#[test]
+fn exposure_scales_every_light_but_not_ambient() {
+    let ctx = require_gpu!();
+    let (mut app, _) = scene(&ctx);
+    let full = render(&mut app);
+    app.world_mut().resource_mut::<LightingSettings>().exposure = 0.5;
+    let half = render(&mut app);
+    compare_with_reference(&mut app, &half).assert_within_target("exposure 0.5");
+    // ambient = 0.08 on every covered pixel; the lit part halves.
+    for (f, h) in covered_colors(&full).iter().zip(covered_colors(&half)) {
+        let want = 0.08 + (f[0] - 0.08) * 0.5;
+        assert!((h[0] - want).abs() <= 1e-5 * want.max(1.0), "{} vs {want}", h[0]);
+    }
+    assert!((lantern::exposure_from_ev100(0.0) - 1.0 / 1.2).abs() < 1e-7);
+}
