@@ -7,7 +7,7 @@ use crate::gpu::{GpuFrame, GpuLight, GpuObject, LIGHT_DIRECTIONAL, LIGHT_POINT, 
 use crate::light::{AmbientLight, DirectionalLight, PointLight, SpotLight, peak_intensity};
 use crate::material::PhongMaterial;
 use crate::mesh::{MeshHandle, Meshes};
-use crate::render::{DrawItem, FrameData, LightKinds, RenderError, Renderer};
+use crate::render::{FrameData, LightKinds, RenderError, Renderer};
 use crate::settings::{LightingSettings, LightingStats};
 use crate::transform::{Camera, Transform};
 use bevy_ecs::prelude::*;
@@ -72,12 +72,14 @@ pub struct PackedLights {
     pub kinds: LightKinds,
 }
 
-/// The objects drawn last frame: `items[i]` has `object_id == i` (the position
-/// AOV stores `i + 1`), and `entities[i]` is its entity.
+/// The objects drawn last frame: `objects[i]` has `object_id == i` (the
+/// position AOV stores `i + 1`), drawn with `meshes[i]`; `entities[i]` is its entity.
 #[derive(Resource, Default, Debug)]
 pub struct DrawList {
-    /// Packed draws.
-    pub items: Vec<DrawItem>,
+    /// Per-object constants.
+    pub objects: Vec<GpuObject>,
+    /// Their meshes.
+    pub meshes: Vec<MeshHandle>,
     /// Their entities.
     pub entities: Vec<Entity>,
 }
@@ -330,7 +332,8 @@ pub fn render_frame(
     drawables: Query<(Entity, &MeshHandle, &Transform, &PhongMaterial)>,
     mut draws: ResMut<DrawList>,
 ) {
-    draws.items.clear();
+    draws.objects.clear();
+    draws.meshes.clear();
     draws.entities.clear();
     let Some(view) = &packed.view else { return };
     for (entity, mesh, t, m) in &drawables {
@@ -339,8 +342,9 @@ pub fn render_frame(
             errors.report(e);
             continue;
         }
-        let object = gpu_object(t, m, view.origin, draws.items.len() as u32);
-        draws.items.push(DrawItem { mesh: *mesh, object });
+        let object = gpu_object(t, m, view.origin, draws.objects.len() as u32);
+        draws.objects.push(object);
+        draws.meshes.push(*mesh);
         draws.entities.push(entity);
     }
     let Some(mut r) = renderer else { return };
@@ -358,7 +362,8 @@ pub fn render_frame(
         lights: &packed.lights,
         clusters: &packed.lists.ranges,
         indices: &packed.lists.indices,
-        draws: &draws.items,
+        objects: &draws.objects,
+        meshes: &draws.meshes,
         kinds: packed.kinds,
         mode: settings.shading,
     });

@@ -87,15 +87,6 @@ pub struct PipelineKey {
     pub specular: bool,
 }
 
-/// One object to draw.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct DrawItem {
-    /// Its mesh.
-    pub mesh: MeshHandle,
-    /// Its constants (camera-relative model matrix and material).
-    pub object: GpuObject,
-}
-
 /// Everything one frame needs, already packed.
 #[derive(Clone, Copy, Debug)]
 pub struct FrameData<'a> {
@@ -107,8 +98,10 @@ pub struct FrameData<'a> {
     pub clusters: &'a [GpuCluster],
     /// The cluster index list.
     pub indices: &'a [u32],
-    /// Objects to draw.
-    pub draws: &'a [DrawItem],
+    /// Per-object constants; `objects[i].object_id == i`.
+    pub objects: &'a [GpuObject],
+    /// The mesh of each object, parallel to `objects`.
+    pub meshes: &'a [MeshHandle],
     /// Light kinds present.
     pub kinds: LightKinds,
     /// Shading mode.
@@ -238,6 +231,8 @@ pub struct Renderer {
     objects: SyncedBuffer,
     bind_group: Option<wgpu::BindGroup>,
     meshes: Vec<GpuMesh>,
+    /// Scratch: draw order grouped by pipeline variant, reused every frame.
+    order: Vec<(bool, u32)>,
 }
 
 impl Renderer {
@@ -314,6 +309,7 @@ impl Renderer {
             objects,
             bind_group: None,
             meshes: Vec::new(),
+            order: Vec::new(),
         })
     }
 
@@ -455,7 +451,6 @@ impl Renderer {
     /// Uploads what changed and draws one frame into the HDR target.
     pub fn render(&mut self, data: &FrameData<'_>) -> RenderReport {
         let mut report = RenderReport::default();
-        let objects: Vec<GpuObject> = data.draws.iter().map(|d| d.object).collect();
         let (device, queue) = (&self.ctx.device, &self.ctx.queue);
         let mut rebind = self.bind_group.is_none();
         for (buf, bytes) in [
@@ -463,7 +458,7 @@ impl Renderer {
             (&mut self.lights, bytemuck::cast_slice(data.lights)),
             (&mut self.clusters, bytemuck::cast_slice(data.clusters)),
             (&mut self.indices, bytemuck::cast_slice(data.indices)),
-            (&mut self.objects, bytemuck::cast_slice(&objects)),
+            (&mut self.objects, bytemuck::cast_slice(data.objects)),
         ] {
             let (n, grown) = buf.sync(device, queue, bytes);
             report.bytes_uploaded += n;
@@ -488,25 +483,27 @@ impl Renderer {
                 ],
             }));
         }
-        // Group draws by pipeline: one variant per (specular on/off).
-        let mut order: Vec<(bool, usize)> = data
-            .draws
-            .iter()
-            .enumerate()
-            .map(|(i, d)| (d.object.k_s.iter().any(|&k| k > 0.0), i))
-            .collect();
+        // Group draws by pipeline variant (specular on/off); build only the variants used.
+        let mut order = std::mem::take(&mut self.order);
+        order.clear();
+        order.extend(
+            data.objects
+                .iter()
+                .enumerate()
+                .map(|(i, o)| (o.k_s.iter().any(|&k| k > 0.0), i as u32)),
+        );
         order.sort_unstable();
-        let keys: Vec<PipelineKey> = [false, true]
-            .iter()
-            .map(|&specular| PipelineKey {
-                mode: data.mode,
-                aov: self.aov,
-                kinds: data.kinds,
-                specular,
-            })
-            .collect();
-        for key in &keys {
-            self.pipeline(*key);
+        let (mode, aov, kinds) = (data.mode, self.aov, data.kinds);
+        let key = |specular| PipelineKey {
+            mode,
+            aov,
+            kinds,
+            specular,
+        };
+        for specular in [false, true] {
+            if order.iter().any(|&(s, _)| s == specular) {
+                self.pipeline(key(specular));
+            }
         }
         let views = [&self.targets.color, &self.targets.position, &self.targets.normal]
             .map(|t| t.create_view(&Default::default()));
@@ -547,24 +544,24 @@ impl Renderer {
             pass.set_bind_group(0, self.bind_group.as_ref(), &[]);
             let mut current = None;
             for &(specular, i) in &order {
-                let draw = &data.draws[i];
-                let Some(mesh) = self.meshes.get(draw.mesh.0 as usize) else {
+                let Some(mesh) = self.meshes.get(data.meshes[i as usize].0 as usize) else {
                     continue;
                 };
                 if mesh.index_count == 0 {
                     continue;
                 }
                 if current != Some(specular) {
-                    pass.set_pipeline(&self.pipelines[&keys[specular as usize]]);
+                    pass.set_pipeline(&self.pipelines[&key(specular)]);
                     current = Some(specular);
                 }
                 pass.set_vertex_buffer(0, mesh.vertices.slice(..));
                 pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-                pass.draw_indexed(0..mesh.index_count, 0, i as u32..i as u32 + 1);
+                pass.draw_indexed(0..mesh.index_count, 0, i..i + 1);
                 report.draws += 1;
             }
         }
         self.ctx.queue.submit([encoder.finish()]);
+        self.order = order;
         report
     }
 
