@@ -4,11 +4,21 @@
 // Pipeline specialization: the override constants below are set per pipeline
 // from what the frame actually contains, so a scene without spot lights never
 // runs cone code and a material with k_s == 0 never runs the specular term.
+//
+// Textures: every draw binds a base-colour texture and sampler at group 1
+// (a 1x1 white texture with a nearest sampler when the material has none).
+// With HAS_TEXTURE the sampled colour modulates k_d and k_a (k_s is left
+// alone). Per-pixel shading multiplies before lighting; per-vertex shading
+// interpolates the ambient + diffuse sum and the specular sum separately and
+// samples in the fragment stage: colour = texel * (ambient + diffuse) + specular,
+// which is the per-vertex equation with k_a and k_d modulated per pixel.
+// Without HAS_TEXTURE the code paths are exactly the untextured ones.
 
 override HAS_DIRECTIONAL: bool = true;
 override HAS_POINT: bool = true;
 override HAS_SPOT: bool = true;
 override HAS_SPECULAR: bool = true;
+override HAS_TEXTURE: bool = false;
 
 const LIGHT_DIRECTIONAL: u32 = 0u;
 const LIGHT_POINT: u32 = 1u;
@@ -62,15 +72,30 @@ struct GpuObject {
 @group(0) @binding(2) var<storage, read> clusters: array<GpuCluster>;
 @group(0) @binding(3) var<storage, read> light_indices: array<u32>;
 @group(0) @binding(4) var<storage, read> objects: array<GpuObject>;
+@group(1) @binding(0) var base_color_texture: texture_2d<f32>;
+@group(1) @binding(1) var base_color_sampler: sampler;
 
 struct VertexIn {
     @builtin(instance_index) instance: u32,
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
+    @location(2) uv: vec2<f32>,
+}
+
+// The linear base colour (the texture is sRGB; sampling decodes it).
+fn base_color(uv: vec2<f32>) -> vec3<f32> {
+    return textureSample(base_color_texture, base_color_sampler, uv).rgb;
+}
+
+// One light's terms at P: `diffuse` and `specular` before `factor` (att * cone).
+struct LightTerms {
+    factor: f32,
+    diffuse: vec3<f32>,
+    specular: vec3<f32>,
 }
 
 // The contribution of one light at P (unit N, unit V). Camera-relative space.
-fn light_contribution(light: GpuLight, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, obj: GpuObject) -> vec3<f32> {
+fn light_terms(light: GpuLight, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, obj: GpuObject) -> LightTerms {
     var l = -light.direction;
     var factor = 1.0;
     if (light.kind != LIGHT_DIRECTIONAL) {
@@ -90,16 +115,22 @@ fn light_contribution(light: GpuLight, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>,
     }
     let ndl_raw = dot(n, l);
     let ndl = max(ndl_raw, 0.0);
-    var c = obj.k_d * light.diffuse * ndl;
+    let c = obj.k_d * light.diffuse * ndl;
+    var s = vec3<f32>(0.0);
     if (HAS_SPECULAR && ndl_raw > 0.0) {
         // R = reflect(-L, N) = 2 (N.L) N - L. Never the lecture's min(0, R.E).
         let r = 2.0 * ndl_raw * n - l;
         let rv = min(dot(r, v), 1.0);
         if (rv > 0.0) {
-            c = c + obj.k_s * light.specular * pow(rv, obj.shininess);
+            s = obj.k_s * light.specular * pow(rv, obj.shininess);
         }
     }
-    return factor * c;
+    return LightTerms(factor, c, s);
+}
+
+fn light_contribution(light: GpuLight, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, obj: GpuObject) -> vec3<f32> {
+    let t = light_terms(light, p, n, v, obj);
+    return t.factor * (t.diffuse + t.specular);
 }
 
 fn view_vector(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
@@ -155,11 +186,31 @@ fn shade_all(p: vec3<f32>, n: vec3<f32>, obj: GpuObject) -> vec3<f32> {
     return c;
 }
 
+// Per-vertex with a texture: (ambient + diffuse, specular), summed separately.
+struct SplitColor {
+    diffuse: vec3<f32>,
+    specular: vec3<f32>,
+}
+
+fn shade_all_split(p: vec3<f32>, n: vec3<f32>, obj: GpuObject) -> SplitColor {
+    let v = view_vector(p, n);
+    var d = obj.k_a * frame.ambient;
+    var s = vec3<f32>(0.0);
+    let first = select(frame.directional_count, 0u, HAS_DIRECTIONAL);
+    for (var i = first; i < frame.light_count; i = i + 1u) {
+        let t = light_terms(lights[i], p, n, v, obj);
+        d = d + t.factor * t.diffuse;
+        s = s + t.factor * t.specular;
+    }
+    return SplitColor(d, s);
+}
+
 struct PixelVarying {
     @builtin(position) clip: vec4<f32>,
     @location(0) world: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) @interpolate(flat) instance: u32,
+    @location(3) uv: vec2<f32>,
 }
 
 @vertex
@@ -171,6 +222,7 @@ fn vs_pixel(in: VertexIn) -> PixelVarying {
     out.world = world;
     out.normal = obj.normal_matrix * in.normal;
     out.instance = in.instance;
+    out.uv = in.uv;
     return out;
 }
 
@@ -178,19 +230,25 @@ struct ShadedPixel {
     color: vec3<f32>,
     p: vec3<f32>,
     n: vec3<f32>,
+    albedo: vec3<f32>,
 }
 
 fn shade_pixel(in: PixelVarying) -> ShadedPixel {
-    // Derivatives in uniform control flow, before any branch.
+    // Derivatives (and implicit-derivative sampling) in uniform control flow, before any branch.
     let face = cross(dpdx(in.world), dpdy(in.world));
+    let albedo = base_color(in.uv);
     var n = in.normal;
     if (dot(n, n) < DEGENERATE_SQ) {
         // Face normal, turned towards the camera.
         n = face * sign(dot(face, -in.world));
     }
     n = normalize(n);
-    let obj = objects[in.instance];
-    return ShadedPixel(shade_clustered(in.clip.xy, in.world, n, obj), in.world, n);
+    var obj = objects[in.instance];
+    if (HAS_TEXTURE) {
+        obj.k_d = obj.k_d * albedo;
+        obj.k_a = obj.k_a * albedo;
+    }
+    return ShadedPixel(shade_clustered(in.clip.xy, in.world, n, obj), in.world, n, albedo);
 }
 
 @fragment
@@ -202,13 +260,15 @@ struct AovOut {
     @location(0) color: vec4<f32>,
     @location(1) position: vec4<f32>,
     @location(2) normal: vec4<f32>,
+    // The sampled base colour that modulated k_a and k_d (1 for untextured draws).
+    @location(3) albedo: vec4<f32>,
 }
 
 @fragment
 fn fs_pixel_aov(in: PixelVarying) -> AovOut {
     let s = shade_pixel(in);
     let id = f32(objects[in.instance].object_id + 1u);
-    return AovOut(vec4<f32>(s.color, 1.0), vec4<f32>(s.p, id), vec4<f32>(s.n, 1.0));
+    return AovOut(vec4<f32>(s.color, 1.0), vec4<f32>(s.p, id), vec4<f32>(s.n, 1.0), vec4<f32>(s.albedo, 1.0));
 }
 
 struct VertexVarying {
@@ -217,6 +277,8 @@ struct VertexVarying {
     @location(1) world: vec3<f32>,
     @location(2) normal: vec3<f32>,
     @location(3) @interpolate(flat) instance: u32,
+    @location(4) specular: vec3<f32>,
+    @location(5) uv: vec2<f32>,
 }
 
 @vertex
@@ -228,20 +290,42 @@ fn vs_vertex(in: VertexIn) -> VertexVarying {
     n = select(normalize(n), view_vector(world, vec3<f32>(0.0, 0.0, 1.0)), dot(n, n) < DEGENERATE_SQ);
     var out: VertexVarying;
     out.clip = frame.view_proj * vec4<f32>(world, 1.0);
-    out.color = shade_all(world, n, obj);
+    if (HAS_TEXTURE) {
+        let split = shade_all_split(world, n, obj);
+        out.color = split.diffuse;
+        out.specular = split.specular;
+    } else {
+        out.color = shade_all(world, n, obj);
+        out.specular = vec3<f32>(0.0);
+    }
     out.world = world;
     out.normal = n;
     out.instance = in.instance;
+    out.uv = in.uv;
     return out;
+}
+
+// The per-vertex colour, with the texture applied to the ambient + diffuse part.
+fn vertex_color(in: VertexVarying, albedo: vec3<f32>) -> vec3<f32> {
+    if (HAS_TEXTURE) {
+        return in.color * albedo + in.specular;
+    }
+    return in.color;
 }
 
 @fragment
 fn fs_vertex(in: VertexVarying) -> @location(0) vec4<f32> {
-    return vec4<f32>(in.color, 1.0);
+    return vec4<f32>(vertex_color(in, base_color(in.uv)), 1.0);
 }
 
 @fragment
 fn fs_vertex_aov(in: VertexVarying) -> AovOut {
+    let albedo = base_color(in.uv);
     let id = f32(objects[in.instance].object_id + 1u);
-    return AovOut(vec4<f32>(in.color, 1.0), vec4<f32>(in.world, id), vec4<f32>(normalize(in.normal), 1.0));
+    return AovOut(
+        vec4<f32>(vertex_color(in, albedo), 1.0),
+        vec4<f32>(in.world, id),
+        vec4<f32>(normalize(in.normal), 1.0),
+        vec4<f32>(albedo, 1.0),
+    );
 }

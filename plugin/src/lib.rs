@@ -45,6 +45,7 @@
 
 pub mod cluster;
 pub mod error;
+pub mod gltf;
 pub mod gpu;
 pub mod light;
 pub mod material;
@@ -57,7 +58,10 @@ pub mod transform;
 
 pub use error::{LightingError, LightingErrors};
 pub use light::{AmbientLight, DirectionalLight, PointLight, SpotLight};
-pub use material::PhongMaterial;
+pub use material::{
+    AddressMode, BaseColorTexture, FilterMode, PhongMaterial, Texture, TextureError, TextureHandle, TextureSampler,
+    Textures,
+};
 pub use mesh::{Mesh, MeshHandle, Meshes};
 pub use render::{FrameImage, GpuContext, RenderError, Renderer};
 pub use settings::{ClusterGrid, LightingSettings, LightingStats, ShadingMode, exposure_from_ev100};

@@ -1,10 +1,10 @@
 //! Triangle meshes and the [`Meshes`] store.
 
 use bevy_ecs::prelude::*;
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 
-/// An indexed triangle list with per-vertex normals.
+/// An indexed triangle list with per-vertex normals and texture coordinates.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Mesh {
     /// Vertex positions, object space.
@@ -13,6 +13,10 @@ pub struct Mesh {
     pub normals: Vec<Vec3>,
     /// Triangle indices, three per triangle, counter-clockwise front faces.
     pub indices: Vec<u32>,
+    /// Base-colour texture coordinates, one per vertex (glTF convention: `(0, 0)`
+    /// is the image's top-left corner, `v` grows downwards). May be empty: a
+    /// missing coordinate is `(0, 0)`, which only matters for textured materials.
+    pub uvs: Vec<Vec2>,
 }
 
 impl Mesh {
@@ -27,6 +31,7 @@ impl Mesh {
                 let v = j as f32 / n as f32 - 0.5;
                 mesh.positions.push(Vec3::new(u * size, 0.0, v * size));
                 mesh.normals.push(Vec3::Y);
+                mesh.uvs.push(Vec2::new(u + 0.5, v + 0.5));
             }
         }
         let row = n + 1;
@@ -58,6 +63,7 @@ impl Mesh {
             for (su, sv) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
                 mesh.positions.push((normal + right * su + up * sv) * h);
                 mesh.normals.push(normal);
+                mesh.uvs.push(Vec2::new((su + 1.0) * 0.5, (1.0 - sv) * 0.5));
             }
             mesh.indices
                 .extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
@@ -77,6 +83,8 @@ impl Mesh {
                 let n = Vec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
                 mesh.positions.push(n * radius);
                 mesh.normals.push(n);
+                mesh.uvs
+                    .push(Vec2::new(i as f32 / sectors as f32, j as f32 / stacks as f32));
             }
         }
         let row = sectors + 1;
@@ -93,6 +101,16 @@ impl Mesh {
             }
         }
         mesh
+    }
+
+    /// World-independent bounds of the positions: `(min, max)`, or `None` when empty.
+    pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
+        let first = *self.positions.first()?;
+        Some(
+            self.positions
+                .iter()
+                .fold((first, first), |(lo, hi), &p| (lo.min(p), hi.max(p))),
+        )
     }
 
     /// Number of triangles.
@@ -144,6 +162,12 @@ mod tests {
     fn builders_are_consistent() {
         for mesh in [Mesh::plane(2.0, 4), Mesh::cube(1.0), Mesh::uv_sphere(1.0, 16, 8)] {
             assert_eq!(mesh.positions.len(), mesh.normals.len());
+            assert_eq!(mesh.positions.len(), mesh.uvs.len());
+            assert!(
+                mesh.uvs
+                    .iter()
+                    .all(|uv| (0.0..=1.0).contains(&uv.x) && (0.0..=1.0).contains(&uv.y))
+            );
             assert_eq!(mesh.indices.len() % 3, 0);
             assert!(mesh.indices.iter().all(|&i| (i as usize) < mesh.positions.len()));
             // Counter-clockwise triangles face along their vertex normals.

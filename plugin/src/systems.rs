@@ -5,7 +5,7 @@ use crate::cluster::{self, ClusterLayout, ClusterLists, LightBound};
 use crate::error::{self, LightingErrors};
 use crate::gpu::{GpuFrame, GpuLight, GpuObject, LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT};
 use crate::light::{AmbientLight, DirectionalLight, PointLight, SpotLight, peak_intensity};
-use crate::material::PhongMaterial;
+use crate::material::{BaseColorTexture, PhongMaterial, TextureHandle, Textures};
 use crate::mesh::{MeshHandle, Meshes};
 use crate::render::{FrameData, LightKinds, RenderError, Renderer};
 use crate::settings::{LightingSettings, LightingStats};
@@ -319,24 +319,33 @@ pub fn gpu_object(t: &Transform, m: &PhongMaterial, origin: DVec3, object_id: u3
     }
 }
 
-/// `Render`: collect the draws, upload what changed and draw the frame.
+/// `Render`: collect the draws, upload what changed (meshes, textures, buffers) and draw the frame.
 #[allow(clippy::too_many_arguments)]
 pub fn render_frame(
     renderer: Option<ResMut<LanternRenderer>>,
     meshes: Res<Meshes>,
+    textures: Option<Res<Textures>>,
     settings: Res<LightingSettings>,
     size: Res<ViewportSize>,
     packed: Res<PackedLights>,
     mut stats: ResMut<LightingStats>,
     mut errors: ResMut<LightingErrors>,
-    drawables: Query<(Entity, &MeshHandle, &Transform, &PhongMaterial)>,
+    drawables: Query<(
+        Entity,
+        &MeshHandle,
+        &Transform,
+        &PhongMaterial,
+        Option<&BaseColorTexture>,
+    )>,
     mut draws: ResMut<DrawList>,
+    mut draw_textures: Local<Vec<Option<TextureHandle>>>,
 ) {
     draws.objects.clear();
     draws.meshes.clear();
     draws.entities.clear();
+    draw_textures.clear();
     let Some(view) = &packed.view else { return };
-    for (entity, mesh, t, m) in &drawables {
+    for (entity, mesh, t, m, texture) in &drawables {
         if let Err(e) = error::validate_material(entity, m) {
             stats.materials_invalid += 1;
             errors.report(e);
@@ -346,6 +355,7 @@ pub fn render_frame(
         draws.objects.push(object);
         draws.meshes.push(*mesh);
         draws.entities.push(entity);
+        draw_textures.push(texture.map(|t| t.0));
     }
     let Some(mut r) = renderer else { return };
     if let Err(e) = r.renderer.resize(size.width, size.height) {
@@ -357,6 +367,9 @@ pub fn render_frame(
     }
     r.last_error = None;
     stats.bytes_uploaded += r.renderer.sync_meshes(&meshes);
+    if let Some(textures) = &textures {
+        stats.bytes_uploaded += r.renderer.sync_textures(textures);
+    }
     let report = r.renderer.render(&FrameData {
         frame: packed.frame,
         lights: &packed.lights,
@@ -364,6 +377,7 @@ pub fn render_frame(
         indices: &packed.lists.indices,
         objects: &draws.objects,
         meshes: &draws.meshes,
+        textures: &draw_textures,
         kinds: packed.kinds,
         mode: settings.shading,
     });

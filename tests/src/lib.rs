@@ -155,7 +155,10 @@ impl ErrorReport {
 }
 
 /// Compares each covered pixel's colour with the reference evaluated at the
-/// position and normal the GPU shaded with (from the AOVs).
+/// position and normal the GPU shaded with (from the AOVs). For a draw with a
+/// [`BaseColorTexture`](lantern::BaseColorTexture), the material's `k_a` and
+/// `k_d` are multiplied by the base colour the GPU sampled at that pixel (the
+/// albedo AOV), as the shader does; untextured draws use the material as is.
 pub fn compare_with_reference(app: &mut App, image: &FrameImage) -> ErrorReport {
     let (lights, _origin) = reference_lights(app);
     let world = app.world();
@@ -166,6 +169,21 @@ pub fn compare_with_reference(app: &mut App, image: &FrameImage) -> ErrorReport 
         .iter()
         .map(|&e| RefMaterial::from(world.get::<PhongMaterial>(e).expect("material")))
         .collect();
+    let textured: Vec<bool> = draws
+        .entities
+        .iter()
+        .map(|&e| {
+            world.get::<lantern::BaseColorTexture>(e).is_some_and(|t| {
+                world
+                    .get_resource::<lantern::Textures>()
+                    .is_some_and(|ts| ts.get(t.0).is_some())
+            })
+        })
+        .collect();
+    assert!(
+        !textured.contains(&true) || image.albedo.len() == image.len(),
+        "textured draws need the albedo AOV"
+    );
     let mut r = ErrorReport::default();
     let mut sq = 0.0;
     for i in 0..image.len() {
@@ -178,7 +196,17 @@ pub fn compare_with_reference(app: &mut App, image: &FrameImage) -> ErrorReport 
             r.non_finite += 1;
             continue;
         }
-        let m = &materials[pos[3] as usize - 1];
+        let object = pos[3] as usize - 1;
+        let mut textured_material;
+        let mut m = &materials[object];
+        if textured[object] {
+            let a = image.albedo[i];
+            let albedo = DVec3::new(a[0] as f64, a[1] as f64, a[2] as f64);
+            textured_material = *m;
+            textured_material.k_a *= albedo;
+            textured_material.k_d *= albedo;
+            m = &textured_material;
+        }
         let p = DVec3::new(pos[0] as f64, pos[1] as f64, pos[2] as f64);
         let nv = image.normal[i];
         let n = DVec3::new(nv[0] as f64, nv[1] as f64, nv[2] as f64).normalize();

@@ -100,8 +100,10 @@ pub struct GpuObject {
 }
 const _: () = assert!(size_of::<GpuObject>() == 160);
 
-/// One vertex: object-space position and normal. A vertex buffer, not a WGSL
-/// struct: its attribute offsets come from [`GpuVertex::ATTRIBUTES`].
+/// One vertex: object-space position, normal and base-colour texture
+/// coordinate. A vertex buffer, not a WGSL struct: its attribute offsets come
+/// from [`GpuVertex::ATTRIBUTES`] (checked against `VertexIn` in the WGSL by
+/// `tests/tests/gltf_textures.rs`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuVertex {
@@ -109,12 +111,14 @@ pub struct GpuVertex {
     pub position: [f32; 3],
     /// Normal.
     pub normal: [f32; 3],
+    /// Texture coordinate (glTF convention: origin at the image's top-left).
+    pub uv: [f32; 2],
 }
-const _: () = assert!(size_of::<GpuVertex>() == 24);
+const _: () = assert!(size_of::<GpuVertex>() == 32);
 
 impl GpuVertex {
-    /// Vertex attributes at `@location(0)` (position) and `@location(1)` (normal).
-    pub const ATTRIBUTES: [wgpu::VertexAttribute; 2] = [
+    /// Vertex attributes at `@location(0)` (position), `@location(1)` (normal) and `@location(2)` (uv).
+    pub const ATTRIBUTES: [wgpu::VertexAttribute; 3] = [
         wgpu::VertexAttribute {
             format: wgpu::VertexFormat::Float32x3,
             offset: offset_of!(GpuVertex, position) as u64,
@@ -124,6 +128,11 @@ impl GpuVertex {
             format: wgpu::VertexFormat::Float32x3,
             offset: offset_of!(GpuVertex, normal) as u64,
             shader_location: 1,
+        },
+        wgpu::VertexAttribute {
+            format: wgpu::VertexFormat::Float32x2,
+            offset: offset_of!(GpuVertex, uv) as u64,
+            shader_location: 2,
         },
     ];
 }

@@ -17,6 +17,9 @@ pub struct FrameImage {
     pub position: Vec<[f32; 4]>,
     /// Unit `N` used for shading (`xyz`). Empty without AOVs.
     pub normal: Vec<[f32; 4]>,
+    /// The linear base colour sampled from the draw's texture (`rgb`), which
+    /// multiplied `k_a` and `k_d` there; exactly 1 for untextured draws. Empty without AOVs.
+    pub albedo: Vec<[f32; 4]>,
 }
 
 /// sRGB transfer function for a linear value in [0, 1].
@@ -66,7 +69,8 @@ impl FrameImage {
         save_exr(path.as_ref(), self.width, self.height, &self.color)
     }
 
-    /// Writes the position and normal AOVs as `position.exr` and `normal.exr` in `dir`.
+    /// Writes the position, normal and albedo AOVs as `position.exr`, `normal.exr`
+    /// and `albedo.exr` in `dir` (position stays camera-relative, as rendered).
     pub fn save_aovs(&self, dir: impl AsRef<Path>) -> Result<(), RenderError> {
         if self.position.is_empty() {
             return Err(RenderError::Image("the frame was rendered without AOVs".into()));
@@ -74,7 +78,11 @@ impl FrameImage {
         let dir = dir.as_ref();
         std::fs::create_dir_all(dir).map_err(|e| RenderError::Image(e.to_string()))?;
         save_exr(&dir.join("position.exr"), self.width, self.height, &self.position)?;
-        save_exr(&dir.join("normal.exr"), self.width, self.height, &self.normal)
+        save_exr(&dir.join("normal.exr"), self.width, self.height, &self.normal)?;
+        if !self.albedo.is_empty() {
+            save_exr(&dir.join("albedo.exr"), self.width, self.height, &self.albedo)?;
+        }
+        Ok(())
     }
 }
 

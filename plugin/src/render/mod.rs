@@ -10,7 +10,9 @@
 //! Colour is `Rgba32Float` and stores the raw linear value (no tone mapping).
 //! With AOVs on, two more `Rgba32Float` targets receive the camera-relative
 //! position and the unit normal each pixel was shaded with, so the shading can
-//! be recomputed independently ([`crate::reference`]). Depth is reversed-Z
+//! be recomputed independently ([`crate::reference`]); a fourth holds the
+//! base colour sampled from the draw's texture (1 for untextured draws), so
+//! textured materials can be checked too. Depth is reversed-Z
 //! `Depth32Float`, which keeps a 1e-3 near plane with a 1e5 far plane usable.
 //! A window surface is a later consumer of the same HDR target.
 //!
@@ -18,6 +20,14 @@
 //! Pipelines are cached per [`PipelineKey`]: shading mode, AOVs, which light
 //! kinds the frame holds, and whether the material has a specular term. Those
 //! reach WGSL as `override` constants, so dead branches compile away.
+//!
+//! # Textures
+//! Every draw binds group 1: a base-colour texture (`Rgba8UnormSrgb`, so
+//! sampling returns linear colour) and its sampler. Draws without a
+//! [`BaseColorTexture`](crate::BaseColorTexture) bind a 1×1 white texture
+//! with a nearest sampler and use pipelines without `HAS_TEXTURE`, so they
+//! shade exactly as before textures existed. [`Renderer::sync_textures`]
+//! uploads new [`Textures`] (append-only, like meshes).
 
 mod context;
 mod image;
@@ -26,6 +36,7 @@ pub use context::GpuContext;
 pub use image::{FrameImage, srgb_encode};
 
 use crate::gpu::{GpuCluster, GpuFrame, GpuLight, GpuObject, GpuVertex};
+use crate::material::{AddressMode, FilterMode, Texture, TextureHandle, Textures};
 use crate::mesh::{MeshHandle, Meshes};
 use crate::settings::ShadingMode;
 use std::collections::HashMap;
@@ -85,6 +96,8 @@ pub struct PipelineKey {
     pub kinds: LightKinds,
     /// Whether the specular term is compiled in.
     pub specular: bool,
+    /// Whether the base-colour texture modulates `k_a` and `k_d`.
+    pub textured: bool,
 }
 
 /// Everything one frame needs, already packed.
@@ -102,6 +115,9 @@ pub struct FrameData<'a> {
     pub objects: &'a [GpuObject],
     /// The mesh of each object, parallel to `objects`.
     pub meshes: &'a [MeshHandle],
+    /// The base-colour texture of each object, parallel to `objects` (`None`:
+    /// untextured). Shorter than `objects` means untextured for the rest.
+    pub textures: &'a [Option<TextureHandle>],
     /// Light kinds present.
     pub kinds: LightKinds,
     /// Shading mode.
@@ -174,6 +190,7 @@ struct Targets {
     color: wgpu::Texture,
     position: wgpu::Texture,
     normal: wgpu::Texture,
+    albedo: wgpu::Texture,
     depth: wgpu::Texture,
 }
 
@@ -204,6 +221,7 @@ impl Targets {
             color: tex("lantern hdr colour", HDR_FORMAT, hdr),
             position: tex("lantern position aov", HDR_FORMAT, hdr),
             normal: tex("lantern normal aov", HDR_FORMAT, hdr),
+            albedo: tex("lantern albedo aov", HDR_FORMAT, hdr),
             depth: tex("lantern depth", DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT),
         }
     }
@@ -223,6 +241,10 @@ pub struct Renderer {
     shader: wgpu::ShaderModule,
     bind_group_layout: wgpu::BindGroupLayout,
     pipeline_layout: wgpu::PipelineLayout,
+    texture_layout: wgpu::BindGroupLayout,
+    /// Group-1 bind groups: `[0]` is the white default, `[k + 1]` is texture `k`
+    /// (`None` when it could not be uploaded: it draws untextured).
+    textures: Vec<Option<wgpu::BindGroup>>,
     pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
     frame: SyncedBuffer,
     lights: SyncedBuffer,
@@ -232,7 +254,129 @@ pub struct Renderer {
     bind_group: Option<wgpu::BindGroup>,
     meshes: Vec<GpuMesh>,
     /// Scratch: draw order grouped by pipeline variant, reused every frame.
-    order: Vec<(bool, u32)>,
+    order: Vec<(bool, u32, u32)>,
+}
+
+/// The group-1 bind group layout: base-colour texture and sampler.
+fn texture_bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    let vis = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("lantern base colour"),
+        entries: &[
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: vis,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            },
+            wgpu::BindGroupLayoutEntry {
+                binding: 1,
+                visibility: vis,
+                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                count: None,
+            },
+        ],
+    })
+}
+
+fn filter(f: FilterMode) -> wgpu::FilterMode {
+    match f {
+        FilterMode::Nearest => wgpu::FilterMode::Nearest,
+        FilterMode::Linear => wgpu::FilterMode::Linear,
+    }
+}
+
+fn address(a: AddressMode) -> wgpu::AddressMode {
+    match a {
+        AddressMode::ClampToEdge => wgpu::AddressMode::ClampToEdge,
+        AddressMode::Repeat => wgpu::AddressMode::Repeat,
+        AddressMode::MirroredRepeat => wgpu::AddressMode::MirrorRepeat,
+    }
+}
+
+/// Uploads one texture with its mip chain; returns its bind group and the bytes written,
+/// or `None` when it exceeds the device's texture size limit.
+fn upload_texture(ctx: &GpuContext, layout: &wgpu::BindGroupLayout, t: &Texture) -> Option<(wgpu::BindGroup, usize)> {
+    let max = ctx.device.limits().max_texture_dimension_2d;
+    if t.width() > max || t.height() > max {
+        log::warn!(
+            "lantern: a {}x{} texture exceeds the device limit {max}; drawn untextured",
+            t.width(),
+            t.height()
+        );
+        return None;
+    }
+    let texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("lantern base colour"),
+        size: wgpu::Extent3d {
+            width: t.width(),
+            height: t.height(),
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: t.levels().len() as u32,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8UnormSrgb,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    let mut bytes = 0;
+    for (level, data) in t.levels().iter().enumerate() {
+        let (w, h) = ((t.width() >> level).max(1), (t.height() >> level).max(1));
+        ctx.queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &texture,
+                mip_level: level as u32,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            data,
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(w * 4),
+                rows_per_image: Some(h),
+            },
+            wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+        );
+        bytes += data.len();
+    }
+    let s = t.sampler();
+    let sampler = ctx.device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("lantern base colour"),
+        address_mode_u: address(s.wrap_u),
+        address_mode_v: address(s.wrap_v),
+        mag_filter: filter(s.mag_filter),
+        min_filter: filter(s.min_filter),
+        mipmap_filter: match s.mipmap_filter {
+            Some(FilterMode::Linear) => wgpu::MipmapFilterMode::Linear,
+            _ => wgpu::MipmapFilterMode::Nearest,
+        },
+        ..Default::default()
+    });
+    let view = texture.create_view(&Default::default());
+    let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("lantern base colour"),
+        layout,
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&view),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::Sampler(&sampler),
+            },
+        ],
+    });
+    Some((group, bytes))
 }
 
 impl Renderer {
@@ -277,9 +421,10 @@ impl Renderer {
                 storage(4),
             ],
         });
+        let texture_layout = texture_bind_group_layout(device);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("lantern"),
-            bind_group_layouts: &[Some(&bind_group_layout)],
+            bind_group_layouts: &[Some(&bind_group_layout), Some(&texture_layout)],
             immediate_size: 0,
         });
         let st = wgpu::BufferUsages::STORAGE;
@@ -294,6 +439,7 @@ impl Renderer {
         let indices = SyncedBuffer::new(device, "lantern light indices", st, 4096 * 4);
         let objects = SyncedBuffer::new(device, "lantern objects", st, 64 * size_of::<GpuObject>() as u64);
         let targets = Targets::new(device, width, height);
+        let white = upload_texture(&ctx, &texture_layout, &Texture::solid([255; 4])).map(|(group, _)| group);
         Ok(Self {
             ctx,
             aov,
@@ -301,6 +447,8 @@ impl Renderer {
             shader,
             bind_group_layout,
             pipeline_layout,
+            texture_layout,
+            textures: vec![white],
             pipelines: HashMap::new(),
             frame,
             lights,
@@ -351,9 +499,11 @@ impl Renderer {
                 .positions
                 .iter()
                 .zip(&mesh.normals)
-                .map(|(p, n)| GpuVertex {
+                .enumerate()
+                .map(|(i, (p, n))| GpuVertex {
                     position: p.to_array(),
                     normal: n.to_array(),
+                    uv: mesh.uvs.get(i).copied().unwrap_or_default().to_array(),
                 })
                 .collect();
             let device = &self.ctx.device;
@@ -381,6 +531,29 @@ impl Renderer {
         bytes
     }
 
+    /// Uploads textures added since the last call. Returns the bytes uploaded.
+    /// A texture larger than the device allows is left out (logged) and draws untextured.
+    pub fn sync_textures(&mut self, textures: &Textures) -> usize {
+        let mut bytes = 0;
+        while self.textures.len() < textures.len() + 1 {
+            let handle = TextureHandle(self.textures.len() as u32 - 1);
+            let uploaded = textures
+                .get(handle)
+                .and_then(|t| upload_texture(&self.ctx, &self.texture_layout, t));
+            bytes += uploaded.as_ref().map_or(0, |(_, n)| *n);
+            self.textures.push(uploaded.map(|(group, _)| group));
+        }
+        bytes
+    }
+
+    /// The group-1 slot of a draw: its texture when uploaded, else the white default (0).
+    fn texture_slot(&self, texture: Option<TextureHandle>) -> u32 {
+        match texture {
+            Some(h) if matches!(self.textures.get(h.0 as usize + 1), Some(Some(_))) => h.0 + 1,
+            _ => 0,
+        }
+    }
+
     fn pipeline(&mut self, key: PipelineKey) -> &wgpu::RenderPipeline {
         let (shader, layout, device) = (&self.shader, &self.pipeline_layout, &self.ctx.device);
         self.pipelines.entry(key).or_insert_with(|| {
@@ -390,6 +563,7 @@ impl Renderer {
                 ("HAS_POINT", flag(key.kinds.point)),
                 ("HAS_SPOT", flag(key.kinds.spot)),
                 ("HAS_SPECULAR", flag(key.specular)),
+                ("HAS_TEXTURE", flag(key.textured)),
             ];
             let options = wgpu::PipelineCompilationOptions {
                 constants: &constants,
@@ -407,7 +581,7 @@ impl Renderer {
                 write_mask: wgpu::ColorWrites::ALL,
             });
             let targets: &[Option<wgpu::ColorTargetState>] = if key.aov {
-                &[target.clone(), target.clone(), target]
+                &[target.clone(), target.clone(), target.clone(), target]
             } else {
                 &[target]
             };
@@ -483,30 +657,37 @@ impl Renderer {
                 ],
             }));
         }
-        // Group draws by pipeline variant (specular on/off); build only the variants used.
+        // Group draws by pipeline variant (specular on/off, textured or not) and
+        // texture; build only the variants used. Slot 0 is the untextured default.
         let mut order = std::mem::take(&mut self.order);
         order.clear();
-        order.extend(
-            data.objects
-                .iter()
-                .enumerate()
-                .map(|(i, o)| (o.k_s.iter().any(|&k| k > 0.0), i as u32)),
-        );
+        for (i, o) in data.objects.iter().enumerate() {
+            let slot = self.texture_slot(data.textures.get(i).copied().flatten());
+            order.push((o.k_s.iter().any(|&k| k > 0.0), slot, i as u32));
+        }
         order.sort_unstable();
         let (mode, aov, kinds) = (data.mode, self.aov, data.kinds);
-        let key = |specular| PipelineKey {
+        let key = |specular, slot: u32| PipelineKey {
             mode,
             aov,
             kinds,
             specular,
+            textured: slot != 0,
         };
         for specular in [false, true] {
-            if order.iter().any(|&(s, _)| s == specular) {
-                self.pipeline(key(specular));
+            for textured in [false, true] {
+                if order.iter().any(|&(s, t, _)| s == specular && (t != 0) == textured) {
+                    self.pipeline(key(specular, textured as u32));
+                }
             }
         }
-        let views = [&self.targets.color, &self.targets.position, &self.targets.normal]
-            .map(|t| t.create_view(&Default::default()));
+        let views = [
+            &self.targets.color,
+            &self.targets.position,
+            &self.targets.normal,
+            &self.targets.albedo,
+        ]
+        .map(|t| t.create_view(&Default::default()));
         let depth_view = self.targets.depth.create_view(&Default::default());
         let attachment = |view| {
             Some(wgpu::RenderPassColorAttachment {
@@ -543,16 +724,25 @@ impl Renderer {
             });
             pass.set_bind_group(0, self.bind_group.as_ref(), &[]);
             let mut current = None;
-            for &(specular, i) in &order {
+            let mut bound_slot = None;
+            for &(specular, slot, i) in &order {
                 let Some(mesh) = self.meshes.get(data.meshes[i as usize].0 as usize) else {
                     continue;
                 };
                 if mesh.index_count == 0 {
                     continue;
                 }
-                if current != Some(specular) {
-                    pass.set_pipeline(&self.pipelines[&key(specular)]);
-                    current = Some(specular);
+                let Some(Some(group)) = self.textures.get(slot as usize) else {
+                    continue;
+                };
+                let variant = (specular, slot != 0);
+                if current != Some(variant) {
+                    pass.set_pipeline(&self.pipelines[&key(specular, slot)]);
+                    current = Some(variant);
+                }
+                if bound_slot != Some(slot) {
+                    pass.set_bind_group(1, group, &[]);
+                    bound_slot = Some(slot);
                 }
                 pass.set_vertex_buffer(0, mesh.vertices.slice(..));
                 pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
@@ -573,7 +763,7 @@ impl Renderer {
         let device = &self.ctx.device;
         let mut textures = vec![&self.targets.color];
         if self.aov {
-            textures.extend([&self.targets.position, &self.targets.normal]);
+            textures.extend([&self.targets.position, &self.targets.normal, &self.targets.albedo]);
         }
         let mut encoder = device.create_command_encoder(&Default::default());
         let staging: Vec<wgpu::Buffer> = textures
@@ -637,6 +827,7 @@ impl Renderer {
             color,
             position: planes.next().unwrap_or_default(),
             normal: planes.next().unwrap_or_default(),
+            albedo: planes.next().unwrap_or_default(),
         })
     }
 }
