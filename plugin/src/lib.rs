@@ -60,7 +60,7 @@ pub use light::{AmbientLight, DirectionalLight, PointLight, SpotLight};
 pub use material::PhongMaterial;
 pub use mesh::{Mesh, MeshHandle, Meshes};
 pub use render::{FrameImage, GpuContext, RenderError, Renderer};
-pub use settings::{ClusterGrid, LightingSettings, LightingStats, ShadingMode, exposure_from_ev100};
+pub use settings::{ClusterGrid, LightingSettings, LightingStats, ShadingMode, StageTimings, exposure_from_ev100};
 pub use systems::{DrawList, LanternRenderer, PackedLights, ViewportSize};
 pub use transform::{Camera, Transform};
 

@@ -81,6 +81,11 @@ pub struct LightingSettings {
     /// leaves unitless colours as they are. Photometric scenes (candela, lux,
     /// as glTF files carry) set it from an EV100 with [`exposure_from_ev100`].
     pub exposure: f32,
+    /// Threads for cluster assignment (crossbeam scoped threads; batches
+    /// smaller than [`MIN_LIGHTS_PER_THREAD`](crate::cluster::MIN_LIGHTS_PER_THREAD)
+    /// stay on one). The result is identical for every value. Default: the
+    /// machine's available parallelism, at most 8.
+    pub threads: usize,
 }
 
 /// The linear exposure for a camera at `ev100`: `1 / (1.2 · 2^ev100)`, the
@@ -97,6 +102,7 @@ impl Default for LightingSettings {
             min_irradiance: 1e-3,
             shading: ShadingMode::PerPixel,
             exposure: 1.0,
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()).min(8),
         }
     }
 }
@@ -130,4 +136,28 @@ pub struct LightingStats {
     pub bytes_uploaded: usize,
     /// Draw calls issued this frame.
     pub draws: usize,
+    /// Wall time of each stage this frame.
+    pub timings: StageTimings,
+}
+
+/// Wall time of each of Lantern's stages in one frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageTimings {
+    /// Validation, view-space bounds and the frustum test.
+    pub prepare: std::time::Duration,
+    /// Ranking under the budget.
+    pub cull: std::time::Duration,
+    /// Cluster assignment.
+    pub assign: std::time::Duration,
+    /// Packing.
+    pub pack: std::time::Duration,
+    /// Uploads and draw encoding (CPU side; the GPU runs asynchronously).
+    pub render: std::time::Duration,
+}
+
+impl StageTimings {
+    /// Prepare + Cull + Assign + Pack: the per-frame CPU cost of the lights.
+    pub fn lights(&self) -> std::time::Duration {
+        self.prepare + self.cull + self.assign + self.pack
+    }
 }

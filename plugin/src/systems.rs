@@ -12,6 +12,7 @@ use crate::settings::{LightingSettings, LightingStats};
 use crate::transform::{Camera, Transform};
 use bevy_ecs::prelude::*;
 use glam::{DMat3, DVec3, Mat3, Mat4, Vec3};
+use std::time::Instant;
 
 /// Size of the render target in pixels; the renderer follows it.
 #[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
@@ -93,16 +94,27 @@ pub struct LanternRenderer {
     pub last_error: Option<RenderError>,
 }
 
-fn camera_view(cam: &Camera, t: &Transform, settings: &LightingSettings, size: ViewportSize) -> ViewState {
+fn camera_view(
+    cam: &Camera,
+    t: &Transform,
+    settings: &LightingSettings,
+    size: ViewportSize,
+    previous: Option<ViewState>,
+) -> ViewState {
     let aspect = size.width.max(1) as f32 / size.height.max(1) as f32;
     let view_rotation = cluster::view_rotation(t.rotation.normalize());
     let view = Mat4::from_mat3(view_rotation);
+    // The cluster bounds depend on the projection only: reuse them while it is unchanged.
+    let layout = match previous {
+        Some(v) if v.layout.fits(&settings.grid, cam.fov_y, aspect, cam.near, cam.far) => v.layout,
+        _ => ClusterLayout::new(&settings.grid, cam.fov_y, aspect, cam.near, cam.far),
+    };
     ViewState {
         origin: t.translation.as_dvec3(),
         view_rotation,
         forward: (t.rotation.normalize() * Vec3::NEG_Z).normalize(),
         view_proj: cam.projection(aspect) * view,
-        layout: ClusterLayout::new(&settings.grid, cam.fov_y, aspect, cam.near, cam.far),
+        layout,
     }
 }
 
@@ -114,7 +126,34 @@ fn reach(range: Option<f32>, intensity: f32, e_min: f32) -> f32 {
     range.unwrap_or_else(|| (intensity / e_min.max(f32::MIN_POSITIVE)).sqrt())
 }
 
-/// `Prepare`: find the camera, validate every light, compute view-space bounds.
+/// Keeps a validated point or spot light if its bound touches the frustum.
+fn consider(
+    packed: &mut PackedLights,
+    view: &ViewState,
+    entity: Entity,
+    gpu: GpuLight,
+    bound: LightBound,
+    intensity: f32,
+) {
+    let layout = &view.layout;
+    if layout.sphere_visible(bound.center, bound.radius) {
+        let score = cluster::contribution_estimate(intensity, &bound, layout.near);
+        packed.candidates.push((
+            score,
+            entity.to_bits(),
+            Candidate {
+                entity,
+                gpu,
+                bound,
+                intensity,
+            },
+        ));
+    }
+}
+
+/// `Prepare`: find the camera; validate every light; compute its view-space
+/// bound and test it against the frustum in the same pass, so only visible
+/// lights are stored.
 #[allow(clippy::too_many_arguments)]
 pub fn prepare_lights(
     settings: Res<LightingSettings>,
@@ -127,16 +166,21 @@ pub fn prepare_lights(
     points: Query<(Entity, &PointLight, &Transform)>,
     spots: Query<(Entity, &SpotLight, &Transform)>,
 ) {
+    let start = Instant::now();
     *stats = LightingStats::default();
     errors.end_frame();
     let packed = &mut *packed;
     packed.directional.clear();
     packed.candidates.clear();
-    packed.view = cameras.iter().next().map(|(c, t)| camera_view(c, t, &settings, *size));
+    let previous = packed.view.take();
+    packed.view = cameras
+        .iter()
+        .next()
+        .map(|(c, t)| camera_view(c, t, &settings, *size, previous));
     stats.lights_seen = directional.iter().len() + points.iter().len() + spots.iter().len();
-    let Some(view) = &packed.view else { return };
-    let e_min = settings.min_irradiance;
-    let exposure = settings.exposure;
+    let Some(view) = packed.view.take() else { return };
+    let (e_min, exposure) = (settings.min_irradiance, settings.exposure);
+    let mut invalid = 0;
     for (entity, l, t) in &directional {
         let l = &l.exposed(exposure);
         match error::validate_directional(entity, l, t) {
@@ -147,12 +191,16 @@ pub fn prepare_lights(
                 specular: l.specular.to_array(),
                 ..Default::default()
             }),
-            Err(e) => errors.report(e),
+            Err(e) => {
+                invalid += 1;
+                errors.report(e);
+            }
         }
     }
     for (entity, l, t) in &points {
         let l = &l.exposed(exposure);
         if let Err(e) = error::validate_point(entity, l, t) {
+            invalid += 1;
             errors.report(e);
             continue;
         }
@@ -167,22 +215,14 @@ pub fn prepare_lights(
             ..Default::default()
         };
         let bound = LightBound::point(view.view_rotation * pos, reach(l.range, intensity, e_min));
-        packed.candidates.push((
-            0.0,
-            entity.to_bits(),
-            Candidate {
-                entity,
-                gpu,
-                bound,
-                intensity,
-            },
-        ));
+        consider(packed, &view, entity, gpu, bound, intensity);
     }
     for (entity, l, t) in &spots {
         let l = &l.exposed(exposure);
         let axis = match error::validate_spot(entity, l, t) {
             Ok(axis) => axis,
             Err(e) => {
+                invalid += 1;
                 errors.report(e);
                 continue;
             }
@@ -202,56 +242,57 @@ pub fn prepare_lights(
         };
         let r = reach(l.range, intensity, e_min);
         let bound = LightBound::spot(view.view_rotation * pos, view.view_rotation * axis, r, l.outer_angle);
-        packed.candidates.push((
-            0.0,
-            entity.to_bits(),
-            Candidate {
-                entity,
-                gpu,
-                bound,
-                intensity,
-            },
-        ));
+        consider(packed, &view, entity, gpu, bound, intensity);
     }
-    stats.lights_valid = packed.directional.len() + packed.candidates.len();
-    stats.lights_invalid = stats.lights_seen - stats.lights_valid;
+    packed.view = Some(view);
+    stats.lights_invalid = invalid;
+    stats.lights_valid = stats.lights_seen - invalid;
+    stats.lights_visible = packed.directional.len() + packed.candidates.len();
+    stats.timings.prepare = start.elapsed();
 }
 
-/// `Cull`: keep lights whose bounds touch the frustum; rank them under the budget N.
+/// `Cull`: when more than N visible lights remain, keep the N with the
+/// largest estimated contribution, in a deterministic order.
 pub fn cull_lights(
     settings: Res<LightingSettings>,
     mut stats: ResMut<LightingStats>,
     mut packed: ResMut<PackedLights>,
 ) {
-    let packed = &mut *packed;
-    let Some(view) = &packed.view else { return };
-    let layout = &view.layout;
-    packed.candidates.retain_mut(|(score, _, c)| {
-        let visible = layout.sphere_visible(c.bound.center, c.bound.radius);
-        *score = cluster::contribution_estimate(c.intensity, &c.bound, layout.near);
-        visible
-    });
-    stats.lights_visible = packed.directional.len() + packed.candidates.len();
+    let start = Instant::now();
     stats.lights_dropped = cluster::rank_lights(&mut packed.candidates, settings.max_lights);
+    stats.timings.cull = start.elapsed();
+}
+
+/// Scratch buffers for [`assign_clusters`], kept between frames.
+#[derive(Default)]
+pub struct AssignScratch {
+    bounds: Vec<LightBound>,
+    pairs: Vec<Vec<(u32, u32)>>,
 }
 
 /// `Assign`: build the per-cluster light lists for the kept lights.
 pub fn assign_clusters(
+    settings: Res<LightingSettings>,
     mut stats: ResMut<LightingStats>,
     mut packed: ResMut<PackedLights>,
-    mut bounds: Local<Vec<LightBound>>,
+    mut scratch: Local<AssignScratch>,
 ) {
+    let start = Instant::now();
     let packed = &mut *packed;
     let Some(view) = &packed.view else {
         packed.lists = ClusterLists::default();
         return;
     };
-    bounds.clear();
-    bounds.extend(packed.candidates.iter().map(|(_, _, c)| c.bound));
-    cluster::assign_lights(
+    let scratch = &mut *scratch;
+    scratch.bounds.clear();
+    scratch.bounds.extend(packed.candidates.iter().map(|(_, _, c)| c.bound));
+    let base = packed.directional.len() as u32;
+    cluster::assign_lights_threaded(
         &view.layout,
-        &bounds,
-        packed.directional.len() as u32,
+        &scratch.bounds,
+        base,
+        settings.threads,
+        &mut scratch.pairs,
         &mut packed.lists,
     );
     let n = view.layout.cluster_count();
@@ -259,6 +300,7 @@ pub fn assign_clusters(
     stats.cluster_light_pairs = packed.lists.indices.len();
     stats.max_lights_per_cluster = packed.lists.max_count();
     stats.mean_lights_per_cluster = packed.lists.indices.len() as f32 / n as f32;
+    stats.timings.assign = start.elapsed();
 }
 
 /// `Pack`: the light array (directional first) and the per-frame constants.
@@ -268,6 +310,7 @@ pub fn pack_lights(
     mut stats: ResMut<LightingStats>,
     mut packed: ResMut<PackedLights>,
 ) {
+    let start = Instant::now();
     let packed = &mut *packed;
     packed.lights.clear();
     packed.entities.clear();
@@ -299,6 +342,7 @@ pub fn pack_lights(
         slice_scale: l.slice_scale,
         cluster_count: l.cluster_count() as u32,
     };
+    stats.timings.pack = start.elapsed();
 }
 
 /// The per-object constants for a drawable, camera-relative.
@@ -332,6 +376,7 @@ pub fn render_frame(
     drawables: Query<(Entity, &MeshHandle, &Transform, &PhongMaterial)>,
     mut draws: ResMut<DrawList>,
 ) {
+    let start = Instant::now();
     draws.objects.clear();
     draws.meshes.clear();
     draws.entities.clear();
@@ -369,4 +414,5 @@ pub fn render_frame(
     });
     stats.bytes_uploaded += report.bytes_uploaded;
     stats.draws = report.draws;
+    stats.timings.render = start.elapsed();
 }

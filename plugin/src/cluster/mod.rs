@@ -22,10 +22,15 @@
 //! 2. [`ClusterLayout::sphere_visible`]: sphere against the six frustum planes.
 //! 3. [`rank_lights`]: when more than N survive, keep the N with the largest
 //!    [`contribution_estimate`], ties broken by entity bits.
-//! 4. [`assign_lights`]: for each light, the candidate clusters from its
-//!    depth and slope extent, each tested tightly (sphere against the
-//!    cluster's AABB; for spots also the cone against the cluster's bounding
-//!    sphere). Pairs are counted, prefix-summed and filled into flat arrays.
+//! 4. [`assign_lights_threaded`]: for each light, slice by slice, the
+//!    candidate tiles of the sphere's cross-section, each tested tightly
+//!    (sphere against the cluster's AABB; for spots also the cone against the
+//!    cluster's bounding sphere). Pairs are counted, prefix-summed and filled
+//!    into flat arrays; batches of lights run on scoped threads.
+//!
+//! Steps 1 and 2 run in one pass over the lights (the `Prepare` set), so the
+//! bounds of lights outside the view are never stored: with 100k lights of
+//! which 7k are visible, that pass is the frame's largest cost.
 
 use crate::gpu::GpuCluster;
 use crate::settings::ClusterGrid;
@@ -98,7 +103,10 @@ impl LightBound {
     }
 }
 
-/// The grid fitted to one camera and viewport.
+/// The grid fitted to one camera and viewport, with per-cluster bounds
+/// precomputed. It depends only on the grid and the projection (not on the
+/// camera's pose, since bounds are in view space), so a frame with an
+/// unchanged projection reuses it ([`ClusterLayout::fits`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ClusterLayout {
     /// Tiles across, tiles down, depth slices (each ≥ 1).
@@ -115,8 +123,16 @@ pub struct ClusterLayout {
     pub tan_half_x: f32,
     /// `tan(fov_y / 2)`.
     pub tan_half_y: f32,
+    /// What the layout was built from: grid, fov_y, aspect.
+    source: (ClusterGrid, f32, f32),
     /// Frustum side planes (outward unit normals through the origin): right, left, top, bottom.
     side_planes: [Vec3; 4],
+    /// Slice boundaries: `slice_edges[k]..slice_edges[k + 1]` is slice k.
+    slice_edges: Vec<f32>,
+    /// Per cluster: inflated view-space AABB (min, max).
+    aabbs: Vec<(Vec3, Vec3)>,
+    /// Per cluster: bounding sphere of the AABB (centre, radius), for the cone test.
+    spheres: Vec<(Vec3, f32)>,
 }
 
 impl ClusterLayout {
@@ -132,7 +148,16 @@ impl ClusterLayout {
         let tan_half_y = (fov_y * 0.5).tan();
         let tan_half_x = tan_half_y * aspect;
         let plane = |n: Vec3| n.normalize();
-        Self {
+        let z = dims[2];
+        let slice_edges: Vec<f32> = (0..=z)
+            .map(|i| match i {
+                0 => near,
+                _ if i == z => far,
+                _ if z == 1 => far,
+                _ => first * ((i - 1) as f32 / slice_scale).exp(),
+            })
+            .collect();
+        let mut layout = Self {
             dims,
             near,
             far,
@@ -140,13 +165,37 @@ impl ClusterLayout {
             slice_scale,
             tan_half_x,
             tan_half_y,
+            source: (*grid, fov_y, aspect),
             side_planes: [
                 plane(Vec3::new(1.0, 0.0, tan_half_x)),
                 plane(Vec3::new(-1.0, 0.0, tan_half_x)),
                 plane(Vec3::new(0.0, 1.0, tan_half_y)),
                 plane(Vec3::new(0.0, -1.0, tan_half_y)),
             ],
+            slice_edges,
+            aabbs: Vec::new(),
+            spheres: Vec::new(),
+        };
+        let n = layout.cluster_count();
+        layout.aabbs.reserve_exact(n);
+        for zi in 0..z {
+            for yi in 0..dims[1] {
+                for xi in 0..dims[0] {
+                    layout.aabbs.push(layout.compute_aabb(xi, yi, zi));
+                }
+            }
         }
+        layout.spheres = layout
+            .aabbs
+            .iter()
+            .map(|&(lo, hi)| ((lo + hi) * 0.5, (hi - lo).length() * 0.5))
+            .collect();
+        layout
+    }
+
+    /// Whether this layout was built for exactly these parameters.
+    pub fn fits(&self, grid: &ClusterGrid, fov_y: f32, aspect: f32, near: f32, far: f32) -> bool {
+        self.source == (*grid, fov_y, aspect) && self.near == near && self.far == far
     }
 
     /// Number of clusters.
@@ -170,25 +219,10 @@ impl ClusterLayout {
 
     /// Near and far view depth of slice `k`.
     pub fn slice_depths(&self, k: u32) -> (f32, f32) {
-        let z = self.dims[2];
-        if z == 1 {
-            return (self.near, self.far);
-        }
-        if k == 0 {
-            return (self.near, self.first_slice_depth);
-        }
-        let at = |i: u32| {
-            if i >= z {
-                self.far
-            } else {
-                self.first_slice_depth * ((i - 1) as f32 / self.slice_scale).exp()
-            }
-        };
-        (at(k), at(k + 1))
+        (self.slice_edges[k as usize], self.slice_edges[k as usize + 1])
     }
 
-    /// The view-space AABB of cluster `(x, y, z)`, inflated for rounding.
-    pub fn cluster_aabb(&self, x: u32, y: u32, z: u32) -> (Vec3, Vec3) {
+    fn compute_aabb(&self, x: u32, y: u32, z: u32) -> (Vec3, Vec3) {
         let (zn, zf) = self.slice_depths(z);
         let (zn, zf) = (zn * (1.0 - INFLATE), zf * (1.0 + INFLATE));
         let [gx, gy, _] = self.dims;
@@ -203,6 +237,11 @@ impl ClusterLayout {
         let lo = |s: f32| if s < 0.0 { s * zf } else { s * zn };
         let hi = |s: f32| if s > 0.0 { s * zf } else { s * zn };
         (Vec3::new(lo(sx0), lo(sy0), -zf), Vec3::new(hi(sx1), hi(sy1), -zn))
+    }
+
+    /// The view-space AABB of cluster `(x, y, z)`, inflated for rounding.
+    pub fn cluster_aabb(&self, x: u32, y: u32, z: u32) -> (Vec3, Vec3) {
+        self.aabbs[self.index(x, y, z)]
     }
 
     /// Whether a sphere touches the view frustum (conservative: exact for the
@@ -220,21 +259,29 @@ impl ClusterLayout {
     fn tile_range(lo: f32, hi: f32, d0: f32, d1: f32, tan_half: f32, n: u32, flip: bool) -> (u32, u32) {
         let s_lo = if lo < 0.0 { lo / d0 } else { lo / d1 };
         let s_hi = if hi > 0.0 { hi / d0 } else { hi / d1 };
+        // Padded like the cluster bounds, so rounding cannot drop an edge tile.
+        let pad = 2.0 * INFLATE;
         let to_tile = |s: f32| ((s / tan_half + 1.0) * 0.5 * n as f32).floor();
-        let (mut a, mut b) = (to_tile(s_lo), to_tile(s_hi));
+        let (mut a, mut b) = (to_tile(s_lo - pad * tan_half), to_tile(s_hi + pad * tan_half));
         if flip {
             // Screen rows grow downwards.
             (a, b) = (n as f32 - 1.0 - b, n as f32 - 1.0 - a);
         }
         let clamp = |t: f32| t.clamp(0.0, n as f32 - 1.0) as u32;
-        (clamp(a - 1.0), clamp(b + 1.0))
+        (clamp(a), clamp(b))
     }
 
     /// Calls `f(cluster_index)` for every cluster the bound touches, in ascending cluster order.
+    ///
+    /// Slice by slice, the sphere is cut to the slab of that slice; the slab
+    /// piece's screen extent gives the candidate tiles, and each candidate is
+    /// tested against the cluster's AABB (and, for spots, the cone against the
+    /// cluster's bounding sphere).
     pub fn for_each_cluster(&self, bound: &LightBound, mut f: impl FnMut(usize)) {
         let (c, r) = (bound.center, bound.radius);
-        let d_lo = (-c.z - r).max(self.near);
-        let d_hi = (-c.z + r).min(self.far);
+        let depth = -c.z;
+        let d_lo = (depth - r).max(self.near);
+        let d_hi = (depth + r).min(self.far);
         if d_lo > d_hi {
             return;
         }
@@ -242,22 +289,40 @@ impl ClusterLayout {
             self.slice_of(d_lo * (1.0 - INFLATE)),
             self.slice_of(d_hi * (1.0 + INFLATE)),
         );
-        let (x0, x1) = Self::tile_range(c.x - r, c.x + r, d_lo, d_hi, self.tan_half_x, self.dims[0], false);
-        let (y0, y1) = Self::tile_range(c.y - r, c.y + r, d_lo, d_hi, self.tan_half_y, self.dims[1], true);
         let r2 = r * r;
         for z in z0..=z1 {
+            let (zn, zf) = self.slice_depths(z);
+            let (zn, zf) = (zn * (1.0 - INFLATE), zf * (1.0 + INFLATE));
+            let (lo, hi) = (d_lo.max(zn), d_hi.min(zf));
+            if lo > hi {
+                continue;
+            }
+            // Radius of the sphere's cross-section nearest its centre within the slab.
+            let dz = if depth < zn {
+                zn - depth
+            } else if depth > zf {
+                depth - zf
+            } else {
+                0.0
+            };
+            let rs = (r2 - dz * dz).max(0.0).sqrt();
+            let (x0, x1) = Self::tile_range(c.x - rs, c.x + rs, lo, hi, self.tan_half_x, self.dims[0], false);
+            let (y0, y1) = Self::tile_range(c.y - rs, c.y + rs, lo, hi, self.tan_half_y, self.dims[1], true);
             for y in y0..=y1 {
+                let row = self.index(0, y, z);
                 for x in x0..=x1 {
-                    let (lo, hi) = self.cluster_aabb(x, y, z);
+                    let i = row + x as usize;
+                    let (lo, hi) = self.aabbs[i];
                     if c.clamp(lo, hi).distance_squared(c) > r2 {
                         continue;
                     }
                     if let Some(cone) = &bound.cone {
-                        if !cone_touches_sphere(cone, (lo + hi) * 0.5, (hi - lo).length() * 0.5) {
+                        let (sc, sr) = self.spheres[i];
+                        if !cone_touches_sphere(cone, sc, sr) {
                             continue;
                         }
                     }
-                    f(self.index(x, y, z));
+                    f(i);
                 }
             }
         }
@@ -324,18 +389,60 @@ impl ClusterLists {
     }
 }
 
-/// Builds the cluster lists for `bounds`. Light `i` is written as `index_base + i`.
-/// Count pass, prefix sum, fill pass; within a cluster, lights are ascending.
+/// Below this many lights per thread, assignment stays on one thread
+/// (spawning a scoped thread costs more than it saves).
+pub const MIN_LIGHTS_PER_THREAD: usize = 512;
+
+/// Builds the cluster lists for `bounds` on one thread. Light `i` is written
+/// as `index_base + i`. See [`assign_lights_threaded`].
 pub fn assign_lights(layout: &ClusterLayout, bounds: &[LightBound], index_base: u32, out: &mut ClusterLists) {
+    assign_lights_threaded(layout, bounds, index_base, 1, &mut Vec::new(), out);
+}
+
+/// Builds the cluster lists for `bounds` with up to `threads` scoped threads
+/// (crossbeam), each taking a contiguous batch of lights and emitting
+/// `(cluster, light)` pairs in light order. A count pass over all batches, a
+/// prefix sum, then a fill pass in batch order: within every cluster the
+/// lights are ascending, so the result is identical for every thread count.
+/// `scratch` holds the per-thread pair buffers between frames.
+pub fn assign_lights_threaded(
+    layout: &ClusterLayout,
+    bounds: &[LightBound],
+    index_base: u32,
+    threads: usize,
+    scratch: &mut Vec<Vec<(u32, u32)>>,
+    out: &mut ClusterLists,
+) {
+    let threads = threads
+        .clamp(1, 64)
+        .min(bounds.len().div_ceil(MIN_LIGHTS_PER_THREAD).max(1));
+    scratch.resize_with(threads, Vec::new);
+    let chunk = bounds.len().div_ceil(threads).max(1);
+    let generate = |t: usize, pairs: &mut Vec<(u32, u32)>| {
+        pairs.clear();
+        let start = (t * chunk).min(bounds.len());
+        let end = (start + chunk).min(bounds.len());
+        for (j, b) in bounds[start..end].iter().enumerate() {
+            let light = index_base + (start + j) as u32;
+            layout.for_each_cluster(b, |c| pairs.push((c as u32, light)));
+        }
+    };
+    if threads == 1 {
+        generate(0, &mut scratch[0]);
+    } else {
+        crossbeam::thread::scope(|s| {
+            for (t, pairs) in scratch.iter_mut().enumerate() {
+                let generate = &generate;
+                s.spawn(move |_| generate(t, pairs));
+            }
+        })
+        .expect("a cluster assignment thread panicked");
+    }
     let n = layout.cluster_count();
     out.ranges.clear();
     out.ranges.resize(n, GpuCluster::default());
-    let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(bounds.len() * 4);
-    for (i, b) in bounds.iter().enumerate() {
-        layout.for_each_cluster(b, |c| {
-            out.ranges[c].count += 1;
-            pairs.push((c as u32, index_base + i as u32));
-        });
+    for &(c, _) in scratch.iter().flatten() {
+        out.ranges[c as usize].count += 1;
     }
     let mut offset = 0;
     for r in &mut out.ranges {
@@ -343,12 +450,15 @@ pub fn assign_lights(layout: &ClusterLayout, bounds: &[LightBound], index_base: 
         offset += r.count;
     }
     out.indices.clear();
-    out.indices.resize(pairs.len(), 0);
-    let mut cursor: Vec<u32> = out.ranges.iter().map(|r| r.offset).collect();
-    for (c, light) in pairs {
-        let slot = &mut cursor[c as usize];
-        out.indices[*slot as usize] = light;
-        *slot += 1;
+    out.indices.resize(offset as usize, 0);
+    // Reuse `count` as the fill cursor, then restore it.
+    for r in &mut out.ranges {
+        r.count = 0;
+    }
+    for &(c, light) in scratch.iter().flatten() {
+        let r = &mut out.ranges[c as usize];
+        out.indices[(r.offset + r.count) as usize] = light;
+        r.count += 1;
     }
 }
 
