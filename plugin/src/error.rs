@@ -189,6 +189,11 @@ fn direction(entity: Entity, t: &Transform) -> Result<Vec3, LightingError> {
     Ok(d.normalize())
 }
 
+/// Validates only a light's position (what changes every frame for a moving light).
+pub fn validate_position(entity: Entity, t: &Transform) -> Result<(), LightingError> {
+    position(entity, t)
+}
+
 fn position(entity: Entity, t: &Transform) -> Result<(), LightingError> {
     finite3(entity, "Transform.translation", t.translation)
 }

@@ -149,6 +149,9 @@ macro_rules! impl_exposed {
         impl $t {
             /// The same light with both colours scaled by `exposure`.
             pub fn exposed(&self, exposure: f32) -> Self {
+                if exposure == 1.0 {
+                    return *self;
+                }
                 Self { diffuse: self.diffuse * exposure, specular: self.specular * exposure, ..*self }
             }
         }

@@ -118,8 +118,11 @@ fn camera_view(
     }
 }
 
+/// `p − origin`, rounded once to f32. The origin is the camera's f32
+/// translation, so a single f32 subtraction gives exactly the correctly rounded
+/// difference that f64 would.
 fn relative(p: Vec3, origin: DVec3) -> Vec3 {
-    (p.as_dvec3() - origin).as_vec3()
+    p - origin.as_vec3()
 }
 
 fn reach(range: Option<f32>, intensity: f32, e_min: f32) -> f32 {
@@ -131,13 +134,14 @@ fn consider(
     packed: &mut PackedLights,
     view: &ViewState,
     entity: Entity,
-    gpu: GpuLight,
     bound: LightBound,
     intensity: f32,
+    gpu: impl FnOnce() -> GpuLight,
 ) {
     let layout = &view.layout;
     if layout.sphere_visible(bound.center, bound.radius) {
         let score = cluster::contribution_estimate(intensity, &bound, layout.near);
+        let gpu = gpu();
         packed.candidates.push((
             score,
             entity.to_bits(),
@@ -163,7 +167,7 @@ pub fn prepare_lights(
     mut packed: ResMut<PackedLights>,
     cameras: Query<(&Camera, &Transform)>,
     directional: Query<(Entity, &DirectionalLight, &Transform)>,
-    points: Query<(Entity, &PointLight, &Transform)>,
+    points: Query<(Entity, Ref<PointLight>, &Transform)>,
     spots: Query<(Entity, &SpotLight, &Transform)>,
 ) {
     let start = Instant::now();
@@ -179,7 +183,16 @@ pub fn prepare_lights(
         .map(|(c, t)| camera_view(c, t, &settings, *size, previous));
     stats.lights_seen = directional.iter().len() + points.iter().len() + spots.iter().len();
     let Some(view) = packed.view.take() else { return };
-    let (e_min, exposure) = (settings.min_irradiance, settings.exposure);
+    let e_min = settings.min_irradiance;
+    let exposure = if settings.exposure.is_finite() && settings.exposure >= 0.0 {
+        settings.exposure
+    } else {
+        log::warn!(
+            "lantern: LightingSettings::exposure {} is not a finite value >= 0; using 1.0",
+            settings.exposure
+        );
+        1.0
+    };
     let mut invalid = 0;
     for (entity, l, t) in &directional {
         let l = &l.exposed(exposure);
@@ -197,25 +210,32 @@ pub fn prepare_lights(
             }
         }
     }
-    for (entity, l, t) in &points {
-        let l = &l.exposed(exposure);
-        if let Err(e) = error::validate_point(entity, l, t) {
+    for (entity, light, t) in &points {
+        // A light whose component is unchanged and was valid only needs its position checked.
+        let check = if light.is_changed() || (!errors.is_empty() && errors.get(entity).is_some()) {
+            error::validate_point(entity, &light, t)
+        } else {
+            error::validate_position(entity, t)
+        };
+        if let Err(e) = check {
             invalid += 1;
             errors.report(e);
             continue;
         }
-        let intensity = peak_intensity(l.diffuse, l.specular);
+        let intensity = peak_intensity(light.diffuse, light.specular) * exposure;
         let pos = relative(t.translation, view.origin);
-        let gpu = GpuLight {
-            position: pos.to_array(),
-            kind: LIGHT_POINT,
-            inv_range: l.range.map_or(0.0, |r| 1.0 / r),
-            diffuse: l.diffuse.to_array(),
-            specular: l.specular.to_array(),
-            ..Default::default()
-        };
-        let bound = LightBound::point(view.view_rotation * pos, reach(l.range, intensity, e_min));
-        consider(packed, &view, entity, gpu, bound, intensity);
+        let bound = LightBound::point(view.view_rotation * pos, reach(light.range, intensity, e_min));
+        consider(packed, &view, entity, bound, intensity, || {
+            let l = light.exposed(exposure);
+            GpuLight {
+                position: pos.to_array(),
+                kind: LIGHT_POINT,
+                inv_range: l.range.map_or(0.0, |r| 1.0 / r),
+                diffuse: l.diffuse.to_array(),
+                specular: l.specular.to_array(),
+                ..Default::default()
+            }
+        });
     }
     for (entity, l, t) in &spots {
         let l = &l.exposed(exposure);
@@ -229,20 +249,21 @@ pub fn prepare_lights(
         };
         let intensity = peak_intensity(l.diffuse, l.specular);
         let pos = relative(t.translation, view.origin);
-        let (cos_in, cos_out) = (l.inner_angle.cos(), l.outer_angle.cos());
-        let gpu = GpuLight {
-            position: pos.to_array(),
-            kind: LIGHT_SPOT,
-            direction: axis.to_array(),
-            inv_range: l.range.map_or(0.0, |r| 1.0 / r),
-            diffuse: l.diffuse.to_array(),
-            cos_outer: cos_out,
-            specular: l.specular.to_array(),
-            inv_cone_span: 1.0 / (cos_in - cos_out).max(1e-4),
-        };
         let r = reach(l.range, intensity, e_min);
         let bound = LightBound::spot(view.view_rotation * pos, view.view_rotation * axis, r, l.outer_angle);
-        consider(packed, &view, entity, gpu, bound, intensity);
+        consider(packed, &view, entity, bound, intensity, || {
+            let (cos_in, cos_out) = (l.inner_angle.cos(), l.outer_angle.cos());
+            GpuLight {
+                position: pos.to_array(),
+                kind: LIGHT_SPOT,
+                direction: axis.to_array(),
+                inv_range: l.range.map_or(0.0, |r| 1.0 / r),
+                diffuse: l.diffuse.to_array(),
+                cos_outer: cos_out,
+                specular: l.specular.to_array(),
+                inv_cone_span: 1.0 / (cos_in - cos_out).max(1e-4),
+            }
+        });
     }
     packed.view = Some(view);
     stats.lights_invalid = invalid;

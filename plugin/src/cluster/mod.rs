@@ -127,6 +127,8 @@ pub struct ClusterLayout {
     source: (ClusterGrid, f32, f32),
     /// Frustum side planes (outward unit normals through the origin): right, left, top, bottom.
     side_planes: [Vec3; 4],
+    /// Tiles per unit of view slope, across and down: `n / (2 tan_half)`.
+    tiles_per_slope: [f32; 2],
     /// Slice boundaries: `slice_edges[k]..slice_edges[k + 1]` is slice k.
     slice_edges: Vec<f32>,
     /// Per cluster: inflated view-space AABB (min, max).
@@ -172,6 +174,7 @@ impl ClusterLayout {
                 plane(Vec3::new(0.0, 1.0, tan_half_y)),
                 plane(Vec3::new(0.0, -1.0, tan_half_y)),
             ],
+            tiles_per_slope: [dims[0] as f32 * 0.5 / tan_half_x, dims[1] as f32 * 0.5 / tan_half_y],
             slice_edges,
             aabbs: Vec::new(),
             spheres: Vec::new(),
@@ -206,6 +209,13 @@ impl ClusterLayout {
     /// Flat index of cluster `(x, y, z)`, as the shader computes it.
     pub fn index(&self, x: u32, y: u32, z: u32) -> usize {
         ((z * self.dims[1] + y) * self.dims[0] + x) as usize
+    }
+
+    /// The slice holding `depth`, by binary search over the slice edges
+    /// (no logarithm; used for candidate ranges, which are inflated anyway).
+    fn slice_search(&self, depth: f32) -> u32 {
+        let k = self.slice_edges[1..self.dims[2] as usize].partition_point(|&e| e <= depth);
+        k as u32
     }
 
     /// The depth slice of a view depth (mirrors the shader).
@@ -255,20 +265,26 @@ impl ClusterLayout {
     }
 
     /// Inclusive range of tiles along one axis covered by view-space extent
-    /// `[lo, hi]` over depths `[d0, d1]` (d0 > 0), for a half-slope `tan_half` and `n` tiles.
-    fn tile_range(lo: f32, hi: f32, d0: f32, d1: f32, tan_half: f32, n: u32, flip: bool) -> (u32, u32) {
-        let s_lo = if lo < 0.0 { lo / d0 } else { lo / d1 };
-        let s_hi = if hi > 0.0 { hi / d0 } else { hi / d1 };
-        // Padded like the cluster bounds, so rounding cannot drop an edge tile.
-        let pad = 2.0 * INFLATE;
-        let to_tile = |s: f32| ((s / tan_half + 1.0) * 0.5 * n as f32).floor();
-        let (mut a, mut b) = (to_tile(s_lo - pad * tan_half), to_tile(s_hi + pad * tan_half));
+    /// `[lo, hi]` over depths with reciprocals `inv_d0 ≥ inv_d1 > 0`, where
+    /// `tiles_per_slope = n / (2 tan_half)` and the axis has `n` tiles.
+    fn tile_range(lo: f32, hi: f32, inv_d0: f32, inv_d1: f32, tiles_per_slope: f32, n: u32, flip: bool) -> (u32, u32) {
+        let s_lo = lo * if lo < 0.0 { inv_d0 } else { inv_d1 };
+        let s_hi = hi * if hi > 0.0 { inv_d0 } else { inv_d1 };
+        // Padded like the cluster bounds (2·INFLATE of the half-slope), so rounding cannot drop an edge tile.
+        let half = 0.5 * n as f32;
+        let pad = INFLATE * n as f32;
+        // `as i32` truncates instead of flooring; after clamping to [0, n − 1] the result is the same
+        // (and avoids a libm call on baseline x86-64).
+        let (mut a, mut b) = (
+            (s_lo * tiles_per_slope + half - pad) as i32,
+            (s_hi * tiles_per_slope + half + pad) as i32,
+        );
+        let last = n as i32 - 1;
         if flip {
             // Screen rows grow downwards.
-            (a, b) = (n as f32 - 1.0 - b, n as f32 - 1.0 - a);
+            (a, b) = (last - b, last - a);
         }
-        let clamp = |t: f32| t.clamp(0.0, n as f32 - 1.0) as u32;
-        (clamp(a), clamp(b))
+        (a.clamp(0, last) as u32, b.clamp(0, last) as u32)
     }
 
     /// Calls `f(cluster_index)` for every cluster the bound touches, in ascending cluster order.
@@ -286,8 +302,8 @@ impl ClusterLayout {
             return;
         }
         let (z0, z1) = (
-            self.slice_of(d_lo * (1.0 - INFLATE)),
-            self.slice_of(d_hi * (1.0 + INFLATE)),
+            self.slice_search(d_lo * (1.0 - INFLATE)),
+            self.slice_search(d_hi * (1.0 + INFLATE)),
         );
         let r2 = r * r;
         for z in z0..=z1 {
@@ -306,8 +322,10 @@ impl ClusterLayout {
                 0.0
             };
             let rs = (r2 - dz * dz).max(0.0).sqrt();
-            let (x0, x1) = Self::tile_range(c.x - rs, c.x + rs, lo, hi, self.tan_half_x, self.dims[0], false);
-            let (y0, y1) = Self::tile_range(c.y - rs, c.y + rs, lo, hi, self.tan_half_y, self.dims[1], true);
+            let (inv_lo, inv_hi) = (1.0 / lo, 1.0 / hi);
+            let [gx, gy, _] = self.dims;
+            let (x0, x1) = Self::tile_range(c.x - rs, c.x + rs, inv_lo, inv_hi, self.tiles_per_slope[0], gx, false);
+            let (y0, y1) = Self::tile_range(c.y - rs, c.y + rs, inv_lo, inv_hi, self.tiles_per_slope[1], gy, true);
             for y in y0..=y1 {
                 let row = self.index(0, y, z);
                 for x in x0..=x1 {
@@ -349,21 +367,33 @@ pub fn contribution_estimate(intensity: f32, bound: &LightBound, near: f32) -> f
 }
 
 /// Keeps the `budget` candidates with the largest score; ties break by the
-/// smaller key. `candidates` holds `(score, key, payload)`. The kept set is
-/// sorted by (score descending, key ascending), so it is the same on every run.
-/// Returns how many were dropped.
-pub fn rank_lights<T>(candidates: &mut Vec<(f32, u64, T)>, budget: usize) -> usize {
-    let order = |a: &(f32, u64, T), b: &(f32, u64, T)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
+/// smaller key. `candidates` holds `(score, key, payload)`; returns how many
+/// were dropped.
+///
+/// Under budget nothing is reordered: the candidates keep Prepare's order
+/// (query order, deterministic for a given world). Over budget, the selection
+/// runs on 16-byte keys and the kept N are ordered by (score descending, key
+/// ascending), so the kept set and its order are the same on every run.
+pub fn rank_lights<T: Copy>(candidates: &mut Vec<(f32, u64, T)>, budget: usize) -> usize {
     let dropped = candidates.len().saturating_sub(budget);
-    if dropped > 0 {
-        if budget == 0 {
-            candidates.clear();
-            return dropped;
-        }
-        candidates.select_nth_unstable_by(budget - 1, order);
-        candidates.truncate(budget);
+    if dropped == 0 {
+        return 0;
     }
-    candidates.sort_unstable_by(order);
+    if budget == 0 {
+        candidates.clear();
+        return dropped;
+    }
+    let order = |a: &(f32, u64, u32), b: &(f32, u64, u32)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
+    let mut keys: Vec<(f32, u64, u32)> = candidates
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (c.0, c.1, i as u32))
+        .collect();
+    keys.select_nth_unstable_by(budget - 1, order);
+    keys.truncate(budget);
+    keys.sort_unstable_by(order);
+    let kept: Vec<(f32, u64, T)> = keys.iter().map(|&(_, _, i)| candidates[i as usize]).collect();
+    *candidates = kept;
     dropped
 }
 
@@ -487,6 +517,8 @@ mod tests {
             assert!(a < b);
             let mid = (a * b).sqrt();
             assert_eq!(l.slice_of(mid), k, "slice {k} [{a}, {b}]");
+            assert_eq!(l.slice_search(mid), k);
+            assert_eq!(l.slice_search(a * (1.0 + 1e-5)), k);
             if k + 1 < 24 {
                 assert!((l.slice_depths(k + 1).0 - b).abs() <= 1e-4 * b);
             }

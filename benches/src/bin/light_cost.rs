@@ -1,0 +1,67 @@
+//! Per-stage CPU cost of Lantern's lights with every light moving: a table of
+//! median times per stage over many frames, for both benchmark layouts.
+//!
+//! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N]`
+
+use lantern::prelude::*;
+use lantern_benches::{Layout, app};
+use std::time::Duration;
+
+fn median(mut v: Vec<Duration>) -> Duration {
+    v.sort();
+    v[v.len() / 2]
+}
+
+fn main() {
+    let mut frames = 200usize;
+    let mut threads = None;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--frames" => frames = args.next().and_then(|v| v.parse().ok()).expect("--frames N"),
+            "--threads" => threads = Some(args.next().and_then(|v| v.parse().ok()).expect("--threads N")),
+            other => panic!("unknown argument {other}"),
+        }
+    }
+    println!(
+        "{:<14} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10}",
+        "layout", "lights", "visible", "pairs", "prepare", "cull", "assign", "pack", "total", "ns/light"
+    );
+    for (layout, name) in [(Layout::Frustum, "a-frustum"), (Layout::ManyLights, "b-many_lights")] {
+        for count in [1_000usize, 10_000, 100_000] {
+            let mut a = app(layout, count, ClusterGrid::default());
+            if let Some(t) = threads {
+                a.world_mut().resource_mut::<LightingSettings>().threads = t;
+            }
+            let mut per = [Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new()];
+            for i in 0..frames + 10 {
+                a.update();
+                let t = a.world().resource::<LightingStats>().timings;
+                if i >= 10 {
+                    for (k, d) in [t.prepare, t.cull, t.assign, t.pack, t.lights()]
+                        .into_iter()
+                        .enumerate()
+                    {
+                        per[k].push(d);
+                    }
+                }
+            }
+            let s = *a.world().resource::<LightingStats>();
+            let m: Vec<Duration> = per.into_iter().map(median).collect();
+            let us = |d: Duration| format!("{:.1}us", d.as_secs_f64() * 1e6);
+            println!(
+                "{:<14} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10.1}",
+                name,
+                count,
+                s.lights_visible,
+                s.cluster_light_pairs,
+                us(m[0]),
+                us(m[1]),
+                us(m[2]),
+                us(m[3]),
+                us(m[4]),
+                m[4].as_secs_f64() * 1e9 / count as f64
+            );
+        }
+    }
+}
