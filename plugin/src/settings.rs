@@ -23,11 +23,11 @@ pub enum ShadingMode {
 /// over every kept light.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ClusterGrid {
-    /// Screen tiles across. Default 16.
+    /// Screen tiles across. Default 32.
     pub x: u32,
-    /// Screen tiles down. Default 9.
+    /// Screen tiles down. Default 18.
     pub y: u32,
-    /// Depth slices. Default 24.
+    /// Depth slices. Default 48.
     pub z: u32,
     /// View depth where slice 0 ends (clamped into `(near, far)`). Default 5.0.
     pub first_slice_depth: f32,
@@ -36,9 +36,9 @@ pub struct ClusterGrid {
 impl Default for ClusterGrid {
     fn default() -> Self {
         Self {
-            x: 16,
-            y: 9,
-            z: 24,
+            x: 32,
+            y: 18,
+            z: 48,
             first_slice_depth: 5.0,
         }
     }
@@ -68,7 +68,10 @@ pub struct LightingSettings {
     /// [`LightingStats::dropped`]. Directional lights are not part of the budget.
     /// Default 1024.
     pub max_lights: usize,
-    /// The cluster grid. Default 16×9×24.
+    /// The cluster grid. Default 32×18×48 (40×40-pixel tiles at 1280×720),
+    /// chosen by measurement: on lavapipe at 1280×720 with 1,000 lights it
+    /// halves the frame time of 16×9×24 (230 ms against 413 ms) for about
+    /// 25% more CPU assignment time (see the README's benchmark section).
     pub grid: ClusterGrid,
     /// The error budget `E_min`: a light of infinite range is culled past
     /// `r_cull = sqrt(max_channel(i_d, i_s) / E_min)`, where it adds less than

@@ -1,7 +1,7 @@
 //! Per-stage CPU cost of Lantern's lights with every light moving: a table of
 //! median times per stage over many frames, for both benchmark layouts.
 //!
-//! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N]`
+//! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--grid 16x9x24]`
 
 use lantern::prelude::*;
 use lantern_benches::{Layout, app};
@@ -15,11 +15,26 @@ fn median(mut v: Vec<Duration>) -> Duration {
 fn main() {
     let mut frames = 200usize;
     let mut threads = None;
+    let mut grid = ClusterGrid::default();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--frames" => frames = args.next().and_then(|v| v.parse().ok()).expect("--frames N"),
             "--threads" => threads = Some(args.next().and_then(|v| v.parse().ok()).expect("--threads N")),
+            "--grid" => {
+                let d: Vec<u32> = args
+                    .next()
+                    .expect("--grid XxYxZ")
+                    .split('x')
+                    .map(|d| d.parse().expect("grid dimension"))
+                    .collect();
+                grid = ClusterGrid {
+                    x: d[0],
+                    y: d[1],
+                    z: d[2],
+                    ..ClusterGrid::default()
+                };
+            }
             other => panic!("unknown argument {other}"),
         }
     }
@@ -29,7 +44,7 @@ fn main() {
     );
     for (layout, name) in [(Layout::Frustum, "a-frustum"), (Layout::ManyLights, "b-many_lights")] {
         for count in [1_000usize, 10_000, 100_000] {
-            let mut a = app(layout, count, ClusterGrid::default());
+            let mut a = app(layout, count, grid);
             if let Some(t) = threads {
                 a.world_mut().resource_mut::<LightingSettings>().threads = t;
             }

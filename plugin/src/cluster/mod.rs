@@ -507,7 +507,12 @@ mod tests {
 
     #[test]
     fn slices_partition_the_depth_range() {
-        let l = layout(ClusterGrid::default());
+        let l = layout(ClusterGrid {
+            x: 16,
+            y: 9,
+            z: 24,
+            first_slice_depth: 5.0,
+        });
         assert_eq!(l.slice_of(0.1), 0);
         assert_eq!(l.slice_of(4.999), 0);
         assert_eq!(l.slice_of(5.0), 1);
@@ -523,7 +528,18 @@ mod tests {
                 assert!((l.slice_depths(k + 1).0 - b).abs() <= 1e-4 * b);
             }
         }
-        let tiny = ClusterLayout::new(&ClusterGrid::default(), 1.0, 1.0, 1e-3, 1e5);
+        let tiny = ClusterLayout::new(
+            &ClusterGrid {
+                x: 16,
+                y: 9,
+                z: 24,
+                first_slice_depth: 5.0,
+            },
+            1.0,
+            1.0,
+            1e-3,
+            1e5,
+        );
         assert_eq!(tiny.slice_of(1e-3), 0);
         assert_eq!(tiny.slice_of(1e5), 23);
     }
@@ -541,7 +557,12 @@ mod tests {
 
     #[test]
     fn a_light_in_front_reaches_its_clusters_only() {
-        let l = layout(ClusterGrid::default());
+        let l = layout(ClusterGrid {
+            x: 16,
+            y: 9,
+            z: 24,
+            first_slice_depth: 5.0,
+        });
         let mut lists = ClusterLists::default();
         let far_left = LightBound::point(Vec3::new(-8.0, 0.0, -10.0), 0.5);
         let centre = LightBound::point(Vec3::new(0.0, 0.0, -10.0), 0.5);
