@@ -73,6 +73,39 @@ pub struct PackedLights {
     pub kinds: LightKinds,
 }
 
+impl PackedLights {
+    /// The number of lights the fragment shader evaluates at pixel `(x, y)`
+    /// (pixel centre) for a camera-relative surface point `p`: the directional
+    /// lights plus the list of the cluster the shader looks up.
+    pub fn lights_evaluated_at(&self, x: u32, y: u32, p: Vec3, width: u32, height: u32) -> usize {
+        let Some(view) = &self.view else { return 0 };
+        let l = &view.layout;
+        let [gx, gy, _] = l.dims;
+        let tx = (((x as f32 + 0.5) / width as f32 * gx as f32) as u32).min(gx - 1);
+        let ty = (((y as f32 + 0.5) / height as f32 * gy as f32) as u32).min(gy - 1);
+        let cluster = l.index(tx, ty, l.slice_of(p.dot(view.forward)));
+        self.frame.directional_count as usize + self.lists.lights(cluster).len()
+    }
+
+    /// Mean lights evaluated per covered pixel of a frame rendered with AOVs
+    /// (the per-fragment light count); `None` without AOVs or coverage.
+    pub fn mean_lights_per_fragment(&self, image: &crate::FrameImage) -> Option<f64> {
+        if image.position.is_empty() {
+            return None;
+        }
+        let (mut sum, mut n) = (0usize, 0usize);
+        for (i, pos) in image.position.iter().enumerate() {
+            if pos[3] < 0.5 {
+                continue;
+            }
+            let (x, y) = (i as u32 % image.width, i as u32 / image.width);
+            sum += self.lights_evaluated_at(x, y, Vec3::new(pos[0], pos[1], pos[2]), image.width, image.height);
+            n += 1;
+        }
+        (n > 0).then(|| sum as f64 / n as f64)
+    }
+}
+
 /// The objects drawn last frame: `objects[i]` has `object_id == i` (the
 /// position AOV stores `i + 1`), drawn with `meshes[i]`; `entities[i]` is its entity.
 #[derive(Resource, Default, Debug)]

@@ -53,5 +53,40 @@ fn clustered_equals_brute_force() {
         assert!(stats.lights_kept > 50, "{stats:?}");
         assert!(max <= 1e-5, "view {i}: clustered differs from brute force by {max}");
         compare_with_reference(&mut app, &clustered).assert_within_target(&format!("clustered view {i}"));
+        // Per-fragment light counts: every pixel evaluates at least the lights that reach it.
+        app.world_mut().resource_mut::<LightingSettings>().grid = ClusterGrid::default();
+        let img = render(&mut app);
+        let (lights, _) = reference_lights(&mut app);
+        let packed = app.world().resource::<lantern::PackedLights>();
+        let (mut reaching_sum, mut n) = (0usize, 0usize);
+        for (k, pos) in img.position.iter().enumerate() {
+            if pos[3] < 0.5 {
+                continue;
+            }
+            let p = Vec3::new(pos[0], pos[1], pos[2]);
+            let nv = img.normal[k];
+            let nd = glam::DVec3::new(nv[0] as f64, nv[1] as f64, nv[2] as f64);
+            let reaching = lights
+                .iter()
+                .filter(|l| lantern::reference::incidence(l, p.as_dvec3(), nd).1 > 0.0)
+                .count();
+            let evaluated =
+                packed.lights_evaluated_at(k as u32 % img.width, k as u32 / img.width, p, img.width, img.height);
+            assert!(
+                evaluated >= reaching,
+                "pixel {k}: {evaluated} evaluated < {reaching} reaching"
+            );
+            reaching_sum += reaching;
+            n += 1;
+        }
+        let mean = packed.mean_lights_per_fragment(&img).unwrap();
+        println!(
+            "view {i}: lights per fragment: {mean:.2} evaluated, {:.2} reaching",
+            reaching_sum as f64 / n as f64
+        );
+        assert!(
+            mean < stats.lights_kept as f64 / 2.0,
+            "clustering must cut the per-fragment count"
+        );
     }
 }

@@ -9,7 +9,6 @@
 
 use bevy_app::App;
 use glam::{DVec3, Vec3};
-use lantern::cluster::ClusterLayout;
 use lantern::prelude::*;
 use lantern::reference::{self, RefLight};
 use lantern::{GpuContext, PackedLights};
@@ -107,41 +106,27 @@ fn per_pixel_counts(app: &mut App) -> (f64, f64) {
         .read_back()
         .expect("readback");
     let world = app.world_mut();
-    let (cam, cam_t) = world
-        .query::<(&Camera, &Transform)>()
+    let cam_t = world
+        .query_filtered::<&Transform, bevy_ecs::query::With<Camera>>()
         .single(world)
-        .map(|(c, t)| (*c, *t))
+        .copied()
         .unwrap();
     let lights: Vec<RefLight> = world
         .query::<(&PointLight, &Transform)>()
         .iter(world)
         .map(|(l, t)| RefLight::point(l, t).relative_to(cam_t.translation.as_dvec3()))
         .collect();
-    let settings = *world.resource::<LightingSettings>();
-    let layout = ClusterLayout::new(&settings.grid, cam.fov_y, W as f32 / H as f32, cam.near, cam.far);
     let p = world.resource::<PackedLights>();
-    let forward = cam_t.forward().normalize();
     let (mut evaluated, mut reaching, mut n) = (0usize, 0usize, 0usize);
     for i in (0..frame.len()).step_by(7) {
         let pos = frame.position[i];
         if pos[3] < 0.5 {
             continue;
         }
-        let (x, y) = ((i as u32 % W) as f32 + 0.5, (i as u32 / W) as f32 + 0.5);
         let pv = Vec3::new(pos[0], pos[1], pos[2]);
-        let [gx, gy, _] = layout.dims;
-        let tx = ((x / W as f32 * gx as f32) as u32).min(gx - 1);
-        let ty = ((y / H as f32 * gy as f32) as u32).min(gy - 1);
-        let c = layout.index(tx, ty, layout.slice_of(pv.dot(forward)));
-        evaluated += p.frame.directional_count as usize + p.lists.lights(c).len();
-        let (pd, nd) = (
-            pv.as_dvec3(),
-            DVec3::new(
-                frame.normal[i][0] as f64,
-                frame.normal[i][1] as f64,
-                frame.normal[i][2] as f64,
-            ),
-        );
+        evaluated += p.lights_evaluated_at(i as u32 % W, i as u32 / W, pv, W, H);
+        let nv = frame.normal[i];
+        let (pd, nd) = (pv.as_dvec3(), DVec3::new(nv[0] as f64, nv[1] as f64, nv[2] as f64));
         reaching += lights
             .iter()
             .filter(|l| reference::incidence(l, pd, nd).1 > 0.0)
