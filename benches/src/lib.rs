@@ -3,6 +3,7 @@
 use bevy_app::{App, Update};
 use bevy_ecs::prelude::*;
 use glam::Vec3;
+use lantern::GpuContext;
 use lantern::prelude::*;
 
 /// Where the lights are.
@@ -95,5 +96,74 @@ pub fn app(layout: Layout, count: usize, grid: ClusterGrid) -> App {
             },
         ));
     }
+    app
+}
+
+/// A 60 × 60 floor with 25 spheres and `lights` point lights scattered just
+/// above it, seen from above at `width × height`. Each light's range is 1.2×
+/// the spacing between lights, or `range` when given (`Some(None)` = infinite).
+pub fn floor_scene(
+    ctx: &GpuContext,
+    width: u32,
+    height: u32,
+    lights: usize,
+    grid: ClusterGrid,
+    aov: bool,
+    range: Option<Option<f32>>,
+) -> App {
+    let mut app = App::new();
+    app.insert_resource(ctx.clone());
+    let plugin = LanternPlugin::headless(width, height);
+    app.add_plugins(if aov { plugin.with_aov() } else { plugin });
+    {
+        let mut s = app.world_mut().resource_mut::<LightingSettings>();
+        s.grid = grid;
+        s.max_lights = lights;
+    }
+    app.insert_resource(AmbientLight {
+        color: Vec3::splat(0.02),
+    });
+    let world = app.world_mut();
+    let floor = world.resource_mut::<Meshes>().add(Mesh::plane(60.0, 64));
+    let ball = world.resource_mut::<Meshes>().add(Mesh::uv_sphere(1.0, 32, 16));
+    world.spawn((
+        floor,
+        Transform::IDENTITY,
+        PhongMaterial::glossy(Vec3::splat(0.7), 0.2, 16.0),
+    ));
+    for i in 0..25 {
+        let (x, z) = ((i % 5) as f32 * 10.0 - 20.0, (i / 5) as f32 * 10.0 - 20.0);
+        world.spawn((
+            ball,
+            Transform::from_xyz(x, 1.0, z),
+            PhongMaterial::glossy(Vec3::new(0.8, 0.5, 0.3), 0.5, 64.0),
+        ));
+    }
+    // Lights scattered over the floor; range grows as they get sparser.
+    let side = (lights as f32).sqrt().ceil() as usize;
+    let spacing = 56.0 / side as f32;
+    for i in 0..lights {
+        let (gx, gz) = ((i % side) as f32, (i / side) as f32);
+        let jitter = ((i * 2654435761) % 1000) as f32 / 1000.0 - 0.5;
+        let p = Vec3::new(
+            -28.0 + (gx + 0.5 + jitter * 0.5) * spacing,
+            0.4 + jitter.abs(),
+            -28.0 + (gz + 0.5) * spacing,
+        );
+        let c = Vec3::new(0.5 + (i % 3) as f32 * 0.5, 0.5 + (i % 5) as f32 * 0.25, 0.8);
+        let light = PointLight {
+            range: range.unwrap_or(Some(spacing * 1.2)),
+            ..PointLight::new(c)
+        };
+        world.spawn((light, Transform::from_translation(p)));
+    }
+    world.spawn((
+        Camera {
+            fov_y: 1.0,
+            near: 0.1,
+            far: 200.0,
+        },
+        Transform::from_xyz(0.0, 18.0, 34.0).looking_at(Vec3::ZERO, Vec3::Y),
+    ));
     app
 }

@@ -1,5 +1,7 @@
 //! Per-stage CPU cost of Lantern's lights with every light moving: a table of
-//! median times per stage over many frames, for both benchmark layouts.
+//! median times per stage over many frames, for both benchmark layouts. The
+//! last column is a floor: one query pass that only reads each light's
+//! translation and range.
 //!
 //! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--grid 16x9x24]`
 
@@ -39,8 +41,8 @@ fn main() {
         }
     }
     println!(
-        "{:<14} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10}",
-        "layout", "lights", "visible", "pairs", "prepare", "cull", "assign", "pack", "total", "ns/light"
+        "{:<14} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}",
+        "layout", "lights", "visible", "pairs", "prepare", "cull", "assign", "pack", "total", "ns/light", "read-only"
     );
     for (layout, name) in [(Layout::Frustum, "a-frustum"), (Layout::ManyLights, "b-many_lights")] {
         for count in [1_000usize, 10_000, 100_000] {
@@ -61,11 +63,25 @@ fn main() {
                     }
                 }
             }
+            // The floor: one pass that only reads every light's translation and range.
+            let world = a.world_mut();
+            let mut q = world.query::<(&PointLight, &Transform)>();
+            let mut reads = Vec::new();
+            for _ in 0..20 {
+                let t0 = std::time::Instant::now();
+                let sum: f32 = q
+                    .iter(world)
+                    .map(|(l, t)| t.translation.x + l.range.unwrap_or(0.0))
+                    .sum();
+                std::hint::black_box(sum);
+                reads.push(t0.elapsed());
+            }
+            let read_floor = median(reads);
             let s = *a.world().resource::<LightingStats>();
             let m: Vec<Duration> = per.into_iter().map(median).collect();
             let us = |d: Duration| format!("{:.1}us", d.as_secs_f64() * 1e6);
             println!(
-                "{:<14} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10.1}",
+                "{:<14} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10.1} {:>10}",
                 name,
                 count,
                 s.lights_visible,
@@ -75,7 +91,8 @@ fn main() {
                 us(m[2]),
                 us(m[3]),
                 us(m[4]),
-                m[4].as_secs_f64() * 1e9 / count as f64
+                m[4].as_secs_f64() * 1e9 / count as f64,
+                us(read_floor)
             );
         }
     }

@@ -12,67 +12,11 @@ use glam::{DVec3, Vec3};
 use lantern::prelude::*;
 use lantern::reference::{self, RefLight};
 use lantern::{GpuContext, PackedLights};
+use lantern_benches::floor_scene;
 use std::time::{Duration, Instant};
 
 const W: u32 = 1280;
 const H: u32 = 720;
-
-fn scene(ctx: &GpuContext, lights: usize, grid: ClusterGrid, aov: bool) -> App {
-    let mut app = App::new();
-    app.insert_resource(ctx.clone());
-    let plugin = LanternPlugin::headless(W, H);
-    app.add_plugins(if aov { plugin.with_aov() } else { plugin });
-    {
-        let mut s = app.world_mut().resource_mut::<LightingSettings>();
-        s.grid = grid;
-        s.max_lights = lights;
-    }
-    app.insert_resource(AmbientLight {
-        color: Vec3::splat(0.02),
-    });
-    let world = app.world_mut();
-    let floor = world.resource_mut::<Meshes>().add(Mesh::plane(60.0, 64));
-    let ball = world.resource_mut::<Meshes>().add(Mesh::uv_sphere(1.0, 32, 16));
-    world.spawn((
-        floor,
-        Transform::IDENTITY,
-        PhongMaterial::glossy(Vec3::splat(0.7), 0.2, 16.0),
-    ));
-    for i in 0..25 {
-        let (x, z) = ((i % 5) as f32 * 10.0 - 20.0, (i / 5) as f32 * 10.0 - 20.0);
-        world.spawn((
-            ball,
-            Transform::from_xyz(x, 1.0, z),
-            PhongMaterial::glossy(Vec3::new(0.8, 0.5, 0.3), 0.5, 64.0),
-        ));
-    }
-    // Lights scattered over the floor; range grows as they get sparser.
-    let side = (lights as f32).sqrt().ceil() as usize;
-    let spacing = 56.0 / side as f32;
-    for i in 0..lights {
-        let (gx, gz) = ((i % side) as f32, (i / side) as f32);
-        let jitter = ((i * 2654435761) % 1000) as f32 / 1000.0 - 0.5;
-        let p = Vec3::new(
-            -28.0 + (gx + 0.5 + jitter * 0.5) * spacing,
-            0.4 + jitter.abs(),
-            -28.0 + (gz + 0.5) * spacing,
-        );
-        let c = Vec3::new(0.5 + (i % 3) as f32 * 0.5, 0.5 + (i % 5) as f32 * 0.25, 0.8);
-        world.spawn((
-            PointLight::new(c).with_range(spacing * 1.2),
-            Transform::from_translation(p),
-        ));
-    }
-    world.spawn((
-        Camera {
-            fov_y: 1.0,
-            near: 0.1,
-            far: 200.0,
-        },
-        Transform::from_xyz(0.0, 18.0, 34.0).looking_at(Vec3::ZERO, Vec3::Y),
-    ));
-    app
-}
 
 fn wait(app: &App) {
     let ctx = app.world().resource::<LanternRenderer>().renderer.context().clone();
@@ -182,9 +126,14 @@ fn main() {
         "lights", "clustered", "brute", "speedup", "evaluated/px", "reaching/px", "ratio"
     );
     for &n in &counts {
-        let clustered = time_frames(&mut scene(&ctx, n, grid, false), frames);
-        let brute = (n <= 1000).then(|| time_frames(&mut scene(&ctx, n, ClusterGrid::BRUTE_FORCE, false), frames));
-        let (evaluated, reaching) = per_pixel_counts(&mut scene(&ctx, n, grid, true));
+        let clustered = time_frames(&mut floor_scene(&ctx, W, H, n, grid, false, None), frames);
+        let brute = (n <= 1000).then(|| {
+            time_frames(
+                &mut floor_scene(&ctx, W, H, n, ClusterGrid::BRUTE_FORCE, false, None),
+                frames,
+            )
+        });
+        let (evaluated, reaching) = per_pixel_counts(&mut floor_scene(&ctx, W, H, n, grid, true, None));
         let ms = |d: Duration| format!("{:.1} ms", d.as_secs_f64() * 1e3);
         println!(
             "{:>7} {:>12} {:>12} {:>9} {:>14.2} {:>14.2} {:>7.2}",
