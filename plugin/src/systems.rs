@@ -306,14 +306,32 @@ pub fn prepare_lights(
 }
 
 /// `Cull`: when more than N visible lights remain, keep the N with the
-/// largest estimated contribution, in a deterministic order.
+/// largest estimated contribution, in a deterministic order. The first frame
+/// that drops lights (and the first after it stops) is logged; every frame's
+/// count is in [`LightingStats::lights_dropped`].
 pub fn cull_lights(
     settings: Res<LightingSettings>,
     mut stats: ResMut<LightingStats>,
     mut packed: ResMut<PackedLights>,
+    mut was_over: Local<bool>,
 ) {
     let start = Instant::now();
+    let visible = packed.candidates.len();
     stats.lights_dropped = cluster::rank_lights(&mut packed.candidates, settings.max_lights);
+    let over = stats.lights_dropped > 0;
+    if over != *was_over {
+        if over {
+            log::warn!(
+                "lantern: {visible} point/spot lights are visible but the budget is {}; dropping the {} with the \
+                 smallest estimated contribution (see LightingStats::lights_dropped)",
+                settings.max_lights,
+                stats.lights_dropped
+            );
+        } else {
+            log::info!("lantern: visible lights are within the budget again");
+        }
+        *was_over = over;
+    }
     stats.timings.cull = start.elapsed();
 }
 

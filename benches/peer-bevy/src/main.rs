@@ -1,1 +1,287 @@
-fn main() {}
+//! Side-by-side CPU cost of Lantern's light clustering and Bevy 0.20's CPU
+//! light clusterer (`bevy_light::cluster::assign`), same lights, same camera,
+//! same grid, one process, frames interleaved.
+//!
+//! ```text
+//! cargo run --release -- [--frames 200] [--warmup 20] [--scenes 1,2,3,4]
+//!     [--grid 16x9x24] [--bevy-config matched|default] [--lantern-threads N]
+//! ```
+//!
+//! Per frame, each side's `app.update()` is timed whole; inside it, Bevy's
+//! `AssignLightsToClusters` set (its one system, `assign_objects_to_clusters`)
+//! is timed by a system right before and one right after it, and Lantern's
+//! `StageTimings::lights()` (Prepare + Cull + Assign + Pack) is read from
+//! `LightingStats`. The two apps alternate (A B, then B A) every frame; every
+//! light moves every frame on both sides with the same motion.
+
+mod bevy_side;
+mod lantern_side;
+mod scenes;
+
+use bevy_math::UVec3;
+use lantern::ClusterGrid;
+use scenes::{LightKind, SceneId};
+use std::time::{Duration, Instant};
+
+/// Median and 90th percentile of a set of frame times.
+#[derive(Clone, Copy, Debug)]
+struct Summary {
+    median: Duration,
+    p90: Duration,
+}
+
+fn summarize(mut v: Vec<Duration>) -> Summary {
+    v.sort();
+    let n = v.len();
+    let p90 = ((n as f64 * 0.9).ceil() as usize).clamp(1, n) - 1;
+    Summary {
+        median: v[n / 2],
+        p90: v[p90],
+    }
+}
+
+fn ms(d: Duration) -> String {
+    format!("{:.3}", d.as_secs_f64() * 1e3)
+}
+
+struct Args {
+    frames: usize,
+    warmup: usize,
+    scenes: Vec<SceneId>,
+    grid: ClusterGrid,
+    bevy_config: bevy_side::BevyConfig,
+    lantern_threads: Option<usize>,
+}
+
+fn parse_args() -> Args {
+    let mut a = Args {
+        frames: 200,
+        warmup: 20,
+        scenes: SceneId::ALL.to_vec(),
+        grid: ClusterGrid {
+            x: 16,
+            y: 9,
+            z: 24,
+            first_slice_depth: 5.0,
+        },
+        bevy_config: bevy_side::BevyConfig::Matched,
+        lantern_threads: None,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(arg) = it.next() {
+        let mut value = || it.next().unwrap_or_else(|| panic!("{arg} needs a value"));
+        match arg.as_str() {
+            "--frames" => a.frames = value().parse().expect("--frames N"),
+            "--warmup" => a.warmup = value().parse().expect("--warmup N"),
+            "--scenes" => {
+                a.scenes = value()
+                    .split(',')
+                    .map(|s| SceneId::parse(s).unwrap_or_else(|| panic!("unknown scene {s}")))
+                    .collect()
+            }
+            "--grid" => {
+                let d: Vec<u32> = value()
+                    .split('x')
+                    .map(|d| d.parse().expect("grid dimension"))
+                    .collect();
+                assert_eq!(d.len(), 3, "--grid XxYxZ");
+                a.grid.x = d[0];
+                a.grid.y = d[1];
+                a.grid.z = d[2];
+            }
+            "--bevy-config" => {
+                a.bevy_config = match value().as_str() {
+                    "matched" => bevy_side::BevyConfig::Matched,
+                    "default" => bevy_side::BevyConfig::Default,
+                    other => panic!("unknown --bevy-config {other}"),
+                }
+            }
+            "--lantern-threads" => a.lantern_threads = Some(value().parse().expect("--lantern-threads N")),
+            other => panic!("unknown argument {other}"),
+        }
+    }
+    assert!(a.frames > 0, "--frames must be positive");
+    a
+}
+
+/// One scene's measurements.
+struct Row {
+    scene: SceneId,
+    bevy_stage: Summary,
+    bevy_update: Summary,
+    lantern_stage: Summary,
+    lantern_update: Summary,
+    bevy: bevy_side::Produced,
+    lantern: lantern_side::Produced,
+}
+
+fn run_scene(scene: SceneId, args: &Args) -> Row {
+    let (mut lantern_app, lights) = lantern_side::build(scene, args.grid, args.lantern_threads);
+    let dims = UVec3::new(args.grid.x, args.grid.y, args.grid.z);
+    let config = args.bevy_config.cluster_config(dims, args.grid.first_slice_depth);
+    let mut bevy_app = bevy_side::build(&lights, config);
+    let spots = lights
+        .iter()
+        .filter(|l| matches!(l.kind, LightKind::Spot { .. }))
+        .count();
+    println!();
+    println!(
+        "## scene {}: {} lights ({} point, {} spot); Lantern threads {}; Bevy {:?}",
+        scene.name(),
+        lights.len(),
+        lights.len() - spots,
+        spots,
+        lantern_side::threads(&lantern_app),
+        config
+    );
+
+    let mut bevy_stage = Vec::with_capacity(args.frames);
+    let mut bevy_update = Vec::with_capacity(args.frames);
+    let mut lantern_stage = Vec::with_capacity(args.frames);
+    let mut lantern_update = Vec::with_capacity(args.frames);
+    for frame in 0..args.warmup + args.frames {
+        let mut time_bevy = || {
+            let t = Instant::now();
+            bevy_app.update();
+            let whole = t.elapsed();
+            (whole, bevy_app.world().resource::<bevy_side::AssignTimer>().last)
+        };
+        let mut time_lantern = || {
+            let t = Instant::now();
+            lantern_app.update();
+            let whole = t.elapsed();
+            (whole, lantern_side::timings(&lantern_app).lights())
+        };
+        let (b, l) = if frame % 2 == 0 {
+            let b = time_bevy();
+            (b, time_lantern())
+        } else {
+            let l = time_lantern();
+            (time_bevy(), l)
+        };
+        if frame == 0 {
+            let window = bevy_side::systems_in_timed_window(&bevy_app);
+            println!("Bevy systems inside the assign timer (executable order): {window:?}");
+        }
+        if frame >= args.warmup {
+            bevy_update.push(b.0);
+            bevy_stage.push(b.1);
+            lantern_update.push(l.0);
+            lantern_stage.push(l.1);
+        }
+    }
+
+    // Same motion on both sides: positions after the last frame must agree.
+    let pb = bevy_side::positions(&mut bevy_app);
+    let pl = lantern_side::positions(&mut lantern_app);
+    assert_eq!(pb.len(), pl.len(), "light counts differ");
+    let max_diff = pb
+        .iter()
+        .zip(&pl)
+        .map(|(a, b)| (*a - *b).abs().max_element())
+        .fold(0.0f32, f32::max);
+    println!("max |position difference| between the two apps after the last frame: {max_diff:e}");
+    assert!(max_diff <= 1e-5, "the two apps' lights are not at the same positions");
+
+    Row {
+        scene,
+        bevy_stage: summarize(bevy_stage),
+        bevy_update: summarize(bevy_update),
+        lantern_stage: summarize(lantern_stage),
+        lantern_update: summarize(lantern_update),
+        bevy: bevy_side::produced(&mut bevy_app),
+        lantern: lantern_side::produced(&lantern_app),
+    }
+}
+
+fn print_row(r: &Row) {
+    let b = &r.bevy;
+    let l = &r.lantern;
+    println!(
+        "{:<20} {:<8} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>11} {:>8} {:>5}",
+        "scene", "side", "stage med", "stage p90", "upd med", "upd p90", "visible", "in-clus", "clusters", "pairs", "max/c"
+    );
+    println!(
+        "{:<20} {:<8} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>11} {:>8} {:>5}",
+        r.scene.name(),
+        "bevy",
+        ms(r.bevy_stage.median),
+        ms(r.bevy_stage.p90),
+        ms(r.bevy_update.median),
+        ms(r.bevy_update.p90),
+        b.visible,
+        b.in_clusters,
+        format!("{}x{}x{}", b.dims.x, b.dims.y, b.dims.z),
+        b.pairs,
+        b.max_per_cluster
+    );
+    println!(
+        "{:<20} {:<8} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>11} {:>8} {:>5}",
+        "",
+        "lantern",
+        ms(r.lantern_stage.median),
+        ms(r.lantern_stage.p90),
+        ms(r.lantern_update.median),
+        ms(r.lantern_update.p90),
+        l.visible,
+        l.in_clusters,
+        l.clusters,
+        l.pairs,
+        l.max_per_cluster
+    );
+    let ratio = |a: Duration, b: Duration| a.as_secs_f64() / b.as_secs_f64().max(1e-12);
+    println!(
+        "{:<20} {:<8} {:>9} {:>9} {:>9} {:>9}   (Bevy: {} clusters, index count {}, far {}; Lantern kept {})",
+        "",
+        "bevy/lan",
+        format!("{:.2}x", ratio(r.bevy_stage.median, r.lantern_stage.median)),
+        format!("{:.2}x", ratio(r.bevy_stage.p90, r.lantern_stage.p90)),
+        format!("{:.2}x", ratio(r.bevy_update.median, r.lantern_update.median)),
+        format!("{:.2}x", ratio(r.bevy_update.p90, r.lantern_update.p90)),
+        b.dims.x * b.dims.y * b.dims.z,
+        b.index_count,
+        b.far,
+        l.kept
+    );
+}
+
+fn main() {
+    let args = parse_args();
+    println!(
+        "# Lantern vs Bevy 0.20 CPU clustering: build {}, bevy executor {}, {} frames (+{} warm-up) per side, interleaved",
+        if cfg!(feature = "multi_threaded") {
+            "multi_threaded"
+        } else {
+            "single-threaded (default)"
+        },
+        if cfg!(feature = "multi_threaded") {
+            "multi-threaded"
+        } else {
+            "single-threaded"
+        },
+        args.frames,
+        args.warmup
+    );
+    println!(
+        "# {}x{}, fov pi/4, near {}, far {}; Lantern grid {}x{}x{} first slice {}; Bevy config {:?}; available_parallelism {}",
+        scenes::WIDTH,
+        scenes::HEIGHT,
+        scenes::NEAR,
+        scenes::FAR,
+        args.grid.x,
+        args.grid.y,
+        args.grid.z,
+        args.grid.first_slice_depth,
+        args.bevy_config,
+        std::thread::available_parallelism().map_or(0, |n| n.get())
+    );
+    println!("# stage = Bevy: AssignLightsToClusters set (assign_objects_to_clusters); Lantern: StageTimings::lights() (Prepare+Cull+Assign+Pack)");
+    println!("# upd = one whole app.update(); times in ms; visible = Bevy: lights with ViewVisibility, Lantern: LightingStats::lights_visible");
+    println!("# in-clus = distinct lights listed by >= 1 cluster; pairs = cluster-light index entries; max/c = most lights in one cluster");
+    let rows: Vec<Row> = args.scenes.iter().map(|&s| run_scene(s, &args)).collect();
+    println!();
+    println!("## summary");
+    for r in &rows {
+        print_row(r);
+    }
+}

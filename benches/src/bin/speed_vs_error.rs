@@ -154,11 +154,11 @@ fn plot(rows: &[Row], path: &str) -> Result<(), Box<dyn std::error::Error>> {
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d((1e-9f64..1.0f64).log_scale(), 0.0..max_t)?;
+        .build_cartesian_2d((1e-8f64..10.0f64).log_scale(), (min_t..max_t).log_scale())?;
     chart
         .configure_mesh()
-        .x_desc("RMSE (log)")
-        .y_desc("frame time, ms")
+        .x_desc("RMSE against the f64 reference (log)")
+        .y_desc("frame time, ms (log)")
         .draw()?;
     let colors = [RED, BLUE, GREEN, MAGENTA];
     for (k, exp) in ["E_min", "budget N", "grid", "shading"].into_iter().enumerate() {

@@ -1,0 +1,328 @@
+//! Bevy's side: a headless app that runs Bevy 0.20's real CPU light
+//! clustering (`bevy_light`'s `assign_objects_to_clusters`) without
+//! `bevy_render` or `bevy_pbr`.
+//!
+//! Plugins: `TaskPoolPlugin`, `TransformPlugin`, `AssetPlugin`, `ImagePlugin`,
+//! `MeshPlugin`, `bevy_camera::CameraPlugin`, `bevy_light::LightPlugin`.
+//! Supplied by hand, because bevy_pbr / bevy_render normally provide them:
+//!
+//! - the [`GlobalClusterSettings`] resource, with the values bevy_pbr's
+//!   `make_global_cluster_settings` picks on a device with storage buffers but
+//!   no GPU clustering (the CPU path): see [`cpu_cluster_settings`];
+//! - [`camera_system`], a port of bevy_render 0.20's `camera_system` for a
+//!   fixed `RenderTarget::None { size: 1920×1080 }` target, registered in the
+//!   same schedules, set and order as bevy_render registers it.
+
+use crate::scenes::{self, LightKind, LightSpec, Tick, Wobble};
+use bevy_app::{App, PostStartup, PostUpdate, TaskPoolPlugin, Update};
+use bevy_asset::{AssetEventSystems, AssetPlugin};
+use bevy_camera::visibility::{ViewVisibility, VisibilitySystems, update_frusta};
+use bevy_camera::{
+    Camera, Camera3d, CameraPlugin, CameraProjection, CameraUpdateSystems, PerspectiveProjection, Projection,
+    RenderTarget, RenderTargetInfo,
+};
+use bevy_ecs::prelude::*;
+use bevy_image::ImagePlugin;
+use bevy_light::cluster::{
+    ClusterConfig, ClusterFarZMode, ClusterZConfig, ClusterableObjects, Clusters, GlobalClusterSettings,
+};
+use bevy_light::{LightPlugin, PointLight, SimulationLightSystems, SpotLight};
+use bevy_math::{UVec2, UVec3, Vec3};
+use bevy_mesh::MeshPlugin;
+use bevy_transform::TransformPlugin;
+use bevy_transform::TransformSystems;
+use bevy_transform::components::{GlobalTransform, Transform};
+use std::collections::HashSet;
+use std::time::{Duration, Instant};
+
+/// How Bevy's cluster grid is configured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BevyConfig {
+    /// The same grid as Lantern: `ClusterConfig::XYZ` with Lantern's dimensions,
+    /// first slice depth 5.0, far plane fixed at the camera's far (1000),
+    /// no dynamic resizing.
+    Matched,
+    /// `ClusterConfig::default()`: `FixedZ { total: 4096, z_slices: 24 }`,
+    /// far = farthest light of the previous frame, dynamic resizing on.
+    Default,
+}
+
+impl BevyConfig {
+    /// The `ClusterConfig` component for the camera.
+    pub fn cluster_config(self, dims: UVec3, first_slice_depth: f32) -> ClusterConfig {
+        match self {
+            BevyConfig::Matched => ClusterConfig::XYZ {
+                dimensions: dims,
+                z_config: ClusterZConfig {
+                    first_slice_depth,
+                    far_z_mode: ClusterFarZMode::Constant(scenes::FAR),
+                },
+                dynamic_resizing: false,
+            },
+            BevyConfig::Default => ClusterConfig::default(),
+        }
+    }
+}
+
+/// The [`GlobalClusterSettings`] bevy_pbr 0.20 builds on a device that has
+/// storage buffers but no GPU clustering: the CPU clustering path.
+/// `max_uniform_buffer_clusterable_objects` and
+/// `view_cluster_bindings_max_indices` are bevy_pbr's
+/// `MAX_UNIFORM_BUFFER_CLUSTERABLE_OBJECTS` (204) and
+/// `ViewClusterBindings::MAX_INDICES` (16384); with storage buffers neither
+/// limits anything. No decals are spawned, so `clustered_decals_are_usable`
+/// does not matter; it is off.
+pub fn cpu_cluster_settings() -> GlobalClusterSettings {
+    GlobalClusterSettings {
+        supports_storage_buffers: true,
+        clustered_decals_are_usable: false,
+        gpu_clustering: None,
+        max_uniform_buffer_clusterable_objects: 204,
+        view_cluster_bindings_max_indices: 16384,
+    }
+}
+
+/// Port of bevy_render 0.20.1's `camera_system` (`bevy_render/src/camera.rs`)
+/// for cameras whose target is `RenderTarget::None { size }`; there are no
+/// windows, images or manual texture views here.
+///
+/// In the original, `RenderTarget::None` normalizes to
+/// `NormalizedRenderTarget::None`, whose `is_changed` is always `true`, and
+/// whose `RenderTargetInfo` is `{ physical_size: size, scale_factor: 1.0 }`;
+/// the scale-factor branch only applies to windows. Everything else is kept
+/// as written there: viewport clamping, `Projection::update(w, h)` with the
+/// logical viewport size, `clip_from_view` (sub-view aware), and the
+/// `old_viewport_size` / `old_sub_camera_view` bookkeeping. Cameras with other
+/// targets are left alone (the original would resolve them; none exist here).
+pub fn camera_system(mut cameras: Query<(&mut Camera, &RenderTarget, &mut Projection)>) {
+    for (mut camera, render_target, mut camera_projection) in &mut cameras {
+        let viewport_size = camera.viewport.as_ref().map(|viewport| viewport.physical_size);
+
+        // `normalize` + `is_changed`: a `None` target always counts as changed.
+        if let RenderTarget::None { size } = render_target {
+            let new_computed_target_info = RenderTargetInfo {
+                physical_size: *size,
+                scale_factor: 1.0,
+            };
+            if let Some(viewport) = &mut camera.viewport {
+                viewport.clamp_to_size(new_computed_target_info.physical_size);
+            }
+            camera.computed.target_info = Some(new_computed_target_info);
+            if let Some(size) = camera.logical_viewport_size()
+                && size.x != 0.0
+                && size.y != 0.0
+            {
+                camera_projection.update(size.x, size.y);
+                camera.computed.clip_from_view = match &camera.sub_camera_view {
+                    Some(sub_view) => camera_projection.get_clip_from_view_for_sub(sub_view),
+                    None => camera_projection.get_clip_from_view(),
+                }
+            }
+        }
+
+        if camera.computed.old_viewport_size != viewport_size {
+            camera.computed.old_viewport_size = viewport_size;
+        }
+
+        if camera.computed.old_sub_camera_view != camera.sub_camera_view {
+            camera.computed.old_sub_camera_view = camera.sub_camera_view;
+        }
+    }
+}
+
+/// Wall time of `SimulationLightSystems::AssignLightsToClusters` (whose only
+/// system is `assign_objects_to_clusters`) on the last frame.
+#[derive(Resource, Default, Debug)]
+pub struct AssignTimer {
+    start: Option<Instant>,
+    /// The last frame's time from [`assign_timer_start`] to [`assign_timer_end`].
+    pub last: Duration,
+}
+
+/// Runs right before `AssignLightsToClusters` (after everything that set waits for).
+pub fn assign_timer_start(mut timer: ResMut<AssignTimer>) {
+    timer.start = Some(Instant::now());
+}
+
+/// Runs right after `AssignLightsToClusters` (before the light frusta).
+pub fn assign_timer_end(mut timer: ResMut<AssignTimer>) {
+    if let Some(start) = timer.start.take() {
+        timer.last = start.elapsed();
+    }
+}
+
+/// Moves every light, the same motion as Lantern's side.
+fn wobble(mut tick: ResMut<Tick>, mut q: Query<(&Wobble, &mut Transform)>) {
+    tick.0 += 1.0 / 60.0;
+    let t = tick.0;
+    for (w, mut tr) in &mut q {
+        tr.translation = w.rest + scenes::wobble_offset(w.phase, t);
+    }
+}
+
+/// Builds Bevy's app with `lights` and the camera configured by `config`.
+pub fn build(lights: &[LightSpec], config: ClusterConfig) -> App {
+    let mut app = App::new();
+    app.add_plugins((
+        TaskPoolPlugin::default(),
+        TransformPlugin,
+        AssetPlugin::default(),
+        ImagePlugin::default(),
+        MeshPlugin,
+        CameraPlugin,
+        LightPlugin,
+    ))
+    .insert_resource(cpu_cluster_settings())
+    .init_resource::<Tick>()
+    .init_resource::<AssignTimer>()
+    .add_systems(Update, wobble)
+    // As bevy_render's CameraPlugin registers its camera_system.
+    .add_systems(PostStartup, camera_system.in_set(CameraUpdateSystems))
+    .add_systems(
+        PostUpdate,
+        camera_system
+            .in_set(CameraUpdateSystems)
+            .before(AssetEventSystems)
+            .before(update_frusta),
+    )
+    // The timer brackets the set with the same dependencies as its system.
+    .add_systems(
+        PostUpdate,
+        (
+            assign_timer_start
+                .before(SimulationLightSystems::AssignLightsToClusters)
+                .after(TransformSystems::Propagate)
+                .after(VisibilitySystems::CheckVisibility)
+                .after(CameraUpdateSystems),
+            assign_timer_end
+                .after(SimulationLightSystems::AssignLightsToClusters)
+                .before(SimulationLightSystems::UpdateLightFrusta),
+        ),
+    );
+
+    let world = app.world_mut();
+    world.spawn((
+        Camera3d::default(),
+        Projection::Perspective(PerspectiveProjection {
+            fov: scenes::FOV_Y,
+            near: scenes::NEAR,
+            far: scenes::FAR,
+            aspect_ratio: scenes::WIDTH as f32 / scenes::HEIGHT as f32,
+            ..Default::default()
+        }),
+        RenderTarget::None {
+            size: UVec2::new(scenes::WIDTH, scenes::HEIGHT),
+        },
+        config,
+        Transform::IDENTITY,
+    ));
+    for l in lights {
+        let transform = Transform::from_translation(l.rest).with_rotation(l.rotation);
+        let wobble = Wobble {
+            rest: l.rest,
+            phase: l.phase,
+        };
+        match l.kind {
+            LightKind::Point => {
+                world.spawn((
+                    PointLight {
+                        range: l.range,
+                        ..Default::default()
+                    },
+                    transform,
+                    wobble,
+                ));
+            }
+            LightKind::Spot { inner, outer } => {
+                world.spawn((
+                    SpotLight {
+                        range: l.range,
+                        inner_angle: inner,
+                        outer_angle: outer,
+                        ..Default::default()
+                    },
+                    transform,
+                    wobble,
+                ));
+            }
+        }
+    }
+    app.finish();
+    app.cleanup();
+    app
+}
+
+/// What Bevy's clustering produced on the last frame.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Produced {
+    /// Point and spot lights with `ViewVisibility` set (the lights Bevy gathers for clustering).
+    pub visible: usize,
+    /// Distinct lights listed by at least one cluster.
+    pub in_clusters: usize,
+    /// `Clusters::dimensions`.
+    pub dims: UVec3,
+    /// Sum over clusters of point + spot light counts.
+    pub pairs: usize,
+    /// `Clusters::last_frame_total_cluster_index_count` (the system's own tally).
+    pub index_count: usize,
+    /// Most lights listed by one cluster.
+    pub max_per_cluster: usize,
+    /// `Clusters::far`: the far plane of the last depth slice.
+    pub far: f32,
+}
+
+/// Reads the camera's `Clusters` and the lights' `ViewVisibility`.
+pub fn produced(app: &mut App) -> Produced {
+    let world = app.world_mut();
+    let mut lights = world.query_filtered::<&ViewVisibility, Or<(With<PointLight>, With<SpotLight>)>>();
+    let visible = lights.iter(world).filter(|v| v.get()).count();
+    let mut clusters = world.query::<&Clusters>();
+    let c = clusters.single(world).expect("one camera");
+    let mut out = Produced {
+        visible,
+        dims: c.dimensions,
+        index_count: c.last_frame_total_cluster_index_count.unwrap_or(0),
+        far: c.far,
+        ..Default::default()
+    };
+    if let ClusterableObjects::Cpu(objects) = &c.clusterable_objects {
+        let mut distinct = HashSet::new();
+        for cluster in objects {
+            let n = (cluster.counts.point_lights + cluster.counts.spot_lights) as usize;
+            out.pairs += n;
+            out.max_per_cluster = out.max_per_cluster.max(n);
+            distinct.extend(cluster.iter().copied());
+        }
+        out.in_clusters = distinct.len();
+    }
+    out
+}
+
+/// Current light positions (`GlobalTransform`), in spawn order.
+pub fn positions(app: &mut App) -> Vec<Vec3> {
+    let world = app.world_mut();
+    let mut q = world.query_filtered::<(Entity, &GlobalTransform), Or<(With<PointLight>, With<SpotLight>)>>();
+    let mut v: Vec<(Entity, Vec3)> = q.iter(world).map(|(e, t)| (e, t.translation())).collect();
+    v.sort_by_key(|(e, _)| e.index());
+    v.into_iter().map(|(_, p)| p).collect()
+}
+
+/// The systems PostUpdate runs between [`assign_timer_start`] and
+/// [`assign_timer_end`], in executable order (call after the first update).
+/// With the single-threaded executor this is exactly what the timer measures.
+pub fn systems_in_timed_window(app: &App) -> Vec<String> {
+    let schedules = app.world().resource::<Schedules>();
+    let Some(schedule) = schedules.get(PostUpdate) else {
+        return vec!["<no PostUpdate schedule>".into()];
+    };
+    let Ok(systems) = schedule.systems() else {
+        return vec!["<PostUpdate not initialized>".into()];
+    };
+    let names: Vec<String> = systems.map(|(_, s)| s.name().to_string()).collect();
+    let start = names.iter().position(|n| n.ends_with("assign_timer_start"));
+    let end = names.iter().position(|n| n.ends_with("assign_timer_end"));
+    match (start, end) {
+        (Some(s), Some(e)) if s < e => names[s + 1..e].to_vec(),
+        _ => vec![format!("<timer systems not found in order: {start:?} {end:?}>")],
+    }
+}
