@@ -158,6 +158,7 @@ fn plot(rows: &[Row], path: &str) -> Result<(), Box<dyn std::error::Error>> {
     chart
         .configure_mesh()
         .x_desc("RMSE against the f64 reference (log)")
+        .x_label_formatter(&|x| format!("{x:.0e}"))
         .y_desc("frame time, ms (log)")
         .draw()?;
     let colors = [RED, BLUE, GREEN, MAGENTA];
@@ -179,6 +180,7 @@ fn plot(rows: &[Row], path: &str) -> Result<(), Box<dyn std::error::Error>> {
     }
     chart
         .configure_series_labels()
+        .position(SeriesLabelPosition::LowerLeft)
         .border_style(BLACK)
         .background_style(WHITE)
         .draw()?;
