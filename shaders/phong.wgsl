@@ -143,7 +143,7 @@ fn shade_clustered(frag_xy: vec2<f32>, p: vec3<f32>, n: vec3<f32>, obj: GpuObjec
     return c;
 }
 
-// Per-vertex: every kept light (a vertex may lie outside the view, so no cluster lookup).
+// Every kept light: for vertices outside the view, where no cluster applies.
 fn shade_all(p: vec3<f32>, n: vec3<f32>, obj: GpuObject) -> vec3<f32> {
     let v = view_vector(p, n);
     var c = obj.k_a * frame.ambient + directional_lights(p, n, v, obj);
@@ -228,7 +228,17 @@ fn vs_vertex(in: VertexIn) -> VertexVarying {
     n = select(normalize(n), view_vector(world, vec3<f32>(0.0, 0.0, 1.0)), dot(n, n) < DEGENERATE_SQ);
     var out: VertexVarying;
     out.clip = frame.view_proj * vec4<f32>(world, 1.0);
-    out.color = shade_all(world, n, obj);
+    // A vertex inside the view uses its cluster's list, exactly as a fragment
+    // there would; one outside the view (still needed for interpolation) gets
+    // every kept light.
+    let ndc = out.clip.xyz / out.clip.w;
+    let inside = out.clip.w > 0.0 && all(abs(ndc.xy) <= vec2<f32>(1.0)) && ndc.z >= 0.0 && ndc.z <= 1.0;
+    if (inside) {
+        let frag_xy = vec2<f32>(ndc.x + 1.0, 1.0 - ndc.y) * 0.5 * frame.viewport;
+        out.color = shade_clustered(frag_xy, world, n, obj);
+    } else {
+        out.color = shade_all(world, n, obj);
+    }
     out.world = world;
     out.normal = n;
     out.instance = in.instance;

@@ -9,9 +9,9 @@ pub enum ShadingMode {
     #[default]
     PerPixel,
     /// At each vertex, with the colour interpolated (Gouraud): cheaper, and it
-    /// misses highlights and light pools that fall between vertices. Per-vertex
-    /// shading loops over every kept light (no cluster lookup: vertices may lie
-    /// outside the view).
+    /// misses highlights and light pools that fall between vertices. A vertex
+    /// inside the view uses its cluster's light list; one outside the view
+    /// (still needed for interpolation) loops over every kept light.
     PerVertex,
 }
 
