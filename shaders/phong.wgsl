@@ -174,7 +174,7 @@ fn shade_clustered(frag_xy: vec2<f32>, p: vec3<f32>, n: vec3<f32>, obj: GpuObjec
     return c;
 }
 
-// Per-vertex: every kept light (a vertex may lie outside the view, so no cluster lookup).
+// Every kept light: for vertices outside the view, where no cluster applies.
 fn shade_all(p: vec3<f32>, n: vec3<f32>, obj: GpuObject) -> vec3<f32> {
     let v = view_vector(p, n);
     var c = obj.k_a * frame.ambient + directional_lights(p, n, v, obj);
@@ -192,17 +192,33 @@ struct SplitColor {
     specular: vec3<f32>,
 }
 
-fn shade_all_split(p: vec3<f32>, n: vec3<f32>, obj: GpuObject) -> SplitColor {
+fn add_split(acc: SplitColor, light: GpuLight, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, obj: GpuObject) -> SplitColor {
+    let t = light_terms(light, p, n, v, obj);
+    return SplitColor(acc.diffuse + t.factor * t.diffuse, acc.specular + t.factor * t.specular);
+}
+
+// As shade_clustered (inside the view) or shade_all (outside), with the two parts apart.
+fn shade_split(frag_xy: vec2<f32>, inside: bool, p: vec3<f32>, n: vec3<f32>, obj: GpuObject) -> SplitColor {
     let v = view_vector(p, n);
-    var d = obj.k_a * frame.ambient;
-    var s = vec3<f32>(0.0);
-    let first = select(frame.directional_count, 0u, HAS_DIRECTIONAL);
-    for (var i = first; i < frame.light_count; i = i + 1u) {
-        let t = light_terms(lights[i], p, n, v, obj);
-        d = d + t.factor * t.diffuse;
-        s = s + t.factor * t.specular;
+    var acc = SplitColor(obj.k_a * frame.ambient, vec3<f32>(0.0));
+    if (HAS_DIRECTIONAL) {
+        for (var i = 0u; i < frame.directional_count; i = i + 1u) {
+            acc = add_split(acc, lights[i], p, n, v, obj);
+        }
     }
-    return SplitColor(d, s);
+    if (HAS_POINT || HAS_SPOT) {
+        if (inside) {
+            let cluster = clusters[cluster_index(frag_xy, p)];
+            for (var j = 0u; j < cluster.count; j = j + 1u) {
+                acc = add_split(acc, lights[light_indices[cluster.offset + j]], p, n, v, obj);
+            }
+        } else {
+            for (var i = frame.directional_count; i < frame.light_count; i = i + 1u) {
+                acc = add_split(acc, lights[i], p, n, v, obj);
+            }
+        }
+    }
+    return acc;
 }
 
 struct PixelVarying {
@@ -290,13 +306,23 @@ fn vs_vertex(in: VertexIn) -> VertexVarying {
     n = select(normalize(n), view_vector(world, vec3<f32>(0.0, 0.0, 1.0)), dot(n, n) < DEGENERATE_SQ);
     var out: VertexVarying;
     out.clip = frame.view_proj * vec4<f32>(world, 1.0);
+    // A vertex inside the view uses its cluster's list, exactly as a fragment
+    // there would; one outside the view (still needed for interpolation) gets
+    // every kept light.
+    let ndc = out.clip.xyz / out.clip.w;
+    let inside = out.clip.w > 0.0 && all(abs(ndc.xy) <= vec2<f32>(1.0)) && ndc.z >= 0.0 && ndc.z <= 1.0;
+    let frag_xy = vec2<f32>(ndc.x + 1.0, 1.0 - ndc.y) * 0.5 * frame.viewport;
     if (HAS_TEXTURE) {
-        let split = shade_all_split(world, n, obj);
+        let split = shade_split(frag_xy, inside, world, n, obj);
         out.color = split.diffuse;
         out.specular = split.specular;
     } else {
-        out.color = shade_all(world, n, obj);
         out.specular = vec3<f32>(0.0);
+        if (inside) {
+            out.color = shade_clustered(frag_xy, world, n, obj);
+        } else {
+            out.color = shade_all(world, n, obj);
+        }
     }
     out.world = world;
     out.normal = n;

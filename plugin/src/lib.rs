@@ -64,7 +64,7 @@ pub use material::{
 };
 pub use mesh::{Mesh, MeshHandle, Meshes};
 pub use render::{FrameImage, GpuContext, RenderError, Renderer};
-pub use settings::{ClusterGrid, LightingSettings, LightingStats, ShadingMode, exposure_from_ev100};
+pub use settings::{ClusterGrid, LightingSettings, LightingStats, ShadingMode, StageTimings, exposure_from_ev100};
 pub use systems::{DrawList, LanternRenderer, PackedLights, ViewportSize};
 pub use transform::{Camera, Transform};
 

@@ -9,9 +9,9 @@ pub enum ShadingMode {
     #[default]
     PerPixel,
     /// At each vertex, with the colour interpolated (Gouraud): cheaper, and it
-    /// misses highlights and light pools that fall between vertices. Per-vertex
-    /// shading loops over every kept light (no cluster lookup: vertices may lie
-    /// outside the view).
+    /// misses highlights and light pools that fall between vertices. A vertex
+    /// inside the view uses its cluster's light list; one outside the view
+    /// (still needed for interpolation) loops over every kept light.
     PerVertex,
 }
 
@@ -23,11 +23,11 @@ pub enum ShadingMode {
 /// over every kept light.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ClusterGrid {
-    /// Screen tiles across. Default 16.
+    /// Screen tiles across. Default 32.
     pub x: u32,
-    /// Screen tiles down. Default 9.
+    /// Screen tiles down. Default 18.
     pub y: u32,
-    /// Depth slices. Default 24.
+    /// Depth slices. Default 48.
     pub z: u32,
     /// View depth where slice 0 ends (clamped into `(near, far)`). Default 5.0.
     pub first_slice_depth: f32,
@@ -36,9 +36,9 @@ pub struct ClusterGrid {
 impl Default for ClusterGrid {
     fn default() -> Self {
         Self {
-            x: 16,
-            y: 9,
-            z: 24,
+            x: 32,
+            y: 18,
+            z: 48,
             first_slice_depth: 5.0,
         }
     }
@@ -68,7 +68,10 @@ pub struct LightingSettings {
     /// [`LightingStats::dropped`]. Directional lights are not part of the budget.
     /// Default 1024.
     pub max_lights: usize,
-    /// The cluster grid. Default 16×9×24.
+    /// The cluster grid. Default 32×18×48 (40×40-pixel tiles at 1280×720),
+    /// chosen by measurement: on lavapipe at 1280×720 with 1,000 lights it
+    /// halves the frame time of 16×9×24 (230 ms against 413 ms) for about
+    /// 25% more CPU assignment time (see the README's benchmark section).
     pub grid: ClusterGrid,
     /// The error budget `E_min`: a light of infinite range is culled past
     /// `r_cull = sqrt(max_channel(i_d, i_s) / E_min)`, where it adds less than
@@ -81,6 +84,11 @@ pub struct LightingSettings {
     /// leaves unitless colours as they are. Photometric scenes (candela, lux,
     /// as glTF files carry) set it from an EV100 with [`exposure_from_ev100`].
     pub exposure: f32,
+    /// Threads for cluster assignment (crossbeam scoped threads; batches
+    /// smaller than [`MIN_LIGHTS_PER_THREAD`](crate::cluster::MIN_LIGHTS_PER_THREAD)
+    /// stay on one). The result is identical for every value. Default: the
+    /// machine's available parallelism, at most 8.
+    pub threads: usize,
 }
 
 /// The linear exposure for a camera at `ev100`: `1 / (1.2 · 2^ev100)`, the
@@ -97,6 +105,7 @@ impl Default for LightingSettings {
             min_irradiance: 1e-3,
             shading: ShadingMode::PerPixel,
             exposure: 1.0,
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()).min(8),
         }
     }
 }
@@ -130,4 +139,28 @@ pub struct LightingStats {
     pub bytes_uploaded: usize,
     /// Draw calls issued this frame.
     pub draws: usize,
+    /// Wall time of each stage this frame.
+    pub timings: StageTimings,
+}
+
+/// Wall time of each of Lantern's stages in one frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageTimings {
+    /// Validation, view-space bounds and the frustum test.
+    pub prepare: std::time::Duration,
+    /// Ranking under the budget.
+    pub cull: std::time::Duration,
+    /// Cluster assignment.
+    pub assign: std::time::Duration,
+    /// Packing.
+    pub pack: std::time::Duration,
+    /// Uploads and draw encoding (CPU side; the GPU runs asynchronously).
+    pub render: std::time::Duration,
+}
+
+impl StageTimings {
+    /// Prepare + Cull + Assign + Pack: the per-frame CPU cost of the lights.
+    pub fn lights(&self) -> std::time::Duration {
+        self.prepare + self.cull + self.assign + self.pack
+    }
 }

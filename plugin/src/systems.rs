@@ -12,6 +12,7 @@ use crate::settings::{LightingSettings, LightingStats};
 use crate::transform::{Camera, Transform};
 use bevy_ecs::prelude::*;
 use glam::{DMat3, DVec3, Mat3, Mat4, Vec3};
+use std::time::Instant;
 
 /// Size of the render target in pixels; the renderer follows it.
 #[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
@@ -72,6 +73,39 @@ pub struct PackedLights {
     pub kinds: LightKinds,
 }
 
+impl PackedLights {
+    /// The number of lights the fragment shader evaluates at pixel `(x, y)`
+    /// (pixel centre) for a camera-relative surface point `p`: the directional
+    /// lights plus the list of the cluster the shader looks up.
+    pub fn lights_evaluated_at(&self, x: u32, y: u32, p: Vec3, width: u32, height: u32) -> usize {
+        let Some(view) = &self.view else { return 0 };
+        let l = &view.layout;
+        let [gx, gy, _] = l.dims;
+        let tx = (((x as f32 + 0.5) / width as f32 * gx as f32) as u32).min(gx - 1);
+        let ty = (((y as f32 + 0.5) / height as f32 * gy as f32) as u32).min(gy - 1);
+        let cluster = l.index(tx, ty, l.slice_of(p.dot(view.forward)));
+        self.frame.directional_count as usize + self.lists.lights(cluster).len()
+    }
+
+    /// Mean lights evaluated per covered pixel of a frame rendered with AOVs
+    /// (the per-fragment light count); `None` without AOVs or coverage.
+    pub fn mean_lights_per_fragment(&self, image: &crate::FrameImage) -> Option<f64> {
+        if image.position.is_empty() {
+            return None;
+        }
+        let (mut sum, mut n) = (0usize, 0usize);
+        for (i, pos) in image.position.iter().enumerate() {
+            if pos[3] < 0.5 {
+                continue;
+            }
+            let (x, y) = (i as u32 % image.width, i as u32 / image.width);
+            sum += self.lights_evaluated_at(x, y, Vec3::new(pos[0], pos[1], pos[2]), image.width, image.height);
+            n += 1;
+        }
+        (n > 0).then(|| sum as f64 / n as f64)
+    }
+}
+
 /// The objects drawn last frame: `objects[i]` has `object_id == i` (the
 /// position AOV stores `i + 1`), drawn with `meshes[i]`; `entities[i]` is its entity.
 #[derive(Resource, Default, Debug)]
@@ -93,28 +127,70 @@ pub struct LanternRenderer {
     pub last_error: Option<RenderError>,
 }
 
-fn camera_view(cam: &Camera, t: &Transform, settings: &LightingSettings, size: ViewportSize) -> ViewState {
+fn camera_view(
+    cam: &Camera,
+    t: &Transform,
+    settings: &LightingSettings,
+    size: ViewportSize,
+    previous: Option<ViewState>,
+) -> ViewState {
     let aspect = size.width.max(1) as f32 / size.height.max(1) as f32;
     let view_rotation = cluster::view_rotation(t.rotation.normalize());
     let view = Mat4::from_mat3(view_rotation);
+    // The cluster bounds depend on the projection only: reuse them while it is unchanged.
+    let layout = match previous {
+        Some(v) if v.layout.fits(&settings.grid, cam.fov_y, aspect, cam.near, cam.far) => v.layout,
+        _ => ClusterLayout::new(&settings.grid, cam.fov_y, aspect, cam.near, cam.far),
+    };
     ViewState {
         origin: t.translation.as_dvec3(),
         view_rotation,
         forward: (t.rotation.normalize() * Vec3::NEG_Z).normalize(),
         view_proj: cam.projection(aspect) * view,
-        layout: ClusterLayout::new(&settings.grid, cam.fov_y, aspect, cam.near, cam.far),
+        layout,
     }
 }
 
+/// `p − origin`, rounded once to f32. The origin is the camera's f32
+/// translation, so a single f32 subtraction gives exactly the correctly rounded
+/// difference that f64 would.
 fn relative(p: Vec3, origin: DVec3) -> Vec3 {
-    (p.as_dvec3() - origin).as_vec3()
+    p - origin.as_vec3()
 }
 
 fn reach(range: Option<f32>, intensity: f32, e_min: f32) -> f32 {
     range.unwrap_or_else(|| (intensity / e_min.max(f32::MIN_POSITIVE)).sqrt())
 }
 
-/// `Prepare`: find the camera, validate every light, compute view-space bounds.
+/// Keeps a validated point or spot light if its bound touches the frustum.
+fn consider(
+    packed: &mut PackedLights,
+    view: &ViewState,
+    entity: Entity,
+    bound: LightBound,
+    intensity: f32,
+    gpu: impl FnOnce() -> GpuLight,
+) {
+    let layout = &view.layout;
+    if layout.sphere_visible(bound.center, bound.radius) {
+        let score = cluster::contribution_estimate(intensity, &bound, layout.near);
+        let gpu = gpu();
+        packed.candidates.push((
+            score,
+            entity.to_bits(),
+            Candidate {
+                entity,
+                gpu,
+                bound,
+                intensity,
+            },
+        ));
+    }
+}
+
+/// `Prepare`: find the camera; validate every light; compute its view-space
+/// bound and test it against the frustum in the same pass, so only visible
+/// lights are stored.
 #[allow(clippy::too_many_arguments)]
 pub fn prepare_lights(
     settings: Res<LightingSettings>,
@@ -124,19 +200,33 @@ pub fn prepare_lights(
     mut packed: ResMut<PackedLights>,
     cameras: Query<(&Camera, &Transform)>,
     directional: Query<(Entity, &DirectionalLight, &Transform)>,
-    points: Query<(Entity, &PointLight, &Transform)>,
+    points: Query<(Entity, Ref<PointLight>, &Transform)>,
     spots: Query<(Entity, &SpotLight, &Transform)>,
 ) {
+    let start = Instant::now();
     *stats = LightingStats::default();
     errors.end_frame();
     let packed = &mut *packed;
     packed.directional.clear();
     packed.candidates.clear();
-    packed.view = cameras.iter().next().map(|(c, t)| camera_view(c, t, &settings, *size));
+    let previous = packed.view.take();
+    packed.view = cameras
+        .iter()
+        .next()
+        .map(|(c, t)| camera_view(c, t, &settings, *size, previous));
     stats.lights_seen = directional.iter().len() + points.iter().len() + spots.iter().len();
-    let Some(view) = &packed.view else { return };
+    let Some(view) = packed.view.take() else { return };
     let e_min = settings.min_irradiance;
-    let exposure = settings.exposure;
+    let exposure = if settings.exposure.is_finite() && settings.exposure >= 0.0 {
+        settings.exposure
+    } else {
+        log::warn!(
+            "lantern: LightingSettings::exposure {} is not a finite value >= 0; using 1.0",
+            settings.exposure
+        );
+        1.0
+    };
+    let mut invalid = 0;
     for (entity, l, t) in &directional {
         let l = &l.exposed(exposure);
         match error::validate_directional(entity, l, t) {
@@ -147,111 +237,134 @@ pub fn prepare_lights(
                 specular: l.specular.to_array(),
                 ..Default::default()
             }),
-            Err(e) => errors.report(e),
+            Err(e) => {
+                invalid += 1;
+                errors.report(e);
+            }
         }
     }
-    for (entity, l, t) in &points {
-        let l = &l.exposed(exposure);
-        if let Err(e) = error::validate_point(entity, l, t) {
+    for (entity, light, t) in &points {
+        // A light whose component is unchanged and was valid only needs its position checked.
+        let check = if light.is_changed() || (!errors.is_empty() && errors.get(entity).is_some()) {
+            error::validate_point(entity, &light, t)
+        } else {
+            error::validate_position(entity, t)
+        };
+        if let Err(e) = check {
+            invalid += 1;
             errors.report(e);
             continue;
         }
-        let intensity = peak_intensity(l.diffuse, l.specular);
+        let intensity = peak_intensity(light.diffuse, light.specular) * exposure;
         let pos = relative(t.translation, view.origin);
-        let gpu = GpuLight {
-            position: pos.to_array(),
-            kind: LIGHT_POINT,
-            inv_range: l.range.map_or(0.0, |r| 1.0 / r),
-            diffuse: l.diffuse.to_array(),
-            specular: l.specular.to_array(),
-            ..Default::default()
-        };
-        let bound = LightBound::point(view.view_rotation * pos, reach(l.range, intensity, e_min));
-        packed.candidates.push((
-            0.0,
-            entity.to_bits(),
-            Candidate {
-                entity,
-                gpu,
-                bound,
-                intensity,
-            },
-        ));
+        let bound = LightBound::point(view.view_rotation * pos, reach(light.range, intensity, e_min));
+        consider(packed, &view, entity, bound, intensity, || {
+            let l = light.exposed(exposure);
+            GpuLight {
+                position: pos.to_array(),
+                kind: LIGHT_POINT,
+                inv_range: l.range.map_or(0.0, |r| 1.0 / r),
+                diffuse: l.diffuse.to_array(),
+                specular: l.specular.to_array(),
+                ..Default::default()
+            }
+        });
     }
     for (entity, l, t) in &spots {
         let l = &l.exposed(exposure);
         let axis = match error::validate_spot(entity, l, t) {
             Ok(axis) => axis,
             Err(e) => {
+                invalid += 1;
                 errors.report(e);
                 continue;
             }
         };
         let intensity = peak_intensity(l.diffuse, l.specular);
         let pos = relative(t.translation, view.origin);
-        let (cos_in, cos_out) = (l.inner_angle.cos(), l.outer_angle.cos());
-        let gpu = GpuLight {
-            position: pos.to_array(),
-            kind: LIGHT_SPOT,
-            direction: axis.to_array(),
-            inv_range: l.range.map_or(0.0, |r| 1.0 / r),
-            diffuse: l.diffuse.to_array(),
-            cos_outer: cos_out,
-            specular: l.specular.to_array(),
-            inv_cone_span: 1.0 / (cos_in - cos_out).max(1e-4),
-        };
         let r = reach(l.range, intensity, e_min);
         let bound = LightBound::spot(view.view_rotation * pos, view.view_rotation * axis, r, l.outer_angle);
-        packed.candidates.push((
-            0.0,
-            entity.to_bits(),
-            Candidate {
-                entity,
-                gpu,
-                bound,
-                intensity,
-            },
-        ));
+        consider(packed, &view, entity, bound, intensity, || {
+            let (cos_in, cos_out) = (l.inner_angle.cos(), l.outer_angle.cos());
+            GpuLight {
+                position: pos.to_array(),
+                kind: LIGHT_SPOT,
+                direction: axis.to_array(),
+                inv_range: l.range.map_or(0.0, |r| 1.0 / r),
+                diffuse: l.diffuse.to_array(),
+                cos_outer: cos_out,
+                specular: l.specular.to_array(),
+                inv_cone_span: 1.0 / (cos_in - cos_out).max(1e-4),
+            }
+        });
     }
-    stats.lights_valid = packed.directional.len() + packed.candidates.len();
-    stats.lights_invalid = stats.lights_seen - stats.lights_valid;
+    packed.view = Some(view);
+    stats.lights_invalid = invalid;
+    stats.lights_valid = stats.lights_seen - invalid;
+    stats.lights_visible = packed.directional.len() + packed.candidates.len();
+    stats.timings.prepare = start.elapsed();
 }
 
-/// `Cull`: keep lights whose bounds touch the frustum; rank them under the budget N.
+/// `Cull`: when more than N visible lights remain, keep the N with the
+/// largest estimated contribution, in a deterministic order. The first frame
+/// that drops lights (and the first after it stops) is logged; every frame's
+/// count is in [`LightingStats::lights_dropped`].
 pub fn cull_lights(
     settings: Res<LightingSettings>,
     mut stats: ResMut<LightingStats>,
     mut packed: ResMut<PackedLights>,
+    mut was_over: Local<bool>,
 ) {
-    let packed = &mut *packed;
-    let Some(view) = &packed.view else { return };
-    let layout = &view.layout;
-    packed.candidates.retain_mut(|(score, _, c)| {
-        let visible = layout.sphere_visible(c.bound.center, c.bound.radius);
-        *score = cluster::contribution_estimate(c.intensity, &c.bound, layout.near);
-        visible
-    });
-    stats.lights_visible = packed.directional.len() + packed.candidates.len();
+    let start = Instant::now();
+    let visible = packed.candidates.len();
     stats.lights_dropped = cluster::rank_lights(&mut packed.candidates, settings.max_lights);
+    let over = stats.lights_dropped > 0;
+    if over != *was_over {
+        if over {
+            log::warn!(
+                "lantern: {visible} point/spot lights are visible but the budget is {}; dropping the {} with the \
+                 smallest estimated contribution (see LightingStats::lights_dropped)",
+                settings.max_lights,
+                stats.lights_dropped
+            );
+        } else {
+            log::info!("lantern: visible lights are within the budget again");
+        }
+        *was_over = over;
+    }
+    stats.timings.cull = start.elapsed();
+}
+
+/// Scratch buffers for [`assign_clusters`], kept between frames.
+#[derive(Default)]
+pub struct AssignScratch {
+    bounds: Vec<LightBound>,
+    pairs: Vec<Vec<(u32, u32)>>,
 }
 
 /// `Assign`: build the per-cluster light lists for the kept lights.
 pub fn assign_clusters(
+    settings: Res<LightingSettings>,
     mut stats: ResMut<LightingStats>,
     mut packed: ResMut<PackedLights>,
-    mut bounds: Local<Vec<LightBound>>,
+    mut scratch: Local<AssignScratch>,
 ) {
+    let start = Instant::now();
     let packed = &mut *packed;
     let Some(view) = &packed.view else {
         packed.lists = ClusterLists::default();
         return;
     };
-    bounds.clear();
-    bounds.extend(packed.candidates.iter().map(|(_, _, c)| c.bound));
-    cluster::assign_lights(
+    let scratch = &mut *scratch;
+    scratch.bounds.clear();
+    scratch.bounds.extend(packed.candidates.iter().map(|(_, _, c)| c.bound));
+    let base = packed.directional.len() as u32;
+    cluster::assign_lights_threaded(
         &view.layout,
-        &bounds,
-        packed.directional.len() as u32,
+        &scratch.bounds,
+        base,
+        settings.threads,
+        &mut scratch.pairs,
         &mut packed.lists,
     );
     let n = view.layout.cluster_count();
@@ -259,6 +372,7 @@ pub fn assign_clusters(
     stats.cluster_light_pairs = packed.lists.indices.len();
     stats.max_lights_per_cluster = packed.lists.max_count();
     stats.mean_lights_per_cluster = packed.lists.indices.len() as f32 / n as f32;
+    stats.timings.assign = start.elapsed();
 }
 
 /// `Pack`: the light array (directional first) and the per-frame constants.
@@ -268,6 +382,7 @@ pub fn pack_lights(
     mut stats: ResMut<LightingStats>,
     mut packed: ResMut<PackedLights>,
 ) {
+    let start = Instant::now();
     let packed = &mut *packed;
     packed.lights.clear();
     packed.entities.clear();
@@ -299,6 +414,7 @@ pub fn pack_lights(
         slice_scale: l.slice_scale,
         cluster_count: l.cluster_count() as u32,
     };
+    stats.timings.pack = start.elapsed();
 }
 
 /// The per-object constants for a drawable, camera-relative.
@@ -340,6 +456,7 @@ pub fn render_frame(
     mut draws: ResMut<DrawList>,
     mut draw_textures: Local<Vec<Option<TextureHandle>>>,
 ) {
+    let start = Instant::now();
     draws.objects.clear();
     draws.meshes.clear();
     draws.entities.clear();
@@ -383,4 +500,5 @@ pub fn render_frame(
     });
     stats.bytes_uploaded += report.bytes_uploaded;
     stats.draws = report.draws;
+    stats.timings.render = start.elapsed();
 }

@@ -22,10 +22,15 @@
 //! 2. [`ClusterLayout::sphere_visible`]: sphere against the six frustum planes.
 //! 3. [`rank_lights`]: when more than N survive, keep the N with the largest
 //!    [`contribution_estimate`], ties broken by entity bits.
-//! 4. [`assign_lights`]: for each light, the candidate clusters from its
-//!    depth and slope extent, each tested tightly (sphere against the
-//!    cluster's AABB; for spots also the cone against the cluster's bounding
-//!    sphere). Pairs are counted, prefix-summed and filled into flat arrays.
+//! 4. [`assign_lights_threaded`]: for each light, slice by slice, the
+//!    candidate tiles of the sphere's cross-section, each tested tightly
+//!    (sphere against the cluster's AABB; for spots also the cone against the
+//!    cluster's bounding sphere). Pairs are counted, prefix-summed and filled
+//!    into flat arrays; batches of lights run on scoped threads.
+//!
+//! Steps 1 and 2 run in one pass over the lights (the `Prepare` set), so the
+//! bounds of lights outside the view are never stored: with 100k lights of
+//! which 7k are visible, that pass is the frame's largest cost.
 
 use crate::gpu::GpuCluster;
 use crate::settings::ClusterGrid;
@@ -98,7 +103,10 @@ impl LightBound {
     }
 }
 
-/// The grid fitted to one camera and viewport.
+/// The grid fitted to one camera and viewport, with per-cluster bounds
+/// precomputed. It depends only on the grid and the projection (not on the
+/// camera's pose, since bounds are in view space), so a frame with an
+/// unchanged projection reuses it ([`ClusterLayout::fits`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ClusterLayout {
     /// Tiles across, tiles down, depth slices (each ≥ 1).
@@ -115,8 +123,18 @@ pub struct ClusterLayout {
     pub tan_half_x: f32,
     /// `tan(fov_y / 2)`.
     pub tan_half_y: f32,
+    /// What the layout was built from: grid, fov_y, aspect.
+    source: (ClusterGrid, f32, f32),
     /// Frustum side planes (outward unit normals through the origin): right, left, top, bottom.
     side_planes: [Vec3; 4],
+    /// Tiles per unit of view slope, across and down: `n / (2 tan_half)`.
+    tiles_per_slope: [f32; 2],
+    /// Slice boundaries: `slice_edges[k]..slice_edges[k + 1]` is slice k.
+    slice_edges: Vec<f32>,
+    /// Per cluster: inflated view-space AABB (min, max).
+    aabbs: Vec<(Vec3, Vec3)>,
+    /// Per cluster: bounding sphere of the AABB (centre, radius), for the cone test.
+    spheres: Vec<(Vec3, f32)>,
 }
 
 impl ClusterLayout {
@@ -132,7 +150,16 @@ impl ClusterLayout {
         let tan_half_y = (fov_y * 0.5).tan();
         let tan_half_x = tan_half_y * aspect;
         let plane = |n: Vec3| n.normalize();
-        Self {
+        let z = dims[2];
+        let slice_edges: Vec<f32> = (0..=z)
+            .map(|i| match i {
+                0 => near,
+                _ if i == z => far,
+                _ if z == 1 => far,
+                _ => first * ((i - 1) as f32 / slice_scale).exp(),
+            })
+            .collect();
+        let mut layout = Self {
             dims,
             near,
             far,
@@ -140,13 +167,38 @@ impl ClusterLayout {
             slice_scale,
             tan_half_x,
             tan_half_y,
+            source: (*grid, fov_y, aspect),
             side_planes: [
                 plane(Vec3::new(1.0, 0.0, tan_half_x)),
                 plane(Vec3::new(-1.0, 0.0, tan_half_x)),
                 plane(Vec3::new(0.0, 1.0, tan_half_y)),
                 plane(Vec3::new(0.0, -1.0, tan_half_y)),
             ],
+            tiles_per_slope: [dims[0] as f32 * 0.5 / tan_half_x, dims[1] as f32 * 0.5 / tan_half_y],
+            slice_edges,
+            aabbs: Vec::new(),
+            spheres: Vec::new(),
+        };
+        let n = layout.cluster_count();
+        layout.aabbs.reserve_exact(n);
+        for zi in 0..z {
+            for yi in 0..dims[1] {
+                for xi in 0..dims[0] {
+                    layout.aabbs.push(layout.compute_aabb(xi, yi, zi));
+                }
+            }
         }
+        layout.spheres = layout
+            .aabbs
+            .iter()
+            .map(|&(lo, hi)| ((lo + hi) * 0.5, (hi - lo).length() * 0.5))
+            .collect();
+        layout
+    }
+
+    /// Whether this layout was built for exactly these parameters.
+    pub fn fits(&self, grid: &ClusterGrid, fov_y: f32, aspect: f32, near: f32, far: f32) -> bool {
+        self.source == (*grid, fov_y, aspect) && self.near == near && self.far == far
     }
 
     /// Number of clusters.
@@ -157,6 +209,13 @@ impl ClusterLayout {
     /// Flat index of cluster `(x, y, z)`, as the shader computes it.
     pub fn index(&self, x: u32, y: u32, z: u32) -> usize {
         ((z * self.dims[1] + y) * self.dims[0] + x) as usize
+    }
+
+    /// The slice holding `depth`, by binary search over the slice edges
+    /// (no logarithm; used for candidate ranges, which are inflated anyway).
+    fn slice_search(&self, depth: f32) -> u32 {
+        let k = self.slice_edges[1..self.dims[2] as usize].partition_point(|&e| e <= depth);
+        k as u32
     }
 
     /// The depth slice of a view depth (mirrors the shader).
@@ -170,25 +229,10 @@ impl ClusterLayout {
 
     /// Near and far view depth of slice `k`.
     pub fn slice_depths(&self, k: u32) -> (f32, f32) {
-        let z = self.dims[2];
-        if z == 1 {
-            return (self.near, self.far);
-        }
-        if k == 0 {
-            return (self.near, self.first_slice_depth);
-        }
-        let at = |i: u32| {
-            if i >= z {
-                self.far
-            } else {
-                self.first_slice_depth * ((i - 1) as f32 / self.slice_scale).exp()
-            }
-        };
-        (at(k), at(k + 1))
+        (self.slice_edges[k as usize], self.slice_edges[k as usize + 1])
     }
 
-    /// The view-space AABB of cluster `(x, y, z)`, inflated for rounding.
-    pub fn cluster_aabb(&self, x: u32, y: u32, z: u32) -> (Vec3, Vec3) {
+    fn compute_aabb(&self, x: u32, y: u32, z: u32) -> (Vec3, Vec3) {
         let (zn, zf) = self.slice_depths(z);
         let (zn, zf) = (zn * (1.0 - INFLATE), zf * (1.0 + INFLATE));
         let [gx, gy, _] = self.dims;
@@ -205,6 +249,11 @@ impl ClusterLayout {
         (Vec3::new(lo(sx0), lo(sy0), -zf), Vec3::new(hi(sx1), hi(sy1), -zn))
     }
 
+    /// The view-space AABB of cluster `(x, y, z)`, inflated for rounding.
+    pub fn cluster_aabb(&self, x: u32, y: u32, z: u32) -> (Vec3, Vec3) {
+        self.aabbs[self.index(x, y, z)]
+    }
+
     /// Whether a sphere touches the view frustum (conservative: exact for the
     /// near, far and side planes taken one at a time).
     pub fn sphere_visible(&self, center: Vec3, radius: f32) -> bool {
@@ -216,48 +265,82 @@ impl ClusterLayout {
     }
 
     /// Inclusive range of tiles along one axis covered by view-space extent
-    /// `[lo, hi]` over depths `[d0, d1]` (d0 > 0), for a half-slope `tan_half` and `n` tiles.
-    fn tile_range(lo: f32, hi: f32, d0: f32, d1: f32, tan_half: f32, n: u32, flip: bool) -> (u32, u32) {
-        let s_lo = if lo < 0.0 { lo / d0 } else { lo / d1 };
-        let s_hi = if hi > 0.0 { hi / d0 } else { hi / d1 };
-        let to_tile = |s: f32| ((s / tan_half + 1.0) * 0.5 * n as f32).floor();
-        let (mut a, mut b) = (to_tile(s_lo), to_tile(s_hi));
+    /// `[lo, hi]` over depths with reciprocals `inv_d0 ≥ inv_d1 > 0`, where
+    /// `tiles_per_slope = n / (2 tan_half)` and the axis has `n` tiles.
+    fn tile_range(lo: f32, hi: f32, inv_d0: f32, inv_d1: f32, tiles_per_slope: f32, n: u32, flip: bool) -> (u32, u32) {
+        let s_lo = lo * if lo < 0.0 { inv_d0 } else { inv_d1 };
+        let s_hi = hi * if hi > 0.0 { inv_d0 } else { inv_d1 };
+        // Padded like the cluster bounds (2·INFLATE of the half-slope), so rounding cannot drop an edge tile.
+        let half = 0.5 * n as f32;
+        let pad = INFLATE * n as f32;
+        // `as i32` truncates instead of flooring; after clamping to [0, n − 1] the result is the same
+        // (and avoids a libm call on baseline x86-64).
+        let (mut a, mut b) = (
+            (s_lo * tiles_per_slope + half - pad) as i32,
+            (s_hi * tiles_per_slope + half + pad) as i32,
+        );
+        let last = n as i32 - 1;
         if flip {
             // Screen rows grow downwards.
-            (a, b) = (n as f32 - 1.0 - b, n as f32 - 1.0 - a);
+            (a, b) = (last - b, last - a);
         }
-        let clamp = |t: f32| t.clamp(0.0, n as f32 - 1.0) as u32;
-        (clamp(a - 1.0), clamp(b + 1.0))
+        (a.clamp(0, last) as u32, b.clamp(0, last) as u32)
     }
 
     /// Calls `f(cluster_index)` for every cluster the bound touches, in ascending cluster order.
+    ///
+    /// Slice by slice, the sphere is cut to the slab of that slice; the slab
+    /// piece's screen extent gives the candidate tiles, and each candidate is
+    /// tested against the cluster's AABB (and, for spots, the cone against the
+    /// cluster's bounding sphere).
     pub fn for_each_cluster(&self, bound: &LightBound, mut f: impl FnMut(usize)) {
         let (c, r) = (bound.center, bound.radius);
-        let d_lo = (-c.z - r).max(self.near);
-        let d_hi = (-c.z + r).min(self.far);
+        let depth = -c.z;
+        let d_lo = (depth - r).max(self.near);
+        let d_hi = (depth + r).min(self.far);
         if d_lo > d_hi {
             return;
         }
         let (z0, z1) = (
-            self.slice_of(d_lo * (1.0 - INFLATE)),
-            self.slice_of(d_hi * (1.0 + INFLATE)),
+            self.slice_search(d_lo * (1.0 - INFLATE)),
+            self.slice_search(d_hi * (1.0 + INFLATE)),
         );
-        let (x0, x1) = Self::tile_range(c.x - r, c.x + r, d_lo, d_hi, self.tan_half_x, self.dims[0], false);
-        let (y0, y1) = Self::tile_range(c.y - r, c.y + r, d_lo, d_hi, self.tan_half_y, self.dims[1], true);
         let r2 = r * r;
         for z in z0..=z1 {
+            let (zn, zf) = self.slice_depths(z);
+            let (zn, zf) = (zn * (1.0 - INFLATE), zf * (1.0 + INFLATE));
+            let (lo, hi) = (d_lo.max(zn), d_hi.min(zf));
+            if lo > hi {
+                continue;
+            }
+            // Radius of the sphere's cross-section nearest its centre within the slab.
+            let dz = if depth < zn {
+                zn - depth
+            } else if depth > zf {
+                depth - zf
+            } else {
+                0.0
+            };
+            let rs = (r2 - dz * dz).max(0.0).sqrt();
+            let (inv_lo, inv_hi) = (1.0 / lo, 1.0 / hi);
+            let [gx, gy, _] = self.dims;
+            let (x0, x1) = Self::tile_range(c.x - rs, c.x + rs, inv_lo, inv_hi, self.tiles_per_slope[0], gx, false);
+            let (y0, y1) = Self::tile_range(c.y - rs, c.y + rs, inv_lo, inv_hi, self.tiles_per_slope[1], gy, true);
             for y in y0..=y1 {
+                let row = self.index(0, y, z);
                 for x in x0..=x1 {
-                    let (lo, hi) = self.cluster_aabb(x, y, z);
+                    let i = row + x as usize;
+                    let (lo, hi) = self.aabbs[i];
                     if c.clamp(lo, hi).distance_squared(c) > r2 {
                         continue;
                     }
                     if let Some(cone) = &bound.cone {
-                        if !cone_touches_sphere(cone, (lo + hi) * 0.5, (hi - lo).length() * 0.5) {
+                        let (sc, sr) = self.spheres[i];
+                        if !cone_touches_sphere(cone, sc, sr) {
                             continue;
                         }
                     }
-                    f(self.index(x, y, z));
+                    f(i);
                 }
             }
         }
@@ -284,21 +367,33 @@ pub fn contribution_estimate(intensity: f32, bound: &LightBound, near: f32) -> f
 }
 
 /// Keeps the `budget` candidates with the largest score; ties break by the
-/// smaller key. `candidates` holds `(score, key, payload)`. The kept set is
-/// sorted by (score descending, key ascending), so it is the same on every run.
-/// Returns how many were dropped.
-pub fn rank_lights<T>(candidates: &mut Vec<(f32, u64, T)>, budget: usize) -> usize {
-    let order = |a: &(f32, u64, T), b: &(f32, u64, T)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
+/// smaller key. `candidates` holds `(score, key, payload)`; returns how many
+/// were dropped.
+///
+/// Under budget nothing is reordered: the candidates keep Prepare's order
+/// (query order, deterministic for a given world). Over budget, the selection
+/// runs on 16-byte keys and the kept N are ordered by (score descending, key
+/// ascending), so the kept set and its order are the same on every run.
+pub fn rank_lights<T: Copy>(candidates: &mut Vec<(f32, u64, T)>, budget: usize) -> usize {
     let dropped = candidates.len().saturating_sub(budget);
-    if dropped > 0 {
-        if budget == 0 {
-            candidates.clear();
-            return dropped;
-        }
-        candidates.select_nth_unstable_by(budget - 1, order);
-        candidates.truncate(budget);
+    if dropped == 0 {
+        return 0;
     }
-    candidates.sort_unstable_by(order);
+    if budget == 0 {
+        candidates.clear();
+        return dropped;
+    }
+    let order = |a: &(f32, u64, u32), b: &(f32, u64, u32)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
+    let mut keys: Vec<(f32, u64, u32)> = candidates
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (c.0, c.1, i as u32))
+        .collect();
+    keys.select_nth_unstable_by(budget - 1, order);
+    keys.truncate(budget);
+    keys.sort_unstable_by(order);
+    let kept: Vec<(f32, u64, T)> = keys.iter().map(|&(_, _, i)| candidates[i as usize]).collect();
+    *candidates = kept;
     dropped
 }
 
@@ -324,18 +419,60 @@ impl ClusterLists {
     }
 }
 
-/// Builds the cluster lists for `bounds`. Light `i` is written as `index_base + i`.
-/// Count pass, prefix sum, fill pass; within a cluster, lights are ascending.
+/// Below this many lights per thread, assignment stays on one thread
+/// (spawning a scoped thread costs more than it saves).
+pub const MIN_LIGHTS_PER_THREAD: usize = 512;
+
+/// Builds the cluster lists for `bounds` on one thread. Light `i` is written
+/// as `index_base + i`. See [`assign_lights_threaded`].
 pub fn assign_lights(layout: &ClusterLayout, bounds: &[LightBound], index_base: u32, out: &mut ClusterLists) {
+    assign_lights_threaded(layout, bounds, index_base, 1, &mut Vec::new(), out);
+}
+
+/// Builds the cluster lists for `bounds` with up to `threads` scoped threads
+/// (crossbeam), each taking a contiguous batch of lights and emitting
+/// `(cluster, light)` pairs in light order. A count pass over all batches, a
+/// prefix sum, then a fill pass in batch order: within every cluster the
+/// lights are ascending, so the result is identical for every thread count.
+/// `scratch` holds the per-thread pair buffers between frames.
+pub fn assign_lights_threaded(
+    layout: &ClusterLayout,
+    bounds: &[LightBound],
+    index_base: u32,
+    threads: usize,
+    scratch: &mut Vec<Vec<(u32, u32)>>,
+    out: &mut ClusterLists,
+) {
+    let threads = threads
+        .clamp(1, 64)
+        .min(bounds.len().div_ceil(MIN_LIGHTS_PER_THREAD).max(1));
+    scratch.resize_with(threads, Vec::new);
+    let chunk = bounds.len().div_ceil(threads).max(1);
+    let generate = |t: usize, pairs: &mut Vec<(u32, u32)>| {
+        pairs.clear();
+        let start = (t * chunk).min(bounds.len());
+        let end = (start + chunk).min(bounds.len());
+        for (j, b) in bounds[start..end].iter().enumerate() {
+            let light = index_base + (start + j) as u32;
+            layout.for_each_cluster(b, |c| pairs.push((c as u32, light)));
+        }
+    };
+    if threads == 1 {
+        generate(0, &mut scratch[0]);
+    } else {
+        crossbeam::thread::scope(|s| {
+            for (t, pairs) in scratch.iter_mut().enumerate() {
+                let generate = &generate;
+                s.spawn(move |_| generate(t, pairs));
+            }
+        })
+        .expect("a cluster assignment thread panicked");
+    }
     let n = layout.cluster_count();
     out.ranges.clear();
     out.ranges.resize(n, GpuCluster::default());
-    let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(bounds.len() * 4);
-    for (i, b) in bounds.iter().enumerate() {
-        layout.for_each_cluster(b, |c| {
-            out.ranges[c].count += 1;
-            pairs.push((c as u32, index_base + i as u32));
-        });
+    for &(c, _) in scratch.iter().flatten() {
+        out.ranges[c as usize].count += 1;
     }
     let mut offset = 0;
     for r in &mut out.ranges {
@@ -343,12 +480,15 @@ pub fn assign_lights(layout: &ClusterLayout, bounds: &[LightBound], index_base: 
         offset += r.count;
     }
     out.indices.clear();
-    out.indices.resize(pairs.len(), 0);
-    let mut cursor: Vec<u32> = out.ranges.iter().map(|r| r.offset).collect();
-    for (c, light) in pairs {
-        let slot = &mut cursor[c as usize];
-        out.indices[*slot as usize] = light;
-        *slot += 1;
+    out.indices.resize(offset as usize, 0);
+    // Reuse `count` as the fill cursor, then restore it.
+    for r in &mut out.ranges {
+        r.count = 0;
+    }
+    for &(c, light) in scratch.iter().flatten() {
+        let r = &mut out.ranges[c as usize];
+        out.indices[(r.offset + r.count) as usize] = light;
+        r.count += 1;
     }
 }
 
@@ -367,7 +507,12 @@ mod tests {
 
     #[test]
     fn slices_partition_the_depth_range() {
-        let l = layout(ClusterGrid::default());
+        let l = layout(ClusterGrid {
+            x: 16,
+            y: 9,
+            z: 24,
+            first_slice_depth: 5.0,
+        });
         assert_eq!(l.slice_of(0.1), 0);
         assert_eq!(l.slice_of(4.999), 0);
         assert_eq!(l.slice_of(5.0), 1);
@@ -377,11 +522,24 @@ mod tests {
             assert!(a < b);
             let mid = (a * b).sqrt();
             assert_eq!(l.slice_of(mid), k, "slice {k} [{a}, {b}]");
+            assert_eq!(l.slice_search(mid), k);
+            assert_eq!(l.slice_search(a * (1.0 + 1e-5)), k);
             if k + 1 < 24 {
                 assert!((l.slice_depths(k + 1).0 - b).abs() <= 1e-4 * b);
             }
         }
-        let tiny = ClusterLayout::new(&ClusterGrid::default(), 1.0, 1.0, 1e-3, 1e5);
+        let tiny = ClusterLayout::new(
+            &ClusterGrid {
+                x: 16,
+                y: 9,
+                z: 24,
+                first_slice_depth: 5.0,
+            },
+            1.0,
+            1.0,
+            1e-3,
+            1e5,
+        );
         assert_eq!(tiny.slice_of(1e-3), 0);
         assert_eq!(tiny.slice_of(1e5), 23);
     }
@@ -399,7 +557,12 @@ mod tests {
 
     #[test]
     fn a_light_in_front_reaches_its_clusters_only() {
-        let l = layout(ClusterGrid::default());
+        let l = layout(ClusterGrid {
+            x: 16,
+            y: 9,
+            z: 24,
+            first_slice_depth: 5.0,
+        });
         let mut lists = ClusterLists::default();
         let far_left = LightBound::point(Vec3::new(-8.0, 0.0, -10.0), 0.5);
         let centre = LightBound::point(Vec3::new(0.0, 0.0, -10.0), 0.5);
