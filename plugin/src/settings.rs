@@ -141,6 +141,9 @@ pub struct LightingStats {
     pub draws: usize,
     /// Wall time of each stage this frame.
     pub timings: StageTimings,
+    /// The frame was not drawn because a packed array exceeded the GPU's
+    /// storage-buffer limit (see [`RenderError::BufferLimit`](crate::RenderError::BufferLimit)).
+    pub over_buffer_limit: bool,
 }
 
 /// Wall time of each of Lantern's stages in one frame.

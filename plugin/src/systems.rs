@@ -123,8 +123,18 @@ pub struct DrawList {
 pub struct LanternRenderer {
     /// The renderer.
     pub renderer: Renderer,
-    /// The last render-stage error, logged once.
+    /// The render-stage error of the last frame, if it was not drawn; logged once.
     pub last_error: Option<RenderError>,
+}
+
+impl LanternRenderer {
+    /// Records a render-stage error, logging it only when it is new.
+    fn report(&mut self, e: RenderError) {
+        if self.last_error.as_ref() != Some(&e) {
+            log::warn!("lantern: {e}");
+            self.last_error = Some(e);
+        }
+    }
 }
 
 fn camera_view(
@@ -476,18 +486,14 @@ pub fn render_frame(
     }
     let Some(mut r) = renderer else { return };
     if let Err(e) = r.renderer.resize(size.width, size.height) {
-        if r.last_error.as_ref() != Some(&e) {
-            log::warn!("lantern: {e}");
-            r.last_error = Some(e);
-        }
+        r.report(e);
         return;
     }
-    r.last_error = None;
     stats.bytes_uploaded += r.renderer.sync_meshes(&meshes);
     if let Some(textures) = &textures {
         stats.bytes_uploaded += r.renderer.sync_textures(textures);
     }
-    let report = r.renderer.render(&FrameData {
+    let result = r.renderer.render(&FrameData {
         frame: packed.frame,
         lights: &packed.lights,
         clusters: &packed.lists.ranges,
@@ -498,6 +504,15 @@ pub fn render_frame(
         kinds: packed.kinds,
         mode: settings.shading,
     });
+    let report = match result {
+        Ok(report) => report,
+        Err(e) => {
+            stats.over_buffer_limit = true;
+            r.report(e);
+            return;
+        }
+    };
+    r.last_error = None;
     stats.bytes_uploaded += report.bytes_uploaded;
     stats.draws = report.draws;
     stats.timings.render = start.elapsed();

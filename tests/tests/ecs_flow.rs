@@ -200,3 +200,34 @@ fn exposure_scales_every_light_but_not_ambient() {
     }
     assert!((lantern::exposure_from_ev100(0.0) - 1.0 / 1.2).abs() < 1e-7);
 }
+
+#[test]
+fn a_light_array_over_the_buffer_limit_is_reported_not_truncated() {
+    let ctx = require_gpu!();
+    let (mut app, _) = scene(&ctx);
+    let before = render(&mut app);
+    // Room for one light only (64 bytes); the scene packs two.
+    app.world_mut()
+        .resource_mut::<LanternRenderer>()
+        .renderer
+        .set_max_buffer_bytes(64);
+    app.update();
+    let stats = *app.world().resource::<LightingStats>();
+    assert!(stats.over_buffer_limit, "{stats:?}");
+    assert!(matches!(
+        app.world().resource::<LanternRenderer>().last_error,
+        Some(lantern::RenderError::BufferLimit {
+            buffer: "lights",
+            bytes: 128,
+            limit: 64
+        })
+    ));
+    // Lifting the limit draws the same frame again, and the error clears.
+    app.world_mut()
+        .resource_mut::<LanternRenderer>()
+        .renderer
+        .set_max_buffer_bytes(u64::MAX);
+    let after = render(&mut app);
+    assert_eq!(before.color, after.color);
+    assert!(!app.world().resource::<LightingStats>().over_buffer_limit);
+}

@@ -69,6 +69,17 @@ pub enum RenderError {
     /// Reading the frame back failed.
     #[error("reading the frame back failed: {0}")]
     Readback(String),
+    /// A packed array does not fit the device's storage-buffer binding limit.
+    /// Nothing is truncated: the frame is not drawn.
+    #[error("the {buffer} array needs {bytes} bytes, over the GPU limit of {limit}; frame not drawn")]
+    BufferLimit {
+        /// Which array.
+        buffer: &'static str,
+        /// Bytes it needs.
+        bytes: u64,
+        /// The limit.
+        limit: u64,
+    },
     /// Writing an image failed.
     #[error("writing an image failed: {0}")]
     Image(String),
@@ -159,10 +170,14 @@ impl SyncedBuffer {
     }
 
     /// Makes the buffer hold `data`. Returns (bytes uploaded, whether the buffer was replaced).
-    fn sync(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, data: &[u8]) -> (usize, bool) {
+    /// `limit` caps the geometric growth (the caller has checked `data` fits in it).
+    fn sync(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, data: &[u8], limit: u64) -> (usize, bool) {
         let mut grown = false;
         if data.len() as u64 > self.buffer.size() {
-            let size = (data.len() as u64).next_power_of_two();
+            let size = (data.len() as u64)
+                .next_power_of_two()
+                .min(limit)
+                .max(data.len() as u64);
             self.buffer = device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(self.label),
                 size,
@@ -255,6 +270,8 @@ pub struct Renderer {
     meshes: Vec<GpuMesh>,
     /// Scratch: draw order grouped by pipeline variant, reused every frame.
     order: Vec<(bool, u32, u32)>,
+    /// Largest storage array accepted, in bytes.
+    max_buffer_bytes: u64,
 }
 
 /// The group-1 bind group layout: base-colour texture and sampler.
@@ -387,6 +404,10 @@ impl Renderer {
             return Err(RenderError::ZeroSize { width, height });
         }
         let device = &ctx.device;
+        let ctx_limit = {
+            let l = device.limits();
+            (l.max_storage_buffer_binding_size as u64).min(l.max_buffer_size)
+        };
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("phong.wgsl"),
             source: wgpu::ShaderSource::Wgsl(PHONG_WGSL.into()),
@@ -458,12 +479,25 @@ impl Renderer {
             bind_group: None,
             meshes: Vec::new(),
             order: Vec::new(),
+            max_buffer_bytes: ctx_limit,
         })
     }
 
     /// The device this renderer draws with.
     pub fn context(&self) -> &GpuContext {
         &self.ctx
+    }
+
+    /// Largest storage array (lights, clusters, indices, objects) the renderer accepts, in bytes.
+    pub fn max_buffer_bytes(&self) -> u64 {
+        self.max_buffer_bytes
+    }
+
+    /// Lowers the largest storage array accepted (never above the device
+    /// limit). Meant for testing the over-limit path without huge scenes.
+    pub fn set_max_buffer_bytes(&mut self, bytes: u64) {
+        let l = self.ctx.device.limits();
+        self.max_buffer_bytes = bytes.min((l.max_storage_buffer_binding_size as u64).min(l.max_buffer_size));
     }
 
     /// Target size in pixels.
@@ -623,7 +657,26 @@ impl Renderer {
     }
 
     /// Uploads what changed and draws one frame into the HDR target.
-    pub fn render(&mut self, data: &FrameData<'_>) -> RenderReport {
+    ///
+    /// A storage array larger than the device's binding limit (see
+    /// [`Renderer::max_buffer_bytes`]) is never truncated: the frame is not
+    /// drawn and [`RenderError::BufferLimit`] says which array and by how much.
+    pub fn render(&mut self, data: &FrameData<'_>) -> Result<RenderReport, RenderError> {
+        let limit = self.max_buffer_bytes;
+        for (buffer, bytes) in [
+            ("lights", size_of_val(data.lights)),
+            ("clusters", size_of_val(data.clusters)),
+            ("light indices", size_of_val(data.indices)),
+            ("objects", size_of_val(data.objects)),
+        ] {
+            if bytes as u64 > limit {
+                return Err(RenderError::BufferLimit {
+                    buffer,
+                    bytes: bytes as u64,
+                    limit,
+                });
+            }
+        }
         let mut report = RenderReport::default();
         let (device, queue) = (&self.ctx.device, &self.ctx.queue);
         let mut rebind = self.bind_group.is_none();
@@ -634,7 +687,7 @@ impl Renderer {
             (&mut self.indices, bytemuck::cast_slice(data.indices)),
             (&mut self.objects, bytemuck::cast_slice(data.objects)),
         ] {
-            let (n, grown) = buf.sync(device, queue, bytes);
+            let (n, grown) = buf.sync(device, queue, bytes, limit);
             report.bytes_uploaded += n;
             rebind |= grown;
         }
@@ -752,7 +805,7 @@ impl Renderer {
         }
         self.ctx.queue.submit([encoder.finish()]);
         self.order = order;
-        report
+        Ok(report)
     }
 
     /// Copies the targets back to the CPU and waits for them.
