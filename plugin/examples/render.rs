@@ -17,11 +17,10 @@
 //!   normal; camera-relative space keeps world axes) and `DIR/albedo.exr`
 //!   (the sampled base-colour texture, 1 where untextured).
 //!
-//! Timing is measured from the outside: import, spawn, each `app.update()`
-//! (Lantern's Prepare/Cull/Assign/Pack/Render systems together, plus GPU
-//! submission; the first frame also compiles pipelines and uploads meshes and
-//! textures) and the readback (which waits for the GPU). Per-system timings
-//! would need hooks inside Lantern's systems, which this command does not add.
+//! Timing: import, spawn, each `app.update()` (the first frame also compiles
+//! pipelines and uploads meshes and textures) and the readback (which waits
+//! for the GPU) are measured around the calls; the CPU time of each of
+//! Lantern's stages comes from [`LightingStats::timings`].
 
 use bevy_app::App;
 use lantern::gltf::{self, SpawnOptions};
@@ -216,6 +215,16 @@ fn run(a: Args) -> Result<(), String> {
     println!(
         "time (measured around the calls): import {t_import:.2} ms, spawn {t_spawn:.2} ms, \
 first update {t_first:.2} ms (incl. pipeline builds and uploads), second update {t_second:.2} ms, readback {t_read:.2} ms"
+    );
+    let t = stats.timings;
+    let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+    println!(
+        "stages (second update, CPU): prepare {:.3} ms, cull {:.3} ms, assign {:.3} ms, pack {:.3} ms, render {:.3} ms",
+        ms(t.prepare),
+        ms(t.cull),
+        ms(t.assign),
+        ms(t.pack),
+        ms(t.render)
     );
     let covered: Vec<f32> = frame
         .color
