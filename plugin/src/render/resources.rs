@@ -1,0 +1,234 @@
+//! GPU resources the renderer owns: synced storage buffers, render targets, textures.
+
+use super::{DEPTH_FORMAT, GpuContext, HDR_FORMAT};
+use crate::material::{AddressMode, FilterMode, Texture};
+
+/// A storage or uniform buffer that grows geometrically and remembers what it holds,
+/// so unchanged data is not uploaded again.
+pub(super) struct SyncedBuffer {
+    pub(super) label: &'static str,
+    pub(super) usage: wgpu::BufferUsages,
+    pub(super) buffer: wgpu::Buffer,
+    pub(super) shadow: Vec<u8>,
+}
+
+impl SyncedBuffer {
+    pub(super) fn new(device: &wgpu::Device, label: &'static str, usage: wgpu::BufferUsages, min_size: u64) -> Self {
+        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: min_size,
+            usage: usage | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        Self {
+            label,
+            usage,
+            buffer,
+            shadow: Vec::new(),
+        }
+    }
+
+    /// Makes the buffer hold `data`. Returns (bytes uploaded, whether the buffer was replaced).
+    /// `limit` caps the geometric growth (the caller has checked `data` fits in it).
+    pub(super) fn sync(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        data: &[u8],
+        limit: u64,
+    ) -> (usize, bool) {
+        let mut grown = false;
+        if data.len() as u64 > self.buffer.size() {
+            let size = (data.len() as u64)
+                .next_power_of_two()
+                .min(limit)
+                .max(data.len() as u64);
+            self.buffer = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(self.label),
+                size,
+                usage: self.usage | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            self.shadow.clear();
+            grown = true;
+        }
+        if !grown && self.shadow == data {
+            return (0, false);
+        }
+        if !data.is_empty() {
+            queue.write_buffer(&self.buffer, 0, data);
+        }
+        self.shadow.clear();
+        self.shadow.extend_from_slice(data);
+        (data.len(), grown)
+    }
+}
+
+pub(super) struct Targets {
+    pub(super) width: u32,
+    pub(super) height: u32,
+    pub(super) color: wgpu::Texture,
+    pub(super) position: wgpu::Texture,
+    pub(super) normal: wgpu::Texture,
+    pub(super) albedo: wgpu::Texture,
+    pub(super) depth: wgpu::Texture,
+}
+
+impl Targets {
+    pub(super) fn new(device: &wgpu::Device, width: u32, height: u32) -> Self {
+        let tex = |label, format, usage| {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d {
+                    width,
+                    height,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let hdr = wgpu::TextureUsages::RENDER_ATTACHMENT
+            | wgpu::TextureUsages::COPY_SRC
+            | wgpu::TextureUsages::TEXTURE_BINDING;
+        Self {
+            width,
+            height,
+            color: tex("lantern hdr colour", HDR_FORMAT, hdr),
+            position: tex("lantern position aov", HDR_FORMAT, hdr),
+            normal: tex("lantern normal aov", HDR_FORMAT, hdr),
+            albedo: tex("lantern albedo aov", HDR_FORMAT, hdr),
+            depth: tex("lantern depth", DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT),
+        }
+    }
+}
+
+/// The group-1 bind group layout: base-colour texture and sampler.
+pub(super) fn texture_bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    let vis = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("lantern base colour"),
+        entries: &[
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: vis,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            },
+            wgpu::BindGroupLayoutEntry {
+                binding: 1,
+                visibility: vis,
+                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                count: None,
+            },
+        ],
+    })
+}
+
+pub(super) fn filter(f: FilterMode) -> wgpu::FilterMode {
+    match f {
+        FilterMode::Nearest => wgpu::FilterMode::Nearest,
+        FilterMode::Linear => wgpu::FilterMode::Linear,
+    }
+}
+
+pub(super) fn address(a: AddressMode) -> wgpu::AddressMode {
+    match a {
+        AddressMode::ClampToEdge => wgpu::AddressMode::ClampToEdge,
+        AddressMode::Repeat => wgpu::AddressMode::Repeat,
+        AddressMode::MirroredRepeat => wgpu::AddressMode::MirrorRepeat,
+    }
+}
+
+/// Uploads one texture with its mip chain; returns its bind group and the bytes written,
+/// or `None` when it exceeds the device's texture size limit.
+pub(super) fn upload_texture(
+    ctx: &GpuContext,
+    layout: &wgpu::BindGroupLayout,
+    t: &Texture,
+) -> Option<(wgpu::BindGroup, usize)> {
+    let max = ctx.device.limits().max_texture_dimension_2d;
+    if t.width() > max || t.height() > max {
+        log::warn!(
+            "lantern: a {}x{} texture exceeds the device limit {max}; drawn untextured",
+            t.width(),
+            t.height()
+        );
+        return None;
+    }
+    let texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("lantern base colour"),
+        size: wgpu::Extent3d {
+            width: t.width(),
+            height: t.height(),
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: t.levels().len() as u32,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8UnormSrgb,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    let mut bytes = 0;
+    for (level, data) in t.levels().iter().enumerate() {
+        let (w, h) = ((t.width() >> level).max(1), (t.height() >> level).max(1));
+        ctx.queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &texture,
+                mip_level: level as u32,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            data,
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(w * 4),
+                rows_per_image: Some(h),
+            },
+            wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+        );
+        bytes += data.len();
+    }
+    let s = t.sampler();
+    let sampler = ctx.device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("lantern base colour"),
+        address_mode_u: address(s.wrap_u),
+        address_mode_v: address(s.wrap_v),
+        mag_filter: filter(s.mag_filter),
+        min_filter: filter(s.min_filter),
+        mipmap_filter: match s.mipmap_filter {
+            Some(FilterMode::Linear) => wgpu::MipmapFilterMode::Linear,
+            _ => wgpu::MipmapFilterMode::Nearest,
+        },
+        ..Default::default()
+    });
+    let view = texture.create_view(&Default::default());
+    let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("lantern base colour"),
+        layout,
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&view),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::Sampler(&sampler),
+            },
+        ],
+    });
+    Some((group, bytes))
+}
