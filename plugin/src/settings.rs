@@ -84,10 +84,14 @@ pub struct LightingSettings {
     /// leaves unitless colours as they are. Photometric scenes (candela, lux,
     /// as glTF files carry) set it from an EV100 with [`exposure_from_ev100`].
     pub exposure: f32,
-    /// Threads for cluster assignment (crossbeam scoped threads; batches
-    /// smaller than [`MIN_LIGHTS_PER_THREAD`](crate::cluster::MIN_LIGHTS_PER_THREAD)
-    /// stay on one). The result is identical for every value. Default: the
-    /// machine's available parallelism, at most 8.
+    /// Threads for cluster assignment (crossbeam scoped threads; the calling
+    /// thread takes the first batch, and batches smaller than
+    /// [`MIN_LIGHTS_PER_THREAD`](crate::cluster::MIN_LIGHTS_PER_THREAD) stay
+    /// on one thread). The result is identical for every value. Default 1: on
+    /// the 2-vCPU machine this project is measured on, 2 threads were no
+    /// faster (10k lights: 0.67 ms against 0.63 ms; 100k: 6.7 ms against
+    /// 6.6 ms, `light_cost --threads N`), since thread start-up and the serial
+    /// count/fill passes eat the gain. Raise it on machines with real cores.
     pub threads: usize,
 }
 
@@ -105,7 +109,7 @@ impl Default for LightingSettings {
             min_irradiance: 1e-3,
             shading: ShadingMode::PerPixel,
             exposure: 1.0,
-            threads: std::thread::available_parallelism().map_or(1, |n| n.get()).min(8),
+            threads: 1,
         }
     }
 }

@@ -136,10 +136,10 @@ fn orbit(mut tick: ResMut<Tick>, mut q: Query<(&Orbit, &mut Transform)>) {
 
 #[test]
 fn moving_lights_match_a_rebuild_every_frame() {
-    let mut a = app(0, 1000, 2);
+    let mut a = app(0, 3000, 2);
     a.init_resource::<Tick>().add_systems(Update, orbit);
     // Spots and points spread around and behind the camera, some straddling the near plane.
-    for i in 0..2500 {
+    for i in 0..6000 {
         let f = i as f32;
         let centre = Vec3::new((f * 0.37).sin() * 20.0, (f * 0.11).cos() * 8.0, -(f % 60.0) + 5.0);
         let t =
@@ -202,8 +202,8 @@ fn moving_lights_match_a_rebuild_every_frame() {
             );
         }
         assert!(
-            stats.lights_kept > 512 && stats.lights_kept <= 1000,
-            "{stats:?}: two assignment threads need over 512 lights"
+            stats.lights_kept > lantern::cluster::MIN_LIGHTS_PER_THREAD && stats.lights_kept <= 3000,
+            "{stats:?}: two assignment threads need more than MIN_LIGHTS_PER_THREAD lights"
         );
     }
     assert_eq!(layout_rebuilds_seen, 4);

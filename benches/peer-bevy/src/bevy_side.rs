@@ -18,8 +18,8 @@ use bevy_app::{App, PostStartup, PostUpdate, TaskPoolPlugin, Update};
 use bevy_asset::{AssetEventSystems, AssetPlugin};
 use bevy_camera::visibility::{ViewVisibility, VisibilitySystems, update_frusta};
 use bevy_camera::{
-    Camera, Camera3d, CameraPlugin, CameraProjection, CameraUpdateSystems, PerspectiveProjection, Projection,
-    RenderTarget, RenderTargetInfo,
+    Camera, Camera3d, CameraPlugin, CameraUpdateSystems, PerspectiveProjection, Projection, RenderTarget,
+    RenderTargetInfo,
 };
 use bevy_ecs::prelude::*;
 use bevy_image::ImagePlugin;
@@ -130,24 +130,43 @@ pub fn camera_system(mut cameras: Query<(&mut Camera, &RenderTarget, &mut Projec
     }
 }
 
-/// Wall time of `SimulationLightSystems::AssignLightsToClusters` (whose only
-/// system is `assign_objects_to_clusters`) on the last frame.
+/// Which timed window a [`SetTimers`] slot measures.
+pub mod window {
+    /// `SimulationLightSystems::AssignLightsToClusters`: its one system, `assign_objects_to_clusters`.
+    pub const ASSIGN: usize = 0;
+    /// `VisibilitySystems::CheckVisibility`: `check_visibility_cpu_culling` (and the GPU-culling variant).
+    pub const CHECK_VISIBILITY: usize = 1;
+    /// `SimulationLightSystems::UpdateBounds`: the light bounding-sphere systems.
+    /// Their `Sphere` inserts are commands; in the executable order the
+    /// auto-inserted `apply_deferred` that applies them (and `calculate_bounds`,
+    /// for meshes: none here) land inside this window too; the binary prints
+    /// the window's systems.
+    pub const UPDATE_BOUNDS: usize = 2;
+    /// Number of windows.
+    pub const COUNT: usize = 3;
+    /// Names for printing.
+    pub const NAMES: [&str; COUNT] = ["AssignLightsToClusters", "CheckVisibility", "UpdateBounds"];
+}
+
+/// Wall time of a few of Bevy's system sets on the last frame, each measured
+/// by a [`timer_start`] system ordered right before the set and a
+/// [`timer_end`] system right after it.
 #[derive(Resource, Default, Debug)]
-pub struct AssignTimer {
-    start: Option<Instant>,
-    /// The last frame's time from [`assign_timer_start`] to [`assign_timer_end`].
-    pub last: Duration,
+pub struct SetTimers {
+    start: [Option<Instant>; window::COUNT],
+    /// The last frame's time of each window (see [`window`]).
+    pub last: [Duration; window::COUNT],
 }
 
-/// Runs right before `AssignLightsToClusters` (after everything that set waits for).
-pub fn assign_timer_start(mut timer: ResMut<AssignTimer>) {
-    timer.start = Some(Instant::now());
+/// Opens timed window `N`.
+pub fn timer_start<const N: usize>(mut timers: ResMut<SetTimers>) {
+    timers.start[N] = Some(Instant::now());
 }
 
-/// Runs right after `AssignLightsToClusters` (before the light frusta).
-pub fn assign_timer_end(mut timer: ResMut<AssignTimer>) {
-    if let Some(start) = timer.start.take() {
-        timer.last = start.elapsed();
+/// Closes timed window `N`.
+pub fn timer_end<const N: usize>(mut timers: ResMut<SetTimers>) {
+    if let Some(start) = timers.start[N].take() {
+        timers.last[N] = start.elapsed();
     }
 }
 
@@ -174,7 +193,7 @@ pub fn build(lights: &[LightSpec], config: ClusterConfig) -> App {
     ))
     .insert_resource(cpu_cluster_settings())
     .init_resource::<Tick>()
-    .init_resource::<AssignTimer>()
+    .init_resource::<SetTimers>()
     .add_systems(Update, wobble)
     // As bevy_render's CameraPlugin registers its camera_system.
     .add_systems(PostStartup, camera_system.in_set(CameraUpdateSystems))
@@ -185,18 +204,34 @@ pub fn build(lights: &[LightSpec], config: ClusterConfig) -> App {
             .before(AssetEventSystems)
             .before(update_frusta),
     )
-    // The timer brackets the set with the same dependencies as its system.
+    // Each timer pair brackets its set with the same dependencies as the set's systems.
     .add_systems(
         PostUpdate,
         (
-            assign_timer_start
+            timer_start::<{ window::ASSIGN }>
                 .before(SimulationLightSystems::AssignLightsToClusters)
                 .after(TransformSystems::Propagate)
                 .after(VisibilitySystems::CheckVisibility)
-                .after(CameraUpdateSystems),
-            assign_timer_end
+                .after(CameraUpdateSystems)
+                .after(timer_end::<{ window::CHECK_VISIBILITY }>),
+            timer_end::<{ window::ASSIGN }>
                 .after(SimulationLightSystems::AssignLightsToClusters)
                 .before(SimulationLightSystems::UpdateLightFrusta),
+            timer_start::<{ window::CHECK_VISIBILITY }>
+                .before(VisibilitySystems::CheckVisibility)
+                .after(VisibilitySystems::UpdateFrusta)
+                .after(VisibilitySystems::VisibilityPropagate)
+                .after(VisibilitySystems::CalculateBounds),
+            timer_end::<{ window::CHECK_VISIBILITY }>
+                .after(VisibilitySystems::CheckVisibility)
+                .before(VisibilitySystems::MarkNewlyHiddenEntitiesInvisible)
+                .before(SimulationLightSystems::CheckLightVisibility),
+            timer_start::<{ window::UPDATE_BOUNDS }>
+                .before(SimulationLightSystems::UpdateBounds)
+                .after(TransformSystems::Propagate),
+            timer_end::<{ window::UPDATE_BOUNDS }>
+                .after(SimulationLightSystems::UpdateBounds)
+                .before(VisibilitySystems::UpdateFrusta),
         ),
     );
 
@@ -307,22 +342,27 @@ pub fn positions(app: &mut App) -> Vec<Vec3> {
     v.into_iter().map(|(_, p)| p).collect()
 }
 
-/// The systems PostUpdate runs between [`assign_timer_start`] and
-/// [`assign_timer_end`], in executable order (call after the first update).
-/// With the single-threaded executor this is exactly what the timer measures.
-pub fn systems_in_timed_window(app: &App) -> Vec<String> {
+/// For each timed window (see [`window`]), the systems PostUpdate runs
+/// between its [`timer_start`] and [`timer_end`], in executable order (call
+/// after the first update). With the single-threaded executor this is exactly
+/// what the timer measures.
+pub fn systems_in_timed_windows(app: &App) -> Vec<Vec<String>> {
     let schedules = app.world().resource::<Schedules>();
     let Some(schedule) = schedules.get(PostUpdate) else {
-        return vec!["<no PostUpdate schedule>".into()];
+        return vec![vec!["<no PostUpdate schedule>".into()]];
     };
     let Ok(systems) = schedule.systems() else {
-        return vec!["<PostUpdate not initialized>".into()];
+        return vec![vec!["<PostUpdate not initialized>".into()]];
     };
     let names: Vec<String> = systems.map(|(_, s)| s.name().to_string()).collect();
-    let start = names.iter().position(|n| n.ends_with("assign_timer_start"));
-    let end = names.iter().position(|n| n.ends_with("assign_timer_end"));
-    match (start, end) {
-        (Some(s), Some(e)) if s < e => names[s + 1..e].to_vec(),
-        _ => vec![format!("<timer systems not found in order: {start:?} {end:?}>")],
-    }
+    (0..window::COUNT)
+        .map(|n| {
+            let start = names.iter().position(|s| s.ends_with(&format!("timer_start<{n}>")));
+            let end = names.iter().position(|s| s.ends_with(&format!("timer_end<{n}>")));
+            match (start, end) {
+                (Some(s), Some(e)) if s < e => names[s + 1..e].to_vec(),
+                _ => vec![format!("<timer systems not found in order: {start:?} {end:?}>")],
+            }
+        })
+        .collect()
 }

@@ -51,7 +51,11 @@ pub fn build(scene: SceneId, grid: ClusterGrid, threads: Option<usize>) -> (App,
                 .map(|(e, t, l)| (e, t.translation, l.range.expect("bench lights have a range")))
                 .collect();
             found.sort_by_key(|(e, _, _)| e.index());
-            assert_eq!(found.len(), count, "lantern_benches::app spawned an unexpected light count");
+            assert_eq!(
+                found.len(),
+                count,
+                "lantern_benches::app spawned an unexpected light count"
+            );
             let lights = found
                 .into_iter()
                 .enumerate()

@@ -15,6 +15,7 @@
 //! light moves every frame on both sides with the same motion.
 
 mod bevy_side;
+mod crosscheck;
 mod lantern_side;
 mod scenes;
 
@@ -80,10 +81,7 @@ fn parse_args() -> Args {
                     .collect()
             }
             "--grid" => {
-                let d: Vec<u32> = value()
-                    .split('x')
-                    .map(|d| d.parse().expect("grid dimension"))
-                    .collect();
+                let d: Vec<u32> = value().split('x').map(|d| d.parse().expect("grid dimension")).collect();
                 assert_eq!(d.len(), 3, "--grid XxYxZ");
                 a.grid.x = d[0];
                 a.grid.y = d[1];
@@ -109,10 +107,13 @@ struct Row {
     scene: SceneId,
     bevy_stage: Summary,
     bevy_update: Summary,
+    bevy_vis: Summary,
+    bevy_bounds: Summary,
     lantern_stage: Summary,
     lantern_update: Summary,
     bevy: bevy_side::Produced,
     lantern: lantern_side::Produced,
+    check: Option<crosscheck::Report>,
 }
 
 fn run_scene(scene: SceneId, args: &Args) -> Row {
@@ -137,6 +138,8 @@ fn run_scene(scene: SceneId, args: &Args) -> Row {
 
     let mut bevy_stage = Vec::with_capacity(args.frames);
     let mut bevy_update = Vec::with_capacity(args.frames);
+    let mut bevy_vis = Vec::with_capacity(args.frames);
+    let mut bevy_bounds = Vec::with_capacity(args.frames);
     let mut lantern_stage = Vec::with_capacity(args.frames);
     let mut lantern_update = Vec::with_capacity(args.frames);
     for frame in 0..args.warmup + args.frames {
@@ -144,7 +147,7 @@ fn run_scene(scene: SceneId, args: &Args) -> Row {
             let t = Instant::now();
             bevy_app.update();
             let whole = t.elapsed();
-            (whole, bevy_app.world().resource::<bevy_side::AssignTimer>().last)
+            (whole, bevy_app.world().resource::<bevy_side::SetTimers>().last)
         };
         let mut time_lantern = || {
             let t = Instant::now();
@@ -160,12 +163,18 @@ fn run_scene(scene: SceneId, args: &Args) -> Row {
             (time_bevy(), l)
         };
         if frame == 0 {
-            let window = bevy_side::systems_in_timed_window(&bevy_app);
-            println!("Bevy systems inside the assign timer (executable order): {window:?}");
+            for (name, systems) in bevy_side::window::NAMES
+                .iter()
+                .zip(bevy_side::systems_in_timed_windows(&bevy_app))
+            {
+                println!("Bevy systems inside the {name} timer (executable order): {systems:?}");
+            }
         }
         if frame >= args.warmup {
             bevy_update.push(b.0);
-            bevy_stage.push(b.1);
+            bevy_stage.push(b.1[bevy_side::window::ASSIGN]);
+            bevy_vis.push(b.1[bevy_side::window::CHECK_VISIBILITY]);
+            bevy_bounds.push(b.1[bevy_side::window::UPDATE_BOUNDS]);
             lantern_update.push(l.0);
             lantern_stage.push(l.1);
         }
@@ -182,15 +191,19 @@ fn run_scene(scene: SceneId, args: &Args) -> Row {
         .fold(0.0f32, f32::max);
     println!("max |position difference| between the two apps after the last frame: {max_diff:e}");
     assert!(max_diff <= 1e-5, "the two apps' lights are not at the same positions");
+    let check = crosscheck::compare(&mut bevy_app, &mut lantern_app, &lights, &pl);
 
     Row {
         scene,
         bevy_stage: summarize(bevy_stage),
         bevy_update: summarize(bevy_update),
+        bevy_vis: summarize(bevy_vis),
+        bevy_bounds: summarize(bevy_bounds),
         lantern_stage: summarize(lantern_stage),
         lantern_update: summarize(lantern_update),
         bevy: bevy_side::produced(&mut bevy_app),
         lantern: lantern_side::produced(&lantern_app),
+        check,
     }
 }
 
@@ -199,7 +212,17 @@ fn print_row(r: &Row) {
     let l = &r.lantern;
     println!(
         "{:<20} {:<8} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>11} {:>8} {:>5}",
-        "scene", "side", "stage med", "stage p90", "upd med", "upd p90", "visible", "in-clus", "clusters", "pairs", "max/c"
+        "scene",
+        "side",
+        "stage med",
+        "stage p90",
+        "upd med",
+        "upd p90",
+        "visible",
+        "in-clus",
+        "clusters",
+        "pairs",
+        "max/c"
     );
     println!(
         "{:<20} {:<8} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>11} {:>8} {:>5}",
@@ -243,6 +266,38 @@ fn print_row(r: &Row) {
         b.far,
         l.kept
     );
+    println!(
+        "{:<20} Bevy's other light sets, median / p90: CheckVisibility {} / {} ms, UpdateBounds {} / {} ms",
+        "",
+        ms(r.bevy_vis.median),
+        ms(r.bevy_vis.p90),
+        ms(r.bevy_bounds.median),
+        ms(r.bevy_bounds.p90)
+    );
+    match &r.check {
+        Some(c) => println!(
+            "{:<20} pairs: both {}, only Bevy {}, only Lantern {}; point pairs vs exact sphere-cluster distance: \
+             Lantern misses {} (worst {:.1e} r, {} confirmed by sampling), Bevy misses {} (worst {:.1e} r, {} confirmed), \
+             not touching: Bevy lists {}, Lantern lists {}; one-sided spot pairs Bevy {} ({} reach the cluster) / Lantern {} ({} reach it)",
+            "",
+            c.both,
+            c.bevy_only,
+            c.lantern_only,
+            c.lantern_misses,
+            c.lantern_worst_miss,
+            c.misses_confirmed.0,
+            c.bevy_misses,
+            c.bevy_worst_miss,
+            c.misses_confirmed.1,
+            c.bevy_extra,
+            c.lantern_extra,
+            c.spot_one_sided.0,
+            c.spot_one_sided_touching.0,
+            c.spot_one_sided.1,
+            c.spot_one_sided_touching.1
+        ),
+        None => println!("{:<20} (pair-by-pair check skipped: the grids differ)", ""),
+    }
 }
 
 fn main() {
@@ -275,9 +330,15 @@ fn main() {
         args.bevy_config,
         std::thread::available_parallelism().map_or(0, |n| n.get())
     );
-    println!("# stage = Bevy: AssignLightsToClusters set (assign_objects_to_clusters); Lantern: StageTimings::lights() (Prepare+Cull+Assign+Pack)");
-    println!("# upd = one whole app.update(); times in ms; visible = Bevy: lights with ViewVisibility, Lantern: LightingStats::lights_visible");
-    println!("# in-clus = distinct lights listed by >= 1 cluster; pairs = cluster-light index entries; max/c = most lights in one cluster");
+    println!(
+        "# stage = Bevy: AssignLightsToClusters set (assign_objects_to_clusters); Lantern: StageTimings::lights() (Prepare+Cull+Assign+Pack)"
+    );
+    println!(
+        "# upd = one whole app.update(); times in ms; visible = Bevy: lights with ViewVisibility, Lantern: LightingStats::lights_visible"
+    );
+    println!(
+        "# in-clus = distinct lights listed by >= 1 cluster; pairs = cluster-light index entries; max/c = most lights in one cluster"
+    );
     let rows: Vec<Row> = args.scenes.iter().map(|&s| run_scene(s, &args)).collect();
     println!();
     println!("## summary");

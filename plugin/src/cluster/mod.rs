@@ -421,7 +421,7 @@ impl ClusterLists {
 
 /// Below this many lights per thread, assignment stays on one thread
 /// (spawning a scoped thread costs more than it saves).
-pub const MIN_LIGHTS_PER_THREAD: usize = 512;
+pub const MIN_LIGHTS_PER_THREAD: usize = 2048;
 
 /// Builds the cluster lists for `bounds` on one thread. Light `i` is written
 /// as `index_base + i`. See [`assign_lights_threaded`].
@@ -460,11 +460,14 @@ pub fn assign_lights_threaded(
     if threads == 1 {
         generate(0, &mut scratch[0]);
     } else {
+        // The calling thread takes the first batch; scoped threads take the rest.
+        let (first, rest) = scratch.split_at_mut(1);
         crossbeam::thread::scope(|s| {
-            for (t, pairs) in scratch.iter_mut().enumerate() {
+            for (t, pairs) in rest.iter_mut().enumerate() {
                 let generate = &generate;
-                s.spawn(move |_| generate(t, pairs));
+                s.spawn(move |_| generate(t + 1, pairs));
             }
+            generate(0, &mut first[0]);
         })
         .expect("a cluster assignment thread panicked");
     }
