@@ -23,8 +23,8 @@ build multi_threaded --features multi_threaded
 
 stamp="$(date -u +%Y-%m-%dT%H:%M:%SZ)"
 # Runs per build: Bevy on Lantern's grid; the same with Lantern's assignment
-# on one thread (Bevy's assignment is serial); Bevy with its default ClusterConfig.
-runs=("matched:--bevy-config matched" "matched-lantern1t:--bevy-config matched --lantern-threads 1" "default:--bevy-config default")
+# on two threads (Lantern's default is one); Bevy with its default ClusterConfig.
+runs=("matched:--bevy-config matched" "matched-lantern2t:--bevy-config matched --lantern-threads 2" "default:--bevy-config default")
 for variant in single multi_threaded; do
     for run in "${runs[@]}"; do
         config="${run%%:*}"

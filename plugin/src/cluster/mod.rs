@@ -129,6 +129,11 @@ pub struct ClusterLayout {
     side_planes: [Vec3; 4],
     /// Tiles per unit of view slope, across and down: `n / (2 tan_half)`.
     tiles_per_slope: [f32; 2],
+    /// Per screen column: the unit normals of its left and right boundary
+    /// planes (through the eye, pointing into the column, padded like the bounds).
+    col_planes: Vec<[Vec3; 2]>,
+    /// Per screen row (from the top): the same for its top and bottom planes.
+    row_planes: Vec<[Vec3; 2]>,
     /// Slice boundaries: `slice_edges[k]..slice_edges[k + 1]` is slice k.
     slice_edges: Vec<f32>,
     /// Per cluster: inflated view-space AABB (min, max).
@@ -175,6 +180,20 @@ impl ClusterLayout {
                 plane(Vec3::new(0.0, -1.0, tan_half_y)),
             ],
             tiles_per_slope: [dims[0] as f32 * 0.5 / tan_half_x, dims[1] as f32 * 0.5 / tan_half_y],
+            col_planes: (0..dims[0])
+                .map(|i| {
+                    let slope = |k: u32| (-1.0 + 2.0 * k as f32 / dims[0] as f32) * tan_half_x;
+                    let (l, r) = (slope(i) - INFLATE * tan_half_x, slope(i + 1) + INFLATE * tan_half_x);
+                    [Vec3::new(1.0, 0.0, l).normalize(), Vec3::new(-1.0, 0.0, -r).normalize()]
+                })
+                .collect(),
+            row_planes: (0..dims[1])
+                .map(|j| {
+                    let slope = |k: u32| (1.0 - 2.0 * k as f32 / dims[1] as f32) * tan_half_y;
+                    let (t, b) = (slope(j) + INFLATE * tan_half_y, slope(j + 1) - INFLATE * tan_half_y);
+                    [Vec3::new(0.0, -1.0, -t).normalize(), Vec3::new(0.0, 1.0, b).normalize()]
+                })
+                .collect(),
             slice_edges,
             aabbs: Vec::new(),
             spheres: Vec::new(),
@@ -306,6 +325,31 @@ impl ClusterLayout {
             self.slice_search(d_hi * (1.0 + INFLATE)),
         );
         let r2 = r * r;
+        // Columns and rows the sphere can touch, exactly against their boundary planes:
+        // the slope range of the whole sphere, then trimmed at both ends.
+        let [gx, gy, _] = self.dims;
+        let (inv_lo, inv_hi) = (1.0 / d_lo, 1.0 / d_hi);
+        let touches = |planes: &[Vec3; 2]| planes[0].dot(c) >= -r && planes[1].dot(c) >= -r;
+        let trim = |(mut a, mut b): (u32, u32), planes: &[[Vec3; 2]]| {
+            while a <= b && !touches(&planes[a as usize]) {
+                a += 1;
+            }
+            while b > a && !touches(&planes[b as usize]) {
+                b -= 1;
+            }
+            (a, b)
+        };
+        let (px0, px1) = trim(
+            Self::tile_range(c.x - r, c.x + r, inv_lo, inv_hi, self.tiles_per_slope[0], gx, false),
+            &self.col_planes,
+        );
+        let (py0, py1) = trim(
+            Self::tile_range(c.y - r, c.y + r, inv_lo, inv_hi, self.tiles_per_slope[1], gy, true),
+            &self.row_planes,
+        );
+        if px0 > px1 || py0 > py1 {
+            return;
+        }
         for z in z0..=z1 {
             let (zn, zf) = self.slice_depths(z);
             let (zn, zf) = (zn * (1.0 - INFLATE), zf * (1.0 + INFLATE));
@@ -322,10 +366,18 @@ impl ClusterLayout {
                 0.0
             };
             let rs = (r2 - dz * dz).max(0.0).sqrt();
-            let (inv_lo, inv_hi) = (1.0 / lo, 1.0 / hi);
-            let [gx, gy, _] = self.dims;
-            let (x0, x1) = Self::tile_range(c.x - rs, c.x + rs, inv_lo, inv_hi, self.tiles_per_slope[0], gx, false);
-            let (y0, y1) = Self::tile_range(c.y - rs, c.y + rs, inv_lo, inv_hi, self.tiles_per_slope[1], gy, true);
+            // With several slices, the cross-section in this slab can cover fewer tiles.
+            let (x0, x1, y0, y1) = if z0 == z1 {
+                (px0, px1, py0, py1)
+            } else {
+                let (inv_lo, inv_hi) = (1.0 / lo, 1.0 / hi);
+                let (x0, x1) = Self::tile_range(c.x - rs, c.x + rs, inv_lo, inv_hi, self.tiles_per_slope[0], gx, false);
+                let (y0, y1) = Self::tile_range(c.y - rs, c.y + rs, inv_lo, inv_hi, self.tiles_per_slope[1], gy, true);
+                (x0.max(px0), x1.min(px1), y0.max(py0), y1.min(py1))
+            };
+            if x0 > x1 || y0 > y1 {
+                continue;
+            }
             for y in y0..=y1 {
                 let row = self.index(0, y, z);
                 for x in x0..=x1 {
