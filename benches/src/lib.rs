@@ -167,3 +167,26 @@ pub fn floor_scene(
     ));
     app
 }
+
+/// Median wall time of `frames` frames (each `app.update()` plus waiting for
+/// the GPU to finish), after one warm-up frame. Needs the app's renderer.
+pub fn median_frame_time(app: &mut App, frames: usize) -> std::time::Duration {
+    let wait = |app: &App| {
+        let ctx = app.world().resource::<LanternRenderer>().renderer.context().clone();
+        ctx.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .expect("device poll");
+    };
+    app.update();
+    wait(app);
+    let mut times: Vec<_> = (0..frames.max(1))
+        .map(|_| {
+            let start = std::time::Instant::now();
+            app.update();
+            wait(app);
+            start.elapsed()
+        })
+        .collect();
+    times.sort();
+    times[times.len() / 2]
+}

@@ -12,32 +12,11 @@ use glam::{DVec3, Vec3};
 use lantern::prelude::*;
 use lantern::reference::{self, RefLight};
 use lantern::{GpuContext, PackedLights};
-use lantern_benches::floor_scene;
-use std::time::{Duration, Instant};
+use lantern_benches::{floor_scene, median_frame_time};
+use std::time::Duration;
 
 const W: u32 = 1280;
 const H: u32 = 720;
-
-fn wait(app: &App) {
-    let ctx = app.world().resource::<LanternRenderer>().renderer.context().clone();
-    ctx.device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .expect("device poll");
-}
-
-fn time_frames(app: &mut App, frames: usize) -> Duration {
-    app.update();
-    wait(app);
-    let mut times = Vec::new();
-    for _ in 0..frames {
-        let start = Instant::now();
-        app.update();
-        wait(app);
-        times.push(start.elapsed());
-    }
-    times.sort();
-    times[times.len() / 2]
-}
 
 /// Mean lights evaluated per covered pixel (directional + the pixel's cluster list)
 /// and mean lights that truly reach it (att · cone > 0), over every 7th pixel.
@@ -126,9 +105,9 @@ fn main() {
         "lights", "clustered", "brute", "speedup", "evaluated/px", "reaching/px", "ratio"
     );
     for &n in &counts {
-        let clustered = time_frames(&mut floor_scene(&ctx, W, H, n, grid, false, None), frames);
+        let clustered = median_frame_time(&mut floor_scene(&ctx, W, H, n, grid, false, None), frames);
         let brute = (n <= 1000).then(|| {
-            time_frames(
+            median_frame_time(
                 &mut floor_scene(&ctx, W, H, n, ClusterGrid::BRUTE_FORCE, false, None),
                 frames,
             )

@@ -12,9 +12,9 @@ use glam::DVec3;
 use lantern::prelude::*;
 use lantern::reference::{self, RefLight, RefMaterial};
 use lantern::{DrawList, GpuContext};
-use lantern_benches::floor_scene;
+use lantern_benches::{floor_scene, median_frame_time};
 use plotters::prelude::*;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 const W: u32 = 640;
 const H: u32 = 360;
@@ -26,27 +26,6 @@ struct Row {
     max_abs: f64,
     rmse: f64,
     kept: usize,
-}
-
-fn frame_time(app: &mut App, frames: usize) -> Duration {
-    let wait = |app: &App| {
-        let ctx = app.world().resource::<LanternRenderer>().renderer.context().clone();
-        ctx.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .expect("device poll");
-    };
-    app.update();
-    wait(app);
-    let mut t: Vec<Duration> = (0..frames)
-        .map(|_| {
-            let start = Instant::now();
-            app.update();
-            wait(app);
-            start.elapsed()
-        })
-        .collect();
-    t.sort();
-    t[t.len() / 2]
 }
 
 /// Max abs error and RMSE of the last frame against the reference with every light.
@@ -114,7 +93,7 @@ fn run(
 ) -> Row {
     let mut app = floor_scene(ctx, W, H, lights, ClusterGrid::default(), true, range);
     configure(&mut app.world_mut().resource_mut::<LightingSettings>());
-    let time = frame_time(&mut app, frames);
+    let time = median_frame_time(&mut app, frames);
     let kept = app.world().resource::<LightingStats>().lights_kept;
     let (max_abs, rmse) = error(&mut app);
     let row = Row {
