@@ -16,7 +16,9 @@
 //! 4. **Pack**: the [`gpu`] arrays;
 //! 5. **Render**: upload what changed and draw ([`render`]).
 //!
-//! The shading follows `shared/LIGHTING.md`; [`reference`] is its f64 twin.
+//! The shading follows `shared/LIGHTING.md`; [`reference`](mod@reference) is its f64 twin.
+//! Scenes can come from glTF files ([`gltf`]); [`LightingStats`] reports what
+//! each frame did, including the CPU time of every stage.
 //!
 //! ```
 //! use bevy_app::App;

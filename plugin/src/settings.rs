@@ -65,7 +65,7 @@ pub struct LightingSettings {
     /// Light budget N: at most this many point and spot lights are packed per
     /// frame. When more survive culling, the N with the largest estimated
     /// contribution are kept and the rest are counted in
-    /// [`LightingStats::dropped`]. Directional lights are not part of the budget.
+    /// [`LightingStats::lights_dropped`]. Directional lights are not part of the budget.
     /// Default 1024.
     pub max_lights: usize,
     /// The cluster grid. Default 32×18×48 (40×40-pixel tiles at 1280×720),
