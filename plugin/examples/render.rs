@@ -252,10 +252,10 @@ first update {t_first:.2} ms (incl. pipeline builds and uploads), second update 
         // The AOV is camera-relative; add the camera position back in f64 for world space.
         let origin = {
             let world = app.world_mut();
-            let mut q = world.query::<(&Camera, &Transform)>();
+            let mut q = world.query::<(&Camera, &GlobalTransform)>();
             q.iter(world)
                 .next()
-                .map(|(_, t)| t.translation.as_dvec3())
+                .map(|(_, t)| t.translation().as_dvec3())
                 .unwrap_or_default()
         };
         let mut world_frame = frame.clone();

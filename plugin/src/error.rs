@@ -8,7 +8,7 @@
 
 use crate::light::{DirectionalLight, PointLight, SpotLight};
 use crate::material::{MAX_SHININESS, PhongMaterial};
-use crate::transform::Transform;
+use crate::transform::GlobalTransform;
 use bevy_ecs::prelude::*;
 use glam::Vec3;
 use std::collections::HashMap;
@@ -22,7 +22,7 @@ pub enum LightingError {
     NonFinite {
         /// The offending entity.
         entity: Entity,
-        /// The field, e.g. `PointLight.diffuse` or `Transform.translation`.
+        /// The field, e.g. `PointLight.diffuse` or `GlobalTransform.translation`.
         field: &'static str,
     },
     /// A colour with a negative channel.
@@ -171,42 +171,41 @@ fn range(entity: Entity, field: &'static str, r: Option<f32>) -> Result<(), Ligh
 }
 
 /// Checks the direction a transform gives (its −Z) and returns it normalized.
-fn direction(entity: Entity, t: &Transform) -> Result<Vec3, LightingError> {
-    let q = glam::Vec4::from(t.rotation);
-    if !q.is_finite() {
+fn direction(entity: Entity, t: &GlobalTransform) -> Result<Vec3, LightingError> {
+    let d = crate::transform::forward(t);
+    if !d.is_finite() {
         return Err(LightingError::NonFinite {
             entity,
-            field: "Transform.rotation",
+            field: "GlobalTransform.rotation",
         });
     }
-    let d = t.forward();
     if d.length_squared() < 1e-12 {
         return Err(LightingError::ZeroDirection {
             entity,
-            field: "Transform.rotation",
+            field: "GlobalTransform.rotation",
         });
     }
     Ok(d.normalize())
 }
 
 /// Validates only a light's position (what changes every frame for a moving light).
-pub fn validate_position(entity: Entity, t: &Transform) -> Result<(), LightingError> {
+pub fn validate_position(entity: Entity, t: &GlobalTransform) -> Result<(), LightingError> {
     position(entity, t)
 }
 
-fn position(entity: Entity, t: &Transform) -> Result<(), LightingError> {
-    finite3(entity, "Transform.translation", t.translation)
+fn position(entity: Entity, t: &GlobalTransform) -> Result<(), LightingError> {
+    finite3(entity, "GlobalTransform.translation", t.translation())
 }
 
 /// Validates a directional light; returns its unit direction of travel.
-pub fn validate_directional(entity: Entity, l: &DirectionalLight, t: &Transform) -> Result<Vec3, LightingError> {
+pub fn validate_directional(entity: Entity, l: &DirectionalLight, t: &GlobalTransform) -> Result<Vec3, LightingError> {
     color(entity, "DirectionalLight.diffuse", l.diffuse)?;
     color(entity, "DirectionalLight.specular", l.specular)?;
     direction(entity, t)
 }
 
 /// Validates a point light.
-pub fn validate_point(entity: Entity, l: &PointLight, t: &Transform) -> Result<(), LightingError> {
+pub fn validate_point(entity: Entity, l: &PointLight, t: &GlobalTransform) -> Result<(), LightingError> {
     color(entity, "PointLight.diffuse", l.diffuse)?;
     color(entity, "PointLight.specular", l.specular)?;
     range(entity, "PointLight.range", l.range)?;
@@ -214,7 +213,7 @@ pub fn validate_point(entity: Entity, l: &PointLight, t: &Transform) -> Result<(
 }
 
 /// Validates a spot light; returns its unit axis.
-pub fn validate_spot(entity: Entity, l: &SpotLight, t: &Transform) -> Result<Vec3, LightingError> {
+pub fn validate_spot(entity: Entity, l: &SpotLight, t: &GlobalTransform) -> Result<Vec3, LightingError> {
     color(entity, "SpotLight.diffuse", l.diffuse)?;
     color(entity, "SpotLight.specular", l.specular)?;
     range(entity, "SpotLight.range", l.range)?;
@@ -268,7 +267,7 @@ mod tests {
 
     #[test]
     fn rejects_each_rule() {
-        let t = Transform::IDENTITY;
+        let t = GlobalTransform::IDENTITY;
         let p = PointLight::new(Vec3::ONE);
         assert!(validate_point(e(), &p, &t).is_ok());
         let bad = PointLight {
@@ -308,11 +307,11 @@ mod tests {
                 ..
             })
         ));
-        let far = Transform::from_xyz(f32::INFINITY, 0.0, 0.0);
+        let far = GlobalTransform::from_xyz(f32::INFINITY, 0.0, 0.0);
         assert!(matches!(
             validate_point(e(), &p, &far),
             Err(LightingError::NonFinite {
-                field: "Transform.translation",
+                field: "GlobalTransform.translation",
                 ..
             })
         ));
@@ -330,10 +329,7 @@ mod tests {
                 Err(LightingError::InvalidConeAngles { .. })
             ));
         }
-        let zero = Transform {
-            rotation: glam::Quat::from_xyzw(0.0, 0.0, 0.0, 0.0),
-            ..t
-        };
+        let zero = GlobalTransform::from_scale(Vec3::ZERO);
         assert!(matches!(
             validate_spot(e(), &s, &zero),
             Err(LightingError::ZeroDirection { .. })

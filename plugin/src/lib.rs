@@ -68,18 +68,21 @@ pub use mesh::{Mesh, MeshHandle, Meshes};
 pub use render::{FrameImage, GpuContext, RenderError, Renderer};
 pub use settings::{ClusterGrid, LightingSettings, LightingStats, ShadingMode, StageTimings, exposure_from_ev100};
 pub use systems::{DrawList, LanternRenderer, PackedLights, ViewportSize};
-pub use transform::{Camera, Transform};
+pub use transform::{Camera, GlobalTransform, Transform};
 
-use bevy_app::{App, Plugin, PostUpdate};
+use bevy_app::{App, Plugin, PostStartup, PostUpdate};
 use bevy_ecs::prelude::*;
+use bevy_transform::{TransformPlugin, TransformSystems};
 
 /// The everyday imports.
 pub mod prelude {
+    pub use crate::GlobalTransform;
     pub use crate::{
         AmbientLight, Camera, ClusterGrid, DirectionalLight, LanternPlugin, LanternRenderer, LanternSystems,
         LightingError, LightingErrors, LightingSettings, LightingStats, Mesh, MeshHandle, Meshes, PhongMaterial,
         PointLight, ShadingMode, SpotLight, Transform, ViewportSize,
     };
+    pub use bevy_ecs::hierarchy::{ChildOf, Children};
 }
 
 /// Lantern's per-frame stages, chained in this order in `PostUpdate`.
@@ -167,7 +170,8 @@ impl Plugin for LanternPlugin {
                     LanternSystems::Pack,
                     LanternSystems::Render,
                 )
-                    .chain(),
+                    .chain()
+                    .after(TransformSystems::Propagate),
             )
             .add_systems(
                 PostUpdate,
@@ -179,6 +183,9 @@ impl Plugin for LanternPlugin {
                     systems::render_frame.in_set(LanternSystems::Render),
                 ),
             );
+        if !app.is_plugin_added::<TransformPlugin>() {
+            add_transform_propagation(app);
+        }
         if !self.render {
             return;
         }
@@ -197,4 +204,36 @@ impl Plugin for LanternPlugin {
             Err(e) => log::warn!("lantern: {e}; lighting runs, drawing is skipped"),
         }
     }
+
+    fn finish(&self, app: &mut App) {
+        // The game added `TransformPlugin` after Lantern: its systems propagate, ours stand down.
+        if app.is_plugin_added::<TransformPlugin>() {
+            app.world_mut().remove_resource::<LanternPropagatesTransforms>();
+        }
+    }
+}
+
+/// Present while Lantern runs transform propagation itself (the app has no
+/// `TransformPlugin`).
+#[derive(Resource)]
+struct LanternPropagatesTransforms;
+
+/// The same propagation systems `TransformPlugin` adds, in the same set, run
+/// only while [`LanternPropagatesTransforms`] exists. Adding `TransformPlugin`
+/// itself here would make a game that adds it after Lantern panic with a
+/// duplicate plugin; this way either order works, and without it at all
+/// `Transform` and `ChildOf` still propagate.
+fn add_transform_propagation(app: &mut App) {
+    use bevy_transform::systems::{mark_dirty_trees, propagate_parent_transforms, sync_simple_transforms};
+    let ours = resource_exists::<LanternPropagatesTransforms>;
+    app.insert_resource(LanternPropagatesTransforms)
+        .init_resource::<bevy_transform::StaticTransformOptimizations>();
+    let systems = || {
+        (mark_dirty_trees, propagate_parent_transforms, sync_simple_transforms)
+            .chain()
+            .in_set(TransformSystems::Propagate)
+            .run_if(ours)
+    };
+    app.add_systems(PostStartup, systems())
+        .add_systems(PostUpdate, systems());
 }

@@ -2,14 +2,17 @@
 //!
 //! Every light carries a **diffuse** colour `i_d` and a **specular** colour
 //! `i_s` (linear RGB, unitless shading range). The two can differ. Positions
-//! and directions come from the entity's [`Transform`](crate::Transform):
-//! point and spot lights sit at its translation, and spot and directional
-//! lights shine down its local −Z (the glTF convention). Scale never affects
-//! a light.
+//! and directions come from the entity's `GlobalTransform` (each light
+//! requires a [`Transform`], so it can be parented with `ChildOf` and follows
+//! its parent in the same frame): point and spot lights sit at its
+//! translation, and spot and directional lights shine down its local −Z (the
+//! glTF convention). Scale never changes a light's colour, range or cone; a
+//! parent's scale moves a child light as it moves any child.
 //!
 //! See `shared/LIGHTING.md` (mirrored in [`crate::reference`]) for the exact
 //! equations.
 
+use crate::transform::Transform;
 use bevy_ecs::prelude::*;
 use glam::Vec3;
 
@@ -30,6 +33,7 @@ impl Default for AmbientLight {
 /// A light infinitely far away, shining down its transform's local −Z.
 /// No attenuation and no cone.
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
+#[require(Transform)]
 pub struct DirectionalLight {
     /// Diffuse colour `i_d`.
     pub diffuse: Vec3,
@@ -60,6 +64,7 @@ impl DirectionalLight {
 /// and the light is culled at `r_cull = sqrt(max_channel(i_d, i_s) / E_min)`
 /// (see [`LightingSettings::min_irradiance`](crate::LightingSettings)).
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
+#[require(Transform)]
 pub struct PointLight {
     /// Diffuse colour `i_d`.
     pub diffuse: Vec3,
@@ -99,6 +104,7 @@ impl PointLight {
 /// the angle from the axis. `θ == φ` is a hard edge (accepted: Blender writes
 /// it). Valid angles satisfy `0 ≤ θ ≤ φ ≤ π/2`.
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
+#[require(Transform)]
 pub struct SpotLight {
     /// Diffuse colour `i_d`.
     pub diffuse: Vec3,

@@ -120,8 +120,11 @@ impl Mesh {
 }
 
 /// Refers to a mesh stored in [`Meshes`]. Put it on an entity together with a
-/// [`Transform`](crate::Transform) and a [`PhongMaterial`](crate::PhongMaterial) to draw it.
+/// [`PhongMaterial`](crate::PhongMaterial) to draw it; it requires a
+/// [`Transform`](crate::Transform) (the identity when none is given) and is
+/// drawn at the entity's `GlobalTransform`.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[require(crate::transform::Transform)]
 pub struct MeshHandle(pub u32);
 
 /// Every mesh the world can draw. Meshes are uploaded to the GPU once, the

@@ -97,10 +97,10 @@ impl From<&crate::PhongMaterial> for RefMaterial {
 
 impl RefLight {
     /// From a directional light component and its transform.
-    pub fn directional(l: &crate::DirectionalLight, t: &crate::Transform) -> Self {
+    pub fn directional(l: &crate::DirectionalLight, t: &crate::GlobalTransform) -> Self {
         Self {
             kind: RefLightKind::Directional {
-                direction: t.forward().as_dvec3().normalize(),
+                direction: crate::transform::forward(t).as_dvec3().normalize(),
             },
             diffuse: l.diffuse.as_dvec3(),
             specular: l.specular.as_dvec3(),
@@ -108,10 +108,10 @@ impl RefLight {
     }
 
     /// From a point light component and its transform.
-    pub fn point(l: &crate::PointLight, t: &crate::Transform) -> Self {
+    pub fn point(l: &crate::PointLight, t: &crate::GlobalTransform) -> Self {
         Self {
             kind: RefLightKind::Point {
-                position: t.translation.as_dvec3(),
+                position: t.translation().as_dvec3(),
                 range: l.range.map(f64::from),
             },
             diffuse: l.diffuse.as_dvec3(),
@@ -120,11 +120,11 @@ impl RefLight {
     }
 
     /// From a spot light component and its transform.
-    pub fn spot(l: &crate::SpotLight, t: &crate::Transform) -> Self {
+    pub fn spot(l: &crate::SpotLight, t: &crate::GlobalTransform) -> Self {
         Self {
             kind: RefLightKind::Spot {
-                position: t.translation.as_dvec3(),
-                axis: t.forward().as_dvec3().normalize(),
+                position: t.translation().as_dvec3(),
+                axis: crate::transform::forward(t).as_dvec3().normalize(),
                 range: l.range.map(f64::from),
                 inner: l.inner_angle as f64,
                 outer: l.outer_angle as f64,

@@ -9,7 +9,7 @@ use crate::material::{BaseColorTexture, PhongMaterial, TextureHandle, Textures};
 use crate::mesh::{MeshHandle, Meshes};
 use crate::render::{FrameData, LightKinds, RenderError, Renderer};
 use crate::settings::{LightingSettings, LightingStats};
-use crate::transform::{Camera, Transform};
+use crate::transform::{self, Camera, GlobalTransform};
 use bevy_ecs::prelude::*;
 use glam::{DMat3, DVec3, Mat3, Mat4, Vec3};
 use std::time::Instant;
@@ -139,13 +139,15 @@ impl LanternRenderer {
 
 fn camera_view(
     cam: &Camera,
-    t: &Transform,
+    t: &GlobalTransform,
     settings: &LightingSettings,
     size: ViewportSize,
     previous: Option<ViewState>,
 ) -> ViewState {
     let aspect = size.width.max(1) as f32 / size.height.max(1) as f32;
-    let view_rotation = cluster::view_rotation(t.rotation.normalize());
+    let (_, rotation, translation) = t.to_scale_rotation_translation();
+    let rotation = rotation.normalize();
+    let view_rotation = cluster::view_rotation(rotation);
     let view = Mat4::from_mat3(view_rotation);
     // The cluster bounds depend on the projection only: reuse them while it is unchanged.
     let layout = match previous {
@@ -153,9 +155,9 @@ fn camera_view(
         _ => ClusterLayout::new(&settings.grid, cam.fov_y, aspect, cam.near, cam.far),
     };
     ViewState {
-        origin: t.translation.as_dvec3(),
+        origin: translation.as_dvec3(),
         view_rotation,
-        forward: (t.rotation.normalize() * Vec3::NEG_Z).normalize(),
+        forward: (rotation * Vec3::NEG_Z).normalize(),
         view_proj: cam.projection(aspect) * view,
         layout,
     }
@@ -208,10 +210,10 @@ pub fn prepare_lights(
     mut stats: ResMut<LightingStats>,
     mut errors: ResMut<LightingErrors>,
     mut packed: ResMut<PackedLights>,
-    cameras: Query<(&Camera, &Transform)>,
-    directional: Query<(Entity, &DirectionalLight, &Transform)>,
-    points: Query<(Entity, Ref<PointLight>, &Transform)>,
-    spots: Query<(Entity, &SpotLight, &Transform)>,
+    cameras: Query<(&Camera, &GlobalTransform)>,
+    directional: Query<(Entity, &DirectionalLight, &GlobalTransform)>,
+    points: Query<(Entity, Ref<PointLight>, &GlobalTransform)>,
+    spots: Query<(Entity, &SpotLight, &GlobalTransform)>,
 ) {
     let start = Instant::now();
     *stats = LightingStats::default();
@@ -266,7 +268,7 @@ pub fn prepare_lights(
             continue;
         }
         let intensity = peak_intensity(light.diffuse, light.specular) * exposure;
-        let pos = relative(t.translation, view.origin);
+        let pos = relative(t.translation(), view.origin);
         let bound = LightBound::point(view.view_rotation * pos, reach(light.range, intensity, e_min));
         consider(packed, &view, entity, bound, intensity, || {
             let l = light.exposed(exposure);
@@ -291,7 +293,7 @@ pub fn prepare_lights(
             }
         };
         let intensity = peak_intensity(l.diffuse, l.specular);
-        let pos = relative(t.translation, view.origin);
+        let pos = relative(t.translation(), view.origin);
         let r = reach(l.range, intensity, e_min);
         let bound = LightBound::spot(view.view_rotation * pos, view.view_rotation * axis, r, l.outer_angle);
         consider(packed, &view, entity, bound, intensity, || {
@@ -428,8 +430,8 @@ pub fn pack_lights(
 }
 
 /// The per-object constants for a drawable, camera-relative.
-pub fn gpu_object(t: &Transform, m: &PhongMaterial, origin: DVec3, object_id: u32) -> GpuObject {
-    let affine = t.relative_affine(origin);
+pub fn gpu_object(t: &GlobalTransform, m: &PhongMaterial, origin: DVec3, object_id: u32) -> GpuObject {
+    let affine = transform::relative_affine(t, origin);
     let normal = affine.matrix3.inverse().transpose();
     let normal = if normal.is_finite() { normal } else { DMat3::IDENTITY };
     let col = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32, 0.0];
@@ -459,7 +461,7 @@ pub fn render_frame(
     drawables: Query<(
         Entity,
         &MeshHandle,
-        &Transform,
+        &GlobalTransform,
         &PhongMaterial,
         Option<&BaseColorTexture>,
     )>,

@@ -1,110 +1,27 @@
-//! A minimal rigid transform and a perspective camera.
+//! Cameras, and how Lantern reads Bevy's transforms.
+//!
+//! Lantern has no transform type of its own: lights, cameras and meshes use
+//! `bevy_transform`'s [`Transform`] (re-exported here), parented with
+//! `ChildOf`, and Lantern reads the propagated [`GlobalTransform`]. Every
+//! Lantern component that needs a place in the world *requires* a
+//! `Transform`, so spawning a light without one gives it the identity instead
+//! of being silently ignored.
+//!
+//! # Precision
+//! `GlobalTransform` is f32. Lantern turns it into camera-relative data once
+//! per frame ([`relative_affine`], and `p − camera` for light positions), so a
+//! scene near 1e5 keeps the precision of its f32 positions: the camera's f32
+//! translation is subtracted in f64 and the difference rounded once.
+
+pub use bevy_transform::components::{GlobalTransform, Transform};
 
 use bevy_ecs::prelude::*;
-use glam::{DAffine3, DMat3, DQuat, DVec3, Mat4, Quat, Vec3};
-
-/// Translation, rotation and scale of an entity in world space (no hierarchy:
-/// importers flatten node trees into world transforms).
-#[derive(Component, Clone, Copy, Debug, PartialEq)]
-pub struct Transform {
-    /// World-space position.
-    pub translation: Vec3,
-    /// Orientation.
-    pub rotation: Quat,
-    /// Non-uniform scale (ignored for lights).
-    pub scale: Vec3,
-}
-
-impl Default for Transform {
-    fn default() -> Self {
-        Self::IDENTITY
-    }
-}
-
-impl Transform {
-    /// No translation, rotation or scale.
-    pub const IDENTITY: Self = Self {
-        translation: Vec3::ZERO,
-        rotation: Quat::IDENTITY,
-        scale: Vec3::ONE,
-    };
-
-    /// A transform at `(x, y, z)`.
-    pub fn from_xyz(x: f32, y: f32, z: f32) -> Self {
-        Self::from_translation(Vec3::new(x, y, z))
-    }
-
-    /// A transform at `translation`.
-    pub fn from_translation(translation: Vec3) -> Self {
-        Self {
-            translation,
-            ..Self::IDENTITY
-        }
-    }
-
-    /// Rotates so that local −Z points at `target`, with local +Y as close to `up` as possible.
-    /// If `target` equals the translation or is parallel to `up`, a fallback up axis is used.
-    pub fn looking_at(self, target: Vec3, up: Vec3) -> Self {
-        self.looking_to(target - self.translation, up)
-    }
-
-    /// Rotates so that local −Z points along `direction`.
-    pub fn looking_to(mut self, direction: Vec3, up: Vec3) -> Self {
-        let forward = direction.normalize_or(Vec3::NEG_Z);
-        let mut right = forward.cross(up);
-        if right.length_squared() < 1e-12 {
-            right = forward.cross(Vec3::X);
-            if right.length_squared() < 1e-12 {
-                right = forward.cross(Vec3::Z);
-            }
-        }
-        let right = right.normalize();
-        let up = right.cross(forward);
-        self.rotation = Quat::from_mat3(&glam::Mat3::from_cols(right, up, -forward));
-        self
-    }
-
-    /// Sets the scale.
-    pub fn with_scale(mut self, scale: Vec3) -> Self {
-        self.scale = scale;
-        self
-    }
-
-    /// Sets the rotation.
-    pub fn with_rotation(mut self, rotation: Quat) -> Self {
-        self.rotation = rotation;
-        self
-    }
-
-    /// The local −Z axis in world space (the way a camera, spot or
-    /// directional light faces). Not normalized: a degenerate rotation gives a
-    /// short or zero vector, which light validation rejects.
-    pub fn forward(&self) -> Vec3 {
-        self.rotation * Vec3::NEG_Z
-    }
-
-    /// The model matrix.
-    pub fn to_matrix(&self) -> Mat4 {
-        Mat4::from_scale_rotation_translation(self.scale, self.rotation, self.translation)
-    }
-
-    /// The model matrix in f64, translated so that `origin` is at zero.
-    /// Used to keep scenes near 1e5 precise: the GPU sees camera-relative data.
-    pub fn relative_affine(&self, origin: DVec3) -> DAffine3 {
-        let rot = DQuat::from_xyzw(
-            self.rotation.x as f64,
-            self.rotation.y as f64,
-            self.rotation.z as f64,
-            self.rotation.w as f64,
-        );
-        let m = DMat3::from_quat(rot) * DMat3::from_diagonal(self.scale.as_dvec3());
-        DAffine3::from_mat3_translation(m, self.translation.as_dvec3() - origin)
-    }
-}
+use glam::{DAffine3, DMat3, DVec3, Mat4, Vec3};
 
 /// A perspective camera looking down its transform's local −Z.
-/// The first entity with a `Camera` and a [`Transform`] is the view.
+/// The first entity with a `Camera` is the view; it requires a [`Transform`].
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
+#[require(Transform)]
 pub struct Camera {
     /// Vertical field of view in radians. Default: 60°.
     pub fov_y: f32,
@@ -129,4 +46,24 @@ impl Camera {
     pub fn projection(&self, aspect: f32) -> Mat4 {
         glam::camera::rh::proj::directx::perspective(self.fov_y, aspect, self.far, self.near)
     }
+}
+
+/// The model matrix of `g` in f64, translated so that `origin` is at zero.
+/// Used to keep scenes near 1e5 precise: the GPU sees camera-relative data.
+pub fn relative_affine(g: &GlobalTransform, origin: DVec3) -> DAffine3 {
+    let a = g.affine();
+    let m = DMat3::from_cols(
+        Vec3::from(a.matrix3.x_axis).as_dvec3(),
+        Vec3::from(a.matrix3.y_axis).as_dvec3(),
+        Vec3::from(a.matrix3.z_axis).as_dvec3(),
+    );
+    DAffine3::from_mat3_translation(m, Vec3::from(a.translation).as_dvec3() - origin)
+}
+
+/// The local −Z axis of `g` in world space (the way a camera, spot or
+/// directional light faces), not normalized: scale stretches it, and a
+/// degenerate (zero-scale) transform gives a zero vector, which light
+/// validation rejects. Normalize it to get the direction.
+pub fn forward(g: &GlobalTransform) -> Vec3 {
+    -Vec3::from(g.affine().matrix3.z_axis)
 }

@@ -68,28 +68,28 @@ pub fn render(app: &mut App) -> FrameImage {
 pub fn reference_lights(app: &mut App) -> (Vec<RefLight>, DVec3) {
     let world = app.world_mut();
     let origin = world
-        .query::<(&Camera, &Transform)>()
+        .query::<(&Camera, &GlobalTransform)>()
         .iter(world)
         .next()
         .expect("a camera")
         .1
-        .translation
+        .translation()
         .as_dvec3();
     let exposure = world.resource::<LightingSettings>().exposure;
     let mut lights = Vec::new();
     let errors_has = |w: &bevy_ecs::world::World, e| w.resource::<LightingErrors>().get(e).is_some();
     let dirs: Vec<_> = world
-        .query::<(bevy_ecs::entity::Entity, &DirectionalLight, &Transform)>()
+        .query::<(bevy_ecs::entity::Entity, &DirectionalLight, &GlobalTransform)>()
         .iter(world)
         .map(|(e, l, t)| (e, RefLight::directional(&l.exposed(exposure), t)))
         .collect();
     let points: Vec<_> = world
-        .query::<(bevy_ecs::entity::Entity, &PointLight, &Transform)>()
+        .query::<(bevy_ecs::entity::Entity, &PointLight, &GlobalTransform)>()
         .iter(world)
         .map(|(e, l, t)| (e, RefLight::point(&l.exposed(exposure), t)))
         .collect();
     let spots: Vec<_> = world
-        .query::<(bevy_ecs::entity::Entity, &SpotLight, &Transform)>()
+        .query::<(bevy_ecs::entity::Entity, &SpotLight, &GlobalTransform)>()
         .iter(world)
         .map(|(e, l, t)| (e, RefLight::spot(&l.exposed(exposure), t)))
         .collect();
@@ -161,6 +161,12 @@ impl ErrorReport {
 /// albedo AOV), as the shader does; untextured draws use the material as is.
 pub fn compare_with_reference(app: &mut App, image: &FrameImage) -> ErrorReport {
     let (lights, _origin) = reference_lights(app);
+    compare_with_lights(app, image, &lights)
+}
+
+/// As [`compare_with_reference`], with the reference lights given (camera-relative),
+/// for tests that compute where a light should be independently of the ECS.
+pub fn compare_with_lights(app: &App, image: &FrameImage, lights: &[RefLight]) -> ErrorReport {
     let world = app.world();
     let ambient = world.resource::<AmbientLight>().color.as_dvec3();
     let draws = world.resource::<DrawList>();
@@ -211,8 +217,8 @@ pub fn compare_with_reference(app: &mut App, image: &FrameImage) -> ErrorReport 
         let nv = image.normal[i];
         let n = DVec3::new(nv[0] as f64, nv[1] as f64, nv[2] as f64).normalize();
         let v = reference::view_vector(p, DVec3::ZERO, n);
-        let want = reference::shade(p, n, v, m, ambient, &lights);
-        let jump = terminator_jump(&lights, p, n, m);
+        let want = reference::shade(p, n, v, m, ambient, lights);
+        let jump = terminator_jump(lights, p, n, m);
         if jump > 0.0 {
             // Ill-conditioned: the specular gate may flip. Bound the error by the jump.
             r.terminator_pixels += 1;

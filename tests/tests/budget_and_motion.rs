@@ -167,23 +167,24 @@ fn moving_lights_match_a_rebuild_every_frame() {
         a.update();
         let world = a.world_mut();
         let (cam, cam_t) = world
-            .query::<(&Camera, &Transform)>()
+            .query::<(&Camera, &GlobalTransform)>()
             .single(world)
             .map(|(c, t)| (*c, *t))
             .unwrap();
         let settings = *world.resource::<LightingSettings>();
         let layout = ClusterLayout::new(&settings.grid, cam.fov_y, W as f32 / H as f32, cam.near, cam.far);
         let p = world.resource::<PackedLights>();
-        let view_rot = lantern::cluster::view_rotation(cam_t.rotation);
+        let view_rot = lantern::cluster::view_rotation(cam_t.to_scale_rotation_translation().1.normalize());
         // Independent bounds from the components of the kept entities, in kept order.
         let bounds: Vec<LightBound> = p
             .entities
             .iter()
             .map(|&e| {
-                let t = world.get::<Transform>(e).unwrap();
-                let pos = view_rot * (t.translation - cam_t.translation);
+                let t = world.get::<GlobalTransform>(e).unwrap();
+                let pos = view_rot * (t.translation() - cam_t.translation());
                 if let Some(s) = world.get::<SpotLight>(e) {
-                    LightBound::spot(pos, view_rot * t.forward().normalize(), s.range.unwrap(), s.outer_angle)
+                    let axis = lantern::transform::forward(t).normalize();
+                    LightBound::spot(pos, view_rot * axis, s.range.unwrap(), s.outer_angle)
                 } else {
                     LightBound::point(pos, world.get::<PointLight>(e).unwrap().range.unwrap())
                 }

@@ -102,7 +102,7 @@ fn check_lights_against_json(scene: &GltfScene, json: &Value) -> usize {
         assert!((l.transform.translation - t).length() < 1e-5, "light {li} position");
         let want_dir = (r * Vec3::NEG_Z).normalize();
         assert!(
-            (l.transform.forward() - want_dir).length() < 1e-5,
+            (*l.transform.forward() - want_dir).length() < 1e-5,
             "light {li} direction"
         );
         assert_eq!(l.transform.scale, Vec3::ONE);

@@ -124,7 +124,7 @@ fn node_hierarchy_flattens_and_scale_never_touches_lights() {
     let l = &s.lights[0];
     assert!((l.transform.translation - Vec3::new(10.0, 2.0, 0.0)).length() < 1e-5);
     assert!(
-        (l.transform.forward() - Vec3::NEG_X).length() < 1e-5,
+        (*l.transform.forward() - Vec3::NEG_X).length() < 1e-5,
         "{:?}",
         l.transform.forward()
     );

@@ -65,13 +65,13 @@ fn main() {
             }
             // The floor: one pass that only reads every light's translation and range.
             let world = a.world_mut();
-            let mut q = world.query::<(&PointLight, &Transform)>();
+            let mut q = world.query::<(&PointLight, &GlobalTransform)>();
             let mut reads = Vec::new();
             for _ in 0..20 {
                 let t0 = std::time::Instant::now();
                 let sum: f32 = q
                     .iter(world)
-                    .map(|(l, t)| t.translation.x + l.range.unwrap_or(0.0))
+                    .map(|(l, t)| t.translation().x + l.range.unwrap_or(0.0))
                     .sum();
                 std::hint::black_box(sum);
                 reads.push(t0.elapsed());

@@ -30,14 +30,14 @@ fn per_pixel_counts(app: &mut App) -> (f64, f64) {
         .expect("readback");
     let world = app.world_mut();
     let cam_t = world
-        .query_filtered::<&Transform, bevy_ecs::query::With<Camera>>()
+        .query_filtered::<&GlobalTransform, bevy_ecs::query::With<Camera>>()
         .single(world)
         .copied()
         .unwrap();
     let lights: Vec<RefLight> = world
-        .query::<(&PointLight, &Transform)>()
+        .query::<(&PointLight, &GlobalTransform)>()
         .iter(world)
-        .map(|(l, t)| RefLight::point(l, t).relative_to(cam_t.translation.as_dvec3()))
+        .map(|(l, t)| RefLight::point(l, t).relative_to(cam_t.translation().as_dvec3()))
         .collect();
     let p = world.resource::<PackedLights>();
     let (mut evaluated, mut reaching, mut n) = (0usize, 0usize, 0usize);

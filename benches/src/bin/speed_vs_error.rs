@@ -38,13 +38,13 @@ fn error(app: &mut App) -> (f64, f64) {
         .expect("readback");
     let world = app.world_mut();
     let origin = world
-        .query_filtered::<&Transform, With<Camera>>()
+        .query_filtered::<&GlobalTransform, With<Camera>>()
         .single(world)
         .unwrap()
-        .translation
+        .translation()
         .as_dvec3();
     let lights: Vec<RefLight> = world
-        .query::<(&PointLight, &Transform)>()
+        .query::<(&PointLight, &GlobalTransform)>()
         .iter(world)
         .map(|(l, t)| RefLight::point(l, t).relative_to(origin).rounded_to_f32())
         .collect();

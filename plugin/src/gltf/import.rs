@@ -110,8 +110,9 @@ impl Importer<'_> {
             };
         // Depth-first, iterative (no recursion to overflow), each node at most once.
         let mut visited = vec![false; self.root.nodes.len()];
-        let mut stack: Vec<(usize, DMat4)> = roots.iter().rev().map(|&n| (n, DMat4::IDENTITY)).collect();
-        while let Some((index, parent)) = stack.pop() {
+        let mut stack: Vec<(usize, DMat4, Option<usize>)> =
+            roots.iter().rev().map(|&n| (n, DMat4::IDENTITY, None)).collect();
+        while let Some((index, parent_world, parent)) = stack.pop() {
             if std::mem::replace(&mut visited[index], true) {
                 return Err(GltfError::InvalidNode {
                     node: index,
@@ -119,10 +120,18 @@ impl Importer<'_> {
                 });
             }
             let node = &self.root.nodes[index];
-            let world = parent * local_matrix(node, index)?;
+            let local = local_matrix(node, index)?;
+            let world = parent_world * local;
+            let local = self.decompose(index, &local, "local")?.0;
+            self.scene.nodes.push(SceneNode {
+                node: index,
+                name: node.name.clone(),
+                parent,
+                local,
+            });
             self.place(index, node, &world)?;
             for child in node.children.iter().flatten().rev() {
-                stack.push((child.value(), world));
+                stack.push((child.value(), world, Some(index)));
             }
         }
         Ok(self.scene)
@@ -134,13 +143,13 @@ impl Importer<'_> {
     }
 
     /// The node's world transform for drawing, and its rotation-only version for lights and cameras.
-    fn decompose(&mut self, index: usize, world: &DMat4) -> Result<(Transform, Transform), GltfError> {
+    fn decompose(&mut self, index: usize, world: &DMat4, which: &str) -> Result<(Transform, Transform), GltfError> {
         let (s, r, t) = world.to_scale_rotation_translation();
         let rebuilt = DMat4::from_scale_rotation_translation(s, r, t);
         let scale = world.abs().to_cols_array().iter().fold(1.0f64, |a, &b| a.max(b));
         if !rebuilt.abs_diff_eq(*world, 1e-5 * scale) {
             self.warn(format!(
-                "node {index}: the world matrix has shear, which a Transform cannot hold; approximated"
+                "node {index}: the {which} matrix has shear, which a Transform cannot hold; approximated"
             ));
         }
         if !(s.is_finite() && r.is_finite() && t.is_finite()) {
@@ -158,7 +167,7 @@ impl Importer<'_> {
         let forward = world.transform_vector3(DVec3::NEG_Z).normalize_or_zero().as_vec3();
         let up = world.transform_vector3(DVec3::Y).normalize_or_zero().as_vec3();
         let mut rigid = Transform::from_translation(full.translation).with_rotation(full.rotation);
-        if forward != Vec3::ZERO && (rigid.forward() - forward).length() > 1e-5 {
+        if forward != Vec3::ZERO && (*rigid.forward() - forward).length() > 1e-5 {
             rigid = rigid.looking_to(forward, up);
         }
         Ok((full, rigid))
@@ -169,7 +178,7 @@ impl Importer<'_> {
         if node.mesh.is_none() && node.camera.is_none() && has_light.is_none() {
             return Ok(());
         }
-        let (full, rigid) = self.decompose(index, world)?;
+        let (full, rigid) = self.decompose(index, world, "world")?;
         if let Some(mesh) = node.mesh {
             let prims = self.mesh(mesh.value())?;
             for (primitive, mesh_index, material, texture) in prims {

@@ -22,13 +22,16 @@
 //!   normalized `u8`/`u16`) is read for the set the base-colour texture uses.
 //!   Points and lines are skipped with a warning. Skins and morph targets are
 //!   ignored (the bind pose / base mesh is drawn).
-//! - **Nodes**: the scene's node trees are flattened into world
-//!   [`Transform`]s (Lantern has no hierarchy). World matrices are composed in
-//!   f64 and decomposed into translation, rotation and scale; a world matrix
-//!   with shear (non-uniform scale under a rotated child) cannot be held by a
-//!   `Transform` and is approximated, with a warning. The scene is
-//!   `scene` (or scene 0, or every root node when there are no scenes).
-//!   Cycles and nodes with two parents are errors.
+//! - **Nodes**: every node of the scene is kept with its parent and its
+//!   local [`Transform`] ([`GltfScene::nodes`]), and [`spawn_scene`] spawns
+//!   them as parent and child entities (`ChildOf`), so game code can animate
+//!   a node and whatever hangs below it follows. Each drawable, light and
+//!   camera also carries its world transform, composed in f64
+//!   ([`SceneObject::transform`] and friends), for code that wants the
+//!   flattened scene. A matrix with shear (non-uniform scale under a rotated
+//!   child) cannot be held by a `Transform` and is approximated, with a
+//!   warning. The scene is `scene` (or scene 0, or every root node when there
+//!   are no scenes). Cycles and nodes with two parents are errors.
 //! - **Cameras**: perspective cameras (`yfov`, `znear`, `zfar`,
 //!   `aspectRatio`). An infinite `zfar` becomes `znear · 1e6` (reversed-Z
 //!   keeps that precise). Orthographic cameras are skipped with a warning.
@@ -356,9 +359,24 @@ pub struct SceneCamera {
     pub transform: Transform,
 }
 
+/// A node of the scene's hierarchy.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneNode {
+    /// The glTF node index.
+    pub node: usize,
+    /// The node's name.
+    pub name: Option<String>,
+    /// The parent's glTF node index; `None` for a root of the scene.
+    pub parent: Option<usize>,
+    /// The transform relative to the parent.
+    pub local: Transform,
+}
+
 /// A whole imported scene, before spawning.
 #[derive(Clone, Debug, Default)]
 pub struct GltfScene {
+    /// The scene's nodes, parents before their children (depth-first order).
+    pub nodes: Vec<SceneNode>,
     /// One Lantern mesh per drawable glTF primitive.
     pub meshes: Vec<Mesh>,
     /// Materials: the glTF ones by index, then the default material.

@@ -4,8 +4,9 @@ use super::{BLENDER_EV100, GltfScene, LightKind};
 use crate::material::{BaseColorTexture, TextureHandle, Textures};
 use crate::mesh::{MeshHandle, Meshes};
 use crate::settings::{LightingSettings, exposure_from_ev100};
-use crate::transform::{Camera, Transform};
+use crate::transform::Transform;
 use bevy_ecs::prelude::*;
+use std::collections::HashMap;
 
 /// The glTF node an entity was spawned from.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -42,6 +43,8 @@ impl Default for SpawnOptions {
 /// What [`spawn_scene`] created.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Spawned {
+    /// The node entities, parallel to [`GltfScene::nodes`].
+    pub nodes: Vec<Entity>,
     /// Drawables, parallel to [`GltfScene::objects`].
     pub objects: Vec<Entity>,
     /// Lights, parallel to [`GltfScene::lights`].
@@ -53,10 +56,14 @@ pub struct Spawned {
 }
 
 /// Spawns a scene: meshes go into [`Meshes`], textures into [`Textures`]
-/// (both created if missing), and each drawable becomes an entity with
-/// [`MeshHandle`], [`Transform`], [`PhongMaterial`](crate::PhongMaterial) and, when
-/// textured, [`BaseColorTexture`]. Lights get their component, a `Transform`,
-/// [`GltfNode`] and [`GltfLight`]; the camera a [`Camera`] and `Transform`.
+/// (both created if missing). Every node becomes an entity with its local
+/// [`Transform`] and [`GltfNode`], a child (`ChildOf`) of its parent's entity.
+/// What a node holds hangs below it as child entities at the identity: each
+/// drawable primitive ([`MeshHandle`], [`PhongMaterial`](crate::PhongMaterial)
+/// and, when textured, [`BaseColorTexture`]), its light (the light component
+/// and [`GltfLight`]) and its camera ([`Camera`]); these carry the node's
+/// [`GltfNode`] too. Moving a node's entity moves all of it, in the same
+/// frame. A framing camera (when the file has none) is a root entity.
 /// A game loads a level with this one call.
 pub fn spawn_scene(world: &mut World, scene: &GltfScene, options: &SpawnOptions) -> Spawned {
     let mut out = Spawned::default();
@@ -71,16 +78,30 @@ pub fn spawn_scene(world: &mut World, scene: &GltfScene, options: &SpawnOptions)
         let mut store = world.get_resource_or_insert_with(Textures::default);
         scene.textures.iter().map(|t| store.add(t.clone())).collect()
     };
+    // Parents come before their children in `scene.nodes`.
+    let mut by_node: HashMap<usize, Entity> = HashMap::with_capacity(scene.nodes.len());
+    for n in &scene.nodes {
+        let mut e = world.spawn((n.local, GltfNode(n.node)));
+        if let Some(parent) = n.parent.and_then(|p| by_node.get(&p)) {
+            e.insert(ChildOf(*parent));
+        }
+        by_node.insert(n.node, e.id());
+        out.nodes.push(e.id());
+    }
+    let child_of = |node: usize| {
+        let parent = by_node[&node];
+        (Transform::IDENTITY, GltfNode(node), ChildOf(parent))
+    };
     for o in &scene.objects {
         let material = scene.materials[o.material].phong;
-        let mut e = world.spawn((meshes[o.mesh], o.transform, material, GltfNode(o.node)));
+        let mut e = world.spawn((meshes[o.mesh], material, child_of(o.node)));
         if let Some(t) = o.texture {
             e.insert(BaseColorTexture(textures[t]));
         }
         out.objects.push(e.id());
     }
     for l in &scene.lights {
-        let base = (l.transform, GltfNode(l.node), GltfLight(l.light));
+        let base = (child_of(l.node), GltfLight(l.light));
         let id = match l.kind {
             LightKind::Directional(c) => world.spawn((c, base)).id(),
             LightKind::Point(c) => world.spawn((c, base)).id(),
@@ -89,19 +110,15 @@ pub fn spawn_scene(world: &mut World, scene: &GltfScene, options: &SpawnOptions)
         out.lights.push(id);
     }
     if let Some(i) = options.camera {
-        let (camera, transform, node): (Camera, Transform, Option<usize>) = match scene.cameras.get(i) {
-            Some(c) => (c.camera, c.transform, Some(c.node)),
+        let id = match scene.cameras.get(i) {
+            Some(c) => world.spawn((c.camera, child_of(c.node))).id(),
             None => {
                 out.framing_camera = true;
                 let (c, t) = scene.framing_camera(options.aspect);
-                (c, t, None)
+                world.spawn((c, t)).id()
             }
         };
-        let mut e = world.spawn((camera, transform));
-        if let Some(n) = node {
-            e.insert(GltfNode(n));
-        }
-        out.camera = Some(e.id());
+        out.camera = Some(id);
     }
     out
 }
