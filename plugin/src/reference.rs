@@ -19,16 +19,17 @@
 //!   (the light shines straight into the surface). Attenuation still uses
 //!   the 1 cm floor, so the value is large but finite.
 
+use crate::gpu;
 use glam::DVec3;
 
-/// Below this squared length a normal is degenerate (LIGHTING.md).
-pub const DEGENERATE_SQ: f64 = 1e-12;
-/// Floor of `d²` in the attenuation: a punctual light acts as a 1 cm ball.
-pub const MIN_DIST_SQ: f64 = 1e-4;
-/// Floor of `cos θ − cos φ` in the cone: `θ == φ` is a hard edge, not a NaN.
-pub const MIN_CONE_SPAN: f64 = 1e-4;
-/// Below this distance a light has no direction from `P`; `L = N` is used.
-pub const MIN_LIGHT_DIST: f64 = 1e-12;
+/// Below this squared length a normal is degenerate ([`gpu::DEGENERATE_SQ`]).
+pub const DEGENERATE_SQ: f64 = gpu::DEGENERATE_SQ as f64;
+/// Floor of `d²` in the attenuation: a punctual light acts as a 1 cm ball ([`gpu::MIN_DIST_SQ`]).
+pub const MIN_DIST_SQ: f64 = gpu::MIN_DIST_SQ as f64;
+/// Floor of `cos θ − cos φ` in the cone: `θ == φ` is a hard edge, not a NaN ([`gpu::MIN_CONE_SPAN`]).
+pub const MIN_CONE_SPAN: f64 = gpu::MIN_CONE_SPAN as f64;
+/// Below this distance a light has no direction from `P`; `L = N` is used ([`gpu::MIN_LIGHT_DIST`]).
+pub const MIN_LIGHT_DIST: f64 = gpu::MIN_LIGHT_DIST as f64;
 
 /// What kind of light, with its kind-specific parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]

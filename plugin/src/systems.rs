@@ -3,7 +3,7 @@
 
 use crate::cluster::{self, ClusterLayout, ClusterLists, LightBound};
 use crate::error::{self, LightingErrors};
-use crate::gpu::{GpuFrame, GpuLight, GpuObject, LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT};
+use crate::gpu::{GpuFrame, GpuLight, GpuObject, LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, MIN_CONE_SPAN};
 use crate::light::{AmbientLight, DirectionalLight, PointLight, SpotLight, peak_intensity};
 use crate::material::{BaseColorTexture, PhongMaterial, TextureHandle, Textures};
 use crate::mesh::{MeshHandle, Meshes};
@@ -306,7 +306,7 @@ pub fn prepare_lights(
                 diffuse: l.diffuse.to_array(),
                 cos_outer: cos_out,
                 specular: l.specular.to_array(),
-                inv_cone_span: 1.0 / (cos_in - cos_out).max(1e-4),
+                inv_cone_span: 1.0 / (cos_in - cos_out).max(MIN_CONE_SPAN),
             }
         });
     }

@@ -16,6 +16,45 @@ pub const LIGHT_POINT: u32 = 1;
 /// `GpuLight::kind` of a spot light.
 pub const LIGHT_SPOT: u32 = 2;
 
+/// Below this squared length a normal (or the view vector) is degenerate (docs/LIGHTING.md).
+pub const DEGENERATE_SQ: f32 = 1e-12;
+/// Floor of `d²` in the attenuation: a punctual light acts as a 1 cm ball.
+pub const MIN_DIST_SQ: f32 = 1e-4;
+/// Floor of `cos θ − cos φ` in the cone: `θ == φ` is a hard edge, not a NaN.
+/// Applied on the CPU when [`GpuLight::inv_cone_span`] is packed.
+pub const MIN_CONE_SPAN: f32 = 1e-4;
+/// Below this distance a light has no direction from `P`; `L = N` is used.
+pub const MIN_LIGHT_DIST: f32 = 1e-12;
+
+/// Every `const` of `shaders/phong.wgsl`, with the value Rust uses. A test
+/// evaluates the shader's constants with naga and checks that the two sets
+/// are equal, names and values.
+pub const SHADER_CONSTANTS: &[(&str, f64)] = &[
+    ("LIGHT_DIRECTIONAL", LIGHT_DIRECTIONAL as f64),
+    ("LIGHT_POINT", LIGHT_POINT as f64),
+    ("LIGHT_SPOT", LIGHT_SPOT as f64),
+    ("DEGENERATE_SQ", DEGENERATE_SQ as f64),
+    ("MIN_DIST_SQ", MIN_DIST_SQ as f64),
+    ("MIN_LIGHT_DIST", MIN_LIGHT_DIST as f64),
+];
+
+/// The pipeline-specialization `override` constants of `shaders/phong.wgsl`
+/// (checked against the shader's overrides with naga).
+pub mod overrides {
+    /// The frame has directional lights.
+    pub const HAS_DIRECTIONAL: &str = "HAS_DIRECTIONAL";
+    /// The frame has point lights.
+    pub const HAS_POINT: &str = "HAS_POINT";
+    /// The frame has spot lights.
+    pub const HAS_SPOT: &str = "HAS_SPOT";
+    /// The material has a specular term (`k_s > 0`).
+    pub const HAS_SPECULAR: &str = "HAS_SPECULAR";
+    /// The draw samples a base-colour texture.
+    pub const HAS_TEXTURE: &str = "HAS_TEXTURE";
+    /// All of them.
+    pub const ALL: [&str; 5] = [HAS_DIRECTIONAL, HAS_POINT, HAS_SPOT, HAS_SPECULAR, HAS_TEXTURE];
+}
+
 /// One light, any kind. Directional lights come first in the light array.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]

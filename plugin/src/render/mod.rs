@@ -37,7 +37,7 @@ pub use context::GpuContext;
 pub use image::{FrameImage, srgb_encode};
 use resources::{SyncedBuffer, Targets, texture_bind_group_layout, upload_texture};
 
-use crate::gpu::{GpuCluster, GpuFrame, GpuLight, GpuObject, GpuVertex};
+use crate::gpu::{GpuCluster, GpuFrame, GpuLight, GpuObject, GpuVertex, overrides};
 use crate::material::{Texture, TextureHandle, Textures};
 use crate::mesh::{MeshHandle, Meshes};
 use crate::settings::ShadingMode;
@@ -195,13 +195,15 @@ impl Renderer {
             source: wgpu::ShaderSource::Wgsl(PHONG_WGSL.into()),
         });
         let vis = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
-        let storage = |binding| wgpu::BindGroupLayoutEntry {
+        // Each storage array must hold at least one element: wgpu checks the
+        // bound buffers against this when the bind group is made, not per draw.
+        let storage = |binding, element: usize| wgpu::BindGroupLayoutEntry {
             binding,
             visibility: vis,
             ty: wgpu::BindingType::Buffer {
                 ty: wgpu::BufferBindingType::Storage { read_only: true },
                 has_dynamic_offset: false,
-                min_binding_size: None,
+                min_binding_size: wgpu::BufferSize::new(element as u64),
             },
             count: None,
         };
@@ -214,14 +216,14 @@ impl Renderer {
                     ty: wgpu::BindingType::Buffer {
                         ty: wgpu::BufferBindingType::Uniform,
                         has_dynamic_offset: false,
-                        min_binding_size: None,
+                        min_binding_size: wgpu::BufferSize::new(size_of::<GpuFrame>() as u64),
                     },
                     count: None,
                 },
-                storage(1),
-                storage(2),
-                storage(3),
-                storage(4),
+                storage(1, size_of::<GpuLight>()),
+                storage(2, size_of::<GpuCluster>()),
+                storage(3, size_of::<u32>()),
+                storage(4, size_of::<GpuObject>()),
             ],
         });
         let texture_layout = texture_bind_group_layout(device);
@@ -375,11 +377,11 @@ impl Renderer {
         self.pipelines.entry(key).or_insert_with(|| {
             let flag = |b: bool| if b { 1.0 } else { 0.0 };
             let constants = [
-                ("HAS_DIRECTIONAL", flag(key.kinds.directional)),
-                ("HAS_POINT", flag(key.kinds.point)),
-                ("HAS_SPOT", flag(key.kinds.spot)),
-                ("HAS_SPECULAR", flag(key.specular)),
-                ("HAS_TEXTURE", flag(key.textured)),
+                (overrides::HAS_DIRECTIONAL, flag(key.kinds.directional)),
+                (overrides::HAS_POINT, flag(key.kinds.point)),
+                (overrides::HAS_SPOT, flag(key.kinds.spot)),
+                (overrides::HAS_SPECULAR, flag(key.specular)),
+                (overrides::HAS_TEXTURE, flag(key.textured)),
             ];
             let options = wgpu::PipelineCompilationOptions {
                 constants: &constants,
