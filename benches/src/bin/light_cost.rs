@@ -1,7 +1,8 @@
 //! Per-stage CPU cost of Lantern's lights with every light moving: a table of
-//! median times per stage over many frames, for both benchmark layouts. The
-//! last column is a floor: one query pass that only reads each light's
-//! translation and range.
+//! median times per stage over many frames, for both benchmark layouts.
+//! `read-only` is a floor: one query pass that only reads each light's
+//! translation and range. `update` is the whole `App::update()`: the bench's
+//! own motion system, transform propagation and Lantern's stages.
 //!
 //! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--grid 16x9x24]`
 
@@ -41,9 +42,10 @@ fn main() {
         }
     }
     println!(
-        "{:<14} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}",
-        "layout", "lights", "visible", "pairs", "prepare", "cull", "assign", "pack", "total", "ns/light", "read-only"
+        "{:<14} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>10}",
+        "layout", "lights", "visible", "pairs", "prepare", "cull", "assign", "pack", "total", "ns/light", "read-only", "update"
     );
+    // Last column: the whole `App::update()` (the bench's motion system, transform propagation if any, Lantern).
     for (layout, name) in [(Layout::Frustum, "a-frustum"), (Layout::ManyLights, "b-many_lights")] {
         for count in [1_000usize, 10_000, 100_000] {
             let mut a = app(layout, count, grid);
@@ -51,8 +53,13 @@ fn main() {
                 a.world_mut().resource_mut::<LightingSettings>().threads = t;
             }
             let mut per = [Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new()];
+            let mut updates = Vec::new();
             for i in 0..frames + 10 {
+                let t0 = std::time::Instant::now();
                 a.update();
+                if i >= 10 {
+                    updates.push(t0.elapsed());
+                }
                 let t = a.world().resource::<LightingStats>().timings;
                 if i >= 10 {
                     for (k, d) in [t.prepare, t.cull, t.assign, t.pack, t.lights()]
@@ -81,7 +88,7 @@ fn main() {
             let m: Vec<Duration> = per.into_iter().map(median).collect();
             let us = |d: Duration| format!("{:.1}us", d.as_secs_f64() * 1e6);
             println!(
-                "{:<14} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10.1} {:>10}",
+                "{:<14} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10.1} {:>10} {:>10}",
                 name,
                 count,
                 s.lights_visible,
@@ -92,7 +99,8 @@ fn main() {
                 us(m[3]),
                 us(m[4]),
                 m[4].as_secs_f64() * 1e9 / count as f64,
-                us(read_floor)
+                us(read_floor),
+                us(median(updates))
             );
         }
     }
