@@ -1,4 +1,4 @@
-// Lantern: clustered Phong direct lighting. Implements shared/LIGHTING.md;
+// Lantern: clustered Phong direct lighting. Implements docs/LIGHTING.md;
 // plugin/src/reference.rs is the f64 twin of every function here.
 //
 // Pipeline specialization: the override constants below are set per pipeline

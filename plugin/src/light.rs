@@ -7,7 +7,7 @@
 //! lights shine down its local −Z (the glTF convention). Scale never affects
 //! a light.
 //!
-//! See `shared/LIGHTING.md` (mirrored in [`crate::reference`]) for the exact
+//! See `docs/LIGHTING.md` (mirrored in [`crate::reference`]) for the exact
 //! equations.
 
 use bevy_ecs::prelude::*;

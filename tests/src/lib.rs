@@ -141,7 +141,7 @@ impl ErrorReport {
         );
     }
 
-    /// Asserts the LIGHTING.md target: max abs error ≤ 1e-3·max(1, |ref|), no NaN/Inf, some pixels covered.
+    /// Asserts the `docs/LIGHTING.md` target: max abs error ≤ 1e-3·max(1, |ref|), no NaN/Inf, some pixels covered.
     pub fn assert_within_target(&self, name: &str) {
         self.print(name);
         assert!(self.pixels > 0, "{name}: nothing was drawn");

@@ -1,4 +1,4 @@
-//! The shared Blender exports (`shared/assets/`): imported lights checked
+//! The Blender exports in `tests/assets/`: imported lights checked
 //! against the file's own JSON, rendered on the GPU, every pixel compared with
 //! the f64 reference through the AOVs (the textured floor through the albedo
 //! AOV), no NaN, and each light's contribution visible.
@@ -15,9 +15,7 @@ const W: u32 = 320;
 const H: u32 = 180;
 
 fn asset(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/assets")
-        .join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets").join(name)
 }
 
 /// The JSON of a .gltf or .glb, read independently of the importer.

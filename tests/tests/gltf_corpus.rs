@@ -2,7 +2,7 @@
 //! seed corpus) goes through `lantern::gltf::load`: `ok-*` files must import,
 //! `bad-<Variant>-*` files must fail with `GltfError::<Variant>`, and nothing
 //! may panic. Then a deterministic mutation pass (byte flips, truncations,
-//! splices) over the corpus and the shared assets checks "no panic" on
+//! splices) over the corpus and the test scenes in `tests/assets/` checks "no panic" on
 //! thousands of broken inputs, so CI covers what the fuzz target explores.
 
 use lantern::gltf::{self, GltfError};
@@ -160,12 +160,11 @@ fn mutated_inputs_never_panic() {
         .iter()
         .map(|p| (p.display().to_string(), std::fs::read(p).unwrap()))
         .collect();
-    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/assets");
+    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
     for name in ["lamp-room.glb", "spot-gallery.gltf"] {
-        match std::fs::read(assets.join(name)) {
-            Ok(bytes) => inputs.push((name.to_string(), bytes)),
-            Err(e) => println!("asset {name} not found ({e}); mutating the corpus only"),
-        }
+        let path = assets.join(name);
+        let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        inputs.push((name.to_string(), bytes));
     }
     let iterations: usize = std::env::var("LANTERN_MUTATIONS")
         .ok()

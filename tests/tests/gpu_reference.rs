@@ -1,5 +1,5 @@
 //! GPU against the f64 reference, on a real adapter (lavapipe in CI): every
-//! light kind, a sweep of camera angles, and the hard cases of LIGHTING.md.
+//! light kind, a sweep of camera angles, and the hard cases of `docs/LIGHTING.md`.
 //! Each pixel's colour is compared with the reference evaluated at the
 //! position and normal that pixel was shaded with (read back from the AOVs).
 

@@ -112,7 +112,7 @@ use std::path::Path;
 /// exposure 0, and Lantern shows it as ρ · (683 · E) · exposure, so
 /// exposure = 1/(683 π) = 4.66e-4 reproduces Blender's own image, which is
 /// EV100 = log2(683 π / 1.2) = 10.8. Rounded to 11 after looking at the
-/// renders of `shared/assets/` (640×360, per pixel, lavapipe): at 11 the lamp
+/// renders of `tests/assets/` (640×360, per pixel, lavapipe): at 11 the lamp
 /// room's bulb and spot pools read clearly with the textured floor visible,
 /// 2.0% of its pixels clip (the specular highlights on the glossy ball and
 /// Suzanne), and the spot gallery's brightest pool peaks at 0.88 with nothing
