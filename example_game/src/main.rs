@@ -157,6 +157,11 @@ fn spawn_scene(world: &mut World) {
 }
 
 fn main() {
+    // First, before any thread starts: a private XDG_RUNTIME_DIR when none is set
+    // (see lantern::runtime_dir), so the Vulkan driver's display probe stays quiet.
+    if let Err(e) = lantern::runtime_dir::ensure_private_runtime_dir() {
+        eprintln!("warning: {e}");
+    }
     let args = match parse_args() {
         Ok(a) => a,
         Err(e) => {

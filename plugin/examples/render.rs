@@ -1,7 +1,7 @@
 //! Renders a glTF scene headless and prints the lighting stats.
 //!
 //! ```sh
-//! cargo run --release -p lantern --example render -- scene.glb --out out.png \
+//! cargo run --release -p lantern --example render -- tests/assets/lamp-room.glb --out out.png \
 //!     [--exr out.exr] [--aov DIR] [--width W] [--height H] [--camera N] \
 //!     [--mode per-pixel|per-vertex] [--grid XxYxZ] [--budget N] [--ev100 X]
 //! ```
@@ -273,6 +273,11 @@ first update {t_first:.2} ms (incl. pipeline builds and uploads), second update 
 }
 
 fn main() -> ExitCode {
+    // First, before any thread starts: a private XDG_RUNTIME_DIR when none is set
+    // (see lantern::runtime_dir), so the Vulkan driver's display probe stays quiet.
+    if let Err(e) = lantern::runtime_dir::ensure_private_runtime_dir() {
+        eprintln!("warning: {e}");
+    }
     match parse().and_then(run) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

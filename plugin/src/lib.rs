@@ -8,15 +8,19 @@
 //! [`AmbientLight`] resource. Each frame, in `PostUpdate`, the
 //! [`LanternSystems`] sets run in order:
 //!
-//! 1. **Prepare**: validate every light ([`LightingError`] for bad input),
-//!    compute view-space bounds;
-//! 2. **Cull**: frustum test, then rank and keep the best N
-//!    ([`LightingSettings::max_lights`]);
+//! 1. **Prepare**: find the camera; validate every light ([`LightingError`]
+//!    for bad input), compute its view-space bound and test it against the
+//!    view frustum in the same pass (fused on purpose: one pass over the
+//!    lights), and build the GPU record of each visible one;
+//! 2. **Cull**: when more than N lights are visible, rank them and keep the
+//!    best N ([`LightingSettings::max_lights`]);
 //! 3. **Assign**: build the per-cluster light lists ([`cluster`]);
-//! 4. **Pack**: the [`gpu`] arrays;
-//! 5. **Render**: upload what changed and draw ([`render`]).
+//! 4. **Pack**: concatenate the directional and the kept lights into the
+//!    [`gpu`] light array, and fill the per-frame constants;
+//! 5. **Render**: validate the materials and build each draw's
+//!    [`GpuObject`](gpu::GpuObject), upload what changed and draw ([`render`]).
 //!
-//! The shading follows `shared/LIGHTING.md`; [`reference`](mod@reference) is its f64 twin.
+//! The shading follows `docs/LIGHTING.md`; [`reference`](mod@reference) is its f64 twin.
 //! Scenes can come from glTF files ([`gltf`]); [`LightingStats`] reports what
 //! each frame did, including the CPU time of every stage.
 //!
@@ -54,6 +58,7 @@ pub mod material;
 pub mod mesh;
 pub mod reference;
 pub mod render;
+pub mod runtime_dir;
 pub mod settings;
 pub mod systems;
 pub mod transform;
@@ -86,15 +91,15 @@ pub mod prelude {
 /// Order a game's systems against them with `.before(..)` / `.after(..)`.
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum LanternSystems {
-    /// Validate lights, compute view-space bounds.
+    /// Validate lights, compute their view-space bounds and frustum-test them (one pass).
     Prepare,
-    /// Frustum culling and ranking under the budget N.
+    /// Ranking under the budget N (the frustum test is in `Prepare`).
     Cull,
     /// Cluster assignment.
     Assign,
-    /// Packing of the GPU arrays.
+    /// The GPU light array (directional, then kept lights) and the per-frame constants.
     Pack,
-    /// Upload and draw.
+    /// Material validation, per-object constants, upload and draw.
     Render,
 }
 
@@ -109,7 +114,7 @@ pub struct LanternPlugin {
     pub width: u32,
     /// Offscreen target height in pixels.
     pub height: u32,
-    /// Also write position and normal AOVs (for checking against the reference).
+    /// Also write position, normal and albedo AOVs (for checking against the reference).
     pub aov: bool,
     /// Create a renderer at all (`false`: CPU lighting systems only).
     pub render: bool,
@@ -132,7 +137,7 @@ impl LanternPlugin {
         }
     }
 
-    /// Also writes position and normal AOVs.
+    /// Also writes position, normal and albedo AOVs.
     pub fn with_aov(mut self) -> Self {
         self.aov = true;
         self

@@ -15,6 +15,11 @@ fn median(mut v: Vec<Duration>) -> Duration {
 }
 
 fn main() {
+    // First, before any thread starts: a private XDG_RUNTIME_DIR when none is set
+    // (see lantern::runtime_dir), so the Vulkan driver's display probe stays quiet.
+    if let Err(e) = lantern::runtime_dir::ensure_private_runtime_dir() {
+        eprintln!("warning: {e}");
+    }
     let mut frames = 200usize;
     let mut threads = None;
     let mut grid = ClusterGrid::default();

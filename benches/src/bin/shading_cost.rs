@@ -71,6 +71,11 @@ fn parse_grid(v: &str) -> ClusterGrid {
 }
 
 fn main() {
+    // First, before any thread starts: a private XDG_RUNTIME_DIR when none is set
+    // (see lantern::runtime_dir), so the Vulkan driver's display probe stays quiet.
+    if let Err(e) = lantern::runtime_dir::ensure_private_runtime_dir() {
+        eprintln!("warning: {e}");
+    }
     let (mut frames, mut counts) = (3usize, vec![256usize, 1000, 10_000]);
     let mut grid = ClusterGrid::default();
     let mut args = std::env::args().skip(1);

@@ -168,6 +168,11 @@ fn plot(rows: &[Row], path: &str) -> Result<(), Box<dyn std::error::Error>> {
 }
 
 fn main() {
+    // First, before any thread starts: a private XDG_RUNTIME_DIR when none is set
+    // (see lantern::runtime_dir), so the Vulkan driver's display probe stays quiet.
+    if let Err(e) = lantern::runtime_dir::ensure_private_runtime_dir() {
+        eprintln!("warning: {e}");
+    }
     let mut frames = 3usize;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
