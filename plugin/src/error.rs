@@ -1,6 +1,9 @@
-//! Validation: the one place where bad input is stopped.
+//! Validation of lights and materials: where bad scene input is stopped.
 //!
-//! Implements the "Invalid input" rules of `shared/LIGHTING.md`. A rejected
+//! Implements the "Invalid input" rules of `docs/LIGHTING.md`. The one
+//! setting that can be out of range, [`LightingSettings::exposure`](crate::LightingSettings::exposure),
+//! is not an entity's: `Prepare` checks it where it is used, shades with 1.0
+//! instead of a bad value and logs that once. A rejected
 //! light or material is left out of the frame, counted in
 //! [`LightingStats`](crate::LightingStats), recorded in [`LightingErrors`] and
 //! logged once (not every frame). Nothing else is affected, so the GPU may

@@ -1,4 +1,11 @@
-//! The Phong material.
+//! The Phong material and the texture store.
+//!
+//! [`PhongMaterial`] is the per-entity material of `docs/LIGHTING.md`. The
+//! rest of the file is its base-colour texture: [`Texture`] (RGBA8 texels,
+//! sRGB colour, with a mip chain when the sampler needs one) and its
+//! [`TextureSampler`], the world's append-only store [`Textures`] with its
+//! [`TextureHandle`]s, and the [`BaseColorTexture`] component that links an
+//! entity to one.
 
 use bevy_ecs::prelude::*;
 use glam::Vec3;

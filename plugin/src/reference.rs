@@ -1,27 +1,88 @@
-//! The f64 reference evaluation of `shared/LIGHTING.md`.
+//! The f64 reference evaluation of `docs/LIGHTING.md`, the lighting contract.
 //!
-//! This is the contract in code. The WGSL shader mirrors it line by line;
-//! tests, reports and the game's light probe compare against it.
+//! This is the contract in code. The WGSL shader (`shaders/phong.wgsl`)
+//! mirrors it function by function; tests, reports and the game's light probe
+//! compare against it. It is written for reading: plain f64, one function per
+//! term, no culling, no clusters, no budget. What follows walks through the
+//! contract's equations in the order [`shade`] evaluates them.
 //!
+//! # 1. Inputs at a surface point
+//! `P` is the position, `N` the unit normal, `V` the unit vector to the
+//! camera. [`surface_normal`] renormalizes an interpolated normal and falls
+//! back to the face normal when `|N|² < 1e-12` ([`DEGENERATE_SQ`]);
+//! [`view_vector`] gives `V = normalize(cam − P)`, or `V = N` when the camera
+//! is at `P`. The material ([`RefMaterial`]) holds `k_a`, `k_d`, `k_s` and the
+//! shininess `a ∈ [0, 2048]`; each light ([`RefLight`]) a diffuse `i_d` and a
+//! specular `i_s`, already multiplied by the exposure.
+//!
+//! # 2. The equation
 //! ```text
 //! I = k_a ⊙ i_a + Σ_m att_m · cone_m · ( k_d ⊙ i_d,m · NdL_m + k_s ⊙ i_s,m · spec_m )
-//! NdL  = max(N·L, 0)
-//! R    = 2 (N·L) N − L                       (= reflect(−L, N))
-//! spec = 0 if NdL == 0, else (r > 0 ? r^a : 0) with r = min(R·V, 1)
-//! att  = window(d) / max(d², 1e-4),  window(d) = clamp(1 − (d/range)⁴, 0, 1)   (1 if range is infinite)
-//! cone = t², t = clamp((axis·(−L) − cos φ) / max(cos θ − cos φ, 1e-4), 0, 1)
 //! ```
+//! [`shade`] starts from the ambient term `k_a ⊙ i_a` (the scene's, not a
+//! light's) and adds [`light_contribution`] for every light; `⊙` is
+//! per-channel multiplication.
 //!
-//! Two guards this module adds, and the shader copies:
+//! # 3. Direction and distance: [`incidence`]
+//! `L` is the unit vector from `P` towards the light. For a directional light
+//! it is `−direction` and `att · cone = 1`. For point and spot lights
+//! `d = |position − P|` and `L = (position − P) / d`.
+//!
+//! # 4. Attenuation: [`window`], [`attenuation`]
+//! ```text
+//! att       = window(d) / max(d², 1e-4)
+//! window(d) = clamp(1 − (d / range)⁴, 0, 1)      (range finite)
+//! window(d) = 1                                  (range infinite)
+//! ```
+//! The KHR_lights_punctual form. The `1e-4` floor ([`MIN_DIST_SQ`]) treats a
+//! punctual light as a 1 cm ball, so a light on the surface is large but
+//! finite. (An unranged light is culled at `r_cull = sqrt(max_channel(i_d,
+//! i_s) / E_min)` by the plugin; the reference has no culling, which is how
+//! the speed-against-error bench measures what culling costs.)
+//!
+//! # 5. Spot cone: [`cone`]
+//! ```text
+//! cd   = axis · (−L)
+//! t    = clamp((cd − cos φ) / max(cos θ − cos φ, 1e-4), 0, 1)
+//! cone = t²
+//! ```
+//! `θ` is the inner half-angle (full intensity), `φ` the outer (no light past
+//! it). The `1e-4` floor ([`MIN_CONE_SPAN`]) makes `θ == φ` a hard edge, not a
+//! NaN.
+//!
+//! # 6. Lambert and specular: [`specular_factor`]
+//! ```text
+//! NdL  = max(N · L, 0)
+//! R    = 2 (N · L) N − L                 (= reflect(−L, N))
+//! r    = R · V
+//! spec = 0 if NdL == 0, else (r > 0 ? r^a : 0)
+//! ```
+//! The gate means `0^0` never occurs and a surface facing away from the
+//! light has no highlight. The lecture's `pow(min(0.0, dot(R, E)), p)` is
+//! wrong: `min` makes the base ≤ 0, so there is never a highlight (and `pow`
+//! of a negative base is undefined); `reflect(L, N)` is right only for `L`
+//! pointing from the light to the surface, while here `L` points to the
+//! light. `tests/tests/specular.rs` renders the highlight at the mirror
+//! direction to keep both mistakes out of the shader.
+//!
+//! # 7. Two guards, which the shader copies
 //! - `r` is clamped to at most 1. For unit `R` and `V` it cannot exceed 1;
 //!   the clamp only removes rounding, which `r^2048` would amplify.
-//! - A light closer than `1e-12` to `P` has no direction; `L = N` is used
-//!   (the light shines straight into the surface). Attenuation still uses
-//!   the 1 cm floor, so the value is large but finite.
+//! - A light closer than `1e-12` ([`MIN_LIGHT_DIST`]) to `P` has no
+//!   direction; `L = N` is used (the light shines straight into the surface).
+//!   Attenuation still uses the 1 cm floor, so the value is large but finite.
+//!
+//! # 8. Comparing with the GPU
+//! The GPU shades in camera-relative f32. [`RefLight::relative_to`] moves a
+//! light into the same space and [`RefLight::rounded_to_f32`] rounds it as
+//! the upload does, so a comparison measures the shading error at the inputs
+//! the GPU was given. The tests evaluate [`shade`] at the position and normal
+//! each pixel was shaded with (read back from the AOVs) and hold the result to
+//! the contract's target: max abs error ≤ 1e-3 · max(1, |reference|).
 
 use glam::DVec3;
 
-/// Below this squared length a normal is degenerate (LIGHTING.md).
+/// Below this squared length a normal (or `cam − P`) is degenerate (`docs/LIGHTING.md`).
 pub const DEGENERATE_SQ: f64 = 1e-12;
 /// Floor of `d²` in the attenuation: a punctual light acts as a 1 cm ball.
 pub const MIN_DIST_SQ: f64 = 1e-4;
@@ -202,7 +263,7 @@ pub fn cone(axis: DVec3, l: DVec3, inner: f64, outer: f64) -> f64 {
     t * t
 }
 
-/// The Phong specular factor, with the gating of LIGHTING.md.
+/// The Phong specular factor, with the gating of `docs/LIGHTING.md`.
 pub fn specular_factor(n: DVec3, l: DVec3, v: DVec3, shininess: f64) -> f64 {
     let ndl = n.dot(l);
     if ndl <= 0.0 {

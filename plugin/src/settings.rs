@@ -69,9 +69,10 @@ pub struct LightingSettings {
     /// Default 1024.
     pub max_lights: usize,
     /// The cluster grid. Default 32×18×48 (40×40-pixel tiles at 1280×720),
-    /// chosen by measurement: on lavapipe at 1280×720 with 1,000 lights it
-    /// halves the frame time of 16×9×24 (230 ms against 413 ms) for about
-    /// 25% more CPU assignment time (see the README's benchmark section).
+    /// chosen by measurement: fewer lights evaluated per pixel and a faster
+    /// frame than 16×9×24, for a little more CPU assignment time. The numbers
+    /// come from the `shading_cost` and `light_cost` benches
+    /// (`benches/README.md`, "Defaults and why").
     pub grid: ClusterGrid,
     /// The error budget `E_min`: a light of infinite range is culled past
     /// `r_cull = sqrt(max_channel(i_d, i_s) / E_min)`, where it adds less than
@@ -89,9 +90,9 @@ pub struct LightingSettings {
     /// [`MIN_LIGHTS_PER_THREAD`](crate::cluster::MIN_LIGHTS_PER_THREAD) stay
     /// on one thread). The result is identical for every value. Default 1: on
     /// the 2-vCPU machine this project is measured on, 2 threads were no
-    /// faster (10k lights: 0.67 ms against 0.63 ms; 100k: 6.7 ms against
-    /// 6.6 ms, `light_cost --threads N`), since thread start-up and the serial
-    /// count/fill passes eat the gain. Raise it on machines with real cores.
+    /// faster, since thread start-up and the serial count/fill passes eat the
+    /// gain (`light_cost --threads N`; numbers in `benches/README.md`,
+    /// "Defaults and why"). Raise it on machines with real cores.
     pub threads: usize,
 }
 

@@ -1,5 +1,19 @@
-//! The per-frame systems, one per [`LanternSystems`](crate::LanternSystems) set.
-//! Each is short; the maths lives in [`crate::cluster`] and [`crate::error`].
+//! The per-frame systems, one per [`LanternSystems`](crate::LanternSystems) set,
+//! in the order they run, and the resources they hand each other
+//! ([`PackedLights`], [`DrawList`]).
+//!
+//! - [`prepare_lights`] (`Prepare`) is the long one: it finds the camera,
+//!   validates every light ([`crate::error`]), computes its view-space bound
+//!   and frustum-tests it in one pass over the lights, and builds the GPU
+//!   record of each visible one.
+//! - [`cull_lights`] (`Cull`) ranks the visible lights under the budget N.
+//! - [`assign_clusters`] (`Assign`) builds the per-cluster lists.
+//! - [`pack_lights`] (`Pack`) concatenates the light array and fills the frame constants.
+//! - [`render_frame`] (`Render`) validates materials, builds the per-object
+//!   constants, uploads and draws.
+//!
+//! The maths (bounds, ranking, assignment) lives in [`crate::cluster`]; these
+//! systems move data between the ECS and it.
 
 use crate::cluster::{self, ClusterLayout, ClusterLists, LightBound};
 use crate::error::{self, LightingErrors};
@@ -198,6 +212,22 @@ fn consider(
     }
 }
 
+/// The exposure to shade with: `exposure` if it is finite and ≥ 0, else 1.0.
+/// A bad value is logged when it first appears (`last_bad` holds its bits),
+/// not every frame; the returned flag says whether this call logged.
+fn checked_exposure(exposure: f32, last_bad: &mut Option<u32>) -> (f32, bool) {
+    if exposure.is_finite() && exposure >= 0.0 {
+        *last_bad = None;
+        return (exposure, false);
+    }
+    if *last_bad == Some(exposure.to_bits()) {
+        return (1.0, false);
+    }
+    log::warn!("lantern: LightingSettings::exposure {exposure} is not a finite value >= 0; using 1.0");
+    *last_bad = Some(exposure.to_bits());
+    (1.0, true)
+}
+
 /// `Prepare`: find the camera; validate every light; compute its view-space
 /// bound and test it against the frustum in the same pass, so only visible
 /// lights are stored.
@@ -212,6 +242,7 @@ pub fn prepare_lights(
     directional: Query<(Entity, &DirectionalLight, &Transform)>,
     points: Query<(Entity, Ref<PointLight>, &Transform)>,
     spots: Query<(Entity, &SpotLight, &Transform)>,
+    mut bad_exposure: Local<Option<u32>>,
 ) {
     let start = Instant::now();
     *stats = LightingStats::default();
@@ -227,15 +258,7 @@ pub fn prepare_lights(
     stats.lights_seen = directional.iter().len() + points.iter().len() + spots.iter().len();
     let Some(view) = packed.view.take() else { return };
     let e_min = settings.min_irradiance;
-    let exposure = if settings.exposure.is_finite() && settings.exposure >= 0.0 {
-        settings.exposure
-    } else {
-        log::warn!(
-            "lantern: LightingSettings::exposure {} is not a finite value >= 0; using 1.0",
-            settings.exposure
-        );
-        1.0
-    };
+    let (exposure, _) = checked_exposure(settings.exposure, &mut bad_exposure);
     let mut invalid = 0;
     for (entity, l, t) in &directional {
         let l = &l.exposed(exposure);
@@ -516,4 +539,34 @@ pub fn render_frame(
     stats.bytes_uploaded += report.bytes_uploaded;
     stats.draws = report.draws;
     stats.timings.render = start.elapsed();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::checked_exposure;
+
+    #[test]
+    fn a_bad_exposure_is_replaced_and_logged_once() {
+        let mut last = None;
+        assert_eq!(checked_exposure(2.0, &mut last), (2.0, false));
+        assert_eq!(checked_exposure(f32::NAN, &mut last), (1.0, true), "first frame logs");
+        for _ in 0..3 {
+            assert_eq!(
+                checked_exposure(f32::NAN, &mut last),
+                (1.0, false),
+                "later frames do not"
+            );
+        }
+        assert_eq!(
+            checked_exposure(-1.0, &mut last),
+            (1.0, true),
+            "a different bad value logs"
+        );
+        assert_eq!(checked_exposure(0.5, &mut last), (0.5, false));
+        assert_eq!(
+            checked_exposure(-1.0, &mut last),
+            (1.0, true),
+            "bad again after a good value logs"
+        );
+    }
 }

@@ -4,7 +4,8 @@ use super::RenderError;
 use std::path::Path;
 
 /// One frame read back: the HDR colour, and when AOVs are on, the
-/// camera-relative position and the normal that each pixel was shaded with.
+/// camera-relative position, the normal and the albedo (sampled base colour)
+/// that each pixel was shaded with.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FrameImage {
     /// Width in pixels.

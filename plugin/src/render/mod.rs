@@ -8,9 +8,9 @@
 //!
 //! # Targets
 //! Colour is `Rgba32Float` and stores the raw linear value (no tone mapping).
-//! With AOVs on, two more `Rgba32Float` targets receive the camera-relative
+//! With AOVs on, three more `Rgba32Float` targets receive the camera-relative
 //! position and the unit normal each pixel was shaded with, so the shading can
-//! be recomputed independently ([`crate::reference`]); a fourth holds the
+//! be recomputed independently ([`crate::reference`]), and the albedo: the
 //! base colour sampled from the draw's texture (1 for untextured draws), so
 //! textured materials can be checked too. Depth is reversed-Z
 //! `Depth32Float`, which keeps a 1e-3 near plane with a 1e5 far plane usable.
@@ -103,7 +103,7 @@ pub struct LightKinds {
 pub struct PipelineKey {
     /// Per-pixel or per-vertex.
     pub mode: ShadingMode,
-    /// Whether position and normal AOVs are written.
+    /// Whether the position, normal and albedo AOVs are written.
     pub aov: bool,
     /// Light kinds compiled in.
     pub kinds: LightKinds,
@@ -179,8 +179,8 @@ pub struct Renderer {
 }
 
 impl Renderer {
-    /// A renderer drawing into a `width × height` HDR target, with position
-    /// and normal AOVs when `aov` is set.
+    /// A renderer drawing into a `width × height` HDR target, with position,
+    /// normal and albedo AOVs when `aov` is set.
     pub fn new(ctx: GpuContext, width: u32, height: u32, aov: bool) -> Result<Self, RenderError> {
         if width == 0 || height == 0 {
             return Err(RenderError::ZeroSize { width, height });
