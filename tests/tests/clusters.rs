@@ -47,6 +47,7 @@ fn influences(light: &Light, p: Vec3) -> bool {
     }
 }
 
+#[derive(Debug)]
 struct Light {
     position: Vec3,
     reach: f32,
@@ -116,7 +117,8 @@ fn random_scene(rng: &mut Rng) -> (ClusterLayout, Vec<Light>) {
 #[test]
 fn assignment_is_conservative_and_reasonably_tight() {
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
-    let (mut checked, mut missed) = (0usize, 0usize);
+    let mut checked = 0usize;
+    let mut misses: Vec<String> = Vec::new();
     let (mut pairs, mut false_pos) = (0usize, 0usize);
     let mut lists = ClusterLists::default();
     for scene in 0..2000 {
@@ -134,11 +136,9 @@ fn assignment_is_conservative_and_reasonably_tight() {
                 let Some(c) = shader_cluster(&layout, p) else { continue };
                 checked += 1;
                 if !lists.lights(c).contains(&(i as u32)) {
-                    missed += 1;
-                    assert!(
-                        missed < 1,
-                        "scene {scene}: light {i} reaches {p:?} in cluster {c} but is not listed"
-                    );
+                    misses.push(format!(
+                        "scene {scene}: light {i} ({light:?}) reaches {p:?} in cluster {c} but is not listed"
+                    ));
                 }
             }
         }
@@ -160,12 +160,24 @@ fn assignment_is_conservative_and_reasonably_tight() {
         }
     }
     let rate = false_pos as f64 / pairs.max(1) as f64;
-    println!("conservative: {checked} influenced samples checked, {missed} missed");
+    println!(
+        "conservative: {checked} influenced samples checked, {} missed",
+        misses.len()
+    );
+    for miss in &misses {
+        println!("  missed: {miss}");
+    }
     println!(
         "tight: {pairs} pairs listed, {false_pos} with no sampled overlap ({:.1}%)",
         100.0 * rate
     );
     assert!(checked > 100_000, "too few samples landed in view: {checked}");
+    assert!(
+        misses.is_empty(),
+        "{} influenced samples lie in clusters that do not list their light (each printed above); first: {}",
+        misses.len(),
+        misses[0]
+    );
     assert!(rate < 0.5, "false-positive rate {rate}");
 }
 

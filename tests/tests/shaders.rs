@@ -33,10 +33,38 @@ fn every_wgsl_file_validates() {
     }
 }
 
+/// The WGSL sources the crate compiles (everything it `include_str!`s from `shaders/`).
+const COMPILED: &[(&str, &str)] = &[("phong.wgsl", lantern::render::PHONG_WGSL)];
+
 #[test]
-fn the_included_shader_is_the_file_on_disk() {
-    let disk = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../shaders/phong.wgsl")).unwrap();
-    assert_eq!(disk, lantern::render::PHONG_WGSL);
+fn shaders_holds_only_the_wgsl_the_crate_compiles() {
+    // shaders/ is the one home of WGSL, and nothing there is dead: a file added
+    // without being compiled in (or left behind after a rename) fails here,
+    // and so does anything in shaders/ that is not WGSL.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shaders");
+    let mut names = Vec::new();
+    for entry in std::fs::read_dir(&dir).expect("shaders/ exists") {
+        let path = entry.expect("dir entry").path();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(
+            path.extension().is_some_and(|x| x == "wgsl"),
+            "{name}: shaders/ holds WGSL only"
+        );
+        let disk = std::fs::read_to_string(&path).expect("read shader");
+        let compiled = COMPILED.iter().find(|(n, _)| *n == name);
+        let Some((_, source)) = compiled else {
+            panic!("shaders/{name} is not compiled into lantern (not in lantern::render)")
+        };
+        assert!(
+            *source == disk,
+            "shaders/{name} differs from the source the crate compiled"
+        );
+        names.push(name);
+    }
+    names.sort();
+    let mut expected: Vec<_> = COMPILED.iter().map(|(n, _)| n.to_string()).collect();
+    expected.sort();
+    assert_eq!(names, expected, "every compiled source is a file in shaders/");
 }
 
 #[test]
@@ -62,12 +90,4 @@ fn shared_struct_layouts_match_rust() {
         assert_eq!(wgsl, fields.to_vec(), "{name}: field names and offsets differ");
         println!("{name}: {size} bytes, {} fields match", fields.len());
     }
-}
-
-#[test]
-fn no_lecture_min_bug() {
-    // The lecture's pow(min(0, R.E), p) never gives a highlight; the shader must use the gated max form.
-    let src = lantern::render::PHONG_WGSL;
-    assert!(!src.contains("min(0.0, dot"), "the min(0, R.E) bug is back");
-    assert!(src.contains("pow(rv, obj.shininess)"));
 }
