@@ -20,12 +20,11 @@
 //! anything (a logger, a thread pool, wgpu) starts a thread:
 //!
 //! ```no_run
-//! fn main() {
-//!     if let Err(e) = lantern::runtime_dir::ensure_private_runtime_dir() {
-//!         eprintln!("warning: {e}");
-//!     }
-//!     // ... build the App, add LanternPlugin ...
+//! // The first statement of `main`, before anything can start a thread:
+//! if let Err(e) = lantern::runtime_dir::ensure_private_runtime_dir() {
+//!     eprintln!("warning: {e}");
 //! }
+//! // ... then build the App and add LanternPlugin.
 //! ```
 //!
 //! Every binary in this workspace does so. Libraries and tests never call it:
