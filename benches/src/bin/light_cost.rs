@@ -16,6 +16,11 @@ fn median(mut v: Vec<Duration>) -> Duration {
 }
 
 fn main() {
+    // First, before any thread starts: a private XDG_RUNTIME_DIR when none is set
+    // (see lantern::runtime_dir), so the Vulkan driver's display probe stays quiet.
+    if let Err(e) = lantern::runtime_dir::ensure_private_runtime_dir() {
+        eprintln!("warning: {e}");
+    }
     let mut frames = 200usize;
     let mut threads = None;
     let mut grid = ClusterGrid::default();
@@ -43,7 +48,18 @@ fn main() {
     }
     println!(
         "{:<14} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>10}",
-        "layout", "lights", "visible", "pairs", "prepare", "cull", "assign", "pack", "total", "ns/light", "read-only", "update"
+        "layout",
+        "lights",
+        "visible",
+        "pairs",
+        "prepare",
+        "cull",
+        "assign",
+        "pack",
+        "total",
+        "ns/light",
+        "read-only",
+        "update"
     );
     // Last column: the whole `App::update()` (the bench's motion system, transform propagation if any, Lantern).
     for (layout, name) in [(Layout::Frustum, "a-frustum"), (Layout::ManyLights, "b-many_lights")] {
