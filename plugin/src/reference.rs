@@ -83,14 +83,17 @@
 use crate::gpu;
 use glam::DVec3;
 
+// The contract's values, exact in f64. The GPU uses the nearest f32 of each
+// (`crate::gpu`, checked against the WGSL with naga); a unit test below checks
+// that the two agree.
 /// Below this squared length a normal (or `cam − P`) is degenerate ([`gpu::DEGENERATE_SQ`]).
-pub const DEGENERATE_SQ: f64 = gpu::DEGENERATE_SQ as f64;
+pub const DEGENERATE_SQ: f64 = 1e-12;
 /// Floor of `d²` in the attenuation: a punctual light acts as a 1 cm ball ([`gpu::MIN_DIST_SQ`]).
-pub const MIN_DIST_SQ: f64 = gpu::MIN_DIST_SQ as f64;
+pub const MIN_DIST_SQ: f64 = 1e-4;
 /// Floor of `cos θ − cos φ` in the cone: `θ == φ` is a hard edge, not a NaN ([`gpu::MIN_CONE_SPAN`]).
-pub const MIN_CONE_SPAN: f64 = gpu::MIN_CONE_SPAN as f64;
+pub const MIN_CONE_SPAN: f64 = 1e-4;
 /// Below this distance a light has no direction from `P`; `L = N` is used ([`gpu::MIN_LIGHT_DIST`]).
-pub const MIN_LIGHT_DIST: f64 = gpu::MIN_LIGHT_DIST as f64;
+pub const MIN_LIGHT_DIST: f64 = 1e-12;
 
 /// What kind of light, with its kind-specific parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -325,6 +328,14 @@ mod tests {
     use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
 
     const EPS: f64 = 1e-12;
+
+    #[test]
+    fn the_gpu_guards_are_the_contract_values_in_f32() {
+        assert_eq!(DEGENERATE_SQ as f32, gpu::DEGENERATE_SQ);
+        assert_eq!(MIN_DIST_SQ as f32, gpu::MIN_DIST_SQ);
+        assert_eq!(MIN_CONE_SPAN as f32, gpu::MIN_CONE_SPAN);
+        assert_eq!(MIN_LIGHT_DIST as f32, gpu::MIN_LIGHT_DIST);
+    }
 
     fn close(a: DVec3, b: DVec3) {
         assert!(a.is_finite(), "{a:?} not finite");
