@@ -10,6 +10,11 @@ use lantern::prelude::*;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
+    // First, before any thread starts: a private XDG_RUNTIME_DIR when none is set
+    // (see lantern::runtime_dir), so the Vulkan driver's display probe stays quiet.
+    if let Err(e) = lantern::runtime_dir::ensure_private_runtime_dir() {
+        eprintln!("warning: {e}");
+    }
     let args = match cli::parse(std::env::args().skip(1)) {
         Ok(a) if a.help => {
             println!("{USAGE}");

@@ -9,7 +9,7 @@
 //! glTF convention). Scale never changes a light's colour, range or cone; a
 //! parent's scale moves a child light as it moves any child.
 //!
-//! See `shared/LIGHTING.md` (mirrored in [`crate::reference`]) for the exact
+//! See `docs/LIGHTING.md` (mirrored in [`crate::reference`]) for the exact
 //! equations.
 
 use crate::transform::Transform;

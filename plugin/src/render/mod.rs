@@ -8,9 +8,9 @@
 //!
 //! # Targets
 //! Colour is `Rgba32Float` and stores the raw linear value (no tone mapping).
-//! With AOVs on, two more `Rgba32Float` targets receive the camera-relative
+//! With AOVs on, three more `Rgba32Float` targets receive the camera-relative
 //! position and the unit normal each pixel was shaded with, so the shading can
-//! be recomputed independently ([`crate::reference`]); a fourth holds the
+//! be recomputed independently ([`crate::reference`]), and the albedo: the
 //! base colour sampled from the draw's texture (1 for untextured draws), so
 //! textured materials can be checked too. Depth is reversed-Z
 //! `Depth32Float`, which keeps a 1e-3 near plane with a 1e5 far plane usable.
@@ -37,7 +37,7 @@ pub use context::GpuContext;
 pub use image::{FrameImage, srgb_encode};
 use resources::{SyncedBuffer, Targets, texture_bind_group_layout, upload_texture};
 
-use crate::gpu::{GpuCluster, GpuFrame, GpuLight, GpuObject, GpuVertex};
+use crate::gpu::{GpuCluster, GpuFrame, GpuLight, GpuObject, GpuVertex, overrides};
 use crate::material::{Texture, TextureHandle, Textures};
 use crate::mesh::{MeshHandle, Meshes};
 use crate::settings::ShadingMode;
@@ -103,7 +103,7 @@ pub struct LightKinds {
 pub struct PipelineKey {
     /// Per-pixel or per-vertex.
     pub mode: ShadingMode,
-    /// Whether position and normal AOVs are written.
+    /// Whether the position, normal and albedo AOVs are written.
     pub aov: bool,
     /// Light kinds compiled in.
     pub kinds: LightKinds,
@@ -179,8 +179,8 @@ pub struct Renderer {
 }
 
 impl Renderer {
-    /// A renderer drawing into a `width × height` HDR target, with position
-    /// and normal AOVs when `aov` is set.
+    /// A renderer drawing into a `width × height` HDR target, with position,
+    /// normal and albedo AOVs when `aov` is set.
     pub fn new(ctx: GpuContext, width: u32, height: u32, aov: bool) -> Result<Self, RenderError> {
         if width == 0 || height == 0 {
             return Err(RenderError::ZeroSize { width, height });
@@ -195,13 +195,15 @@ impl Renderer {
             source: wgpu::ShaderSource::Wgsl(PHONG_WGSL.into()),
         });
         let vis = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
-        let storage = |binding| wgpu::BindGroupLayoutEntry {
+        // Each storage array must hold at least one element: wgpu checks the
+        // bound buffers against this when the bind group is made, not per draw.
+        let storage = |binding, element: usize| wgpu::BindGroupLayoutEntry {
             binding,
             visibility: vis,
             ty: wgpu::BindingType::Buffer {
                 ty: wgpu::BufferBindingType::Storage { read_only: true },
                 has_dynamic_offset: false,
-                min_binding_size: None,
+                min_binding_size: wgpu::BufferSize::new(element as u64),
             },
             count: None,
         };
@@ -214,14 +216,14 @@ impl Renderer {
                     ty: wgpu::BindingType::Buffer {
                         ty: wgpu::BufferBindingType::Uniform,
                         has_dynamic_offset: false,
-                        min_binding_size: None,
+                        min_binding_size: wgpu::BufferSize::new(size_of::<GpuFrame>() as u64),
                     },
                     count: None,
                 },
-                storage(1),
-                storage(2),
-                storage(3),
-                storage(4),
+                storage(1, size_of::<GpuLight>()),
+                storage(2, size_of::<GpuCluster>()),
+                storage(3, size_of::<u32>()),
+                storage(4, size_of::<GpuObject>()),
             ],
         });
         let texture_layout = texture_bind_group_layout(device);
@@ -375,11 +377,11 @@ impl Renderer {
         self.pipelines.entry(key).or_insert_with(|| {
             let flag = |b: bool| if b { 1.0 } else { 0.0 };
             let constants = [
-                ("HAS_DIRECTIONAL", flag(key.kinds.directional)),
-                ("HAS_POINT", flag(key.kinds.point)),
-                ("HAS_SPOT", flag(key.kinds.spot)),
-                ("HAS_SPECULAR", flag(key.specular)),
-                ("HAS_TEXTURE", flag(key.textured)),
+                (overrides::HAS_DIRECTIONAL, flag(key.kinds.directional)),
+                (overrides::HAS_POINT, flag(key.kinds.point)),
+                (overrides::HAS_SPOT, flag(key.kinds.spot)),
+                (overrides::HAS_SPECULAR, flag(key.specular)),
+                (overrides::HAS_TEXTURE, flag(key.textured)),
             ];
             let options = wgpu::PipelineCompilationOptions {
                 constants: &constants,
