@@ -250,11 +250,11 @@ fn spot_for(kind: SpotKind, tiles: &[IVec2], rng: &mut SplitMix64) -> Spot {
             })
         }
         SpotKind::Chain => {
-            let height = 4.6;
+            let height = 3.4;
             let half = (tiles.len() as f32 - 1.0) * 0.5 * TILE + 0.35;
             Spot::Chain(Chain {
                 anchor: mid + Vec3::Y * height,
-                length: 2.4,
+                length: 1.6,
                 amplitude: (half / height).atan(),
                 period: rng.range_f32(3.0, 4.0),
                 phase: rng.range_f32(0.0, std::f32::consts::TAU),

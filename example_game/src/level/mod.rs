@@ -327,10 +327,10 @@ impl Spot {
                 range: 4.5,
             },
             Spot::Chain(_) => SpotLook {
-                color: Vec3::new(1.0, 0.75, 0.4) * 4.2,
-                inner: 0.16,
-                outer: 0.34,
-                range: 6.0,
+                color: Vec3::new(1.0, 0.75, 0.4) * 2.6,
+                inner: 0.2,
+                outer: 0.4,
+                range: 4.5,
             },
         }
     }
