@@ -32,23 +32,58 @@ pub fn irradiance(packed: &PackedLights, point: DVec3, normal: Vec3) -> Vec3 {
     let p = (point - view.origin).as_vec3();
     let mut e = Vec3::from(packed.frame.ambient);
     for light in &packed.lights {
-        let (l, factor) = if light.kind == LIGHT_DIRECTIONAL {
-            (-Vec3::from(light.direction), 1.0)
-        } else {
-            let to = Vec3::from(light.position) - p;
-            let d2 = to.dot(to);
-            let d = d2.sqrt();
-            let l = if d >= 1e-12 { to / d } else { n };
-            let x = d * light.inv_range;
-            let window = (1.0 - (x * x) * (x * x)).clamp(0.0, 1.0);
-            let mut f = window / d2.max(1e-4);
-            if light.kind == LIGHT_SPOT {
-                let t = ((Vec3::from(light.direction).dot(-l) - light.cos_outer) * light.inv_cone_span).clamp(0.0, 1.0);
-                f *= t * t;
-            }
-            (l, f)
-        };
+        let (l, factor) = incidence(light, p, n);
         e += factor * Vec3::from(light.diffuse) * n.dot(l).max(0.0);
     }
     e
+}
+
+/// Unit `L` from camera-relative `p` towards `light`, and `att · cone`, as the shader computes them.
+fn incidence(light: &lantern::gpu::GpuLight, p: Vec3, n: Vec3) -> (Vec3, f32) {
+    if light.kind == LIGHT_DIRECTIONAL {
+        return (-Vec3::from(light.direction), 1.0);
+    }
+    let to = Vec3::from(light.position) - p;
+    let d2 = to.dot(to);
+    let d = d2.sqrt();
+    let l = if d >= 1e-12 { to / d } else { n };
+    let x = d * light.inv_range;
+    let window = (1.0 - (x * x) * (x * x)).clamp(0.0, 1.0);
+    let mut f = window / d2.max(1e-4);
+    if light.kind == LIGHT_SPOT {
+        let t = ((Vec3::from(light.direction).dot(-l) - light.cos_outer) * light.inv_cone_span).clamp(0.0, 1.0);
+        f *= t * t;
+    }
+    (l, f)
+}
+
+/// The linear colour the shader gives `material` at world-space `point` with
+/// `normal`, seen from the camera (Phong, ambient included).
+pub fn color(packed: &PackedLights, point: DVec3, normal: Vec3, material: &lantern::PhongMaterial) -> Vec3 {
+    let Some(view) = &packed.view else { return Vec3::ZERO };
+    if !point.is_finite() || !normal.is_finite() || normal.length_squared() < 1e-12 {
+        return Vec3::ZERO;
+    }
+    let n = normal.normalize();
+    let p = (point - view.origin).as_vec3();
+    let v = if p.dot(p) < 1e-12 {
+        n
+    } else {
+        -p * (1.0 / p.dot(p).sqrt())
+    };
+    let mut c = material.k_a * Vec3::from(packed.frame.ambient);
+    for light in &packed.lights {
+        let (l, factor) = incidence(light, p, n);
+        let ndl_raw = n.dot(l);
+        let mut term = material.k_d * Vec3::from(light.diffuse) * ndl_raw.max(0.0);
+        if material.has_specular() && ndl_raw > 0.0 {
+            let r = 2.0 * ndl_raw * n - l;
+            let rv = r.dot(v).min(1.0);
+            if rv > 0.0 {
+                term += material.k_s * Vec3::from(light.specular) * rv.powf(material.shininess);
+            }
+        }
+        c += factor * term;
+    }
+    c
 }
