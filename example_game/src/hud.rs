@@ -83,18 +83,27 @@ const TRACK: [f32; 4] = [0.18, 0.18, 0.2, 0.95];
 
 fn text(out: &mut Vec<Quad>, x: f32, y: f32, scale: u32, s: &str, color: [f32; 4]) {
     for (rx, ry, w, h) in font::runs(s, scale) {
-        out.push(Quad {
-            x: x + rx as f32,
-            y: y + ry as f32,
-            w: w as f32,
-            h: h as f32,
+        rect(
+            out,
+            x.round() + rx as f32,
+            y.round() + ry as f32,
+            w as f32,
+            h as f32,
             color,
-        });
+        );
     }
 }
 
+/// Adds a rectangle snapped to whole pixels, so every rasterizer covers the same pixels.
 fn rect(out: &mut Vec<Quad>, x: f32, y: f32, w: f32, h: f32, color: [f32; 4]) {
-    out.push(Quad { x, y, w, h, color });
+    let (x0, y0) = (x.round(), y.round());
+    out.push(Quad {
+        x: x0,
+        y: y0,
+        w: (x + w).round() - x0,
+        h: (y + h).round() - y0,
+        color,
+    });
 }
 
 /// A labelled bar filled to `fraction`, with an optional tick.
@@ -160,7 +169,8 @@ pub fn layout(info: &HudInfo, width: u32, height: u32) -> Vec<Quad> {
         Outcome::Lost(_) => Some((info.outcome.describe().to_uppercase(), [1.0, 0.4, 0.3, 1.0])),
     };
     if let Some((line, color)) = banner {
-        let big = s * 2;
+        let fits = |scale: u32| font::text_width(&line, scale) as f32 + 16.0 * u <= width as f32;
+        let big = if fits(s * 2) { s * 2 } else { s };
         let tw = font::text_width(&line, big) as f32;
         let (bx, by) = ((width as f32 - tw) * 0.5, height as f32 * 0.4);
         rect(&mut q, bx - 8.0 * u, by - 6.0 * u, tw + 16.0 * u, 26.0 * u, PANEL);
@@ -169,7 +179,16 @@ pub fn layout(info: &HudInfo, width: u32, height: u32) -> Vec<Quad> {
     q
 }
 
-/// Blends `quads` onto an 8-bit sRGB image (in sRGB space, straight alpha).
+fn srgb_to_linear(v: f32) -> f32 {
+    if v <= 0.04045 {
+        v / 12.92
+    } else {
+        ((v + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// Blends `quads` onto an 8-bit sRGB image, in linear light with straight
+/// alpha: what the GPU does on an sRGB target ([`crate::hud_gpu`]).
 pub fn composite(img: &mut image::RgbImage, quads: &[Quad]) {
     let (w, h) = (img.width() as i64, img.height() as i64);
     for quad in quads {
@@ -178,13 +197,14 @@ pub fn composite(img: &mut image::RgbImage, quads: &[Quad]) {
         let x1 = ((quad.x + quad.w).round() as i64).clamp(0, w);
         let y1 = ((quad.y + quad.h).round() as i64).clamp(0, h);
         let a = quad.color[3].clamp(0.0, 1.0);
+        let c = [0, 1, 2].map(|k| srgb_to_linear(quad.color[k].clamp(0.0, 1.0)));
         for y in y0..y1 {
             for x in x0..x1 {
                 let px = img.get_pixel_mut(x as u32, y as u32);
                 for k in 0..3 {
-                    let under = px.0[k] as f32 / 255.0;
-                    let v = under * (1.0 - a) + quad.color[k].clamp(0.0, 1.0) * a;
-                    px.0[k] = (v * 255.0).round() as u8;
+                    let under = srgb_to_linear(px.0[k] as f32 / 255.0);
+                    let v = under * (1.0 - a) + c[k] * a;
+                    px.0[k] = (lantern::render::srgb_encode(v) * 255.0).round() as u8;
                 }
             }
         }
@@ -236,8 +256,9 @@ mod tests {
             color: [1.0, 0.0, 0.0, 0.5],
         };
         composite(&mut img, &[q]);
-        assert_eq!(img.get_pixel(1, 1).0, [128, 0, 0]);
-        assert_eq!(img.get_pixel(2, 1).0, [128, 0, 0]);
+        // Half of linear red 1.0 over black is linear 0.5, sRGB 188.
+        assert_eq!(img.get_pixel(1, 1).0, [188, 0, 0]);
+        assert_eq!(img.get_pixel(2, 1).0, [188, 0, 0]);
         assert_eq!(img.get_pixel(0, 0).0, [0, 0, 0]);
         assert_eq!(img.get_pixel(1, 2).0, [0, 0, 0]);
     }

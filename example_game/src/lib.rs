@@ -20,6 +20,7 @@ pub mod font;
 pub mod game;
 pub mod headless;
 pub mod hud;
+pub mod hud_gpu;
 pub mod kit;
 pub mod level;
 pub mod lights;
