@@ -1,6 +1,6 @@
 //! The HUD: the light meter, the lantern's fuel, the dark timer, the time,
 //! the state, and frame time and light counts, as a list of coloured
-//! rectangles ([`Quad`]s) with text from the [`font`](crate::font).
+//! rectangles ([`Quad`]s) with text from the bitmap font in [`crate::font`].
 //!
 //! The same list is drawn two ways: by [`composite`] on the CPU into the
 //! headless PNGs, and by [`crate::hud_gpu`] with wgpu over Lantern's frame in

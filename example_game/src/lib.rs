@@ -9,7 +9,7 @@
 //! lights Lantern packed for the frame on screen ([`probe`]): standing in
 //! the dark too long, or stepping onto a hazard, loses; the exit wins.
 //!
-//! The game plays in a window ([`window`]) or headless, where a bot plays it
+//! The game plays in a window or headless, where a bot plays it
 //! ([`bot`], [`headless`]). Modules: [`level`] (tiles, generation, glTF
 //! levels), [`scene`] (spawning), [`lights`] and [`player`] (the systems),
 //! [`hud`] and [`font`] (the overlay), [`stats`] (timings), [`cli`].

@@ -1,7 +1,7 @@
 //! Levels: a grid of tiles (a safe path through hazards), the lights that
 //! reveal it, and the knobs that make one level harder than another.
 //!
-//! A level comes from a seed ([`generate`]) or from a glTF file
+//! A level comes from a seed ([`generate()`]) or from a glTF file
 //! ([`gltf::from_scene`]); either way the game sees the same [`Level`]. Tile
 //! `(col, row)` is centred at world `(col, 0, −row)`: the path runs from the
 //! start towards −Z, the way the camera looks. Everything off the path is a
