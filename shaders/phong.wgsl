@@ -38,6 +38,11 @@ struct GpuFrame {
     viewport: vec2<f32>,
     slice_scale: f32,
     cluster_count: u32,
+    // 1: orthographic camera (linear slices, V = -camera_forward everywhere).
+    orthographic: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 struct GpuLight {
@@ -133,8 +138,12 @@ fn light_contribution(light: GpuLight, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>,
     return t.factor * (t.diffuse + t.specular);
 }
 
+// V: towards the camera. Orthographic: the constant -forward at every point.
+// Perspective: from P to the camera, which sits at the origin (N at the camera itself).
 fn view_vector(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
-    // The camera sits at the origin.
+    if (frame.orthographic != 0u) {
+        return -frame.camera_forward;
+    }
     let d2 = dot(p, p);
     return select(-p * inverseSqrt(d2), n, d2 < DEGENERATE_SQ);
 }
@@ -154,7 +163,11 @@ fn cluster_index(frag_xy: vec2<f32>, p: vec3<f32>) -> u32 {
     let tile = min(vec2<u32>(frag_xy / frame.viewport * vec2<f32>(g.xy)), g.xy - vec2<u32>(1u));
     let depth = dot(p, frame.camera_forward);
     var slice = 0u;
-    if (depth >= frame.first_slice_depth && g.z > 1u) {
+    if (frame.orthographic != 0u) {
+        // Linear slices from the near plane (first_slice_depth holds near).
+        let k = floor((depth - frame.first_slice_depth) * frame.slice_scale);
+        slice = min(u32(max(k, 0.0)), g.z - 1u);
+    } else if (depth >= frame.first_slice_depth && g.z > 1u) {
         let k = 1.0 + floor(log(depth / frame.first_slice_depth) * frame.slice_scale);
         slice = min(u32(max(k, 0.0)), g.z - 1u);
     }
@@ -256,7 +269,7 @@ fn shade_pixel(in: PixelVarying) -> ShadedPixel {
     var n = in.normal;
     if (dot(n, n) < DEGENERATE_SQ) {
         // Face normal, turned towards the camera.
-        n = face * sign(dot(face, -in.world));
+        n = face * sign(dot(face, view_vector(in.world, face)));
     }
     n = normalize(n);
     var obj = objects[in.instance];

@@ -59,11 +59,7 @@ pub fn app(layout: Layout, count: usize, grid: ClusterGrid) -> App {
         s.max_lights = count;
         s.grid = grid;
     }
-    let cam = Camera {
-        fov_y: std::f32::consts::FRAC_PI_4,
-        near: 0.1,
-        far: 1000.0,
-    };
+    let cam = Camera::perspective(std::f32::consts::FRAC_PI_4, 0.1, 1000.0);
     app.world_mut().spawn((cam, Transform::IDENTITY));
     let mut rng = Lcg(42);
     let aspect = 1920.0 / 1080.0;
@@ -158,11 +154,7 @@ pub fn floor_scene(
         world.spawn((light, Transform::from_translation(p)));
     }
     world.spawn((
-        Camera {
-            fov_y: 1.0,
-            near: 0.1,
-            far: 200.0,
-        },
+        Camera::perspective(1.0, 0.1, 200.0),
         Transform::from_xyz(0.0, 18.0, 34.0).looking_at(Vec3::ZERO, Vec3::Y),
     ));
     app

@@ -4,11 +4,12 @@
 //! light or material is left out of the frame, counted in
 //! [`LightingStats`](crate::LightingStats), recorded in [`LightingErrors`] and
 //! logged once (not every frame). Nothing else is affected, so the GPU may
-//! assume finite maths.
+//! assume finite maths. A rejected camera is handled the same way, and
+//! without a valid camera no frame is drawn.
 
 use crate::light::{DirectionalLight, PointLight, SpotLight};
 use crate::material::{MAX_SHININESS, PhongMaterial};
-use crate::transform::GlobalTransform;
+use crate::transform::{Camera, GlobalTransform};
 use bevy_ecs::prelude::*;
 use glam::Vec3;
 use std::collections::HashMap;
@@ -71,6 +72,18 @@ pub enum LightingError {
         /// φ given.
         outer: f32,
     },
+    /// A camera parameter out of range (the frame is not drawn from it).
+    #[error("entity {entity}: `{field}` {expected}, got {value}")]
+    InvalidCamera {
+        /// The camera entity.
+        entity: Entity,
+        /// The field, e.g. `Camera.near`.
+        field: &'static str,
+        /// What the field must be.
+        expected: &'static str,
+        /// The value given.
+        value: f32,
+    },
 }
 
 impl LightingError {
@@ -82,7 +95,8 @@ impl LightingError {
             | Self::NonPositiveRange { entity, .. }
             | Self::ShininessOutOfRange { entity, .. }
             | Self::ZeroDirection { entity, .. }
-            | Self::InvalidConeAngles { entity, .. } => entity,
+            | Self::InvalidConeAngles { entity, .. }
+            | Self::InvalidCamera { entity, .. } => entity,
         }
     }
 }
@@ -186,6 +200,46 @@ fn direction(entity: Entity, t: &GlobalTransform) -> Result<Vec3, LightingError>
         });
     }
     Ok(d.normalize())
+}
+
+/// Validates a camera: `fov_y` in (0, π) (perspective) or `ortho_half_height`
+/// finite and > 0 (orthographic), `near` finite and > 0 (perspective) or ≥ 0
+/// (orthographic), `far` finite and > `near`, and a finite transform.
+pub fn validate_camera(entity: Entity, cam: &Camera, t: &GlobalTransform) -> Result<(), LightingError> {
+    let bad = |field, expected, value| {
+        Err(LightingError::InvalidCamera {
+            entity,
+            field,
+            expected,
+            value,
+        })
+    };
+    match cam.ortho_half_height {
+        Some(h) if !(h.is_finite() && h > 0.0) => return bad("Camera.ortho_half_height", "must be finite and > 0", h),
+        None if !(cam.fov_y.is_finite() && cam.fov_y > 0.0 && cam.fov_y < std::f32::consts::PI) => {
+            return bad("Camera.fov_y", "must be in (0, pi)", cam.fov_y);
+        }
+        _ => {}
+    }
+    if cam.is_orthographic() {
+        if !(cam.near.is_finite() && cam.near >= 0.0) {
+            return bad("Camera.near", "must be finite and >= 0 (orthographic)", cam.near);
+        }
+    } else if !(cam.near.is_finite() && cam.near > 0.0) {
+        return bad("Camera.near", "must be finite and > 0 (perspective)", cam.near);
+    }
+    if !(cam.far.is_finite() && cam.far > cam.near) {
+        return bad("Camera.far", "must be finite and > near", cam.far);
+    }
+    position(entity, t)?;
+    let (_, rotation, _) = t.to_scale_rotation_translation();
+    if !rotation.is_finite() {
+        return Err(LightingError::NonFinite {
+            entity,
+            field: "GlobalTransform.rotation",
+        });
+    }
+    Ok(())
 }
 
 /// Validates only a light's position (what changes every frame for a moving light).

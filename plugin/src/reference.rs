@@ -12,6 +12,13 @@
 //! cone = t², t = clamp((axis·(−L) − cos φ) / max(cos θ − cos φ, 1e-4), 0, 1)
 //! ```
 //!
+//! # The view vector
+//! `V` is the unit vector from `P` towards the camera ([`RefView`]):
+//! - **Perspective**: `V = normalize(cam − P)`; if `|cam − P|² < 1e-12`, `V = N`.
+//! - **Orthographic**: every view ray is parallel, so `V` is the same at every
+//!   point: `V = −forward`, the negation of the camera's unit view direction
+//!   (its local −Z). It does not depend on `P` and never degenerates.
+//!
 //! Two guards this module adds, and the shader copies:
 //! - `r` is clamped to at most 1. For unit `R` and `V` it cannot exceed 1;
 //!   the clamp only removes rounding, which `r^2048` would amplify.
@@ -171,7 +178,8 @@ pub fn surface_normal(n: DVec3, face_normal: DVec3) -> DVec3 {
     }
 }
 
-/// The unit view vector from `p` to the camera, or `n` when the camera is at `p`.
+/// The unit view vector from `p` to a perspective camera at `camera`, or `n`
+/// when the camera is at `p`. For an orthographic camera use [`RefView`].
 pub fn view_vector(p: DVec3, camera: DVec3, n: DVec3) -> DVec3 {
     let to_cam = camera - p;
     if to_cam.length_squared() < DEGENERATE_SQ {
@@ -179,6 +187,54 @@ pub fn view_vector(p: DVec3, camera: DVec3, n: DVec3) -> DVec3 {
     } else {
         to_cam.normalize()
     }
+}
+
+/// How `V` is found at a surface point: from the eye of a perspective camera,
+/// or the constant view direction of an orthographic one (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RefView {
+    /// A perspective camera at `eye`.
+    Perspective {
+        /// The camera's position (the origin, for camera-relative evaluation).
+        eye: DVec3,
+    },
+    /// An orthographic camera looking down `forward`.
+    Orthographic {
+        /// The camera's unit view direction (its local −Z).
+        forward: DVec3,
+    },
+}
+
+impl RefView {
+    /// The view of a camera component at its transform, for points relative to
+    /// `origin` (pass the camera's position for camera-relative points, or
+    /// `DVec3::ZERO` for world-space ones). The direction is computed in f64
+    /// from the transform's rotation.
+    pub fn from_camera(cam: &crate::Camera, t: &crate::GlobalTransform, origin: DVec3) -> Self {
+        let (_, rotation, translation) = t.to_scale_rotation_translation();
+        if cam.is_orthographic() {
+            Self::Orthographic {
+                forward: (rotation.as_dquat().normalize() * DVec3::NEG_Z).normalize(),
+            }
+        } else {
+            Self::Perspective {
+                eye: translation.as_dvec3() - origin,
+            }
+        }
+    }
+
+    /// The unit view vector at `p` with unit normal `n`.
+    pub fn view_vector(&self, p: DVec3, n: DVec3) -> DVec3 {
+        match *self {
+            Self::Perspective { eye } => view_vector(p, eye, n),
+            Self::Orthographic { forward } => orthographic_view_vector(forward),
+        }
+    }
+}
+
+/// The view vector of an orthographic camera looking down unit `forward`: `−forward`, at every point.
+pub fn orthographic_view_vector(forward: DVec3) -> DVec3 {
+    -forward
 }
 
 /// KHR_lights_punctual range window.
@@ -483,6 +539,15 @@ mod tests {
     fn degenerate_inputs() {
         // Camera at P: V = N.
         assert_eq!(view_vector(DVec3::ONE, DVec3::ONE, DVec3::Z), DVec3::Z);
+        // Orthographic: V = −forward everywhere, even at the camera's position.
+        let ortho = RefView::Orthographic {
+            forward: DVec3::new(0.0, -1.0, 0.0),
+        };
+        for p in [DVec3::ZERO, DVec3::new(5.0, -3.0, 1e5), DVec3::new(-2.0, 0.0, 0.0)] {
+            assert_eq!(ortho.view_vector(p, DVec3::X), DVec3::Y);
+        }
+        let persp = RefView::Perspective { eye: DVec3::Y };
+        assert_eq!(persp.view_vector(DVec3::ZERO, DVec3::X), DVec3::Y);
         // A zero normal falls back to the face normal; a denormal component is fine.
         assert_eq!(surface_normal(DVec3::ZERO, DVec3::new(0.0, 2.0, 0.0)), DVec3::Y);
         let n = surface_normal(DVec3::new(1e-310, 1.0, 0.0), DVec3::X);

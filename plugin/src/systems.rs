@@ -151,8 +151,8 @@ fn camera_view(
     let view = Mat4::from_mat3(view_rotation);
     // The cluster bounds depend on the projection only: reuse them while it is unchanged.
     let layout = match previous {
-        Some(v) if v.layout.fits(&settings.grid, cam.fov_y, aspect, cam.near, cam.far) => v.layout,
-        _ => ClusterLayout::new(&settings.grid, cam.fov_y, aspect, cam.near, cam.far),
+        Some(v) if v.layout.fits_camera(&settings.grid, cam, aspect) => v.layout,
+        _ => ClusterLayout::for_camera(&settings.grid, cam, aspect),
     };
     ViewState {
         origin: translation.as_dvec3(),
@@ -185,7 +185,7 @@ fn consider(
 ) {
     let layout = &view.layout;
     if layout.sphere_visible(bound.center, bound.radius) {
-        let score = cluster::contribution_estimate(intensity, &bound, layout.near);
+        let score = layout.contribution_estimate(intensity, &bound);
         let gpu = gpu();
         packed.candidates.push((
             score,
@@ -200,7 +200,8 @@ fn consider(
     }
 }
 
-/// `Prepare`: find the camera; validate every light; compute its view-space
+/// `Prepare`: find and validate the camera (an invalid one is reported and
+/// no frame is drawn); validate every light; compute its view-space
 /// bound and test it against the frustum in the same pass, so only visible
 /// lights are stored.
 #[allow(clippy::too_many_arguments)]
@@ -210,7 +211,7 @@ pub fn prepare_lights(
     mut stats: ResMut<LightingStats>,
     mut errors: ResMut<LightingErrors>,
     mut packed: ResMut<PackedLights>,
-    cameras: Query<(&Camera, &GlobalTransform)>,
+    cameras: Query<(Entity, &Camera, &GlobalTransform)>,
     directional: Query<(Entity, &DirectionalLight, &GlobalTransform)>,
     points: Query<(Entity, Ref<PointLight>, &GlobalTransform)>,
     spots: Query<(Entity, &SpotLight, &GlobalTransform)>,
@@ -222,10 +223,16 @@ pub fn prepare_lights(
     packed.directional.clear();
     packed.candidates.clear();
     let previous = packed.view.take();
-    packed.view = cameras
-        .iter()
-        .next()
-        .map(|(c, t)| camera_view(c, t, &settings, *size, previous));
+    packed.view = match cameras.iter().next() {
+        Some((entity, c, t)) => match error::validate_camera(entity, c, t) {
+            Ok(()) => Some(camera_view(c, t, &settings, *size, previous)),
+            Err(e) => {
+                errors.report(e);
+                None
+            }
+        },
+        None => None,
+    };
     stats.lights_seen = directional.iter().len() + points.iter().len() + spots.iter().len();
     let Some(view) = packed.view.take() else { return };
     let e_min = settings.min_irradiance;
@@ -425,6 +432,8 @@ pub fn pack_lights(
         viewport: [size.width as f32, size.height as f32],
         slice_scale: l.slice_scale,
         cluster_count: l.cluster_count() as u32,
+        orthographic: u32::from(l.orthographic),
+        ..Default::default()
     };
     stats.timings.pack = start.elapsed();
 }

@@ -5,7 +5,7 @@
 use bevy_app::App;
 use glam::DVec3;
 use lantern::prelude::*;
-use lantern::reference::{self, RefLight, RefMaterial};
+use lantern::reference::{self, RefLight, RefMaterial, RefView};
 use lantern::{DrawList, FrameImage, GpuContext};
 use std::sync::OnceLock;
 
@@ -164,9 +164,22 @@ pub fn compare_with_reference(app: &mut App, image: &FrameImage) -> ErrorReport 
     compare_with_lights(app, image, &lights)
 }
 
+/// The reference view of the app's (first) camera, for camera-relative points:
+/// a perspective eye at the origin, or an orthographic camera's f64 view
+/// direction, so `V` follows LIGHTING.md for either projection.
+pub fn reference_view(app: &App) -> RefView {
+    let world = app.world();
+    let mut q = world
+        .try_query::<(&Camera, &GlobalTransform)>()
+        .expect("the Camera component is registered");
+    let (cam, t) = q.iter(world).next().expect("a camera");
+    RefView::from_camera(cam, t, t.translation().as_dvec3())
+}
+
 /// As [`compare_with_reference`], with the reference lights given (camera-relative),
 /// for tests that compute where a light should be independently of the ECS.
 pub fn compare_with_lights(app: &App, image: &FrameImage, lights: &[RefLight]) -> ErrorReport {
+    let view = reference_view(app);
     let world = app.world();
     let ambient = world.resource::<AmbientLight>().color.as_dvec3();
     let draws = world.resource::<DrawList>();
@@ -216,7 +229,7 @@ pub fn compare_with_lights(app: &App, image: &FrameImage, lights: &[RefLight]) -
         let p = DVec3::new(pos[0] as f64, pos[1] as f64, pos[2] as f64);
         let nv = image.normal[i];
         let n = DVec3::new(nv[0] as f64, nv[1] as f64, nv[2] as f64).normalize();
-        let v = reference::view_vector(p, DVec3::ZERO, n);
+        let v = view.view_vector(p, n);
         let want = reference::shade(p, n, v, m, ambient, lights);
         let jump = terminator_jump(lights, p, n, m);
         if jump > 0.0 {

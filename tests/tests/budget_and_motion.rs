@@ -13,11 +13,7 @@ const W: u32 = 1280;
 const H: u32 = 720;
 
 fn camera() -> Camera {
-    Camera {
-        fov_y: 1.0,
-        near: 0.1,
-        far: 200.0,
-    }
+    Camera::perspective(1.0, 0.1, 200.0)
 }
 
 /// `count` point lights in front of the camera, all inside the frustum, with

@@ -91,11 +91,7 @@ fn custom_app(lights: &[LightSpec], grid: ClusterGrid) -> App {
         s.max_lights = lights.len();
         s.grid = grid;
     }
-    let cam = Camera {
-        fov_y: scenes::FOV_Y,
-        near: scenes::NEAR,
-        far: scenes::FAR,
-    };
+    let cam = Camera::perspective(scenes::FOV_Y, scenes::NEAR, scenes::FAR);
     app.world_mut().spawn((cam, Transform::IDENTITY));
     for l in lights {
         let transform = Transform::from_translation(l.rest).with_rotation(l.rotation);

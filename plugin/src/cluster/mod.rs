@@ -16,12 +16,30 @@
 //! depth (`dot(P, camera_forward)`), so cluster bounds here are inflated by a
 //! relative 1e-4 to stay conservative against f32 rounding at cluster edges.
 //!
+//! # Orthographic views
+//! For an orthographic camera ([`ClusterLayout::orthographic`]) the view
+//! volume is a box, so each screen tile is an axis-aligned box in view space
+//! (not a pyramid through the eye), and the slices are linear in depth,
+//! because no depth is nearer to the eye than another in screen size:
+//!
+//! ```text
+//! slice(depth) = clamp(floor((depth − near) · z / (far − near)), 0, z − 1)
+//! ```
+//!
+//! The same code paths serve both views: a tile's boundary is a plane with
+//! an offset (0 through the eye in perspective), a tile range is computed
+//! from view-space extents instead of slopes, and depths are padded by an
+//! absolute `1e-4 · (far + half-width + half-height)` (the near plane may be 0).
+//! Culling tests a sphere against the box, and the budget ranks by intensity
+//! ([`ClusterLayout::contribution_estimate`]). The shader picks linear
+//! slices when `GpuFrame::orthographic` is set.
+//!
 //! # Per frame
 //! 1. [`LightBound`]: a sphere for a point light; a sphere plus a cone for a
 //!    spot light. The radius is the light's range, or `r_cull` from `E_min`.
 //! 2. [`ClusterLayout::sphere_visible`]: sphere against the six frustum planes.
 //! 3. [`rank_lights`]: when more than N survive, keep the N with the largest
-//!    [`contribution_estimate`], ties broken by entity bits.
+//!    [`ClusterLayout::contribution_estimate`], ties broken by entity bits.
 //! 4. [`assign_lights_threaded`]: for each light, slice by slice, the
 //!    candidate tiles of the sphere's cross-section, each tested tightly
 //!    (sphere against the cluster's AABB; for spots also the cone against the
@@ -34,6 +52,7 @@
 
 use crate::gpu::GpuCluster;
 use crate::settings::ClusterGrid;
+use crate::transform::Camera;
 use glam::{Mat3, Vec3};
 
 /// Relative inflation of cluster bounds against rounding in the shader's lookup.
@@ -106,7 +125,7 @@ impl LightBound {
 /// The grid fitted to one camera and viewport, with per-cluster bounds
 /// precomputed. It depends only on the grid and the projection (not on the
 /// camera's pose, since bounds are in view space), so a frame with an
-/// unchanged projection reuses it ([`ClusterLayout::fits`]).
+/// unchanged projection reuses it ([`ClusterLayout::fits_camera`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ClusterLayout {
     /// Tiles across, tiles down, depth slices (each ≥ 1).
@@ -115,27 +134,36 @@ pub struct ClusterLayout {
     pub near: f32,
     /// Far plane distance.
     pub far: f32,
-    /// End of slice 0, clamped into `[near, far]`.
+    /// An orthographic view: tiles are boxes and slices are linear in depth.
+    pub orthographic: bool,
+    /// Perspective: end of slice 0, clamped into `[near, far]`.
+    /// Orthographic: `near` (where the linear slices start).
     pub first_slice_depth: f32,
-    /// `(z − 1) / ln(far / first_slice_depth)`.
+    /// Perspective: `(z − 1) / ln(far / first_slice_depth)`.
+    /// Orthographic: `z / (far − near)`, slices per unit of depth.
     pub slice_scale: f32,
-    /// `tan(fov_x / 2)`.
+    /// Perspective: `tan(fov_x / 2)`. Orthographic: the view box's half-width.
     pub tan_half_x: f32,
-    /// `tan(fov_y / 2)`.
+    /// Perspective: `tan(fov_y / 2)`. Orthographic: the view box's half-height.
     pub tan_half_y: f32,
-    /// What the layout was built from: grid, fov_y, aspect.
-    source: (ClusterGrid, f32, f32),
-    /// Frustum side planes (outward unit normals through the origin): right, left, top, bottom.
-    side_planes: [Vec3; 4],
-    /// Tiles per unit of view slope, across and down: `n / (2 tan_half)`.
+    /// What the layout was built from: grid, fov_y or half-height, aspect, orthographic.
+    source: (ClusterGrid, f32, f32, bool),
+    /// Frustum side planes (outward unit normal `n` and offset `w`: a point
+    /// `c` is outside when `n·c + w > 0`): right, left, top, bottom. The
+    /// offset is 0 for a perspective view (planes through the eye).
+    side_planes: [(Vec3, f32); 4],
+    /// Tiles per unit of view slope (perspective) or of view-space extent
+    /// (orthographic), across and down: `n / (2 tan_half)`.
     tiles_per_slope: [f32; 2],
-    /// Per screen column: the unit normals of its left and right boundary
-    /// planes (through the eye, pointing into the column, padded like the bounds).
-    col_planes: Vec<[Vec3; 2]>,
+    /// Per screen column: its left and right boundary planes (unit normal
+    /// pointing into the column, offset; padded like the bounds).
+    col_planes: Vec<[(Vec3, f32); 2]>,
     /// Per screen row (from the top): the same for its top and bottom planes.
-    row_planes: Vec<[Vec3; 2]>,
+    row_planes: Vec<[(Vec3, f32); 2]>,
     /// Slice boundaries: `slice_edges[k]..slice_edges[k + 1]` is slice k.
     slice_edges: Vec<f32>,
+    /// Orthographic: absolute padding of slice depths (perspective pads relatively).
+    depth_pad: f32,
     /// Per cluster: inflated view-space AABB (min, max).
     aabbs: Vec<(Vec3, Vec3)>,
     /// Per cluster: bounding sphere of the AABB (centre, radius), for the cone test.
@@ -145,21 +173,46 @@ pub struct ClusterLayout {
 impl ClusterLayout {
     /// Fits `grid` to a perspective view with vertical field of view `fov_y`, `aspect = w / h`.
     pub fn new(grid: &ClusterGrid, fov_y: f32, aspect: f32, near: f32, far: f32) -> Self {
+        Self::build(grid, false, (fov_y * 0.5).tan(), aspect, near, far, fov_y)
+    }
+
+    /// Fits `grid` to an orthographic view `2 · half_height` tall and
+    /// `2 · half_height · aspect` wide, from `near` (≥ 0) to `far`. Slices are
+    /// linear in depth; `grid.first_slice_depth` is not used.
+    pub fn orthographic(grid: &ClusterGrid, half_height: f32, aspect: f32, near: f32, far: f32) -> Self {
+        Self::build(grid, true, half_height, aspect, near, far, half_height)
+    }
+
+    /// Fits `grid` to a camera's projection.
+    pub fn for_camera(grid: &ClusterGrid, cam: &Camera, aspect: f32) -> Self {
+        match cam.ortho_half_height {
+            Some(h) => Self::orthographic(grid, h, aspect, cam.near, cam.far),
+            None => Self::new(grid, cam.fov_y, aspect, cam.near, cam.far),
+        }
+    }
+
+    /// `half_y`: `tan(fov_y / 2)` or the half-height; `param`: what `fits` compares (fov_y or the half-height).
+    fn build(grid: &ClusterGrid, ortho: bool, half_y: f32, aspect: f32, near: f32, far: f32, param: f32) -> Self {
         let dims = [grid.x.max(1), grid.y.max(1), grid.z.max(1)];
-        let first = grid.first_slice_depth.clamp(near, far);
-        let slice_scale = if dims[2] > 1 && far > first {
-            (dims[2] - 1) as f32 / (far / first).ln()
-        } else {
-            0.0
-        };
-        let tan_half_y = (fov_y * 0.5).tan();
-        let tan_half_x = tan_half_y * aspect;
-        let plane = |n: Vec3| n.normalize();
         let z = dims[2];
+        let (first, slice_scale) = if ortho {
+            (near, if far > near { z as f32 / (far - near) } else { 0.0 })
+        } else {
+            let first = grid.first_slice_depth.clamp(near, far);
+            let scale = if z > 1 && far > first {
+                (z - 1) as f32 / (far / first).ln()
+            } else {
+                0.0
+            };
+            (first, scale)
+        };
+        let tan_half_y = half_y;
+        let tan_half_x = half_y * aspect;
         let slice_edges: Vec<f32> = (0..=z)
             .map(|i| match i {
                 0 => near,
                 _ if i == z => far,
+                _ if ortho => near + (far - near) * (i as f32 / z as f32),
                 _ if z == 1 => far,
                 _ => first * ((i - 1) as f32 / slice_scale).exp(),
             })
@@ -168,33 +221,50 @@ impl ClusterLayout {
             dims,
             near,
             far,
+            orthographic: ortho,
             first_slice_depth: first,
             slice_scale,
             tan_half_x,
             tan_half_y,
-            source: (*grid, fov_y, aspect),
-            side_planes: [
-                plane(Vec3::new(1.0, 0.0, tan_half_x)),
-                plane(Vec3::new(-1.0, 0.0, tan_half_x)),
-                plane(Vec3::new(0.0, 1.0, tan_half_y)),
-                plane(Vec3::new(0.0, -1.0, tan_half_y)),
-            ],
+            source: (*grid, param, aspect, ortho),
+            side_planes: Self::side_planes(ortho, tan_half_x, tan_half_y),
             tiles_per_slope: [dims[0] as f32 * 0.5 / tan_half_x, dims[1] as f32 * 0.5 / tan_half_y],
             col_planes: (0..dims[0])
                 .map(|i| {
                     let slope = |k: u32| (-1.0 + 2.0 * k as f32 / dims[0] as f32) * tan_half_x;
                     let (l, r) = (slope(i) - INFLATE * tan_half_x, slope(i + 1) + INFLATE * tan_half_x);
-                    [Vec3::new(1.0, 0.0, l).normalize(), Vec3::new(-1.0, 0.0, -r).normalize()]
+                    if ortho {
+                        [(Vec3::X, -l), (Vec3::NEG_X, r)]
+                    } else {
+                        [
+                            (Vec3::new(1.0, 0.0, l).normalize(), 0.0),
+                            (Vec3::new(-1.0, 0.0, -r).normalize(), 0.0),
+                        ]
+                    }
                 })
                 .collect(),
             row_planes: (0..dims[1])
                 .map(|j| {
                     let slope = |k: u32| (1.0 - 2.0 * k as f32 / dims[1] as f32) * tan_half_y;
                     let (t, b) = (slope(j) + INFLATE * tan_half_y, slope(j + 1) - INFLATE * tan_half_y);
-                    [Vec3::new(0.0, -1.0, -t).normalize(), Vec3::new(0.0, 1.0, b).normalize()]
+                    if ortho {
+                        [(Vec3::NEG_Y, t), (Vec3::Y, -b)]
+                    } else {
+                        [
+                            (Vec3::new(0.0, -1.0, -t).normalize(), 0.0),
+                            (Vec3::new(0.0, 1.0, b).normalize(), 0.0),
+                        ]
+                    }
                 })
                 .collect(),
             slice_edges,
+            // The shader's view depth `dot(P, forward)` rounds relative to |P|, which
+            // inside the box is at most far + half-width + half-height.
+            depth_pad: if ortho {
+                INFLATE * (far.abs() + tan_half_x + tan_half_y)
+            } else {
+                0.0
+            },
             aabbs: Vec::new(),
             spheres: Vec::new(),
         };
@@ -215,9 +285,34 @@ impl ClusterLayout {
         layout
     }
 
-    /// Whether this layout was built for exactly these parameters.
+    fn side_planes(ortho: bool, tan_half_x: f32, tan_half_y: f32) -> [(Vec3, f32); 4] {
+        if ortho {
+            [
+                (Vec3::X, -tan_half_x),
+                (Vec3::NEG_X, -tan_half_x),
+                (Vec3::Y, -tan_half_y),
+                (Vec3::NEG_Y, -tan_half_y),
+            ]
+        } else {
+            let plane = |n: Vec3| (n.normalize(), 0.0);
+            [
+                plane(Vec3::new(1.0, 0.0, tan_half_x)),
+                plane(Vec3::new(-1.0, 0.0, tan_half_x)),
+                plane(Vec3::new(0.0, 1.0, tan_half_y)),
+                plane(Vec3::new(0.0, -1.0, tan_half_y)),
+            ]
+        }
+    }
+
+    /// Whether this layout was built for exactly this perspective view.
     pub fn fits(&self, grid: &ClusterGrid, fov_y: f32, aspect: f32, near: f32, far: f32) -> bool {
-        self.source == (*grid, fov_y, aspect) && self.near == near && self.far == far
+        self.source == (*grid, fov_y, aspect, false) && self.near == near && self.far == far
+    }
+
+    /// Whether this layout was built for exactly this camera's projection.
+    pub fn fits_camera(&self, grid: &ClusterGrid, cam: &Camera, aspect: f32) -> bool {
+        let param = cam.ortho_half_height.unwrap_or(cam.fov_y);
+        self.source == (*grid, param, aspect, cam.is_orthographic()) && self.near == cam.near && self.far == cam.far
     }
 
     /// Number of clusters.
@@ -237,8 +332,12 @@ impl ClusterLayout {
         k as u32
     }
 
-    /// The depth slice of a view depth (mirrors the shader).
+    /// The depth slice of a view depth (mirrors the shader's `cluster_index`).
     pub fn slice_of(&self, depth: f32) -> u32 {
+        if self.orthographic {
+            let k = ((depth - self.first_slice_depth) * self.slice_scale).floor();
+            return (k.max(0.0) as u32).min(self.dims[2] - 1);
+        }
         if depth < self.first_slice_depth || self.dims[2] == 1 {
             return 0;
         }
@@ -251,9 +350,28 @@ impl ClusterLayout {
         (self.slice_edges[k as usize], self.slice_edges[k as usize + 1])
     }
 
+    /// A depth range widened against rounding: relatively for a perspective
+    /// view, by `depth_pad` for an orthographic one (whose near plane may be 0).
+    fn pad_depths(&self, zn: f32, zf: f32) -> (f32, f32) {
+        if self.orthographic {
+            (zn - self.depth_pad, zf + self.depth_pad)
+        } else {
+            (zn * (1.0 - INFLATE), zf * (1.0 + INFLATE))
+        }
+    }
+
+    /// The half-width and half-height of the view at view depth `depth`.
+    pub fn half_extent_at(&self, depth: f32) -> (f32, f32) {
+        if self.orthographic {
+            (self.tan_half_x, self.tan_half_y)
+        } else {
+            (self.tan_half_x * depth, self.tan_half_y * depth)
+        }
+    }
+
     fn compute_aabb(&self, x: u32, y: u32, z: u32) -> (Vec3, Vec3) {
         let (zn, zf) = self.slice_depths(z);
-        let (zn, zf) = (zn * (1.0 - INFLATE), zf * (1.0 + INFLATE));
+        let (zn, zf) = self.pad_depths(zn, zf);
         let [gx, gy, _] = self.dims;
         let sx0 = (-1.0 + 2.0 * x as f32 / gx as f32) * self.tan_half_x;
         let sx1 = (-1.0 + 2.0 * (x + 1) as f32 / gx as f32) * self.tan_half_x;
@@ -263,6 +381,10 @@ impl ClusterLayout {
         let pad_x = INFLATE * self.tan_half_x;
         let pad_y = INFLATE * self.tan_half_y;
         let (sx0, sx1, sy0, sy1) = (sx0 - pad_x, sx1 + pad_x, sy0 - pad_y, sy1 + pad_y);
+        if self.orthographic {
+            // A box: the tile's extent at every depth.
+            return (Vec3::new(sx0, sy0, -zf), Vec3::new(sx1, sy1, -zn));
+        }
         let lo = |s: f32| if s < 0.0 { s * zf } else { s * zn };
         let hi = |s: f32| if s > 0.0 { s * zf } else { s * zn };
         (Vec3::new(lo(sx0), lo(sy0), -zf), Vec3::new(hi(sx1), hi(sy1), -zn))
@@ -273,19 +395,32 @@ impl ClusterLayout {
         self.aabbs[self.index(x, y, z)]
     }
 
-    /// Whether a sphere touches the view frustum (conservative: exact for the
-    /// near, far and side planes taken one at a time).
+    /// Whether a sphere touches the view frustum (a box for an orthographic
+    /// view). Conservative: exact for the near, far and side planes taken one at a time.
     pub fn sphere_visible(&self, center: Vec3, radius: f32) -> bool {
         let depth = -center.z;
         if depth + radius < self.near || depth - radius > self.far {
             return false;
         }
-        self.side_planes.iter().all(|n| n.dot(center) <= radius)
+        self.side_planes.iter().all(|(n, w)| n.dot(center) + w <= radius)
+    }
+
+    /// The light's screen-importance estimate for the budget: see
+    /// [`contribution_estimate`]. For an orthographic view the distance to the
+    /// camera changes neither how large nor how bright a light appears, so the
+    /// estimate is the intensity itself (the irradiance at unit distance).
+    pub fn contribution_estimate(&self, intensity: f32, bound: &LightBound) -> f32 {
+        if self.orthographic {
+            intensity
+        } else {
+            contribution_estimate(intensity, bound, self.near)
+        }
     }
 
     /// Inclusive range of tiles along one axis covered by view-space extent
     /// `[lo, hi]` over depths with reciprocals `inv_d0 ≥ inv_d1 > 0`, where
     /// `tiles_per_slope = n / (2 tan_half)` and the axis has `n` tiles.
+    /// (Orthographic: both reciprocals are 1 and `tan_half` is the half-extent.)
     fn tile_range(lo: f32, hi: f32, inv_d0: f32, inv_d1: f32, tiles_per_slope: f32, n: u32, flip: bool) -> (u32, u32) {
         let s_lo = lo * if lo < 0.0 { inv_d0 } else { inv_d1 };
         let s_hi = hi * if hi > 0.0 { inv_d0 } else { inv_d1 };
@@ -306,6 +441,15 @@ impl ClusterLayout {
         (a.clamp(0, last) as u32, b.clamp(0, last) as u32)
     }
 
+    /// The reciprocals of a depth range for [`Self::tile_range`] (1 for an orthographic view).
+    fn inv_depths(&self, lo: f32, hi: f32) -> (f32, f32) {
+        if self.orthographic {
+            (1.0, 1.0)
+        } else {
+            (1.0 / lo, 1.0 / hi)
+        }
+    }
+
     /// Calls `f(cluster_index)` for every cluster the bound touches, in ascending cluster order.
     ///
     /// Slice by slice, the sphere is cut to the slab of that slice; the slab
@@ -320,17 +464,17 @@ impl ClusterLayout {
         if d_lo > d_hi {
             return;
         }
-        let (z0, z1) = (
-            self.slice_search(d_lo * (1.0 - INFLATE)),
-            self.slice_search(d_hi * (1.0 + INFLATE)),
-        );
+        let (s_lo, s_hi) = self.pad_depths(d_lo, d_hi);
+        let (z0, z1) = (self.slice_search(s_lo), self.slice_search(s_hi));
         let r2 = r * r;
         // Columns and rows the sphere can touch, exactly against their boundary planes:
         // the slope range of the whole sphere, then trimmed at both ends.
         let [gx, gy, _] = self.dims;
-        let (inv_lo, inv_hi) = (1.0 / d_lo, 1.0 / d_hi);
-        let touches = |planes: &[Vec3; 2]| planes[0].dot(c) >= -r && planes[1].dot(c) >= -r;
-        let trim = |(mut a, mut b): (u32, u32), planes: &[[Vec3; 2]]| {
+        let (inv_lo, inv_hi) = self.inv_depths(d_lo, d_hi);
+        let touches = |planes: &[(Vec3, f32); 2]| {
+            planes[0].0.dot(c) + planes[0].1 >= -r && planes[1].0.dot(c) + planes[1].1 >= -r
+        };
+        let trim = |(mut a, mut b): (u32, u32), planes: &[[(Vec3, f32); 2]]| {
             while a <= b && !touches(&planes[a as usize]) {
                 a += 1;
             }
@@ -352,7 +496,7 @@ impl ClusterLayout {
         }
         for z in z0..=z1 {
             let (zn, zf) = self.slice_depths(z);
-            let (zn, zf) = (zn * (1.0 - INFLATE), zf * (1.0 + INFLATE));
+            let (zn, zf) = self.pad_depths(zn, zf);
             let (lo, hi) = (d_lo.max(zn), d_hi.min(zf));
             if lo > hi {
                 continue;
@@ -370,7 +514,7 @@ impl ClusterLayout {
             let (x0, x1, y0, y1) = if z0 == z1 {
                 (px0, px1, py0, py1)
             } else {
-                let (inv_lo, inv_hi) = (1.0 / lo, 1.0 / hi);
+                let (inv_lo, inv_hi) = self.inv_depths(lo, hi);
                 let (x0, x1) = Self::tile_range(c.x - rs, c.x + rs, inv_lo, inv_hi, self.tiles_per_slope[0], gx, false);
                 let (y0, y1) = Self::tile_range(c.y - rs, c.y + rs, inv_lo, inv_hi, self.tiles_per_slope[1], gy, true);
                 (x0.max(px0), x1.min(px1), y0.max(py0), y1.min(py1))
@@ -646,5 +790,67 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn orthographic_slices_are_linear_and_tiles_are_boxes() {
+        let grid = ClusterGrid {
+            x: 8,
+            y: 4,
+            z: 10,
+            first_slice_depth: 5.0,
+        };
+        let l = ClusterLayout::orthographic(&grid, 5.0, 2.0, 0.0, 50.0);
+        assert!(l.orthographic);
+        assert_eq!((l.first_slice_depth, l.slice_scale), (0.0, 0.2));
+        for k in 0..10 {
+            let (a, b) = l.slice_depths(k);
+            assert!(
+                (a - 5.0 * k as f32).abs() < 1e-5 && (b - a - 5.0).abs() < 1e-4,
+                "slice {k} [{a}, {b}]"
+            );
+            assert_eq!(l.slice_of(0.5 * (a + b)), k);
+            assert_eq!(l.slice_search(0.5 * (a + b)), k);
+        }
+        assert_eq!((l.slice_of(0.0), l.slice_of(50.0), l.slice_of(-1.0)), (0, 9, 0));
+        // Every cluster of a column has the same x extent at every depth: a box.
+        let (lo0, hi0) = l.cluster_aabb(0, 0, 0);
+        let (lo9, hi9) = l.cluster_aabb(0, 0, 9);
+        assert_eq!((lo0.x, hi0.x, lo0.y, hi0.y), (lo9.x, hi9.x, lo9.y, hi9.y));
+        assert!((lo0.x + 10.0).abs() < 1e-2 && (hi0.x + 7.5).abs() < 1e-2, "{lo0} {hi0}");
+        assert!((hi0.y - 5.0).abs() < 1e-2 && (lo0.y - 2.5).abs() < 1e-2, "{lo0} {hi0}");
+        // A light at depth 22 inside one tile reaches that tile of slice 4 only, and one
+        // straddling two columns and two rows reaches those four.
+        let mut lists = ClusterLists::default();
+        assign_lights(
+            &l,
+            &[LightBound::point(Vec3::new(1.25, 1.25, -22.0), 1.0)],
+            0,
+            &mut lists,
+        );
+        let listed: Vec<usize> = (0..l.cluster_count())
+            .filter(|&c| !lists.lights(c).is_empty())
+            .collect();
+        assert_eq!(listed, vec![l.index(4, 1, 4)]);
+        assign_lights(&l, &[LightBound::point(Vec3::new(0.5, 0.5, -22.0), 1.0)], 0, &mut lists);
+        let listed: Vec<usize> = (0..l.cluster_count())
+            .filter(|&c| !lists.lights(c).is_empty())
+            .collect();
+        assert_eq!(
+            listed,
+            vec![l.index(3, 1, 4), l.index(4, 1, 4), l.index(3, 2, 4), l.index(4, 2, 4)]
+        );
+        // The box culls exactly: just outside the right side at any depth, and behind the camera.
+        assert!(l.sphere_visible(Vec3::new(10.9, 0.0, -40.0), 1.0));
+        assert!(!l.sphere_visible(Vec3::new(11.1, 0.0, -40.0), 1.0));
+        assert!(!l.sphere_visible(Vec3::new(0.0, 0.0, 1.1), 1.0));
+        assert!(l.sphere_visible(Vec3::new(0.0, 5.9, -0.5), 1.0));
+        // The cache tells the projections apart.
+        let cam = Camera::orthographic(5.0, 0.0, 50.0);
+        assert!(l.fits_camera(&grid, &cam, 2.0));
+        assert!(!l.fits_camera(&grid, &Camera::perspective(5.0, 0.1, 50.0), 2.0));
+        assert!(!l.fits_camera(&grid, &Camera::orthographic(5.5, 0.0, 50.0), 2.0));
+        assert!(!l.fits(&grid, 5.0, 2.0, 0.0, 50.0));
+        assert_eq!(ClusterLayout::for_camera(&grid, &cam, 2.0), l);
     }
 }

@@ -296,46 +296,29 @@ impl Importer<'_> {
     fn camera(&mut self, node: usize, index: usize, transform: Transform) -> Result<(), GltfError> {
         let c = &self.root.cameras[index];
         let bad = |reason: String| GltfError::InvalidCamera { camera: index, reason };
-        match &c.type_ {
-            Checked::Valid(json::camera::Type::Perspective) => {}
+        let (camera, aspect_ratio) = match &c.type_ {
+            Checked::Valid(json::camera::Type::Perspective) => {
+                let p = c
+                    .perspective
+                    .as_ref()
+                    .ok_or_else(|| bad("type is perspective but there is no perspective object".into()))?;
+                perspective_camera(p).map_err(bad)?
+            }
             Checked::Valid(json::camera::Type::Orthographic) => {
-                self.warn(format!(
-                    "camera {index} is orthographic, which Lantern does not draw; skipped"
-                ));
-                return Ok(());
+                let o = c
+                    .orthographic
+                    .as_ref()
+                    .ok_or_else(|| bad("type is orthographic but there is no orthographic object".into()))?;
+                orthographic_camera(o).map_err(bad)?
             }
             Checked::Invalid => return Err(bad("invalid type".into())),
-        }
-        let p = c
-            .perspective
-            .as_ref()
-            .ok_or_else(|| bad("type is perspective but there is no perspective object".into()))?;
-        if !(p.yfov.is_finite() && p.yfov > 0.0 && p.yfov < std::f32::consts::PI) {
-            return Err(bad(format!("yfov {} is not in (0, π)", p.yfov)));
-        }
-        if !(p.znear.is_finite() && p.znear > 0.0) {
-            return Err(bad(format!("znear {} is not > 0", p.znear)));
-        }
-        if let Some(f) = p.zfar
-            && !(f.is_finite() && f > p.znear)
-        {
-            return Err(bad(format!("zfar {f} is not > znear {}", p.znear)));
-        }
-        if let Some(a) = p.aspect_ratio
-            && !(a.is_finite() && a > 0.0)
-        {
-            return Err(bad(format!("aspectRatio {a} is not > 0")));
-        }
+        };
         self.scene.cameras.push(SceneCamera {
             node,
             camera_index: index,
             name: c.name.clone(),
-            camera: Camera {
-                fov_y: p.yfov,
-                near: p.znear,
-                far: p.zfar.unwrap_or(p.znear * 1e6),
-            },
-            aspect_ratio: p.aspect_ratio,
+            camera,
+            aspect_ratio,
             transform,
         });
         Ok(())
@@ -667,4 +650,50 @@ mod tests {
         assert_eq!(m.positions.len(), 6);
         assert!(m.normals.iter().all(|&n| n == Vec3::Z));
     }
+}
+
+/// A perspective camera: `yfov` in (0, π), `znear > 0`, `zfar > znear` (or
+/// infinite: `znear · 1e6`), `aspectRatio > 0`; with the file's aspect ratio.
+fn perspective_camera(p: &json::camera::Perspective) -> Result<(Camera, Option<f32>), String> {
+    if !(p.yfov.is_finite() && p.yfov > 0.0 && p.yfov < std::f32::consts::PI) {
+        return Err(format!("yfov {} is not in (0, π)", p.yfov));
+    }
+    if !(p.znear.is_finite() && p.znear > 0.0) {
+        return Err(format!("znear {} is not > 0", p.znear));
+    }
+    if let Some(f) = p.zfar
+        && !(f.is_finite() && f > p.znear)
+    {
+        return Err(format!("zfar {f} is not > znear {}", p.znear));
+    }
+    if let Some(a) = p.aspect_ratio
+        && !(a.is_finite() && a > 0.0)
+    {
+        return Err(format!("aspectRatio {a} is not > 0"));
+    }
+    let far = p.zfar.unwrap_or(p.znear * 1e6);
+    Ok((Camera::perspective(p.yfov, p.znear, far), p.aspect_ratio))
+}
+
+/// An orthographic camera: `ymag` is the half-height and `xmag / ymag` the
+/// aspect ratio. The spec forbids zero magnifications and advises against
+/// negative ones (a mirrored view); Lantern rejects both, and needs
+/// `znear ≥ 0` and a finite `zfar > znear`.
+fn orthographic_camera(o: &json::camera::Orthographic) -> Result<(Camera, Option<f32>), String> {
+    for (name, v) in [("xmag", o.xmag), ("ymag", o.ymag)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(format!("{name} {v} is not > 0 (a mirrored or empty orthographic view)"));
+        }
+    }
+    if !(o.znear.is_finite() && o.znear >= 0.0) {
+        return Err(format!("znear {} is not >= 0", o.znear));
+    }
+    if !(o.zfar.is_finite() && o.zfar > o.znear) {
+        return Err(format!("zfar {} is not > znear {}", o.zfar, o.znear));
+    }
+    let aspect = o.xmag / o.ymag;
+    if !(aspect.is_finite() && aspect > 0.0) {
+        return Err(format!("xmag / ymag = {aspect} is not a usable aspect ratio"));
+    }
+    Ok((Camera::orthographic(o.ymag, o.znear, o.zfar), Some(aspect)))
 }

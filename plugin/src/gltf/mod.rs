@@ -33,9 +33,11 @@
 //!   warning. The scene is `scene` (or scene 0, or every root node when there
 //!   are no scenes). Cycles and nodes with two parents are errors.
 //! - **Cameras**: perspective cameras (`yfov`, `znear`, `zfar`,
-//!   `aspectRatio`). An infinite `zfar` becomes `znear · 1e6` (reversed-Z
-//!   keeps that precise). Orthographic cameras are skipped with a warning.
-//!   Node scale does not affect a camera.
+//!   `aspectRatio`; an infinite `zfar` becomes `znear · 1e6`, which
+//!   reversed-Z keeps precise) and orthographic ones (`ymag` is the
+//!   half-height, [`Camera::orthographic`], `xmag / ymag` the aspect ratio,
+//!   `znear ≥ 0`, `zfar > znear`; zero or negative magnifications are
+//!   [`GltfError::InvalidCamera`]). Node scale does not affect a camera.
 //! - **Lights** (`KHR_lights_punctual`), exactly as the extension says: type,
 //!   linear `color`, `intensity`, optional `range`, spot `innerConeAngle`
 //!   (default 0) and `outerConeAngle` (default π/4). A light shines down its
@@ -342,7 +344,7 @@ pub struct SceneLight {
     pub transform: Transform,
 }
 
-/// A perspective camera placed by a node.
+/// A perspective or orthographic camera placed by a node.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SceneCamera {
     /// The glTF node.
@@ -353,7 +355,7 @@ pub struct SceneCamera {
     pub name: Option<String>,
     /// Lantern's camera.
     pub camera: Camera,
-    /// `aspectRatio`, if the file gives one.
+    /// `aspectRatio` (perspective) or `xmag / ymag` (orthographic), if the file gives one.
     pub aspect_ratio: Option<f32>,
     /// Position and orientation (no scale).
     pub transform: Transform,
@@ -387,7 +389,7 @@ pub struct GltfScene {
     pub objects: Vec<SceneObject>,
     /// Lights, in node order.
     pub lights: Vec<SceneLight>,
-    /// Perspective cameras, in node order.
+    /// Cameras, in node order.
     pub cameras: Vec<SceneCamera>,
     /// What was skipped or approximated.
     pub warnings: Vec<String>,
@@ -468,11 +470,7 @@ impl GltfScene {
         let distance = radius / half.sin() * 1.05;
         let dir = Vec3::new(0.5, 0.45, 1.0).normalize();
         let eye = center + dir * distance;
-        let camera = Camera {
-            fov_y,
-            near: (distance - radius).max(distance * 1e-3),
-            far: distance + radius * 2.0,
-        };
+        let camera = Camera::perspective(fov_y, (distance - radius).max(distance * 1e-3), distance + radius * 2.0);
         (camera, Transform::from_translation(eye).looking_at(center, Vec3::Y))
     }
 }

@@ -66,16 +66,25 @@ pub struct GpuFrame {
     pub light_count: u32,
     /// Cluster grid size across, down and in depth.
     pub grid: [u32; 3],
-    /// View depth where slice 0 ends.
+    /// View depth where slice 0 ends (perspective), or the near plane where the linear slices start (orthographic).
     pub first_slice_depth: f32,
     /// Render target size in pixels.
     pub viewport: [f32; 2],
-    /// `(z − 1) / ln(far / first_slice_depth)`: slice = 1 + floor(ln(depth / first) · scale).
+    /// Perspective: `(z − 1) / ln(far / first_slice_depth)`, slice = 1 + floor(ln(depth / first) · scale).
+    /// Orthographic: `z / (far − near)`, slice = floor((depth − first_slice_depth) · scale).
     pub slice_scale: f32,
     /// Number of clusters (`x · y · z`).
     pub cluster_count: u32,
+    /// 1 for an orthographic camera (linear slices, `V = −camera_forward`), 0 for a perspective one.
+    pub orthographic: u32,
+    /// Unused; keeps the struct a multiple of 16 bytes (checked against WGSL).
+    pub _pad0: u32,
+    /// Unused.
+    pub _pad1: u32,
+    /// Unused.
+    pub _pad2: u32,
 }
-const _: () = assert!(size_of::<GpuFrame>() == 128);
+const _: () = assert!(size_of::<GpuFrame>() == 144);
 
 /// Per-object constants, indexed by instance index.
 #[repr(C)]
@@ -178,6 +187,10 @@ pub const SHARED_LAYOUTS: &[StructLayout] = &[
             ("viewport", offset_of!(GpuFrame, viewport)),
             ("slice_scale", offset_of!(GpuFrame, slice_scale)),
             ("cluster_count", offset_of!(GpuFrame, cluster_count)),
+            ("orthographic", offset_of!(GpuFrame, orthographic)),
+            ("_pad0", offset_of!(GpuFrame, _pad0)),
+            ("_pad1", offset_of!(GpuFrame, _pad1)),
+            ("_pad2", offset_of!(GpuFrame, _pad2)),
         ],
     ),
     (
