@@ -624,34 +624,6 @@ fn sampler(s: &json::texture::Sampler) -> TextureSampler {
     out
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn roughness_maps_to_clamped_shininess() {
-        assert_eq!(shininess_from_roughness(1.0), 0.0);
-        assert_eq!(shininess_from_roughness(0.0), MAX_SHININESS);
-        let a = shininess_from_roughness(0.5);
-        assert!((a - (2.0 / 0.0625 - 2.0)).abs() < 1e-3, "{a}");
-        let m = phong_from_pbr([0.5, 0.25, 1.0], 0.0, 0.5, None);
-        assert_eq!(m.k_d, Vec3::new(0.5, 0.25, 1.0));
-        assert_eq!(m.k_a, m.k_d);
-        assert!((m.k_s.x - 0.04 * (30.0 + 2.0) / 2.0).abs() < 1e-5);
-        // Metallic tints the highlight with the base colour.
-        let metal = phong_from_pbr([1.0, 0.5, 0.0], 1.0, 1.0, None);
-        assert_eq!(metal.k_s, Vec3::new(1.0, 0.5, 0.0));
-    }
-
-    #[test]
-    fn strips_and_fans_and_flat_normals() {
-        let positions = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.0)];
-        let m = flat_shaded(&positions, &[], &[0, 1, 2, 1, 3, 2]);
-        assert_eq!(m.positions.len(), 6);
-        assert!(m.normals.iter().all(|&n| n == Vec3::Z));
-    }
-}
-
 /// A perspective camera: `yfov` in (0, π), `znear > 0`, `zfar > znear` (or
 /// infinite: `znear · 1e6`), `aspectRatio > 0`; with the file's aspect ratio.
 fn perspective_camera(p: &json::camera::Perspective) -> Result<(Camera, Option<f32>), String> {
@@ -696,4 +668,32 @@ fn orthographic_camera(o: &json::camera::Orthographic) -> Result<(Camera, Option
         return Err(format!("xmag / ymag = {aspect} is not a usable aspect ratio"));
     }
     Ok((Camera::orthographic(o.ymag, o.znear, o.zfar), Some(aspect)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn roughness_maps_to_clamped_shininess() {
+        assert_eq!(shininess_from_roughness(1.0), 0.0);
+        assert_eq!(shininess_from_roughness(0.0), MAX_SHININESS);
+        let a = shininess_from_roughness(0.5);
+        assert!((a - (2.0 / 0.0625 - 2.0)).abs() < 1e-3, "{a}");
+        let m = phong_from_pbr([0.5, 0.25, 1.0], 0.0, 0.5, None);
+        assert_eq!(m.k_d, Vec3::new(0.5, 0.25, 1.0));
+        assert_eq!(m.k_a, m.k_d);
+        assert!((m.k_s.x - 0.04 * (30.0 + 2.0) / 2.0).abs() < 1e-5);
+        // Metallic tints the highlight with the base colour.
+        let metal = phong_from_pbr([1.0, 0.5, 0.0], 1.0, 1.0, None);
+        assert_eq!(metal.k_s, Vec3::new(1.0, 0.5, 0.0));
+    }
+
+    #[test]
+    fn strips_and_fans_and_flat_normals() {
+        let positions = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.0)];
+        let m = flat_shaded(&positions, &[], &[0, 1, 2, 1, 3, 2]);
+        assert_eq!(m.positions.len(), 6);
+        assert!(m.normals.iter().all(|&n| n == Vec3::Z));
+    }
 }

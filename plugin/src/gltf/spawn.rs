@@ -61,7 +61,7 @@ pub struct Spawned {
 /// What a node holds hangs below it as child entities at the identity: each
 /// drawable primitive ([`MeshHandle`], [`PhongMaterial`](crate::PhongMaterial)
 /// and, when textured, [`BaseColorTexture`]), its light (the light component
-/// and [`GltfLight`]) and its camera ([`Camera`]); these carry the node's
+/// and [`GltfLight`]) and its camera ([`Camera`](crate::Camera)); these carry the node's
 /// [`GltfNode`] too. Moving a node's entity moves all of it, in the same
 /// frame. A framing camera (when the file has none) is a root entity.
 /// A game loads a level with this one call.

@@ -253,6 +253,33 @@ def cam_fov(d):
     d["cameras"] = [{"type": "perspective", "perspective": {"yfov": 0, "znear": 0.1}}]
     d["nodes"].append({"camera": 0}); d["scenes"][0]["nodes"].append(1)
 write("bad-InvalidCamera-zero-fov.gltf", quad_doc(extra=cam_fov))
+def ortho_cam(cam):
+    def f(d):
+        d["cameras"] = [cam]
+        d["nodes"].append({"camera": 0}); d["scenes"][0]["nodes"].append(1)
+    return f
+write("bad-InvalidCamera-ortho-zero-ymag.gltf", quad_doc(extra=ortho_cam(
+    {"type": "orthographic", "orthographic": {"xmag": 1, "ymag": 0, "znear": 0, "zfar": 10}})))
+write("bad-InvalidCamera-ortho-negative-xmag.gltf", quad_doc(extra=ortho_cam(
+    {"type": "orthographic", "orthographic": {"xmag": -1, "ymag": 1, "znear": 0, "zfar": 10}})))
+write("bad-InvalidCamera-ortho-zfar-not-beyond-znear.gltf", quad_doc(extra=ortho_cam(
+    {"type": "orthographic", "orthographic": {"xmag": 1, "ymag": 1, "znear": 2, "zfar": 2}})))
+write("bad-InvalidCamera-ortho-without-object.gltf", quad_doc(extra=ortho_cam(
+    {"type": "orthographic", "perspective": {"yfov": 0.8, "znear": 0.1}})))
+def ortho_top_down(d):
+    # An orthographic camera 5 above the quad looking straight down (rotated -90 deg about X, so
+    # screen-up is -Z): 4 wide (xmag 2) and 2 tall (ymag 1), znear 0, zfar 10; and a ranged point light.
+    s = 0.7071067811865476
+    d["nodes"].append({"name": "ortho-cam", "camera": 0, "translation": [0, 5, 0], "rotation": [-s, 0, 0, s]})
+    d["nodes"].append({"name": "lamp", "translation": [0.3, 1, 0.2], "extensions": {"KHR_lights_punctual": {"light": 0}}})
+    d["scenes"][0]["nodes"] += [1, 2]
+    d["cameras"] = [{"type": "orthographic", "orthographic": {"xmag": 2, "ymag": 1, "znear": 0, "zfar": 10}}]
+    d["materials"] = [{"pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.7, 0.6, 1], "metallicFactor": 0,
+                                                "roughnessFactor": 0.4}}]
+    d["meshes"][0]["primitives"][0]["material"] = 0
+    d["extensionsUsed"] = ["KHR_lights_punctual"]
+    d["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "point", "range": 4, "intensity": 2}]}}
+write("ok-orthographic-camera.gltf", quad_doc(extra=ortho_top_down))
 def cycle(d):
     d["nodes"] = [{"mesh": 0, "children": [1]}, {"children": [0]}]
 write("bad-InvalidNode-cycle.gltf", quad_doc(extra=cycle))

@@ -1,0 +1,546 @@
+//! [`ClusterLayout`]: the cluster grid fitted to one projection, with every
+//! cluster's view-space bounds and the boundary planes of every tile column
+//! and row precomputed, and the per-light walk over the clusters a bound
+//! touches. Perspective tiles are pyramids through the eye with exponential
+//! slices; orthographic tiles are boxes with linear slices (see the parent
+//! module's docs).
+
+use super::{LightBound, cone_touches_sphere, contribution_estimate};
+use crate::settings::ClusterGrid;
+use crate::transform::Camera;
+use glam::Vec3;
+
+/// Relative inflation of cluster bounds against rounding in the shader's lookup.
+const INFLATE: f32 = 1e-4;
+
+/// The grid fitted to one camera and viewport, with per-cluster bounds
+/// precomputed. It depends only on the grid and the projection (not on the
+/// camera's pose, since bounds are in view space), so a frame with an
+/// unchanged projection reuses it ([`ClusterLayout::fits_camera`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClusterLayout {
+    /// Tiles across, tiles down, depth slices (each ≥ 1).
+    pub dims: [u32; 3],
+    /// Near plane distance.
+    pub near: f32,
+    /// Far plane distance.
+    pub far: f32,
+    /// An orthographic view: tiles are boxes and slices are linear in depth.
+    pub orthographic: bool,
+    /// Perspective: end of slice 0, clamped into `[near, far]`.
+    /// Orthographic: `near` (where the linear slices start).
+    pub first_slice_depth: f32,
+    /// Perspective: `(z − 1) / ln(far / first_slice_depth)`.
+    /// Orthographic: `z / (far − near)`, slices per unit of depth.
+    pub slice_scale: f32,
+    /// Perspective: `tan(fov_x / 2)`. Orthographic: the view box's half-width.
+    pub tan_half_x: f32,
+    /// Perspective: `tan(fov_y / 2)`. Orthographic: the view box's half-height.
+    pub tan_half_y: f32,
+    /// What the layout was built from: grid, fov_y or half-height, aspect, orthographic.
+    source: (ClusterGrid, f32, f32, bool),
+    /// Frustum side planes (outward unit normal `n` and offset `w`: a point
+    /// `c` is outside when `n·c + w > 0`): right, left, top, bottom. The
+    /// offset is 0 for a perspective view (planes through the eye).
+    side_planes: [(Vec3, f32); 4],
+    /// Tiles per unit of view slope (perspective) or of view-space extent
+    /// (orthographic), across and down: `n / (2 tan_half)`.
+    tiles_per_slope: [f32; 2],
+    /// Per screen column: its left and right boundary planes (unit normal
+    /// pointing into the column, offset; padded like the bounds).
+    col_planes: Vec<[(Vec3, f32); 2]>,
+    /// Per screen row (from the top): the same for its top and bottom planes.
+    row_planes: Vec<[(Vec3, f32); 2]>,
+    /// Slice boundaries: `slice_edges[k]..slice_edges[k + 1]` is slice k.
+    slice_edges: Vec<f32>,
+    /// Orthographic: absolute padding of slice depths (perspective pads relatively).
+    depth_pad: f32,
+    /// Per cluster: inflated view-space AABB (min, max).
+    aabbs: Vec<(Vec3, Vec3)>,
+    /// Per cluster: bounding sphere of the AABB (centre, radius), for the cone test.
+    spheres: Vec<(Vec3, f32)>,
+}
+
+impl ClusterLayout {
+    /// Fits `grid` to a perspective view with vertical field of view `fov_y`, `aspect = w / h`.
+    pub fn new(grid: &ClusterGrid, fov_y: f32, aspect: f32, near: f32, far: f32) -> Self {
+        Self::build(grid, false, (fov_y * 0.5).tan(), aspect, near, far, fov_y)
+    }
+
+    /// Fits `grid` to an orthographic view `2 · half_height` tall and
+    /// `2 · half_height · aspect` wide, from `near` (≥ 0) to `far`. Slices are
+    /// linear in depth; `grid.first_slice_depth` is not used.
+    pub fn orthographic(grid: &ClusterGrid, half_height: f32, aspect: f32, near: f32, far: f32) -> Self {
+        Self::build(grid, true, half_height, aspect, near, far, half_height)
+    }
+
+    /// Fits `grid` to a camera's projection.
+    pub fn for_camera(grid: &ClusterGrid, cam: &Camera, aspect: f32) -> Self {
+        match cam.ortho_half_height {
+            Some(h) => Self::orthographic(grid, h, aspect, cam.near, cam.far),
+            None => Self::new(grid, cam.fov_y, aspect, cam.near, cam.far),
+        }
+    }
+
+    /// `half_y`: `tan(fov_y / 2)` or the half-height; `param`: what `fits` compares (fov_y or the half-height).
+    fn build(grid: &ClusterGrid, ortho: bool, half_y: f32, aspect: f32, near: f32, far: f32, param: f32) -> Self {
+        let dims = [grid.x.max(1), grid.y.max(1), grid.z.max(1)];
+        let z = dims[2];
+        let (first, slice_scale) = if ortho {
+            (near, if far > near { z as f32 / (far - near) } else { 0.0 })
+        } else {
+            let first = grid.first_slice_depth.clamp(near, far);
+            let scale = if z > 1 && far > first {
+                (z - 1) as f32 / (far / first).ln()
+            } else {
+                0.0
+            };
+            (first, scale)
+        };
+        let tan_half_y = half_y;
+        let tan_half_x = half_y * aspect;
+        let slice_edges: Vec<f32> = (0..=z)
+            .map(|i| match i {
+                0 => near,
+                _ if i == z => far,
+                _ if ortho => near + (far - near) * (i as f32 / z as f32),
+                _ if z == 1 => far,
+                _ => first * ((i - 1) as f32 / slice_scale).exp(),
+            })
+            .collect();
+        let mut layout = Self {
+            dims,
+            near,
+            far,
+            orthographic: ortho,
+            first_slice_depth: first,
+            slice_scale,
+            tan_half_x,
+            tan_half_y,
+            source: (*grid, param, aspect, ortho),
+            side_planes: Self::side_planes(ortho, tan_half_x, tan_half_y),
+            tiles_per_slope: [dims[0] as f32 * 0.5 / tan_half_x, dims[1] as f32 * 0.5 / tan_half_y],
+            col_planes: (0..dims[0])
+                .map(|i| {
+                    let slope = |k: u32| (-1.0 + 2.0 * k as f32 / dims[0] as f32) * tan_half_x;
+                    let (l, r) = (slope(i) - INFLATE * tan_half_x, slope(i + 1) + INFLATE * tan_half_x);
+                    if ortho {
+                        [(Vec3::X, -l), (Vec3::NEG_X, r)]
+                    } else {
+                        [
+                            (Vec3::new(1.0, 0.0, l).normalize(), 0.0),
+                            (Vec3::new(-1.0, 0.0, -r).normalize(), 0.0),
+                        ]
+                    }
+                })
+                .collect(),
+            row_planes: (0..dims[1])
+                .map(|j| {
+                    let slope = |k: u32| (1.0 - 2.0 * k as f32 / dims[1] as f32) * tan_half_y;
+                    let (t, b) = (slope(j) + INFLATE * tan_half_y, slope(j + 1) - INFLATE * tan_half_y);
+                    if ortho {
+                        [(Vec3::NEG_Y, t), (Vec3::Y, -b)]
+                    } else {
+                        [
+                            (Vec3::new(0.0, -1.0, -t).normalize(), 0.0),
+                            (Vec3::new(0.0, 1.0, b).normalize(), 0.0),
+                        ]
+                    }
+                })
+                .collect(),
+            slice_edges,
+            // The shader's view depth `dot(P, forward)` rounds relative to |P|, which
+            // inside the box is at most far + half-width + half-height.
+            depth_pad: if ortho {
+                INFLATE * (far.abs() + tan_half_x + tan_half_y)
+            } else {
+                0.0
+            },
+            aabbs: Vec::new(),
+            spheres: Vec::new(),
+        };
+        let n = layout.cluster_count();
+        layout.aabbs.reserve_exact(n);
+        for zi in 0..z {
+            for yi in 0..dims[1] {
+                for xi in 0..dims[0] {
+                    layout.aabbs.push(layout.compute_aabb(xi, yi, zi));
+                }
+            }
+        }
+        layout.spheres = layout
+            .aabbs
+            .iter()
+            .map(|&(lo, hi)| ((lo + hi) * 0.5, (hi - lo).length() * 0.5))
+            .collect();
+        layout
+    }
+
+    fn side_planes(ortho: bool, tan_half_x: f32, tan_half_y: f32) -> [(Vec3, f32); 4] {
+        if ortho {
+            [
+                (Vec3::X, -tan_half_x),
+                (Vec3::NEG_X, -tan_half_x),
+                (Vec3::Y, -tan_half_y),
+                (Vec3::NEG_Y, -tan_half_y),
+            ]
+        } else {
+            let plane = |n: Vec3| (n.normalize(), 0.0);
+            [
+                plane(Vec3::new(1.0, 0.0, tan_half_x)),
+                plane(Vec3::new(-1.0, 0.0, tan_half_x)),
+                plane(Vec3::new(0.0, 1.0, tan_half_y)),
+                plane(Vec3::new(0.0, -1.0, tan_half_y)),
+            ]
+        }
+    }
+
+    /// Whether this layout was built for exactly this perspective view.
+    pub fn fits(&self, grid: &ClusterGrid, fov_y: f32, aspect: f32, near: f32, far: f32) -> bool {
+        self.source == (*grid, fov_y, aspect, false) && self.near == near && self.far == far
+    }
+
+    /// Whether this layout was built for exactly this camera's projection.
+    pub fn fits_camera(&self, grid: &ClusterGrid, cam: &Camera, aspect: f32) -> bool {
+        let param = cam.ortho_half_height.unwrap_or(cam.fov_y);
+        self.source == (*grid, param, aspect, cam.is_orthographic()) && self.near == cam.near && self.far == cam.far
+    }
+
+    /// Number of clusters.
+    pub fn cluster_count(&self) -> usize {
+        self.dims.iter().map(|&d| d as usize).product()
+    }
+
+    /// Flat index of cluster `(x, y, z)`, as the shader computes it.
+    pub fn index(&self, x: u32, y: u32, z: u32) -> usize {
+        ((z * self.dims[1] + y) * self.dims[0] + x) as usize
+    }
+
+    /// The slice holding `depth`, by binary search over the slice edges
+    /// (no logarithm; used for candidate ranges, which are inflated anyway).
+    fn slice_search(&self, depth: f32) -> u32 {
+        let k = self.slice_edges[1..self.dims[2] as usize].partition_point(|&e| e <= depth);
+        k as u32
+    }
+
+    /// The depth slice of a view depth (mirrors the shader's `cluster_index`).
+    pub fn slice_of(&self, depth: f32) -> u32 {
+        if self.orthographic {
+            let k = ((depth - self.first_slice_depth) * self.slice_scale).floor();
+            return (k.max(0.0) as u32).min(self.dims[2] - 1);
+        }
+        if depth < self.first_slice_depth || self.dims[2] == 1 {
+            return 0;
+        }
+        let k = 1.0 + ((depth / self.first_slice_depth).ln() * self.slice_scale).floor();
+        (k.max(0.0) as u32).min(self.dims[2] - 1)
+    }
+
+    /// Near and far view depth of slice `k`.
+    pub fn slice_depths(&self, k: u32) -> (f32, f32) {
+        (self.slice_edges[k as usize], self.slice_edges[k as usize + 1])
+    }
+
+    /// A depth range widened against rounding: relatively for a perspective
+    /// view, by `depth_pad` for an orthographic one (whose near plane may be 0).
+    fn pad_depths(&self, zn: f32, zf: f32) -> (f32, f32) {
+        if self.orthographic {
+            (zn - self.depth_pad, zf + self.depth_pad)
+        } else {
+            (zn * (1.0 - INFLATE), zf * (1.0 + INFLATE))
+        }
+    }
+
+    /// The half-width and half-height of the view at view depth `depth`.
+    pub fn half_extent_at(&self, depth: f32) -> (f32, f32) {
+        if self.orthographic {
+            (self.tan_half_x, self.tan_half_y)
+        } else {
+            (self.tan_half_x * depth, self.tan_half_y * depth)
+        }
+    }
+
+    fn compute_aabb(&self, x: u32, y: u32, z: u32) -> (Vec3, Vec3) {
+        let (zn, zf) = self.slice_depths(z);
+        let (zn, zf) = self.pad_depths(zn, zf);
+        let [gx, gy, _] = self.dims;
+        let sx0 = (-1.0 + 2.0 * x as f32 / gx as f32) * self.tan_half_x;
+        let sx1 = (-1.0 + 2.0 * (x + 1) as f32 / gx as f32) * self.tan_half_x;
+        // Row 0 is the top of the screen.
+        let sy1 = (1.0 - 2.0 * y as f32 / gy as f32) * self.tan_half_y;
+        let sy0 = (1.0 - 2.0 * (y + 1) as f32 / gy as f32) * self.tan_half_y;
+        let pad_x = INFLATE * self.tan_half_x;
+        let pad_y = INFLATE * self.tan_half_y;
+        let (sx0, sx1, sy0, sy1) = (sx0 - pad_x, sx1 + pad_x, sy0 - pad_y, sy1 + pad_y);
+        if self.orthographic {
+            // A box: the tile's extent at every depth.
+            return (Vec3::new(sx0, sy0, -zf), Vec3::new(sx1, sy1, -zn));
+        }
+        let lo = |s: f32| if s < 0.0 { s * zf } else { s * zn };
+        let hi = |s: f32| if s > 0.0 { s * zf } else { s * zn };
+        (Vec3::new(lo(sx0), lo(sy0), -zf), Vec3::new(hi(sx1), hi(sy1), -zn))
+    }
+
+    /// The view-space AABB of cluster `(x, y, z)`, inflated for rounding.
+    pub fn cluster_aabb(&self, x: u32, y: u32, z: u32) -> (Vec3, Vec3) {
+        self.aabbs[self.index(x, y, z)]
+    }
+
+    /// Whether a sphere touches the view frustum (a box for an orthographic
+    /// view). Conservative: exact for the near, far and side planes taken one at a time.
+    pub fn sphere_visible(&self, center: Vec3, radius: f32) -> bool {
+        let depth = -center.z;
+        if depth + radius < self.near || depth - radius > self.far {
+            return false;
+        }
+        self.side_planes.iter().all(|(n, w)| n.dot(center) + w <= radius)
+    }
+
+    /// The light's screen-importance estimate for the budget: see
+    /// [`contribution_estimate`]. For an orthographic view the distance to the
+    /// camera changes neither how large nor how bright a light appears, so the
+    /// estimate is the intensity itself (the irradiance at unit distance).
+    pub fn contribution_estimate(&self, intensity: f32, bound: &LightBound) -> f32 {
+        if self.orthographic {
+            intensity
+        } else {
+            contribution_estimate(intensity, bound, self.near)
+        }
+    }
+
+    /// Inclusive range of tiles along one axis covered by view-space extent
+    /// `[lo, hi]` over depths with reciprocals `inv_d0 ≥ inv_d1 > 0`, where
+    /// `tiles_per_slope = n / (2 tan_half)` and the axis has `n` tiles.
+    /// (Orthographic: both reciprocals are 1 and `tan_half` is the half-extent.)
+    fn tile_range(lo: f32, hi: f32, inv_d0: f32, inv_d1: f32, tiles_per_slope: f32, n: u32, flip: bool) -> (u32, u32) {
+        let s_lo = lo * if lo < 0.0 { inv_d0 } else { inv_d1 };
+        let s_hi = hi * if hi > 0.0 { inv_d0 } else { inv_d1 };
+        // Padded like the cluster bounds (2·INFLATE of the half-slope), so rounding cannot drop an edge tile.
+        let half = 0.5 * n as f32;
+        let pad = INFLATE * n as f32;
+        // `as i32` truncates instead of flooring; after clamping to [0, n − 1] the result is the same
+        // (and avoids a libm call on baseline x86-64).
+        let (mut a, mut b) = (
+            (s_lo * tiles_per_slope + half - pad) as i32,
+            (s_hi * tiles_per_slope + half + pad) as i32,
+        );
+        let last = n as i32 - 1;
+        if flip {
+            // Screen rows grow downwards.
+            (a, b) = (last - b, last - a);
+        }
+        (a.clamp(0, last) as u32, b.clamp(0, last) as u32)
+    }
+
+    /// The reciprocals of a depth range for [`Self::tile_range`] (1 for an orthographic view).
+    fn inv_depths(&self, lo: f32, hi: f32) -> (f32, f32) {
+        if self.orthographic {
+            (1.0, 1.0)
+        } else {
+            (1.0 / lo, 1.0 / hi)
+        }
+    }
+
+    /// Calls `f(cluster_index)` for every cluster the bound touches, in ascending cluster order.
+    ///
+    /// Slice by slice, the sphere is cut to the slab of that slice; the slab
+    /// piece's screen extent gives the candidate tiles, and each candidate is
+    /// tested against the cluster's AABB (and, for spots, the cone against the
+    /// cluster's bounding sphere).
+    pub fn for_each_cluster(&self, bound: &LightBound, mut f: impl FnMut(usize)) {
+        let (c, r) = (bound.center, bound.radius);
+        let depth = -c.z;
+        let d_lo = (depth - r).max(self.near);
+        let d_hi = (depth + r).min(self.far);
+        if d_lo > d_hi {
+            return;
+        }
+        let (s_lo, s_hi) = self.pad_depths(d_lo, d_hi);
+        let (z0, z1) = (self.slice_search(s_lo), self.slice_search(s_hi));
+        let r2 = r * r;
+        // Columns and rows the sphere can touch, exactly against their boundary planes:
+        // the slope range of the whole sphere, then trimmed at both ends.
+        let [gx, gy, _] = self.dims;
+        let (inv_lo, inv_hi) = self.inv_depths(d_lo, d_hi);
+        let touches = |planes: &[(Vec3, f32); 2]| {
+            planes[0].0.dot(c) + planes[0].1 >= -r && planes[1].0.dot(c) + planes[1].1 >= -r
+        };
+        let trim = |(mut a, mut b): (u32, u32), planes: &[[(Vec3, f32); 2]]| {
+            while a <= b && !touches(&planes[a as usize]) {
+                a += 1;
+            }
+            while b > a && !touches(&planes[b as usize]) {
+                b -= 1;
+            }
+            (a, b)
+        };
+        let (px0, px1) = trim(
+            Self::tile_range(c.x - r, c.x + r, inv_lo, inv_hi, self.tiles_per_slope[0], gx, false),
+            &self.col_planes,
+        );
+        let (py0, py1) = trim(
+            Self::tile_range(c.y - r, c.y + r, inv_lo, inv_hi, self.tiles_per_slope[1], gy, true),
+            &self.row_planes,
+        );
+        if px0 > px1 || py0 > py1 {
+            return;
+        }
+        for z in z0..=z1 {
+            let (zn, zf) = self.slice_depths(z);
+            let (zn, zf) = self.pad_depths(zn, zf);
+            let (lo, hi) = (d_lo.max(zn), d_hi.min(zf));
+            if lo > hi {
+                continue;
+            }
+            // Radius of the sphere's cross-section nearest its centre within the slab.
+            let dz = if depth < zn {
+                zn - depth
+            } else if depth > zf {
+                depth - zf
+            } else {
+                0.0
+            };
+            let rs = (r2 - dz * dz).max(0.0).sqrt();
+            // With several slices, the cross-section in this slab can cover fewer tiles.
+            let (x0, x1, y0, y1) = if z0 == z1 {
+                (px0, px1, py0, py1)
+            } else {
+                let (inv_lo, inv_hi) = self.inv_depths(lo, hi);
+                let (x0, x1) = Self::tile_range(c.x - rs, c.x + rs, inv_lo, inv_hi, self.tiles_per_slope[0], gx, false);
+                let (y0, y1) = Self::tile_range(c.y - rs, c.y + rs, inv_lo, inv_hi, self.tiles_per_slope[1], gy, true);
+                (x0.max(px0), x1.min(px1), y0.max(py0), y1.min(py1))
+            };
+            if x0 > x1 || y0 > y1 {
+                continue;
+            }
+            for y in y0..=y1 {
+                let row = self.index(0, y, z);
+                for x in x0..=x1 {
+                    let i = row + x as usize;
+                    let (lo, hi) = self.aabbs[i];
+                    if c.clamp(lo, hi).distance_squared(c) > r2 {
+                        continue;
+                    }
+                    if let Some(cone) = &bound.cone {
+                        let (sc, sr) = self.spheres[i];
+                        if !cone_touches_sphere(cone, sc, sr) {
+                            continue;
+                        }
+                    }
+                    f(i);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cluster::{ClusterLists, assign_lights};
+
+    fn layout(grid: ClusterGrid) -> ClusterLayout {
+        ClusterLayout::new(&grid, 1.0, 16.0 / 9.0, 0.1, 100.0)
+    }
+
+    #[test]
+    fn slices_partition_the_depth_range() {
+        let l = layout(ClusterGrid {
+            x: 16,
+            y: 9,
+            z: 24,
+            first_slice_depth: 5.0,
+        });
+        assert_eq!(l.slice_of(0.1), 0);
+        assert_eq!(l.slice_of(4.999), 0);
+        assert_eq!(l.slice_of(5.0), 1);
+        assert_eq!(l.slice_of(100.0), 23);
+        for k in 0..24 {
+            let (a, b) = l.slice_depths(k);
+            assert!(a < b);
+            let mid = (a * b).sqrt();
+            assert_eq!(l.slice_of(mid), k, "slice {k} [{a}, {b}]");
+            assert_eq!(l.slice_search(mid), k);
+            assert_eq!(l.slice_search(a * (1.0 + 1e-5)), k);
+            if k + 1 < 24 {
+                assert!((l.slice_depths(k + 1).0 - b).abs() <= 1e-4 * b);
+            }
+        }
+        let tiny = ClusterLayout::new(
+            &ClusterGrid {
+                x: 16,
+                y: 9,
+                z: 24,
+                first_slice_depth: 5.0,
+            },
+            1.0,
+            1.0,
+            1e-3,
+            1e5,
+        );
+        assert_eq!(tiny.slice_of(1e-3), 0);
+        assert_eq!(tiny.slice_of(1e5), 23);
+    }
+
+    #[test]
+    fn orthographic_slices_are_linear_and_tiles_are_boxes() {
+        let grid = ClusterGrid {
+            x: 8,
+            y: 4,
+            z: 10,
+            first_slice_depth: 5.0,
+        };
+        let l = ClusterLayout::orthographic(&grid, 5.0, 2.0, 0.0, 50.0);
+        assert!(l.orthographic);
+        assert_eq!((l.first_slice_depth, l.slice_scale), (0.0, 0.2));
+        for k in 0..10 {
+            let (a, b) = l.slice_depths(k);
+            assert!(
+                (a - 5.0 * k as f32).abs() < 1e-5 && (b - a - 5.0).abs() < 1e-4,
+                "slice {k} [{a}, {b}]"
+            );
+            assert_eq!(l.slice_of(0.5 * (a + b)), k);
+            assert_eq!(l.slice_search(0.5 * (a + b)), k);
+        }
+        assert_eq!((l.slice_of(0.0), l.slice_of(50.0), l.slice_of(-1.0)), (0, 9, 0));
+        // Every cluster of a column has the same x extent at every depth: a box.
+        let (lo0, hi0) = l.cluster_aabb(0, 0, 0);
+        let (lo9, hi9) = l.cluster_aabb(0, 0, 9);
+        assert_eq!((lo0.x, hi0.x, lo0.y, hi0.y), (lo9.x, hi9.x, lo9.y, hi9.y));
+        assert!((lo0.x + 10.0).abs() < 1e-2 && (hi0.x + 7.5).abs() < 1e-2, "{lo0} {hi0}");
+        assert!((hi0.y - 5.0).abs() < 1e-2 && (lo0.y - 2.5).abs() < 1e-2, "{lo0} {hi0}");
+        // A light at depth 22 inside one tile reaches that tile of slice 4 only, and one
+        // straddling two columns and two rows reaches those four.
+        let mut lists = ClusterLists::default();
+        assign_lights(
+            &l,
+            &[LightBound::point(Vec3::new(1.25, 1.25, -22.0), 1.0)],
+            0,
+            &mut lists,
+        );
+        let listed: Vec<usize> = (0..l.cluster_count())
+            .filter(|&c| !lists.lights(c).is_empty())
+            .collect();
+        assert_eq!(listed, vec![l.index(4, 1, 4)]);
+        assign_lights(&l, &[LightBound::point(Vec3::new(0.5, 0.5, -22.0), 1.0)], 0, &mut lists);
+        let listed: Vec<usize> = (0..l.cluster_count())
+            .filter(|&c| !lists.lights(c).is_empty())
+            .collect();
+        assert_eq!(
+            listed,
+            vec![l.index(3, 1, 4), l.index(4, 1, 4), l.index(3, 2, 4), l.index(4, 2, 4)]
+        );
+        // The box culls exactly: just outside the right side at any depth, and behind the camera.
+        assert!(l.sphere_visible(Vec3::new(10.9, 0.0, -40.0), 1.0));
+        assert!(!l.sphere_visible(Vec3::new(11.1, 0.0, -40.0), 1.0));
+        assert!(!l.sphere_visible(Vec3::new(0.0, 0.0, 1.1), 1.0));
+        assert!(l.sphere_visible(Vec3::new(0.0, 5.9, -0.5), 1.0));
+        // The cache tells the projections apart.
+        let cam = Camera::orthographic(5.0, 0.0, 50.0);
+        assert!(l.fits_camera(&grid, &cam, 2.0));
+        assert!(!l.fits_camera(&grid, &Camera::perspective(5.0, 0.1, 50.0), 2.0));
+        assert!(!l.fits_camera(&grid, &Camera::orthographic(5.5, 0.0, 50.0), 2.0));
+        assert!(!l.fits(&grid, 5.0, 2.0, 0.0, 50.0));
+        assert_eq!(ClusterLayout::for_camera(&grid, &cam, 2.0), l);
+    }
+}
