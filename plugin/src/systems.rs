@@ -163,6 +163,27 @@ fn camera_view(
     }
 }
 
+/// The view of a valid camera; an invalid one is reported and gives no view.
+/// Out of line: it runs once per frame, and keeps `prepare_lights`' light loops as they were.
+#[inline(never)]
+fn checked_view(
+    entity: Entity,
+    cam: &Camera,
+    t: &GlobalTransform,
+    settings: &LightingSettings,
+    size: ViewportSize,
+    previous: Option<ViewState>,
+    errors: &mut LightingErrors,
+) -> Option<ViewState> {
+    match error::validate_camera(entity, cam, t) {
+        Ok(()) => Some(camera_view(cam, t, settings, size, previous)),
+        Err(e) => {
+            errors.report(e);
+            None
+        }
+    }
+}
+
 /// `p − origin`, rounded once to f32. The origin is the camera's f32
 /// translation, so a single f32 subtraction gives exactly the correctly rounded
 /// difference that f64 would.
@@ -175,6 +196,7 @@ fn reach(range: Option<f32>, intensity: f32, e_min: f32) -> f32 {
 }
 
 /// Keeps a validated point or spot light if its bound touches the frustum.
+/// Its score is the perspective estimate; [`cull_lights`] replaces it for an orthographic view.
 fn consider(
     packed: &mut PackedLights,
     view: &ViewState,
@@ -185,7 +207,7 @@ fn consider(
 ) {
     let layout = &view.layout;
     if layout.sphere_visible(bound.center, bound.radius) {
-        let score = layout.contribution_estimate(intensity, &bound);
+        let score = cluster::contribution_estimate(intensity, &bound, layout.near);
         let gpu = gpu();
         packed.candidates.push((
             score,
@@ -223,16 +245,10 @@ pub fn prepare_lights(
     packed.directional.clear();
     packed.candidates.clear();
     let previous = packed.view.take();
-    packed.view = match cameras.iter().next() {
-        Some((entity, c, t)) => match error::validate_camera(entity, c, t) {
-            Ok(()) => Some(camera_view(c, t, &settings, *size, previous)),
-            Err(e) => {
-                errors.report(e);
-                None
-            }
-        },
-        None => None,
-    };
+    packed.view = cameras
+        .iter()
+        .next()
+        .and_then(|(e, c, t)| checked_view(e, c, t, &settings, *size, previous, &mut errors));
     stats.lights_seen = directional.iter().len() + points.iter().len() + spots.iter().len();
     let Some(view) = packed.view.take() else { return };
     let e_min = settings.min_irradiance;
@@ -325,7 +341,8 @@ pub fn prepare_lights(
 }
 
 /// `Cull`: when more than N visible lights remain, keep the N with the
-/// largest estimated contribution, in a deterministic order. The first frame
+/// largest estimated contribution ([`cluster::contribution_estimate`]; the
+/// intensity for an orthographic view), in a deterministic order. The first frame
 /// that drops lights (and the first after it stops) is logged; every frame's
 /// count is in [`LightingStats::lights_dropped`].
 pub fn cull_lights(
@@ -336,6 +353,14 @@ pub fn cull_lights(
 ) {
     let start = Instant::now();
     let visible = packed.candidates.len();
+    let orthographic = packed.view.as_ref().is_some_and(|v| v.layout.orthographic);
+    if orthographic && visible > settings.max_lights {
+        // Distance to an orthographic camera changes neither how large nor how
+        // bright a light appears: rank by intensity (the irradiance at unit distance).
+        for (score, _, c) in &mut packed.candidates {
+            *score = c.intensity;
+        }
+    }
     stats.lights_dropped = cluster::rank_lights(&mut packed.candidates, settings.max_lights);
     let over = stats.lights_dropped > 0;
     if over != *was_over {

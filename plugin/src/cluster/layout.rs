@@ -5,7 +5,7 @@
 //! slices; orthographic tiles are boxes with linear slices (see the parent
 //! module's docs).
 
-use super::{LightBound, cone_touches_sphere, contribution_estimate};
+use super::{LightBound, cone_touches_sphere};
 use crate::settings::ClusterGrid;
 use crate::transform::Camera;
 use glam::Vec3;
@@ -39,18 +39,25 @@ pub struct ClusterLayout {
     pub tan_half_y: f32,
     /// What the layout was built from: grid, fov_y or half-height, aspect, orthographic.
     source: (ClusterGrid, f32, f32, bool),
-    /// Frustum side planes (outward unit normal `n` and offset `w`: a point
-    /// `c` is outside when `n·c + w > 0`): right, left, top, bottom. The
-    /// offset is 0 for a perspective view (planes through the eye).
-    side_planes: [(Vec3, f32); 4],
+    /// Frustum side planes, outward unit normals `n`: right, left, top,
+    /// bottom. A point `c` is outside when `n·c + w > 0`, with the offset `w`
+    /// from `side_offsets` (0 for a perspective view, whose planes pass
+    /// through the eye: one branch-free test serves both projections).
+    side_planes: [Vec3; 4],
+    /// The side planes' offsets `w`.
+    side_offsets: [f32; 4],
     /// Tiles per unit of view slope (perspective) or of view-space extent
     /// (orthographic), across and down: `n / (2 tan_half)`.
     tiles_per_slope: [f32; 2],
-    /// Per screen column: its left and right boundary planes (unit normal
-    /// pointing into the column, offset; padded like the bounds).
-    col_planes: Vec<[(Vec3, f32); 2]>,
+    /// Per screen column: the unit normals of its left and right boundary
+    /// planes (pointing into the column, padded like the bounds).
+    col_planes: Vec<[Vec3; 2]>,
     /// Per screen row (from the top): the same for its top and bottom planes.
-    row_planes: Vec<[(Vec3, f32); 2]>,
+    row_planes: Vec<[Vec3; 2]>,
+    /// The column planes' offsets (orthographic; 0 in perspective).
+    col_offsets: Vec<[f32; 2]>,
+    /// The row planes' offsets.
+    row_offsets: Vec<[f32; 2]>,
     /// Slice boundaries: `slice_edges[k]..slice_edges[k + 1]` is slice k.
     slice_edges: Vec<f32>,
     /// Orthographic: absolute padding of slice depths (perspective pads relatively).
@@ -108,6 +115,8 @@ impl ClusterLayout {
                 _ => first * ((i - 1) as f32 / slice_scale).exp(),
             })
             .collect();
+        let sides = Self::side_planes(ortho, tan_half_x, tan_half_y);
+        let (cols, rows) = Self::tile_planes(ortho, dims, tan_half_x, tan_half_y);
         let mut layout = Self {
             dims,
             near,
@@ -118,36 +127,13 @@ impl ClusterLayout {
             tan_half_x,
             tan_half_y,
             source: (*grid, param, aspect, ortho),
-            side_planes: Self::side_planes(ortho, tan_half_x, tan_half_y),
+            side_planes: sides.map(|p| p.0),
+            side_offsets: sides.map(|p| p.1),
             tiles_per_slope: [dims[0] as f32 * 0.5 / tan_half_x, dims[1] as f32 * 0.5 / tan_half_y],
-            col_planes: (0..dims[0])
-                .map(|i| {
-                    let slope = |k: u32| (-1.0 + 2.0 * k as f32 / dims[0] as f32) * tan_half_x;
-                    let (l, r) = (slope(i) - INFLATE * tan_half_x, slope(i + 1) + INFLATE * tan_half_x);
-                    if ortho {
-                        [(Vec3::X, -l), (Vec3::NEG_X, r)]
-                    } else {
-                        [
-                            (Vec3::new(1.0, 0.0, l).normalize(), 0.0),
-                            (Vec3::new(-1.0, 0.0, -r).normalize(), 0.0),
-                        ]
-                    }
-                })
-                .collect(),
-            row_planes: (0..dims[1])
-                .map(|j| {
-                    let slope = |k: u32| (1.0 - 2.0 * k as f32 / dims[1] as f32) * tan_half_y;
-                    let (t, b) = (slope(j) + INFLATE * tan_half_y, slope(j + 1) - INFLATE * tan_half_y);
-                    if ortho {
-                        [(Vec3::NEG_Y, t), (Vec3::Y, -b)]
-                    } else {
-                        [
-                            (Vec3::new(0.0, -1.0, -t).normalize(), 0.0),
-                            (Vec3::new(0.0, 1.0, b).normalize(), 0.0),
-                        ]
-                    }
-                })
-                .collect(),
+            col_planes: cols.iter().map(|p| [p[0].0, p[1].0]).collect(),
+            col_offsets: cols.iter().map(|p| [p[0].1, p[1].1]).collect(),
+            row_planes: rows.iter().map(|p| [p[0].0, p[1].0]).collect(),
+            row_offsets: rows.iter().map(|p| [p[0].1, p[1].1]).collect(),
             slice_edges,
             // The shader's view depth `dot(P, forward)` rounds relative to |P|, which
             // inside the box is at most far + half-width + half-height.
@@ -174,6 +160,46 @@ impl ClusterLayout {
             .map(|&(lo, hi)| ((lo + hi) * 0.5, (hi - lo).length() * 0.5))
             .collect();
         layout
+    }
+
+    /// The boundary planes (unit normal into the tile, offset) of every tile
+    /// column (left, right) and row (top, bottom), padded like the bounds.
+    #[allow(clippy::type_complexity)]
+    fn tile_planes(
+        ortho: bool,
+        dims: [u32; 3],
+        tan_half_x: f32,
+        tan_half_y: f32,
+    ) -> (Vec<[(Vec3, f32); 2]>, Vec<[(Vec3, f32); 2]>) {
+        let cols = (0..dims[0])
+            .map(|i| {
+                let slope = |k: u32| (-1.0 + 2.0 * k as f32 / dims[0] as f32) * tan_half_x;
+                let (l, r) = (slope(i) - INFLATE * tan_half_x, slope(i + 1) + INFLATE * tan_half_x);
+                if ortho {
+                    [(Vec3::X, -l), (Vec3::NEG_X, r)]
+                } else {
+                    [
+                        (Vec3::new(1.0, 0.0, l).normalize(), 0.0),
+                        (Vec3::new(-1.0, 0.0, -r).normalize(), 0.0),
+                    ]
+                }
+            })
+            .collect();
+        let rows = (0..dims[1])
+            .map(|j| {
+                let slope = |k: u32| (1.0 - 2.0 * k as f32 / dims[1] as f32) * tan_half_y;
+                let (t, b) = (slope(j) + INFLATE * tan_half_y, slope(j + 1) - INFLATE * tan_half_y);
+                if ortho {
+                    [(Vec3::NEG_Y, t), (Vec3::Y, -b)]
+                } else {
+                    [
+                        (Vec3::new(0.0, -1.0, -t).normalize(), 0.0),
+                        (Vec3::new(0.0, 1.0, b).normalize(), 0.0),
+                    ]
+                }
+            })
+            .collect();
+        (cols, rows)
     }
 
     fn side_planes(ortho: bool, tan_half_x: f32, tan_half_y: f32) -> [(Vec3, f32); 4] {
@@ -245,6 +271,14 @@ impl ClusterLayout {
     /// view, by `depth_pad` for an orthographic one (whose near plane may be 0).
     fn pad_depths(&self, zn: f32, zf: f32) -> (f32, f32) {
         if self.orthographic {
+            self.pad::<true>(zn, zf)
+        } else {
+            self.pad::<false>(zn, zf)
+        }
+    }
+
+    fn pad<const ORTHO: bool>(&self, zn: f32, zf: f32) -> (f32, f32) {
+        if ORTHO {
             (zn - self.depth_pad, zf + self.depth_pad)
         } else {
             (zn * (1.0 - INFLATE), zf * (1.0 + INFLATE))
@@ -288,24 +322,13 @@ impl ClusterLayout {
 
     /// Whether a sphere touches the view frustum (a box for an orthographic
     /// view). Conservative: exact for the near, far and side planes taken one at a time.
+    #[inline(always)]
     pub fn sphere_visible(&self, center: Vec3, radius: f32) -> bool {
         let depth = -center.z;
         if depth + radius < self.near || depth - radius > self.far {
             return false;
         }
-        self.side_planes.iter().all(|(n, w)| n.dot(center) + w <= radius)
-    }
-
-    /// The light's screen-importance estimate for the budget: see
-    /// [`contribution_estimate`]. For an orthographic view the distance to the
-    /// camera changes neither how large nor how bright a light appears, so the
-    /// estimate is the intensity itself (the irradiance at unit distance).
-    pub fn contribution_estimate(&self, intensity: f32, bound: &LightBound) -> f32 {
-        if self.orthographic {
-            intensity
-        } else {
-            contribution_estimate(intensity, bound, self.near)
-        }
+        (0..4).all(|i| self.side_planes[i].dot(center) + self.side_offsets[i] <= radius)
     }
 
     /// Inclusive range of tiles along one axis covered by view-space extent
@@ -333,12 +356,8 @@ impl ClusterLayout {
     }
 
     /// The reciprocals of a depth range for [`Self::tile_range`] (1 for an orthographic view).
-    fn inv_depths(&self, lo: f32, hi: f32) -> (f32, f32) {
-        if self.orthographic {
-            (1.0, 1.0)
-        } else {
-            (1.0 / lo, 1.0 / hi)
-        }
+    fn inv<const ORTHO: bool>(lo: f32, hi: f32) -> (f32, f32) {
+        if ORTHO { (1.0, 1.0) } else { (1.0 / lo, 1.0 / hi) }
     }
 
     /// Calls `f(cluster_index)` for every cluster the bound touches, in ascending cluster order.
@@ -347,7 +366,24 @@ impl ClusterLayout {
     /// piece's screen extent gives the candidate tiles, and each candidate is
     /// tested against the cluster's AABB (and, for spots, the cone against the
     /// cluster's bounding sphere).
-    pub fn for_each_cluster(&self, bound: &LightBound, mut f: impl FnMut(usize)) {
+    #[inline(always)]
+    pub fn for_each_cluster(&self, bound: &LightBound, f: impl FnMut(usize)) {
+        // One walk per projection, so the perspective path carries no orthographic
+        // branches; the orthographic one is out of line so this stays small enough to inline.
+        if self.orthographic {
+            self.walk_orthographic(bound, f);
+        } else {
+            self.walk::<false>(bound, f);
+        }
+    }
+
+    #[inline(never)]
+    fn walk_orthographic(&self, bound: &LightBound, f: impl FnMut(usize)) {
+        self.walk::<true>(bound, f);
+    }
+
+    #[inline(always)]
+    fn walk<const ORTHO: bool>(&self, bound: &LightBound, mut f: impl FnMut(usize)) {
         let (c, r) = (bound.center, bound.radius);
         let depth = -c.z;
         let d_lo = (depth - r).max(self.near);
@@ -355,21 +391,28 @@ impl ClusterLayout {
         if d_lo > d_hi {
             return;
         }
-        let (s_lo, s_hi) = self.pad_depths(d_lo, d_hi);
+        let (s_lo, s_hi) = self.pad::<ORTHO>(d_lo, d_hi);
         let (z0, z1) = (self.slice_search(s_lo), self.slice_search(s_hi));
         let r2 = r * r;
         // Columns and rows the sphere can touch, exactly against their boundary planes:
         // the slope range of the whole sphere, then trimmed at both ends.
         let [gx, gy, _] = self.dims;
-        let (inv_lo, inv_hi) = self.inv_depths(d_lo, d_hi);
-        let touches = |planes: &[(Vec3, f32); 2]| {
-            planes[0].0.dot(c) + planes[0].1 >= -r && planes[1].0.dot(c) + planes[1].1 >= -r
+        let (inv_lo, inv_hi) = Self::inv::<ORTHO>(d_lo, d_hi);
+        // The offsets are read only for an orthographic view.
+        let touches = |planes: &[[Vec3; 2]], offsets: &[[f32; 2]], i: u32| {
+            let p = &planes[i as usize];
+            if ORTHO {
+                let w = &offsets[i as usize];
+                p[0].dot(c) + w[0] >= -r && p[1].dot(c) + w[1] >= -r
+            } else {
+                p[0].dot(c) >= -r && p[1].dot(c) >= -r
+            }
         };
-        let trim = |(mut a, mut b): (u32, u32), planes: &[[(Vec3, f32); 2]]| {
-            while a <= b && !touches(&planes[a as usize]) {
+        let trim = |(mut a, mut b): (u32, u32), planes: &[[Vec3; 2]], offsets: &[[f32; 2]]| {
+            while a <= b && !touches(planes, offsets, a) {
                 a += 1;
             }
-            while b > a && !touches(&planes[b as usize]) {
+            while b > a && !touches(planes, offsets, b) {
                 b -= 1;
             }
             (a, b)
@@ -377,17 +420,19 @@ impl ClusterLayout {
         let (px0, px1) = trim(
             Self::tile_range(c.x - r, c.x + r, inv_lo, inv_hi, self.tiles_per_slope[0], gx, false),
             &self.col_planes,
+            &self.col_offsets,
         );
         let (py0, py1) = trim(
             Self::tile_range(c.y - r, c.y + r, inv_lo, inv_hi, self.tiles_per_slope[1], gy, true),
             &self.row_planes,
+            &self.row_offsets,
         );
         if px0 > px1 || py0 > py1 {
             return;
         }
         for z in z0..=z1 {
             let (zn, zf) = self.slice_depths(z);
-            let (zn, zf) = self.pad_depths(zn, zf);
+            let (zn, zf) = self.pad::<ORTHO>(zn, zf);
             let (lo, hi) = (d_lo.max(zn), d_hi.min(zf));
             if lo > hi {
                 continue;
@@ -405,7 +450,7 @@ impl ClusterLayout {
             let (x0, x1, y0, y1) = if z0 == z1 {
                 (px0, px1, py0, py1)
             } else {
-                let (inv_lo, inv_hi) = self.inv_depths(lo, hi);
+                let (inv_lo, inv_hi) = Self::inv::<ORTHO>(lo, hi);
                 let (x0, x1) = Self::tile_range(c.x - rs, c.x + rs, inv_lo, inv_hi, self.tiles_per_slope[0], gx, false);
                 let (y0, y1) = Self::tile_range(c.y - rs, c.y + rs, inv_lo, inv_hi, self.tiles_per_slope[1], gy, true);
                 (x0.max(px0), x1.min(px1), y0.max(py0), y1.min(py1))

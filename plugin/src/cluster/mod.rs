@@ -31,15 +31,17 @@
 //! from view-space extents instead of slopes, and depths are padded by an
 //! absolute `1e-4 · (far + half-width + half-height)` (the near plane may be 0).
 //! Culling tests a sphere against the box, and the budget ranks by intensity
-//! ([`ClusterLayout::contribution_estimate`]). The shader picks linear
-//! slices when `GpuFrame::orthographic` is set.
+//! (the `Cull` system replaces [`contribution_estimate`]: distance to an
+//! orthographic camera changes neither how large nor how bright a light
+//! appears). The shader picks linear slices when `GpuFrame::orthographic` is set.
 //!
 //! # Per frame
 //! 1. [`LightBound`]: a sphere for a point light; a sphere plus a cone for a
 //!    spot light. The radius is the light's range, or `r_cull` from `E_min`.
 //! 2. [`ClusterLayout::sphere_visible`]: sphere against the six frustum planes.
 //! 3. [`rank_lights`]: when more than N survive, keep the N with the largest
-//!    [`ClusterLayout::contribution_estimate`], ties broken by entity bits.
+//!    [`contribution_estimate`] (the intensity for an orthographic view),
+//!    ties broken by entity bits.
 //! 4. [`assign_lights_threaded`]: for each light, slice by slice, the
 //!    candidate tiles of the sphere's cross-section, each tested tightly
 //!    (sphere against the cluster's AABB; for spots also the cone against the
