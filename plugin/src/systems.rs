@@ -165,8 +165,8 @@ fn camera_view(
     let view = Mat4::from_mat3(view_rotation);
     // The cluster bounds depend on the projection only: reuse them while it is unchanged.
     let layout = match previous {
-        Some(v) if v.layout.fits(&settings.grid, cam.fov_y, aspect, cam.near, cam.far) => v.layout,
-        _ => ClusterLayout::new(&settings.grid, cam.fov_y, aspect, cam.near, cam.far),
+        Some(v) if v.layout.fits_camera(&settings.grid, cam, aspect) => v.layout,
+        _ => ClusterLayout::for_camera(&settings.grid, cam, aspect),
     };
     ViewState {
         origin: translation.as_dvec3(),
@@ -174,6 +174,27 @@ fn camera_view(
         forward: (rotation * Vec3::NEG_Z).normalize(),
         view_proj: cam.projection(aspect) * view,
         layout,
+    }
+}
+
+/// The view of a valid camera; an invalid one is reported and gives no view.
+/// Out of line: it runs once per frame, and keeps `prepare_lights`' light loops as they were.
+#[inline(never)]
+fn checked_view(
+    entity: Entity,
+    cam: &Camera,
+    t: &GlobalTransform,
+    settings: &LightingSettings,
+    size: ViewportSize,
+    previous: Option<ViewState>,
+    errors: &mut LightingErrors,
+) -> Option<ViewState> {
+    match error::validate_camera(entity, cam, t) {
+        Ok(()) => Some(camera_view(cam, t, settings, size, previous)),
+        Err(e) => {
+            errors.report(e);
+            None
+        }
     }
 }
 
@@ -189,6 +210,7 @@ fn reach(range: Option<f32>, intensity: f32, e_min: f32) -> f32 {
 }
 
 /// Keeps a validated point or spot light if its bound touches the frustum.
+/// Its score is the perspective estimate; [`cull_lights`] replaces it for an orthographic view.
 fn consider(
     packed: &mut PackedLights,
     view: &ViewState,
@@ -230,7 +252,8 @@ fn checked_exposure(exposure: f32, last_bad: &mut Option<u32>) -> (f32, bool) {
     (1.0, true)
 }
 
-/// `Prepare`: find the camera; validate every light; compute its view-space
+/// `Prepare`: find and validate the camera (an invalid one is reported and
+/// no frame is drawn); validate every light; compute its view-space
 /// bound and test it against the frustum in the same pass, so only visible
 /// lights are stored.
 #[allow(clippy::too_many_arguments)]
@@ -240,7 +263,7 @@ pub fn prepare_lights(
     mut stats: ResMut<LightingStats>,
     mut errors: ResMut<LightingErrors>,
     mut packed: ResMut<PackedLights>,
-    cameras: Query<(&Camera, &GlobalTransform)>,
+    cameras: Query<(Entity, &Camera, &GlobalTransform)>,
     directional: Query<(Entity, &DirectionalLight, &GlobalTransform)>,
     points: Query<(Entity, Ref<PointLight>, &GlobalTransform)>,
     spots: Query<(Entity, &SpotLight, &GlobalTransform)>,
@@ -256,7 +279,7 @@ pub fn prepare_lights(
     packed.view = cameras
         .iter()
         .next()
-        .map(|(c, t)| camera_view(c, t, &settings, *size, previous));
+        .and_then(|(e, c, t)| checked_view(e, c, t, &settings, *size, previous, &mut errors));
     stats.lights_seen = directional.iter().len() + points.iter().len() + spots.iter().len();
     let Some(view) = packed.view.take() else { return };
     let e_min = settings.min_irradiance;
@@ -341,7 +364,8 @@ pub fn prepare_lights(
 }
 
 /// `Cull`: when more than N visible lights remain, keep the N with the
-/// largest estimated contribution, in a deterministic order. The first frame
+/// largest estimated contribution ([`cluster::contribution_estimate`]; the
+/// intensity for an orthographic view), in a deterministic order. The first frame
 /// that drops lights (and the first after it stops) is logged; every frame's
 /// count is in [`LightingStats::lights_dropped`].
 pub fn cull_lights(
@@ -352,6 +376,14 @@ pub fn cull_lights(
 ) {
     let start = Instant::now();
     let visible = packed.candidates.len();
+    let orthographic = packed.view.as_ref().is_some_and(|v| v.layout.orthographic);
+    if orthographic && visible > settings.max_lights {
+        // Distance to an orthographic camera changes neither how large nor how
+        // bright a light appears: rank by intensity (the irradiance at unit distance).
+        for (score, _, c) in &mut packed.candidates {
+            *score = c.intensity;
+        }
+    }
     stats.lights_dropped = cluster::rank_lights(&mut packed.candidates, settings.max_lights);
     let over = stats.lights_dropped > 0;
     if over != *was_over {
@@ -448,6 +480,8 @@ pub fn pack_lights(
         viewport: [size.width as f32, size.height as f32],
         slice_scale: l.slice_scale,
         cluster_count: l.cluster_count() as u32,
+        orthographic: u32::from(l.orthographic),
+        ..Default::default()
     };
     stats.timings.pack = start.elapsed();
 }

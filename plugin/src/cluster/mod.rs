@@ -4,7 +4,7 @@
 //!
 //! # The grid
 //! The view frustum is cut into `x × y` screen tiles and `z` depth slices
-//! ([`ClusterGrid`]). Slice 0 spans `[near, first_slice_depth]`; slices
+//! ([`ClusterGrid`](crate::ClusterGrid)). Slice 0 spans `[near, first_slice_depth]`; slices
 //! `1..z` are exponential from `first_slice_depth` to `far`:
 //!
 //! ```text
@@ -16,12 +16,32 @@
 //! depth (`dot(P, camera_forward)`), so cluster bounds here are inflated by a
 //! relative 1e-4 to stay conservative against f32 rounding at cluster edges.
 //!
+//! # Orthographic views
+//! For an orthographic camera ([`ClusterLayout::orthographic`]) the view
+//! volume is a box, so each screen tile is an axis-aligned box in view space
+//! (not a pyramid through the eye), and the slices are linear in depth,
+//! since an object's size on screen does not change with its depth:
+//!
+//! ```text
+//! slice(depth) = clamp(floor((depth − near) · z / (far − near)), 0, z − 1)
+//! ```
+//!
+//! The same code paths serve both views: a tile's boundary is a plane with
+//! an offset (0 through the eye in perspective), a tile range is computed
+//! from view-space extents instead of slopes, and depths are padded by an
+//! absolute `1e-4 · (far + half-width + half-height)` (the near plane may be 0).
+//! Culling tests a sphere against the box, and the budget ranks by intensity
+//! (the `Cull` system replaces [`contribution_estimate`]: distance to an
+//! orthographic camera changes neither how large nor how bright a light
+//! appears). The shader picks linear slices when `GpuFrame::orthographic` is set.
+//!
 //! # Per frame
 //! 1. [`LightBound`]: a sphere for a point light; a sphere plus a cone for a
 //!    spot light. The radius is the light's range, or `r_cull` from `E_min`.
 //! 2. [`ClusterLayout::sphere_visible`]: sphere against the six frustum planes.
 //! 3. [`rank_lights`]: when more than N survive, keep the N with the largest
-//!    [`contribution_estimate`], ties broken by entity bits.
+//!    [`contribution_estimate`] (the intensity for an orthographic view),
+//!    ties broken by entity bits.
 //! 4. [`assign_lights_threaded`]: for each light, slice by slice, the
 //!    candidate tiles of the sphere's cross-section, each tested tightly
 //!    (sphere against the cluster's AABB; for spots also the cone against the
@@ -32,12 +52,12 @@
 //! bounds of lights outside the view are never stored: with 100k lights of
 //! which 7k are visible, that pass is the frame's largest cost.
 
-use crate::gpu::GpuCluster;
-use crate::settings::ClusterGrid;
-use glam::{Mat3, Vec3};
+mod layout;
 
-/// Relative inflation of cluster bounds against rounding in the shader's lookup.
-const INFLATE: f32 = 1e-4;
+pub use layout::ClusterLayout;
+
+use crate::gpu::GpuCluster;
+use glam::{Mat3, Vec3};
 
 /// A light's influence volume in view space (camera at the origin, looking down −Z).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -99,302 +119,6 @@ impl LightBound {
                 cos_outer: cos,
                 sin_outer: sin,
             }),
-        }
-    }
-}
-
-/// The grid fitted to one camera and viewport, with per-cluster bounds
-/// precomputed. It depends only on the grid and the projection (not on the
-/// camera's pose, since bounds are in view space), so a frame with an
-/// unchanged projection reuses it ([`ClusterLayout::fits`]).
-#[derive(Clone, Debug, PartialEq)]
-pub struct ClusterLayout {
-    /// Tiles across, tiles down, depth slices (each ≥ 1).
-    pub dims: [u32; 3],
-    /// Near plane distance.
-    pub near: f32,
-    /// Far plane distance.
-    pub far: f32,
-    /// End of slice 0, clamped into `[near, far]`.
-    pub first_slice_depth: f32,
-    /// `(z − 1) / ln(far / first_slice_depth)`.
-    pub slice_scale: f32,
-    /// `tan(fov_x / 2)`.
-    pub tan_half_x: f32,
-    /// `tan(fov_y / 2)`.
-    pub tan_half_y: f32,
-    /// What the layout was built from: grid, fov_y, aspect.
-    source: (ClusterGrid, f32, f32),
-    /// Frustum side planes (outward unit normals through the origin): right, left, top, bottom.
-    side_planes: [Vec3; 4],
-    /// Tiles per unit of view slope, across and down: `n / (2 tan_half)`.
-    tiles_per_slope: [f32; 2],
-    /// Per screen column: the unit normals of its left and right boundary
-    /// planes (through the eye, pointing into the column, padded like the bounds).
-    col_planes: Vec<[Vec3; 2]>,
-    /// Per screen row (from the top): the same for its top and bottom planes.
-    row_planes: Vec<[Vec3; 2]>,
-    /// Slice boundaries: `slice_edges[k]..slice_edges[k + 1]` is slice k.
-    slice_edges: Vec<f32>,
-    /// Per cluster: inflated view-space AABB (min, max).
-    aabbs: Vec<(Vec3, Vec3)>,
-    /// Per cluster: bounding sphere of the AABB (centre, radius), for the cone test.
-    spheres: Vec<(Vec3, f32)>,
-}
-
-impl ClusterLayout {
-    /// Fits `grid` to a perspective view with vertical field of view `fov_y`, `aspect = w / h`.
-    pub fn new(grid: &ClusterGrid, fov_y: f32, aspect: f32, near: f32, far: f32) -> Self {
-        let dims = [grid.x.max(1), grid.y.max(1), grid.z.max(1)];
-        let first = grid.first_slice_depth.clamp(near, far);
-        let slice_scale = if dims[2] > 1 && far > first {
-            (dims[2] - 1) as f32 / (far / first).ln()
-        } else {
-            0.0
-        };
-        let tan_half_y = (fov_y * 0.5).tan();
-        let tan_half_x = tan_half_y * aspect;
-        let plane = |n: Vec3| n.normalize();
-        let z = dims[2];
-        let slice_edges: Vec<f32> = (0..=z)
-            .map(|i| match i {
-                0 => near,
-                _ if i == z => far,
-                _ if z == 1 => far,
-                _ => first * ((i - 1) as f32 / slice_scale).exp(),
-            })
-            .collect();
-        let mut layout = Self {
-            dims,
-            near,
-            far,
-            first_slice_depth: first,
-            slice_scale,
-            tan_half_x,
-            tan_half_y,
-            source: (*grid, fov_y, aspect),
-            side_planes: [
-                plane(Vec3::new(1.0, 0.0, tan_half_x)),
-                plane(Vec3::new(-1.0, 0.0, tan_half_x)),
-                plane(Vec3::new(0.0, 1.0, tan_half_y)),
-                plane(Vec3::new(0.0, -1.0, tan_half_y)),
-            ],
-            tiles_per_slope: [dims[0] as f32 * 0.5 / tan_half_x, dims[1] as f32 * 0.5 / tan_half_y],
-            col_planes: (0..dims[0])
-                .map(|i| {
-                    let slope = |k: u32| (-1.0 + 2.0 * k as f32 / dims[0] as f32) * tan_half_x;
-                    let (l, r) = (slope(i) - INFLATE * tan_half_x, slope(i + 1) + INFLATE * tan_half_x);
-                    [Vec3::new(1.0, 0.0, l).normalize(), Vec3::new(-1.0, 0.0, -r).normalize()]
-                })
-                .collect(),
-            row_planes: (0..dims[1])
-                .map(|j| {
-                    let slope = |k: u32| (1.0 - 2.0 * k as f32 / dims[1] as f32) * tan_half_y;
-                    let (t, b) = (slope(j) + INFLATE * tan_half_y, slope(j + 1) - INFLATE * tan_half_y);
-                    [Vec3::new(0.0, -1.0, -t).normalize(), Vec3::new(0.0, 1.0, b).normalize()]
-                })
-                .collect(),
-            slice_edges,
-            aabbs: Vec::new(),
-            spheres: Vec::new(),
-        };
-        let n = layout.cluster_count();
-        layout.aabbs.reserve_exact(n);
-        for zi in 0..z {
-            for yi in 0..dims[1] {
-                for xi in 0..dims[0] {
-                    layout.aabbs.push(layout.compute_aabb(xi, yi, zi));
-                }
-            }
-        }
-        layout.spheres = layout
-            .aabbs
-            .iter()
-            .map(|&(lo, hi)| ((lo + hi) * 0.5, (hi - lo).length() * 0.5))
-            .collect();
-        layout
-    }
-
-    /// Whether this layout was built for exactly these parameters.
-    pub fn fits(&self, grid: &ClusterGrid, fov_y: f32, aspect: f32, near: f32, far: f32) -> bool {
-        self.source == (*grid, fov_y, aspect) && self.near == near && self.far == far
-    }
-
-    /// Number of clusters.
-    pub fn cluster_count(&self) -> usize {
-        self.dims.iter().map(|&d| d as usize).product()
-    }
-
-    /// Flat index of cluster `(x, y, z)`, as the shader computes it.
-    pub fn index(&self, x: u32, y: u32, z: u32) -> usize {
-        ((z * self.dims[1] + y) * self.dims[0] + x) as usize
-    }
-
-    /// The slice holding `depth`, by binary search over the slice edges
-    /// (no logarithm; used for candidate ranges, which are inflated anyway).
-    fn slice_search(&self, depth: f32) -> u32 {
-        let k = self.slice_edges[1..self.dims[2] as usize].partition_point(|&e| e <= depth);
-        k as u32
-    }
-
-    /// The depth slice of a view depth (mirrors the shader).
-    pub fn slice_of(&self, depth: f32) -> u32 {
-        if depth < self.first_slice_depth || self.dims[2] == 1 {
-            return 0;
-        }
-        let k = 1.0 + ((depth / self.first_slice_depth).ln() * self.slice_scale).floor();
-        (k.max(0.0) as u32).min(self.dims[2] - 1)
-    }
-
-    /// Near and far view depth of slice `k`.
-    pub fn slice_depths(&self, k: u32) -> (f32, f32) {
-        (self.slice_edges[k as usize], self.slice_edges[k as usize + 1])
-    }
-
-    fn compute_aabb(&self, x: u32, y: u32, z: u32) -> (Vec3, Vec3) {
-        let (zn, zf) = self.slice_depths(z);
-        let (zn, zf) = (zn * (1.0 - INFLATE), zf * (1.0 + INFLATE));
-        let [gx, gy, _] = self.dims;
-        let sx0 = (-1.0 + 2.0 * x as f32 / gx as f32) * self.tan_half_x;
-        let sx1 = (-1.0 + 2.0 * (x + 1) as f32 / gx as f32) * self.tan_half_x;
-        // Row 0 is the top of the screen.
-        let sy1 = (1.0 - 2.0 * y as f32 / gy as f32) * self.tan_half_y;
-        let sy0 = (1.0 - 2.0 * (y + 1) as f32 / gy as f32) * self.tan_half_y;
-        let pad_x = INFLATE * self.tan_half_x;
-        let pad_y = INFLATE * self.tan_half_y;
-        let (sx0, sx1, sy0, sy1) = (sx0 - pad_x, sx1 + pad_x, sy0 - pad_y, sy1 + pad_y);
-        let lo = |s: f32| if s < 0.0 { s * zf } else { s * zn };
-        let hi = |s: f32| if s > 0.0 { s * zf } else { s * zn };
-        (Vec3::new(lo(sx0), lo(sy0), -zf), Vec3::new(hi(sx1), hi(sy1), -zn))
-    }
-
-    /// The view-space AABB of cluster `(x, y, z)`, inflated for rounding.
-    pub fn cluster_aabb(&self, x: u32, y: u32, z: u32) -> (Vec3, Vec3) {
-        self.aabbs[self.index(x, y, z)]
-    }
-
-    /// Whether a sphere touches the view frustum (conservative: exact for the
-    /// near, far and side planes taken one at a time).
-    pub fn sphere_visible(&self, center: Vec3, radius: f32) -> bool {
-        let depth = -center.z;
-        if depth + radius < self.near || depth - radius > self.far {
-            return false;
-        }
-        self.side_planes.iter().all(|n| n.dot(center) <= radius)
-    }
-
-    /// Inclusive range of tiles along one axis covered by view-space extent
-    /// `[lo, hi]` over depths with reciprocals `inv_d0 ≥ inv_d1 > 0`, where
-    /// `tiles_per_slope = n / (2 tan_half)` and the axis has `n` tiles.
-    fn tile_range(lo: f32, hi: f32, inv_d0: f32, inv_d1: f32, tiles_per_slope: f32, n: u32, flip: bool) -> (u32, u32) {
-        let s_lo = lo * if lo < 0.0 { inv_d0 } else { inv_d1 };
-        let s_hi = hi * if hi > 0.0 { inv_d0 } else { inv_d1 };
-        // Padded like the cluster bounds (2·INFLATE of the half-slope), so rounding cannot drop an edge tile.
-        let half = 0.5 * n as f32;
-        let pad = INFLATE * n as f32;
-        // `as i32` truncates instead of flooring; after clamping to [0, n − 1] the result is the same
-        // (and avoids a libm call on baseline x86-64).
-        let (mut a, mut b) = (
-            (s_lo * tiles_per_slope + half - pad) as i32,
-            (s_hi * tiles_per_slope + half + pad) as i32,
-        );
-        let last = n as i32 - 1;
-        if flip {
-            // Screen rows grow downwards.
-            (a, b) = (last - b, last - a);
-        }
-        (a.clamp(0, last) as u32, b.clamp(0, last) as u32)
-    }
-
-    /// Calls `f(cluster_index)` for every cluster the bound touches, in ascending cluster order.
-    ///
-    /// Slice by slice, the sphere is cut to the slab of that slice; the slab
-    /// piece's screen extent gives the candidate tiles, and each candidate is
-    /// tested against the cluster's AABB (and, for spots, the cone against the
-    /// cluster's bounding sphere).
-    pub fn for_each_cluster(&self, bound: &LightBound, mut f: impl FnMut(usize)) {
-        let (c, r) = (bound.center, bound.radius);
-        let depth = -c.z;
-        let d_lo = (depth - r).max(self.near);
-        let d_hi = (depth + r).min(self.far);
-        if d_lo > d_hi {
-            return;
-        }
-        let (z0, z1) = (
-            self.slice_search(d_lo * (1.0 - INFLATE)),
-            self.slice_search(d_hi * (1.0 + INFLATE)),
-        );
-        let r2 = r * r;
-        // Columns and rows the sphere can touch, exactly against their boundary planes:
-        // the slope range of the whole sphere, then trimmed at both ends.
-        let [gx, gy, _] = self.dims;
-        let (inv_lo, inv_hi) = (1.0 / d_lo, 1.0 / d_hi);
-        let touches = |planes: &[Vec3; 2]| planes[0].dot(c) >= -r && planes[1].dot(c) >= -r;
-        let trim = |(mut a, mut b): (u32, u32), planes: &[[Vec3; 2]]| {
-            while a <= b && !touches(&planes[a as usize]) {
-                a += 1;
-            }
-            while b > a && !touches(&planes[b as usize]) {
-                b -= 1;
-            }
-            (a, b)
-        };
-        let (px0, px1) = trim(
-            Self::tile_range(c.x - r, c.x + r, inv_lo, inv_hi, self.tiles_per_slope[0], gx, false),
-            &self.col_planes,
-        );
-        let (py0, py1) = trim(
-            Self::tile_range(c.y - r, c.y + r, inv_lo, inv_hi, self.tiles_per_slope[1], gy, true),
-            &self.row_planes,
-        );
-        if px0 > px1 || py0 > py1 {
-            return;
-        }
-        for z in z0..=z1 {
-            let (zn, zf) = self.slice_depths(z);
-            let (zn, zf) = (zn * (1.0 - INFLATE), zf * (1.0 + INFLATE));
-            let (lo, hi) = (d_lo.max(zn), d_hi.min(zf));
-            if lo > hi {
-                continue;
-            }
-            // Radius of the sphere's cross-section nearest its centre within the slab.
-            let dz = if depth < zn {
-                zn - depth
-            } else if depth > zf {
-                depth - zf
-            } else {
-                0.0
-            };
-            let rs = (r2 - dz * dz).max(0.0).sqrt();
-            // With several slices, the cross-section in this slab can cover fewer tiles.
-            let (x0, x1, y0, y1) = if z0 == z1 {
-                (px0, px1, py0, py1)
-            } else {
-                let (inv_lo, inv_hi) = (1.0 / lo, 1.0 / hi);
-                let (x0, x1) = Self::tile_range(c.x - rs, c.x + rs, inv_lo, inv_hi, self.tiles_per_slope[0], gx, false);
-                let (y0, y1) = Self::tile_range(c.y - rs, c.y + rs, inv_lo, inv_hi, self.tiles_per_slope[1], gy, true);
-                (x0.max(px0), x1.min(px1), y0.max(py0), y1.min(py1))
-            };
-            if x0 > x1 || y0 > y1 {
-                continue;
-            }
-            for y in y0..=y1 {
-                let row = self.index(0, y, z);
-                for x in x0..=x1 {
-                    let i = row + x as usize;
-                    let (lo, hi) = self.aabbs[i];
-                    if c.clamp(lo, hi).distance_squared(c) > r2 {
-                        continue;
-                    }
-                    if let Some(cone) = &bound.cone {
-                        let (sc, sr) = self.spheres[i];
-                        if !cone_touches_sphere(cone, sc, sr) {
-                            continue;
-                        }
-                    }
-                    f(i);
-                }
-            }
         }
     }
 }
@@ -555,48 +279,10 @@ pub fn view_rotation(camera_rotation: glam::Quat) -> Mat3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::settings::ClusterGrid;
 
     fn layout(grid: ClusterGrid) -> ClusterLayout {
         ClusterLayout::new(&grid, 1.0, 16.0 / 9.0, 0.1, 100.0)
-    }
-
-    #[test]
-    fn slices_partition_the_depth_range() {
-        let l = layout(ClusterGrid {
-            x: 16,
-            y: 9,
-            z: 24,
-            first_slice_depth: 5.0,
-        });
-        assert_eq!(l.slice_of(0.1), 0);
-        assert_eq!(l.slice_of(4.999), 0);
-        assert_eq!(l.slice_of(5.0), 1);
-        assert_eq!(l.slice_of(100.0), 23);
-        for k in 0..24 {
-            let (a, b) = l.slice_depths(k);
-            assert!(a < b);
-            let mid = (a * b).sqrt();
-            assert_eq!(l.slice_of(mid), k, "slice {k} [{a}, {b}]");
-            assert_eq!(l.slice_search(mid), k);
-            assert_eq!(l.slice_search(a * (1.0 + 1e-5)), k);
-            if k + 1 < 24 {
-                assert!((l.slice_depths(k + 1).0 - b).abs() <= 1e-4 * b);
-            }
-        }
-        let tiny = ClusterLayout::new(
-            &ClusterGrid {
-                x: 16,
-                y: 9,
-                z: 24,
-                first_slice_depth: 5.0,
-            },
-            1.0,
-            1.0,
-            1e-3,
-            1e5,
-        );
-        assert_eq!(tiny.slice_of(1e-3), 0);
-        assert_eq!(tiny.slice_of(1e5), 23);
     }
 
     #[test]
