@@ -166,11 +166,7 @@ fn spawn_player(world: &mut World, level: &Level) {
         world.entity_mut(e).insert(ChildOf(lantern));
     }
     world.spawn((
-        Camera {
-            fov_y: 55f32.to_radians(),
-            near: 0.1,
-            far: 60.0,
-        },
+        Camera::perspective(55f32.to_radians(), 0.1, 60.0),
         FollowCamera,
         crate::player::camera_pose(start),
     ));
