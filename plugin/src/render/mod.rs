@@ -20,6 +20,8 @@
 //! Pipelines are cached per [`PipelineKey`]: shading mode, AOVs, which light
 //! kinds the frame holds, and whether the material has a specular term. Those
 //! reach WGSL as `override` constants, so dead branches compile away.
+//! [`Renderer::set_forced_features`] can compile features in regardless
+//! (the generic pipeline), which only the speed-against-error report uses.
 //!
 //! # Textures
 //! Every draw binds group 1: a base-colour texture (`Rgba8UnormSrgb`, so
@@ -113,6 +115,64 @@ pub struct PipelineKey {
     pub textured: bool,
 }
 
+/// Pipeline features compiled in even where a frame does not need them.
+///
+/// For measurement only: the `speed_vs_error` report renders with
+/// [`ForcedFeatures::ALL`] (the generic pipeline) and with one feature
+/// specialized at a time, to show what specialization buys. The default,
+/// nothing forced, is what Lantern always does: every pipeline compiles in
+/// only the light kinds the frame holds, the specular term only for materials
+/// with `k_s > 0`, and the texture only for textured draws. Forcing a feature
+/// on does not change the image beyond f32 rounding: a light kind that is
+/// absent is never met in the light loop, `k_s = 0` adds zero, and an
+/// untextured draw samples the 1×1 white texture.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct ForcedFeatures {
+    /// `HAS_DIRECTIONAL` in every pipeline.
+    pub directional: bool,
+    /// `HAS_POINT` in every pipeline.
+    pub point: bool,
+    /// `HAS_SPOT` in every pipeline.
+    pub spot: bool,
+    /// `HAS_SPECULAR` in every pipeline.
+    pub specular: bool,
+    /// `HAS_TEXTURE` in every pipeline.
+    pub texture: bool,
+}
+
+impl ForcedFeatures {
+    /// Nothing forced: fully specialized pipelines (Lantern's behaviour).
+    pub const NONE: Self = Self {
+        directional: false,
+        point: false,
+        spot: false,
+        specular: false,
+        texture: false,
+    };
+    /// Everything forced: the generic pipeline.
+    pub const ALL: Self = Self {
+        directional: true,
+        point: true,
+        spot: true,
+        specular: true,
+        texture: true,
+    };
+
+    /// `key` with the forced features added.
+    fn apply(self, key: PipelineKey) -> PipelineKey {
+        PipelineKey {
+            kinds: LightKinds {
+                directional: key.kinds.directional || self.directional,
+                point: key.kinds.point || self.point,
+                spot: key.kinds.spot || self.spot,
+            },
+            specular: key.specular || self.specular,
+            textured: key.textured || self.texture,
+            ..key
+        }
+    }
+}
+
 /// Everything one frame needs, already packed.
 #[derive(Clone, Copy, Debug)]
 pub struct FrameData<'a> {
@@ -176,6 +236,8 @@ pub struct Renderer {
     order: Vec<(bool, u32, u32)>,
     /// Largest storage array accepted, in bytes.
     max_buffer_bytes: u64,
+    /// Features compiled into every pipeline (measurement only; default none).
+    forced: ForcedFeatures,
 }
 
 impl Renderer {
@@ -264,6 +326,7 @@ impl Renderer {
             meshes: Vec::new(),
             order: Vec::new(),
             max_buffer_bytes: ctx_limit,
+            forced: ForcedFeatures::NONE,
         })
     }
 
@@ -282,6 +345,17 @@ impl Renderer {
     pub fn set_max_buffer_bytes(&mut self, bytes: u64) {
         let l = self.ctx.device.limits();
         self.max_buffer_bytes = bytes.min((l.max_storage_buffer_binding_size as u64).min(l.max_buffer_size));
+    }
+
+    /// Compiles `forced` into every pipeline from the next frame on (see
+    /// [`ForcedFeatures`]; for measuring what specialization buys).
+    pub fn set_forced_features(&mut self, forced: ForcedFeatures) {
+        self.forced = forced;
+    }
+
+    /// The features forced into every pipeline ([`ForcedFeatures::NONE`] unless set).
+    pub fn forced_features(&self) -> ForcedFeatures {
+        self.forced
     }
 
     /// Target size in pixels.
@@ -503,13 +577,15 @@ impl Renderer {
             order.push((o.k_s.iter().any(|&k| k > 0.0), slot, i as u32));
         }
         order.sort_unstable();
-        let (mode, aov, kinds) = (data.mode, self.aov, data.kinds);
-        let key = |specular, slot: u32| PipelineKey {
-            mode,
-            aov,
-            kinds,
-            specular,
-            textured: slot != 0,
+        let (mode, aov, kinds, forced) = (data.mode, self.aov, data.kinds, self.forced);
+        let key = |specular, slot: u32| {
+            forced.apply(PipelineKey {
+                mode,
+                aov,
+                kinds,
+                specular,
+                textured: slot != 0,
+            })
         };
         for specular in [false, true] {
             for textured in [false, true] {
