@@ -9,6 +9,8 @@ use lantern::reference::{self, RefLight, RefMaterial};
 use lantern::{DrawList, FrameImage, GpuContext};
 use std::sync::OnceLock;
 
+pub mod hard_cases;
+
 /// Whether a missing adapter must fail the test (`CI` or `LANTERN_REQUIRE_GPU=1`).
 pub fn gpu_required() -> bool {
     std::env::var_os("CI").is_some_and(|v| !v.is_empty() && v != "0" && v != "false")
@@ -66,6 +68,13 @@ pub fn render(app: &mut App) -> FrameImage {
 /// Every valid light in the world, in f64, relative to the camera, with
 /// positions rounded to f32 as any f32 pipeline receives them.
 pub fn reference_lights(app: &mut App) -> (Vec<RefLight>, DVec3) {
+    let (lights, origin) = reference_lights_by_entity(app);
+    (lights.into_iter().map(|(_, l)| l).collect(), origin)
+}
+
+/// As [`reference_lights`], with each light's entity: directional lights,
+/// then point lights, then spot lights.
+pub fn reference_lights_by_entity(app: &mut App) -> (Vec<(bevy_ecs::entity::Entity, RefLight)>, DVec3) {
     let world = app.world_mut();
     let origin = world
         .query::<(&Camera, &GlobalTransform)>()
@@ -95,7 +104,7 @@ pub fn reference_lights(app: &mut App) -> (Vec<RefLight>, DVec3) {
         .collect();
     for (e, l) in dirs.into_iter().chain(points).chain(spots) {
         if !errors_has(world, e) {
-            lights.push(l.relative_to(origin).rounded_to_f32());
+            lights.push((e, l.relative_to(origin).rounded_to_f32()));
         }
     }
     (lights, origin)

@@ -44,14 +44,7 @@ fn showcase_matches_reference_from_every_angle() {
 fn far_from_the_origin_with_camera_relative_positions() {
     let ctx = require_gpu!();
     let mut app = app(&ctx, W, H);
-    let offset = Vec3::new(1e5, 0.0, -1e5);
-    showcase(&mut app, offset);
-    let eye = offset + Vec3::new(6.0, 5.0, 8.0);
-    set_camera(
-        &mut app,
-        Camera::default(),
-        Transform::from_translation(eye).looking_at(offset, Vec3::Y),
-    );
+    hard_cases::far_from_the_origin(&mut app);
     let img = render(&mut app);
     img.save_png(image_dir().join("far_from_origin.png")).unwrap();
     compare_with_reference(&mut app, &img).assert_within_target("scene at 1e5");
@@ -61,28 +54,7 @@ fn far_from_the_origin_with_camera_relative_positions() {
 fn light_on_the_surface() {
     let ctx = require_gpu!();
     let mut app = app(&ctx, W, H);
-    let m = PhongMaterial::glossy(Vec3::ONE, 0.5, 16.0);
-    spawn_mesh(&mut app, Mesh::plane(4.0, 8), Transform::IDENTITY, m);
-    spawn_mesh(
-        &mut app,
-        Mesh::uv_sphere(0.5, 48, 24),
-        Transform::from_xyz(-1.0, 0.5, 0.0),
-        m,
-    );
-    // d = 1e-6 above the floor, and exactly on the sphere's surface (d = 0 there).
-    app.world_mut().spawn((
-        PointLight::new(Vec3::new(1.0, 0.5, 0.2)).with_range(2.0),
-        Transform::from_xyz(0.7, 1e-6, 0.3),
-    ));
-    app.world_mut().spawn((
-        PointLight::new(Vec3::ONE).with_range(3.0),
-        Transform::from_xyz(-1.0, 1.0, 0.0),
-    ));
-    set_camera(
-        &mut app,
-        Camera::default(),
-        Transform::from_xyz(0.0, 2.5, 2.5).looking_at(Vec3::ZERO, Vec3::Y),
-    );
+    hard_cases::light_on_the_surface(&mut app);
     let img = render(&mut app);
     let r = compare_with_reference(&mut app, &img);
     r.assert_within_target("light on the surface");
@@ -99,19 +71,7 @@ fn light_in_the_plane_of_the_surface() {
     // specular terminator. They must stay finite and within the jump bound.
     let ctx = require_gpu!();
     let mut app = app(&ctx, W, H);
-    spawn_mesh(
-        &mut app,
-        Mesh::plane(4.0, 8),
-        Transform::IDENTITY,
-        PhongMaterial::glossy(Vec3::ONE, 0.5, 16.0),
-    );
-    app.world_mut()
-        .spawn((PointLight::new(Vec3::ONE).with_range(3.0), Transform::IDENTITY));
-    set_camera(
-        &mut app,
-        Camera::default(),
-        Transform::from_xyz(0.0, 2.5, 2.5).looking_at(Vec3::ZERO, Vec3::Y),
-    );
+    hard_cases::light_in_the_plane_of_the_surface(&mut app);
     let img = render(&mut app);
     let r = compare_with_reference(&mut app, &img);
     r.print("light in the plane");
@@ -124,29 +84,7 @@ fn light_in_the_plane_of_the_surface() {
 fn grazing_light() {
     let ctx = require_gpu!();
     let mut app = app(&ctx, W, H);
-    spawn_mesh(
-        &mut app,
-        Mesh::plane(6.0, 4),
-        Transform::IDENTITY,
-        PhongMaterial::glossy(Vec3::ONE, 1.0, 64.0),
-    );
-    spawn_mesh(
-        &mut app,
-        Mesh::uv_sphere(1.0, 64, 32),
-        Transform::from_xyz(0.0, 1.0, 0.0),
-        PhongMaterial::glossy(Vec3::ONE, 1.0, 2048.0),
-    );
-    for eps in [1e-7f32, -1e-7] {
-        app.world_mut().spawn((
-            DirectionalLight::new(Vec3::splat(0.5)),
-            Transform::IDENTITY.looking_to(Vec3::new(-1.0, -eps, 0.0), Vec3::Y),
-        ));
-    }
-    set_camera(
-        &mut app,
-        Camera::default(),
-        Transform::from_xyz(-1.0, 3.0, 5.0).looking_at(Vec3::ZERO, Vec3::Y),
-    );
+    hard_cases::grazing_light(&mut app);
     let img = render(&mut app);
     compare_with_reference(&mut app, &img).assert_within_target("grazing light");
 }
@@ -155,27 +93,7 @@ fn grazing_light() {
 fn tiny_near_plane_huge_far_plane() {
     let ctx = require_gpu!();
     let mut app = app(&ctx, W, H);
-    let m = PhongMaterial::glossy(Vec3::new(0.8, 0.7, 0.6), 0.4, 32.0);
-    // Objects from 1 cm to 10 km away, each with a light near it.
-    for (depth, radius) in [(0.01f32, 0.003f32), (1.0, 0.3), (100.0, 30.0), (1e4, 3e3)] {
-        let x = depth * 0.15;
-        spawn_mesh(
-            &mut app,
-            Mesh::uv_sphere(radius, 32, 16),
-            Transform::from_xyz(x, 0.0, -depth),
-            m,
-        );
-        app.world_mut().spawn((
-            PointLight::new(Vec3::splat(depth * depth)).with_range(depth * 2.0),
-            Transform::from_xyz(x + radius * 2.0, radius * 2.0, -depth + radius * 2.0),
-        ));
-    }
-    let cam = Camera {
-        near: 1e-3,
-        far: 1e5,
-        ..Camera::default()
-    };
-    set_camera(&mut app, cam, Transform::IDENTITY);
+    hard_cases::tiny_near_plane_huge_far_plane(&mut app);
     let img = render(&mut app);
     img.save_png(image_dir().join("near_far.png")).unwrap();
     compare_with_reference(&mut app, &img).assert_within_target("near 1e-3, far 1e5");
@@ -185,19 +103,7 @@ fn tiny_near_plane_huge_far_plane() {
 fn hdr_intensity_1e6() {
     let ctx = require_gpu!();
     let mut app = app(&ctx, W, H);
-    spawn_mesh(
-        &mut app,
-        Mesh::plane(10.0, 8),
-        Transform::IDENTITY,
-        PhongMaterial::glossy(Vec3::splat(0.5), 0.5, 32.0),
-    );
-    app.world_mut()
-        .spawn((PointLight::new(Vec3::splat(1e6)), Transform::from_xyz(0.0, 3.0, 0.0)));
-    set_camera(
-        &mut app,
-        Camera::default(),
-        Transform::from_xyz(0.0, 6.0, 6.0).looking_at(Vec3::ZERO, Vec3::Y),
-    );
+    hard_cases::hdr_intensity_1e6(&mut app);
     let img = render(&mut app);
     let r = compare_with_reference(&mut app, &img);
     r.assert_within_target("intensity 1e6");
@@ -209,25 +115,7 @@ fn degenerate_and_denormal_normals() {
     let ctx = require_gpu!();
     let mut app = app(&ctx, W, H);
     // A quad whose normals are zero (face normal is used) and one with a denormal component.
-    let mut zero = Mesh::plane(2.0, 1);
-    zero.normals.iter_mut().for_each(|n| *n = Vec3::ZERO);
-    let mut denormal = Mesh::plane(2.0, 1);
-    denormal
-        .normals
-        .iter_mut()
-        .for_each(|n| *n = Vec3::new(1e-40, 1.0, 0.0));
-    let m = PhongMaterial::glossy(Vec3::ONE, 0.5, 8.0);
-    spawn_mesh(&mut app, zero, Transform::from_xyz(-1.2, 0.0, 0.0), m);
-    spawn_mesh(&mut app, denormal, Transform::from_xyz(1.2, 0.0, 0.0), m);
-    app.world_mut().spawn((
-        PointLight::new(Vec3::splat(2.0)).with_range(5.0),
-        Transform::from_xyz(0.0, 1.0, 0.5),
-    ));
-    set_camera(
-        &mut app,
-        Camera::default(),
-        Transform::from_xyz(0.0, 3.0, 3.0).looking_at(Vec3::ZERO, Vec3::Y),
-    );
+    hard_cases::degenerate_and_denormal_normals(&mut app);
     let img = render(&mut app);
     let r = compare_with_reference(&mut app, &img);
     r.assert_within_target("zero and denormal normals");
@@ -268,4 +156,29 @@ fn zero_lights_is_ambient_only() {
             .iter()
             .all(|c| (c[0] - 0.2).abs() < 1e-6 && (c[1] - 0.15).abs() < 1e-6 && (c[2] - 0.1).abs() < 1e-6)
     );
+}
+
+#[test]
+fn shininess_2048_highlight() {
+    let ctx = require_gpu!();
+    let mut app = app(&ctx, W, H);
+    hard_cases::shininess_2048(&mut app);
+    let img = render(&mut app);
+    let r = compare_with_reference(&mut app, &img);
+    r.assert_within_target("shininess 2048");
+    // The mirror highlight is in view. Green has k_d = 0.2, so diffuse alone
+    // gives at most 0.2 · 6 / 3² ≈ 0.13 there; the highlight adds up to k_s · i_s / 3² ≈ 0.67.
+    let green = covered_colors(&img).iter().map(|c| c[1]).fold(0.0f32, f32::max);
+    assert!(green > 0.2, "no highlight in view: max green {green}");
+}
+
+#[test]
+fn hard_edged_and_half_space_spots() {
+    let ctx = require_gpu!();
+    let mut app = app(&ctx, W, H);
+    hard_cases::hard_spot_cone(&mut app);
+    let img = render(&mut app);
+    compare_with_reference(&mut app, &img).assert_within_target("inner == outer, φ = π/2");
+    let stats = *app.world().resource::<LightingStats>();
+    assert_eq!((stats.lights_invalid, stats.lights_kept), (0, 3), "{stats:?}");
 }
