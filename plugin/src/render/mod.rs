@@ -358,6 +358,11 @@ impl Renderer {
         self.forced
     }
 
+    /// The pipeline variants built so far (one per key drawn with).
+    pub fn pipeline_keys(&self) -> Vec<PipelineKey> {
+        self.pipelines.keys().copied().collect()
+    }
+
     /// Target size in pixels.
     pub fn size(&self) -> (u32, u32) {
         (self.targets.width, self.targets.height)
