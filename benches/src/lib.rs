@@ -1,4 +1,14 @@
-//! Scenes for Lantern's benchmarks: headless apps with many moving lights.
+//! Scenes for Lantern's benchmarks: headless apps with many moving lights,
+//! and the speed-against-error report ([`report`]) with its scenes
+//! ([`scenes`]), its exact images ([`exact`]) and its plot ([`plot`]); the
+//! hard-case gallery ([`gallery`]) renders the scenes of
+//! `lantern_tests::hard_cases` against the same exact images.
+
+pub mod exact;
+pub mod gallery;
+pub mod plot;
+pub mod report;
+pub mod scenes;
 
 use bevy_app::{App, Update};
 use bevy_ecs::prelude::*;
@@ -20,6 +30,13 @@ pub enum Layout {
 pub struct Wobble {
     rest: Vec3,
     phase: f32,
+}
+
+impl Wobble {
+    /// A light resting at `rest` (its local translation), moving with phase `phase`.
+    pub fn new(rest: Vec3, phase: f32) -> Self {
+        Self { rest, phase }
+    }
 }
 
 /// Frame counter driving the motion.
