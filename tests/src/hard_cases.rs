@@ -160,11 +160,12 @@ pub fn grazing_light(app: &mut App) {
     );
 }
 
-/// Spheres from 1 cm to 10 km away, each with a light near it; near 1e-3, far 1e5.
+/// Spheres from 1 cm to 10 km away, each in its own direction so that all
+/// four are in view, each with a light near it; near 1e-3, far 1e5.
 pub fn tiny_near_plane_huge_far_plane(app: &mut App) {
     let m = PhongMaterial::glossy(Vec3::new(0.8, 0.7, 0.6), 0.4, 32.0);
-    for (depth, radius) in [(0.01f32, 0.003f32), (1.0, 0.3), (100.0, 30.0), (1e4, 3e3)] {
-        let x = depth * 0.15;
+    for (k, depth) in [0.01f32, 1.0, 100.0, 1e4].into_iter().enumerate() {
+        let (x, radius) = (depth * (-0.6 + 0.4 * k as f32), depth * 0.12);
         spawn_mesh(
             app,
             Mesh::uv_sphere(radius, 32, 16),
