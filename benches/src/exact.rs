@@ -228,31 +228,40 @@ pub struct Errors {
     pub terminator_pixels: usize,
     /// Terminator pixels whose error exceeds the jump bound (must be 0).
     pub terminator_violations: usize,
+    /// Largest terminator pixel error as a fraction of its bound (≤ 1 when none is violated).
+    pub terminator_worst: f64,
     /// Largest reference value seen.
     pub max_ref: f64,
 }
 
-/// Per-pixel relative error `|err| / max(1, |ref|)` (largest channel) of a
-/// frame against its exact image; `None` for background, NaN for a
-/// non-finite pixel, and for terminator pixels the error over the jump bound
-/// (> 1 only when that bound is broken), negated so maps can tell them apart.
-pub fn relative_errors(image: &FrameImage, exact: &ExactImage) -> Vec<Option<f64>> {
+/// One pixel's error against the exact image, for error maps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PixelError {
+    /// `|err| / max(1, |ref|)`, worst channel.
+    Relative(f64),
+    /// On a specular terminator: `|err| / (jump + 1e-3 · max(1, |ref|))`,
+    /// worst channel (over 1 only where that bound is broken).
+    Terminator(f64),
+    /// A NaN or ±Inf channel.
+    NonFinite,
+}
+
+/// Each pixel's [`PixelError`] against `exact`; `None` for background.
+pub fn pixel_errors(image: &FrameImage, exact: &ExactImage) -> Vec<Option<PixelError>> {
     (0..image.len())
         .map(|i| {
             let e = exact.pixels[i]?;
             let c = image.color[i];
             if !c.iter().all(|v| v.is_finite()) {
-                return Some(f64::NAN);
+                return Some(PixelError::NonFinite);
             }
-            // Against the jump bound on the terminator (negated), else against max(1, |ref|).
-            let worst = channels(c, e)
-                .map(|(err, want)| match e.jump > 0.0 {
-                    true => err / (e.jump + 1e-3 * want.abs().max(1.0)),
-                    false => err / want.abs().max(1.0),
-                })
-                .fold(0.0f64, f64::max);
-            let worst = if e.jump > 0.0 { -worst } else { worst };
-            Some(worst)
+            let worst =
+                |bound: &dyn Fn(f64) -> f64| channels(c, e).map(|(err, want)| err / bound(want)).fold(0.0, f64::max);
+            Some(if e.jump > 0.0 {
+                PixelError::Terminator(worst(&|want| e.jump + 1e-3 * want.abs().max(1.0)))
+            } else {
+                PixelError::Relative(worst(&|want| want.abs().max(1.0)))
+            })
         })
         .collect()
 }
@@ -275,8 +284,11 @@ pub fn errors(image: &FrameImage, exact: &ExactImage) -> Errors {
         }
         if e.jump > 0.0 {
             r.terminator_pixels += 1;
-            let broken = channels(c, e).any(|(err, want)| err > e.jump + 1e-3 * want.abs().max(1.0));
-            r.terminator_violations += broken as usize;
+            let worst = channels(c, e)
+                .map(|(err, want)| err / (e.jump + 1e-3 * want.abs().max(1.0)))
+                .fold(0.0, f64::max);
+            r.terminator_worst = r.terminator_worst.max(worst);
+            r.terminator_violations += (worst > 1.0) as usize;
             continue;
         }
         for (err, want) in channels(c, e) {

@@ -13,7 +13,7 @@
 //! of that jump instead, and drawn in blue, brighter the closer it comes to
 //! that bound.
 
-use crate::exact::{self, Errors};
+use crate::exact::{self, Errors, PixelError};
 use lantern::{FrameImage, GpuContext};
 use lantern_tests::hard_cases::{CASES, HardCase};
 use std::fmt::Write as _;
@@ -74,7 +74,7 @@ pub fn run_case(
         image
             .save_png(dir.join(format!("{}.png", case.name)))
             .map_err(|e| e.to_string())?;
-        error_map(&image, &exact::relative_errors(&image, &exact), tolerance)
+        error_map(&image, &exact::pixel_errors(&image, &exact), tolerance)
             .save(dir.join(format!("{}-error.png", case.name)))
             .map_err(|e| e.to_string())?;
     }
@@ -118,27 +118,27 @@ fn scale(rel: f64, tolerance: f64) -> f64 {
 }
 
 /// The false-colour map (module docs), with its scale bar below.
-pub fn error_map(image: &FrameImage, rel: &[Option<f64>], tolerance: f64) -> image::RgbImage {
+pub fn error_map(image: &FrameImage, errors: &[Option<PixelError>], tolerance: f64) -> image::RgbImage {
     let lut = magma();
     let (w, h) = (image.width, image.height);
     let bar = (h / 12).max(6);
     let mut out = image::RgbImage::new(w, h + bar);
     let tolerance = tolerance.max(MAP_LOW * 10.0);
     let pick = |t: f64| lut[((t * (lut.len() - 1) as f64).round() as usize).min(lut.len() - 1)];
-    for (i, r) in rel.iter().enumerate() {
-        let rgb = match *r {
+    for (i, e) in errors.iter().enumerate() {
+        let rgb = match *e {
             None => [48, 48, 48],
-            Some(v) if v.is_nan() => [0, 255, 0],
-            Some(v) if v < 0.0 => {
-                let t = (-v).min(1.0);
+            Some(PixelError::NonFinite) => [0, 255, 0],
+            Some(PixelError::Terminator(v)) => {
+                let t = v.min(1.0);
                 [
                     (30.0 + 90.0 * t) as u8,
                     (60.0 + 120.0 * t) as u8,
                     (150.0 + 105.0 * t) as u8,
                 ]
             }
-            Some(v) if v > tolerance => [0, 255, 255],
-            Some(v) => pick(scale(v, tolerance)),
+            Some(PixelError::Relative(v)) if v > tolerance => [0, 255, 255],
+            Some(PixelError::Relative(v)) => pick(scale(v, tolerance)),
         };
         out.put_pixel(i as u32 % w, i as u32 / w, image::Rgb(rgb));
     }
@@ -181,23 +181,25 @@ pub fn markdown(results: &[CaseResult], command: &str, adapter: &str, size: (u32
          each map spans that range with a white tick at every decade ({MAP_LOW:.0e}, 1e-7, …, tolerance). Cyan: \
          over the tolerance. Green: NaN/Inf. Blue: a pixel on a specular terminator (|N·L| < 1e-5), where the \
          gate `spec = 0 if N·L ≤ 0` may flip between f32 and f64; it is held to the size of that jump instead of \
-         the tolerance (brighter blue is closer to that bound) and counted apart. Grey: background.\n"
+         the tolerance (brighter blue is closer to that bound) and counted apart, with the worst pixel's error as a \
+         fraction of its bound (over 1 fails). Grey: background. The max rel error and the other px are over the \
+         pixels off the terminator.\n"
     );
     out.push_str(
-        "| case | what | image | error map | max rel error | tolerance | NaN/Inf | terminator px (over bound) | \
-         pixels | result |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "| case | what | image | error map | max rel error | tolerance | NaN/Inf | terminator px: count, worst / \
+         bound | other px | result |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in results {
         let e = &r.errors;
         let _ = writeln!(
             out,
             "| `{n}` | {what} | ![{n}](hard-cases/{n}.png) | ![{n} error](hard-cases/{n}-error.png) | {:.2e} | \
-             {:.0e} | {} | {} ({}) | {} | {} |",
+             {:.0e} | {} | {}, {:.2} | {} | {} |",
             e.max_rel,
             r.tolerance,
             e.non_finite.max(r.non_finite_frame),
             e.terminator_pixels,
-            e.terminator_violations,
+            e.terminator_worst,
             e.pixels,
             if r.passed() { "pass" } else { "**FAIL**" },
             n = r.case.name,

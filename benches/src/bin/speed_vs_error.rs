@@ -90,6 +90,7 @@ fn main() {
         sweep.frames
     );
     let start = Instant::now();
+    let load_start = report::load_average();
     let bar = ProgressBar::new(0);
     bar.set_style(
         ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} {msg}")
@@ -129,6 +130,7 @@ fn main() {
         size: args.size,
         frames: sweep.frames,
         wall_s: wall,
+        load: (load_start, report::load_average()),
     };
     if let Err(e) = std::fs::create_dir_all(&args.out) {
         eprintln!("{}: {e}", args.out.display());

@@ -35,7 +35,7 @@ mod csv;
 mod markdown;
 
 pub use csv::{CSV_COLUMNS, to_csv, write_csv};
-pub use markdown::{RunInfo, markdown, utc_now, write_markdown};
+pub use markdown::{RunInfo, load_average, markdown, utc_now, write_markdown};
 
 use crate::exact::{self, Errors, ExactCache};
 use crate::scenes::{self, POSE_TIME, ReportScene};
@@ -183,7 +183,7 @@ impl Sweep {
             tessellations: vec![0, 1, 2],
             specialization: true,
             pair_e_mins: vec![1e-2, 1e-1],
-            frames: 5,
+            frames: 9,
         }
     }
 
