@@ -182,7 +182,8 @@ pub fn markdown(results: &[CaseResult], command: &str, adapter: &str, size: (u32
          over the tolerance. Green: NaN/Inf. Blue: a pixel on a specular terminator (|N·L| < 1e-5), where the \
          gate `spec = 0 if N·L ≤ 0` may flip between f32 and f64; it is held to the size of that jump instead of \
          the tolerance (brighter blue is closer to that bound) and counted apart, with the worst pixel's error as a \
-         fraction of its bound (over 1 fails). Grey: background. The max rel error and the other px are over the \
+         fraction of its bound (over 1 fails). Grey: background. The images are the HDR colour clamped to [0, 1] and sRGB-encoded, \
+         so the floor under the 1e6 light is white. The max rel error and the other px are over the \
          pixels off the terminator.\n"
     );
     out.push_str(
@@ -194,7 +195,7 @@ pub fn markdown(results: &[CaseResult], command: &str, adapter: &str, size: (u32
         let _ = writeln!(
             out,
             "| `{n}` | {what} | ![{n}](hard-cases/{n}.png) | ![{n} error](hard-cases/{n}-error.png) | {:.2e} | \
-             {:.0e} | {} | {}, {:.2} | {} | {} |",
+             {:.0e} | {} | {}, {:.1e} | {} | {} |",
             e.max_rel,
             r.tolerance,
             e.non_finite.max(r.non_finite_frame),

@@ -58,13 +58,13 @@ fn main() {
     for r in &results {
         let e = &r.errors;
         println!(
-            "{:<24} max rel {:.2e} (tolerance {:.0e}), NaN/Inf {}, terminator px {} ({} over bound), {} px: {}",
+            "{:<24} max rel {:.2e} (tolerance {:.0e}), NaN/Inf {}, terminator px {} (worst {:.1e} of its bound), {} px: {}",
             r.case.name,
             e.max_rel,
             r.tolerance,
             e.non_finite.max(r.non_finite_frame),
             e.terminator_pixels,
-            e.terminator_violations,
+            e.terminator_worst,
             e.pixels,
             if r.passed() { "pass" } else { "FAIL" }
         );

@@ -110,12 +110,21 @@ fn reading(out: &mut String, scene: ReportScene, points: &[&Point]) {
     };
     let _ = writeln!(
         out,
-        "- **Exact**: {:.1} ms a frame, {:.1} lights per pixel; f32 against f64 leaves max {} and RMSE {}.",
+        "- **Exact**: {:.1} ms a frame, {:.1} lights per pixel; f32 against f64 leaves max {} (relative to \
+         max(1, |ref|): {}, the contract allows 1e-3) and RMSE {}.",
         ms(exact),
         exact.m.lights_per_px,
         sci(exact.m.errors.max_abs),
+        sci(exact.m.errors.max_rel),
         sci(exact.m.errors.rmse)
     );
+    reading_e_min_and_budget(out, scene, points, exact);
+    reading_exact_knobs(out, points, exact);
+    reading_rest(out, points, exact);
+}
+
+/// E_min and the budget against the oracle.
+fn reading_e_min_and_budget(out: &mut String, scene: ReportScene, points: &[&Point], exact: &Point) {
     let e_mins = find(points, "E_min");
     if !scene.has_unranged_lights() {
         if let Some(p) = e_mins.first() {
@@ -161,6 +170,10 @@ fn reading(out: &mut String, scene: ReportScene, points: &[&Point]) {
             ms(ora)
         );
     }
+}
+
+/// The knobs that keep the image exact: grid and specialization; and per-vertex shading.
+fn reading_exact_knobs(out: &mut String, points: &[&Point], exact: &Point) {
     let mut grids = find(points, "grid");
     grids.push(exact);
     if let Some(best) = grids.iter().min_by(|a, b| ms(a).total_cmp(&ms(b))) {
@@ -233,6 +246,32 @@ fn reading(out: &mut String, scene: ReportScene, points: &[&Point]) {
                 .fold(exact.m.errors.rmse, f64::max))
         );
     }
+}
+
+/// The pairs, the defaults and the Pareto front.
+fn reading_rest(out: &mut String, points: &[&Point], exact: &Point) {
+    let pairs: Vec<String> = find(points, "E_min × N")
+        .iter()
+        .map(|p| format!("{} {:.1} ms, RMSE {}", p.setting, ms(p), sci(p.m.errors.rmse)))
+        .collect();
+    if !pairs.is_empty() {
+        let _ = writeln!(out, "- **E_min × N**: {}.", pairs.join("; "));
+    }
+    if let Some(d) = points.iter().find(|p| p.knob == "default") {
+        let _ = writeln!(
+            out,
+            "- **Defaults** (`LightingSettings::default()`): {:.1} ms ({} against exact), {:.1} lights per pixel, \
+             CPU light stages {:.2} ms (exact {:.2} ms), max error {}, RMSE {}, mean FLIP {}.",
+            ms(d),
+            pct(ms(d), ms(exact)),
+            d.m.lights_per_px,
+            d.m.cpu_lights.as_secs_f64() * 1e3,
+            exact.m.cpu_lights.as_secs_f64() * 1e3,
+            sci(d.m.errors.max_abs),
+            sci(d.m.errors.rmse),
+            sci(d.m.errors.flip_mean)
+        );
+    }
     let front: Vec<String> = points
         .iter()
         .filter(|p| p.pareto)
@@ -243,8 +282,15 @@ fn reading(out: &mut String, scene: ReportScene, points: &[&Point]) {
 
 /// The defaults section: what each swept knob's numbers say about `LightingSettings::default()`.
 fn defaults(out: &mut String, points: &[Point]) {
-    let d = LightingSettings::default();
     out.push_str("## The defaults these numbers support\n\n");
+    default_e_min(out, points);
+    default_grid(out, points);
+    default_others(out, points);
+}
+
+/// `min_irradiance`: the largest swept value that stays within one 8-bit step.
+fn default_e_min(out: &mut String, points: &[Point]) {
+    let d = LightingSettings::default();
     // E_min: the largest swept value whose max error stays under one 8-bit step on every scene it acts on.
     let e_scenes: Vec<ReportScene> = ReportScene::ALL
         .into_iter()
@@ -310,6 +356,11 @@ fn defaults(out: &mut String, points: &[Point]) {
             None => String::new(),
         }
     );
+}
+
+/// `grid`: each swept grid's frame time relative to the default's.
+fn default_grid(out: &mut String, points: &[Point]) {
+    let d = LightingSettings::default();
     // Grid: geometric mean over scenes of each grid's frame time relative to the default grid's.
     let mut grids: Vec<String> = points
         .iter()
@@ -349,6 +400,11 @@ fn defaults(out: &mut String, points: &[Point]) {
             )
         }
     );
+}
+
+/// The budget, the shading mode and specialization.
+fn default_others(out: &mut String, points: &[Point]) {
+    let d = LightingSettings::default();
     let budgets: Vec<String> = points
         .iter()
         .filter(|p| matches!(p.config.budget, Budget::Estimator(n) if p.knob == "budget N" && n * 2 >= p.m.visible))
@@ -361,12 +417,32 @@ fn defaults(out: &mut String, points: &[Point]) {
             )
         })
         .collect();
+    let ratios: Vec<String> = points
+        .iter()
+        .filter(|p| p.knob == "budget N")
+        .filter_map(|est| {
+            let ora = points
+                .iter()
+                .find(|q| q.scene == est.scene && q.knob == "oracle N" && q.setting == est.setting)?;
+            Some(format!(
+                "{} {}: {:.1}×",
+                est.scene.name(),
+                est.setting,
+                est.m.errors.rmse / ora.m.errors.rmse.max(1e-12)
+            ))
+        })
+        .collect();
     let _ = writeln!(
         out,
         "- **`max_lights` (N), default {}.** Dropping half the visible lights costs whole light pools ({}), so the \
-         budget stays a safety net well above what these scenes need, not a speed knob.",
+         budget stays a safety net well above what these scenes need, not a speed knob. When it does bind, the \
+         estimator's RMSE against the oracle's at the same N is {}: the estimator (peak irradiance `I / d_min²` \
+         with `d_min` the distance from the camera to the light's bound) ranks by nearness to the camera, not by \
+         what a light adds to the visible surfaces, and an unranged light whose `r_cull` sphere holds the camera \
+         gets `d_min = near`, so those rank by intensity alone.",
         d.max_lights,
-        budgets.join("; ")
+        budgets.join("; "),
+        ratios.join(", ")
     );
     let vertex: Vec<String> = points
         .iter()
