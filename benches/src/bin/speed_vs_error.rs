@@ -129,6 +129,7 @@ fn main() {
         adapter: ctx.describe(),
         size: args.size,
         frames: sweep.frames,
+        rounds: sweep.rounds,
         wall_s: wall,
         load: (load_start, report::load_average()),
     };

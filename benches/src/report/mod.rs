@@ -5,7 +5,7 @@
 //!
 //! # One point
 //! [`SceneBench::measure`] applies a [`Config`] to a scene's app, renders two
-//! warm-up frames (pipelines compile), then times `frames` frames with every
+//! warm-up frames (pipelines compile), then times a few frames with every
 //! light moving (fewer for points slower than [`SLOW_POINT`] in all): Lantern's CPU stages from [`LightingStats::timings`] and the
 //! whole frame (`app.update()` plus waiting for the GPU), medians of each.
 //! Then it puts the lights at one fixed pose ([`crate::scenes::pose`]),
@@ -163,8 +163,10 @@ pub struct Sweep {
     pub specialization: bool,
     /// `E_min` × N pairs: these `E_min`s with N = visible / 2 and / 4.
     pub pair_e_mins: Vec<f32>,
-    /// Timed frames per point (after two warm-ups).
+    /// Timed frames per point in all rounds together.
     pub frames: usize,
+    /// Timing rounds over all points (see [`run_scene`]).
+    pub rounds: usize,
 }
 
 fn grid(x: u32, y: u32, z: u32) -> ClusterGrid {
@@ -187,6 +189,7 @@ impl Sweep {
             specialization: true,
             pair_e_mins: vec![1e-2, 1e-1],
             frames: 9,
+            rounds: 3,
         }
     }
 
@@ -200,6 +203,7 @@ impl Sweep {
             specialization: true,
             pair_e_mins: vec![],
             frames: 1,
+            rounds: 1,
         }
     }
 }
@@ -336,6 +340,11 @@ impl SceneBench {
 
     /// Measures one configuration (see the module docs).
     pub fn measure(&mut self, c: &Config) -> Result<Measurement, String> {
+        self.measure_with_samples(c).map(|(m, _)| m)
+    }
+
+    /// As [`SceneBench::measure`], with the timing samples behind the medians.
+    pub fn measure_with_samples(&mut self, c: &Config) -> Result<(Measurement, Timing), String> {
         if matches!(c.budget, Budget::Oracle(_)) && self.oracle.is_empty() {
             return Err("the oracle needs the exact point measured first".into());
         }
@@ -345,20 +354,35 @@ impl SceneBench {
         result
     }
 
-    fn measure_applied(&mut self, c: &Config) -> Result<Measurement, String> {
-        // Two warm-up frames: pipelines compile in the first, and the driver
-        // settles in the second. A point slower than a second a frame is
-        // timed over fewer frames (at least one), so brute force stays affordable.
-        self.frame()?;
+    /// Times `c` (applied): one warm-up frame (two with `settle`), then up
+    /// to [`SceneBench::frames`] frames, fewer when a frame is slow.
+    fn time_applied(&mut self, settle: bool) -> Result<Timing, String> {
+        if settle {
+            self.frame()?;
+        }
         let warm = self.frame()?;
         let timed = (SLOW_POINT.as_secs_f64() / warm.as_secs_f64().max(1e-6)) as usize;
-        let (mut frames, mut cpu_lights, mut cpu_render) = (Vec::new(), Vec::new(), Vec::new());
+        let mut t = Timing::default();
         for _ in 0..self.frames.min(timed.max(1)) {
-            frames.push(self.frame()?);
-            let t = self.app.world().resource::<LightingStats>().timings;
-            cpu_lights.push(t.lights());
-            cpu_render.push(t.render);
+            t.frames.push(self.frame()?);
+            let st = self.app.world().resource::<LightingStats>().timings;
+            t.cpu_lights.push(st.lights());
+            t.cpu_render.push(st.render);
         }
+        Ok(t)
+    }
+
+    /// One more timing round of `c` (no comparison), for interleaving rounds.
+    pub fn time(&mut self, c: &Config) -> Result<Timing, String> {
+        let taken = self.apply(c);
+        let result = self.time_applied(false);
+        self.restore(taken);
+        result
+    }
+
+    fn measure_applied(&mut self, c: &Config) -> Result<(Measurement, Timing), String> {
+        // Two warm-up frames: pipelines compile in the first, the driver settles in the second.
+        let timing = self.time_applied(true)?;
         scenes::pose(&mut self.app, POSE_TIME);
         self.swap_renderer();
         let compared = self.frame();
@@ -390,17 +414,16 @@ impl SceneBench {
         let stats = *self.app.world().resource::<LightingStats>();
         let packed = self.app.world().resource::<PackedLights>();
         let dir = self.directional_count();
-        let m = Measurement {
+        let mut m = Measurement {
             visible: stats.lights_visible.saturating_sub(dir),
             kept: stats.lights_kept.saturating_sub(dir),
-            cpu_lights: median(cpu_lights),
-            cpu_render: median(cpu_render),
-            frame: median(frames),
             lights_per_px: packed.mean_lights_per_fragment(&image).unwrap_or(0.0),
             errors: exact::errors(&image, &exact),
+            ..Measurement::default()
         };
+        timing.apply_to(&mut m);
         self.last_image = image;
-        Ok(m)
+        Ok((m, timing))
     }
 
     fn oracle_order(&self, sums: &[f64]) -> Vec<Entity> {
@@ -424,14 +447,45 @@ fn sorted_lights(app: &mut App) -> Vec<(Entity, RefLight)> {
     lights
 }
 
-fn median(mut v: Vec<Duration>) -> Duration {
+fn median(v: &[Duration]) -> Duration {
+    let mut v = v.to_vec();
     v.sort();
     v.get(v.len() / 2).copied().unwrap_or_default()
 }
 
+/// The timing samples of one point, every round together.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Timing {
+    /// Whole frames: `app.update()` plus the GPU wait.
+    pub frames: Vec<Duration>,
+    /// Prepare + Cull + Assign + Pack of each frame.
+    pub cpu_lights: Vec<Duration>,
+    /// The Render stage of each frame.
+    pub cpu_render: Vec<Duration>,
+}
+
+impl Timing {
+    /// Adds another round's samples.
+    pub fn extend(&mut self, other: Timing) {
+        self.frames.extend(other.frames);
+        self.cpu_lights.extend(other.cpu_lights);
+        self.cpu_render.extend(other.cpu_render);
+    }
+
+    /// Writes the medians into `m`.
+    pub fn apply_to(&self, m: &mut Measurement) {
+        m.frame = median(&self.frames);
+        m.cpu_lights = median(&self.cpu_lights);
+        m.cpu_render = median(&self.cpu_render);
+    }
+}
+
 /// Measures every point of `sweep` on `scene`: the exact point first, then
-/// [`plan`]'s. `progress` is told each point's name before it runs and
-/// `done` after; `planned` receives the number of points once known.
+/// [`plan`]'s, each compared once and timed in [`Sweep::rounds`] rounds over
+/// all points in turn (so a change in the machine's load spreads over every
+/// point instead of landing on a few); a point's times are the medians of
+/// every round's frames. Points slower than [`SLOW_POINT`] are timed in the
+/// first round only. `progress` hears the number of steps, then each step's name.
 pub fn run_scene(
     ctx: &GpuContext,
     scene: ReportScene,
@@ -439,32 +493,50 @@ pub fn run_scene(
     sweep: &Sweep,
     mut progress: impl FnMut(Progress<'_>),
 ) -> Result<Vec<Point>, String> {
-    let mut bench = SceneBench::new(ctx, scene, size, sweep.frames)?;
+    let rounds = sweep.rounds.max(1);
+    let mut bench = SceneBench::new(ctx, scene, size, sweep.frames.div_ceil(rounds))?;
     progress(Progress::Point("exact"));
     let exact = Config::exact();
-    let m = bench.measure(&exact)?;
-    let mut points = vec![Point {
-        scene,
-        knob: "exact",
-        setting: "exact".into(),
-        config: exact,
-        m,
-        pareto: false,
-    }];
-    let planned = plan(scene, m.visible, &bench.specializable(), sweep);
-    progress(Progress::Planned(planned.len() + 1));
-    for (knob, setting, config) in planned {
-        progress(Progress::Point(&format!("{knob} {setting}")));
-        let m = bench.measure(&config)?;
-        points.push(Point {
-            scene,
-            knob,
-            setting,
-            config,
-            m,
-            pareto: false,
-        });
+    bench.apply(&exact);
+    for _ in 0..4 {
+        // Let the new scene's buffers and the driver settle before anything is timed.
+        bench.frame()?;
     }
+    let (m, timing) = bench.measure_with_samples(&exact)?;
+    let mut planned = vec![("exact", "exact".to_string(), exact)];
+    planned.extend(plan(scene, m.visible, &bench.specializable(), sweep));
+    progress(Progress::Planned(planned.len() * rounds));
+    let mut measured = vec![(m, timing)];
+    for (knob, setting, config) in &planned[1..] {
+        progress(Progress::Point(&format!("{knob} {setting}")));
+        measured.push(bench.measure_with_samples(config)?);
+    }
+    for round in 1..rounds {
+        for ((knob, setting, config), (_, timing)) in planned.iter().zip(&mut measured) {
+            progress(Progress::Point(&format!(
+                "timing round {} of {rounds}: {knob} {setting}",
+                round + 1
+            )));
+            if timing.frames.iter().sum::<Duration>() < SLOW_POINT {
+                timing.extend(bench.time(config)?);
+            }
+        }
+    }
+    let mut points: Vec<Point> = planned
+        .into_iter()
+        .zip(measured)
+        .map(|((knob, setting, config), (mut m, timing))| {
+            timing.apply_to(&mut m);
+            Point {
+                scene,
+                knob,
+                setting,
+                config,
+                m,
+                pareto: false,
+            }
+        })
+        .collect();
     mark_pareto(&mut points);
     Ok(points)
 }
