@@ -24,6 +24,7 @@ const KNOBS: &[(&str, RGBColor)] = &[
     ("pipeline", RGBColor(255, 127, 14)),
     ("E_min × N", RGBColor(140, 86, 75)),
     ("default", RGBColor(227, 119, 194)),
+    ("repeat", RGBColor(127, 127, 127)),
 ];
 
 const FONT_PLACES: &[&str] = &[

@@ -120,6 +120,16 @@ fn reading(out: &mut String, scene: ReportScene, points: &[&Point]) {
         sci(exact.m.errors.max_rel),
         sci(exact.m.errors.rmse)
     );
+    if let Some(again) = points.iter().find(|p| p.knob == "repeat") {
+        let _ = writeln!(
+            out,
+            "- **Timing noise**: the exact configuration timed again after every other point takes {:.1} ms \
+             against {:.1} ms ({}): differences in this table smaller than that are not effects.",
+            ms(again),
+            ms(exact),
+            pct(ms(again), ms(exact))
+        );
+    }
     reading_e_min_and_budget(out, scene, points, exact);
     reading_exact_knobs(out, points, exact);
     reading_rest(out, points, exact);
@@ -360,6 +370,18 @@ fn default_e_min(out: &mut String, points: &[Point]) {
     );
 }
 
+/// The largest gap between a scene's exact point and its repeat, as a fraction (at least 5%).
+fn noise(points: &[Point]) -> f64 {
+    ReportScene::ALL
+        .into_iter()
+        .filter_map(|s| {
+            let exact = points.iter().find(|p| p.scene == s && p.knob == "exact")?;
+            let again = points.iter().find(|p| p.scene == s && p.knob == "repeat")?;
+            Some((ms(again) / ms(exact) - 1.0).abs())
+        })
+        .fold(0.05, f64::max)
+}
+
 /// `grid`: each swept grid's frame time relative to the default's.
 fn default_grid(out: &mut String, points: &[Point]) {
     let d = LightingSettings::default();
@@ -385,7 +407,8 @@ fn default_grid(out: &mut String, points: &[Point]) {
         (r.iter().sum::<f64>() / r.len().max(1) as f64).exp()
     };
     let rel: Vec<String> = grids.iter().map(|g| format!("{g} {:.2}×", ratio(g))).collect();
-    let faster: Vec<&String> = grids.iter().filter(|g| ratio(g) < 0.95).collect();
+    let noise = noise(points);
+    let faster: Vec<&String> = grids.iter().filter(|g| ratio(g) < 1.0 - noise).collect();
     let _ = writeln!(
         out,
         "- **`grid`, default {}x{}x{}.** Frame time relative to the default (geometric mean over the scenes): {}. {}",
@@ -394,10 +417,15 @@ fn default_grid(out: &mut String, points: &[Point]) {
         d.grid.z,
         rel.join(", "),
         if faster.is_empty() {
-            "No swept grid is more than 5% faster: the default stands.".to_string()
+            format!(
+                "No swept grid is faster by more than the timing noise of this run ({:.0}%): the default stands.",
+                noise * 100.0
+            )
         } else {
             format!(
-                "Faster by more than 5%: {}; worth a change only if `light_cost` agrees on the CPU side.",
+                "Faster by more than the timing noise of this run ({:.0}%): {}; worth a change only if `light_cost` \
+                 agrees on the CPU side.",
+                noise * 100.0,
                 faster.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
             )
         }
@@ -472,8 +500,10 @@ fn default_others(out: &mut String, points: &[Point]) {
         .collect();
     let _ = writeln!(
         out,
-        "- **Pipeline specialization** (always on; not a setting). Specialized against generic: {}.",
-        spec.join(", ")
+        "- **Pipeline specialization** (always on; not a setting). Specialized against generic: {} (timing noise \
+         of this run: {:.0}%).",
+        spec.join(", "),
+        noise(points) * 100.0
     );
 }
 
@@ -503,11 +533,13 @@ pub fn markdown(points: &[Point], info: &RunInfo) -> String {
     out.push_str(
         "Each knob is moved alone from the **exact** configuration (every visible light kept, E_min = 1e-10, the \
          default 32x18x48 grid, per-pixel, the scene's own meshes, specialized pipelines), and E_min with N in \
-         pairs; `default` is `LightingSettings::default()`. Error is against the exact image: the f64 reference \
+         pairs; `default` is `LightingSettings::default()`; `repeat` is the exact configuration timed again after every \
+         other point, so the gap between the two shows how much the timings wander. Error is against the exact image: the f64 reference \
          (`lantern::reference`) at the positions and normals the GPU shaded, with every light and no cutoff. \
          Columns: point and spot lights kept of those visible; mean lights evaluated per covered pixel; the CPU \
          time of Lantern's light stages (Prepare, Cull, Assign, Pack) and of its Render stage (uploads, draw \
-         encoding); the frame (`app.update()` plus waiting for lavapipe), timed without AOVs; max abs error and \
+         encoding); the frame (`app.update()` plus waiting for lavapipe), timed without AOVs (the CSV also has the fastest \
+         frame, `frame_min_ms`); max abs error and \
          RMSE over every channel of every covered pixel; PSNR with peak 1; FLIP (NVIDIA's, `nv-flip`) mean and \
          99th percentile over covered pixels of the tone-clamped sRGB images; NaN/Inf pixels (must be 0); ● marks \
          the Pareto front of frame time against RMSE, RMSEs under 1e-6 counting as equal (f32 noise). `budget N` \

@@ -123,6 +123,8 @@ pub struct Measurement {
     pub cpu_render: Duration,
     /// Median frame: `app.update()` plus the GPU wait.
     pub frame: Duration,
+    /// Fastest frame (the least disturbed by other work on the machine).
+    pub frame_min: Duration,
     /// Mean lights evaluated per covered pixel (per fragment).
     pub lights_per_px: f64,
     /// Error against the exact image.
@@ -135,7 +137,8 @@ pub struct Point {
     /// The scene.
     pub scene: ReportScene,
     /// Which knob (or pair) moved: `exact`, `E_min`, `budget N`, `oracle N`,
-    /// `grid`, `shading`, `pipeline`, `E_min × N`, `default`.
+    /// `grid`, `shading`, `pipeline`, `E_min × N`, `default`, or `repeat`
+    /// (the exact configuration timed again last, which shows the timing noise).
     pub knob: &'static str,
     /// Its setting, human-readable, no commas.
     pub setting: String,
@@ -475,6 +478,7 @@ impl Timing {
     /// Writes the medians into `m`.
     pub fn apply_to(&self, m: &mut Measurement) {
         m.frame = median(&self.frames);
+        m.frame_min = self.frames.iter().min().copied().unwrap_or_default();
         m.cpu_lights = median(&self.cpu_lights);
         m.cpu_render = median(&self.cpu_render);
     }

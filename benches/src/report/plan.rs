@@ -124,5 +124,7 @@ pub fn plan(
         }
     }
     out.push(("default", "LightingSettings::default()".into(), Config::defaults()));
+    // The exact configuration again, measured last: the gap to the first is the timing noise.
+    out.push(("repeat", "exact, timed again last".into(), exact));
     out
 }
