@@ -59,13 +59,16 @@ pub struct PackedLights {
     pub view: Option<ViewState>,
     /// Valid directional lights.
     pub directional: Vec<GpuLight>,
+    /// Entities of `directional`, in the same order.
+    pub directional_entities: Vec<Entity>,
     /// Valid point and spot lights (Prepare), then the kept ones, ranked (Cull).
     pub candidates: Vec<(f32, u64, Candidate)>,
     /// Per-cluster lists; indices point into `lights`.
     pub lists: ClusterLists,
     /// Directional lights, then the kept clustered lights.
     pub lights: Vec<GpuLight>,
-    /// Entities of `lights`, in the same order.
+    /// Entities of `lights`, in the same order (directional first, then the
+    /// kept clustered lights): `entities[i]` is the light of `lights[i]`.
     pub entities: Vec<Entity>,
     /// Per-frame constants.
     pub frame: GpuFrame,
@@ -218,6 +221,7 @@ pub fn prepare_lights(
     errors.end_frame();
     let packed = &mut *packed;
     packed.directional.clear();
+    packed.directional_entities.clear();
     packed.candidates.clear();
     let previous = packed.view.take();
     packed.view = cameras
@@ -240,13 +244,16 @@ pub fn prepare_lights(
     for (entity, l, t) in &directional {
         let l = &l.exposed(exposure);
         match error::validate_directional(entity, l, t) {
-            Ok(dir) => packed.directional.push(GpuLight {
-                kind: LIGHT_DIRECTIONAL,
-                direction: dir.to_array(),
-                diffuse: l.diffuse.to_array(),
-                specular: l.specular.to_array(),
-                ..Default::default()
-            }),
+            Ok(dir) => {
+                packed.directional.push(GpuLight {
+                    kind: LIGHT_DIRECTIONAL,
+                    direction: dir.to_array(),
+                    diffuse: l.diffuse.to_array(),
+                    specular: l.specular.to_array(),
+                    ..Default::default()
+                });
+                packed.directional_entities.push(entity);
+            }
             Err(e) => {
                 invalid += 1;
                 errors.report(e);
@@ -402,6 +409,7 @@ pub fn pack_lights(
     };
     packed.lights.extend_from_slice(&packed.directional);
     packed.lights.extend(packed.candidates.iter().map(|(_, _, c)| c.gpu));
+    packed.entities.extend_from_slice(&packed.directional_entities);
     packed
         .entities
         .extend(packed.candidates.iter().map(|(_, _, c)| c.entity));
