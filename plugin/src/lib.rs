@@ -16,6 +16,9 @@
 //! 4. **Pack**: the [`gpu`] arrays;
 //! 5. **Render**: upload what changed and draw ([`render`]).
 //!
+//! Gameplay code asks the same lights, on the CPU, how lit a point is and
+//! which lights reach it ([`LightProbe`], [`probe`]).
+//!
 //! The shading follows `shared/LIGHTING.md`; [`reference`](mod@reference) is its f64 twin.
 //! Scenes can come from glTF files ([`gltf`]); [`LightingStats`] reports what
 //! each frame did, including the CPU time of every stage.
@@ -52,6 +55,7 @@ pub mod gpu;
 pub mod light;
 pub mod material;
 pub mod mesh;
+pub mod probe;
 pub mod reference;
 pub mod render;
 pub mod settings;
@@ -65,6 +69,7 @@ pub use material::{
     Textures,
 };
 pub use mesh::{Mesh, MeshHandle, Meshes};
+pub use probe::{LightProbe, LightReach, Probe, ProbeError, ProbeLookup};
 pub use render::{FrameImage, GpuContext, RenderError, Renderer};
 pub use settings::{ClusterGrid, LightingSettings, LightingStats, ShadingMode, StageTimings, exposure_from_ev100};
 pub use systems::{DrawList, LanternRenderer, PackedLights, ViewportSize};
@@ -77,8 +82,8 @@ use bevy_ecs::prelude::*;
 pub mod prelude {
     pub use crate::{
         AmbientLight, Camera, ClusterGrid, DirectionalLight, LanternPlugin, LanternRenderer, LanternSystems,
-        LightingError, LightingErrors, LightingSettings, LightingStats, Mesh, MeshHandle, Meshes, PhongMaterial,
-        PointLight, ShadingMode, SpotLight, Transform, ViewportSize,
+        LightProbe, LightingError, LightingErrors, LightingSettings, LightingStats, Mesh, MeshHandle, Meshes,
+        PhongMaterial, PointLight, ShadingMode, SpotLight, Transform, ViewportSize,
     };
 }
 
