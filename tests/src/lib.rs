@@ -245,7 +245,7 @@ pub fn compare_with_reference(app: &mut App, image: &FrameImage) -> ErrorReport 
 
 /// The largest change the specular gate can cause at `p`: the sum over lights
 /// with |N·L| < 1e-5 of `att · cone · max(k_s ⊙ i_s)`; 0 if no light is that close to grazing.
-fn terminator_jump(lights: &[RefLight], p: DVec3, n: DVec3, m: &RefMaterial) -> f64 {
+pub fn terminator_jump(lights: &[RefLight], p: DVec3, n: DVec3, m: &RefMaterial) -> f64 {
     let mut jump = 0.0;
     for light in lights {
         let (l, factor) = reference::incidence(light, p, n);
