@@ -122,11 +122,7 @@ fn floor(app: &mut App, lights: impl FnOnce(&mut World)) {
         world.spawn((ball, Transform::from_xyz(x, 1.0, z), material));
     }
     world.spawn((
-        Camera {
-            fov_y: 1.0,
-            near: 0.1,
-            far: 200.0,
-        },
+        Camera::perspective(1.0, 0.1, 200.0),
         Transform::from_xyz(0.0, 18.0, 34.0).looking_at(Vec3::ZERO, Vec3::Y),
     ));
     lights(world);

@@ -20,6 +20,9 @@
 //! 5. **Render**: validate the materials and build each draw's
 //!    [`GpuObject`](gpu::GpuObject), upload what changed and draw ([`render`]).
 //!
+//! Gameplay code asks the same lights, on the CPU, how lit a point is and
+//! which lights reach it ([`LightProbe`], [`probe`]).
+//!
 //! The shading follows `docs/LIGHTING.md`; [`reference`](mod@reference) is its f64 twin.
 //! Scenes can come from glTF files ([`gltf`]); [`LightingStats`] reports what
 //! each frame did, including the CPU time of every stage.
@@ -56,6 +59,7 @@ pub mod gpu;
 pub mod light;
 pub mod material;
 pub mod mesh;
+pub mod probe;
 pub mod reference;
 pub mod render;
 pub mod runtime_dir;
@@ -70,6 +74,7 @@ pub use material::{
     Textures,
 };
 pub use mesh::{Mesh, MeshHandle, Meshes};
+pub use probe::{LightProbe, LightReach, Probe, ProbeError, ProbeLookup};
 pub use render::{FrameImage, GpuContext, RenderError, Renderer};
 pub use settings::{ClusterGrid, LightingSettings, LightingStats, ShadingMode, StageTimings, exposure_from_ev100};
 pub use systems::{DrawList, LanternRenderer, PackedLights, ViewportSize};
@@ -84,8 +89,8 @@ pub mod prelude {
     pub use crate::GlobalTransform;
     pub use crate::{
         AmbientLight, Camera, ClusterGrid, DirectionalLight, LanternPlugin, LanternRenderer, LanternSystems,
-        LightingError, LightingErrors, LightingSettings, LightingStats, Mesh, MeshHandle, Meshes, PhongMaterial,
-        PointLight, ShadingMode, SpotLight, Transform, ViewportSize,
+        LightProbe, LightingError, LightingErrors, LightingSettings, LightingStats, Mesh, MeshHandle, Meshes,
+        PhongMaterial, PointLight, ShadingMode, SpotLight, Transform, ViewportSize,
     };
     pub use bevy_ecs::hierarchy::{ChildOf, Children};
 }
