@@ -14,7 +14,11 @@
 //!    ([`LightingSettings::max_lights`]);
 //! 3. **Assign**: build the per-cluster light lists ([`cluster`]);
 //! 4. **Pack**: the [`gpu`] arrays;
-//! 5. **Render**: upload what changed and draw ([`render`]).
+//! 5. **Render**: upload what changed and draw ([`render`]), then write the
+//!    frame into the game's [`OutputTarget`] view, if it set one ([`output`]).
+//!
+//! With the `window` feature (on by default), [`window::LanternWindowPlugin`]
+//! opens a winit window and presents every frame through the same output pass.
 //!
 //! The shading follows `shared/LIGHTING.md`; [`reference`](mod@reference) is its f64 twin.
 //! Scenes can come from glTF files ([`gltf`]); [`LightingStats`] reports what
@@ -52,11 +56,14 @@ pub mod gpu;
 pub mod light;
 pub mod material;
 pub mod mesh;
+pub mod output;
 pub mod reference;
 pub mod render;
 pub mod settings;
 pub mod systems;
 pub mod transform;
+#[cfg(feature = "window")]
+pub mod window;
 
 pub use error::{LightingError, LightingErrors};
 pub use light::{AmbientLight, DirectionalLight, PointLight, SpotLight};
@@ -65,8 +72,11 @@ pub use material::{
     Textures,
 };
 pub use mesh::{Mesh, MeshHandle, Meshes};
+pub use output::{OutputStatus, OutputTarget};
 pub use render::{FrameImage, GpuContext, RenderError, Renderer};
+pub use render::{OutputLoad, OutputView};
 pub use settings::{ClusterGrid, LightingSettings, LightingStats, ShadingMode, StageTimings, exposure_from_ev100};
+pub use settings::{SurfaceStats, ToneMapping};
 pub use systems::{DrawList, LanternRenderer, PackedLights, ViewportSize};
 pub use transform::{Camera, Transform};
 
@@ -80,6 +90,7 @@ pub mod prelude {
         LightingError, LightingErrors, LightingSettings, LightingStats, Mesh, MeshHandle, Meshes, PhongMaterial,
         PointLight, ShadingMode, SpotLight, Transform, ViewportSize,
     };
+    pub use crate::{OutputLoad, OutputTarget, OutputView, ToneMapping};
 }
 
 /// Lantern's per-frame stages, chained in this order in `PostUpdate`.
@@ -154,6 +165,7 @@ impl Plugin for LanternPlugin {
             .init_resource::<Meshes>()
             .init_resource::<PackedLights>()
             .init_resource::<DrawList>()
+            .init_resource::<OutputTarget>()
             .insert_resource(ViewportSize {
                 width: self.width,
                 height: self.height,
@@ -177,6 +189,9 @@ impl Plugin for LanternPlugin {
                     systems::assign_clusters.in_set(LanternSystems::Assign),
                     systems::pack_lights.in_set(LanternSystems::Pack),
                     systems::render_frame.in_set(LanternSystems::Render),
+                    output::write_output
+                        .in_set(LanternSystems::Render)
+                        .after(systems::render_frame),
                 ),
             );
         if !self.render {

@@ -1,6 +1,7 @@
 //! Per-world configuration ([`LightingSettings`]) and per-frame counters ([`LightingStats`]).
 
 use bevy_ecs::prelude::*;
+use glam::{Mat3, Vec3};
 
 /// How the Phong equation is evaluated.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -93,6 +94,105 @@ pub struct LightingSettings {
     /// 6.6 ms, `light_cost --threads N`), since thread start-up and the serial
     /// count/fill passes eat the gain. Raise it on machines with real cores.
     pub threads: usize,
+    /// The display transform applied when a frame is written to an output
+    /// view (a window, a game's texture, a PNG). Only the output pass applies
+    /// it: the HDR target and the AOVs keep the exact linear values. Default
+    /// [`ToneMapping::None`].
+    pub tone_mapping: ToneMapping,
+}
+
+/// The display transform from Lantern's linear HDR colour to a displayable
+/// `[0, 1]` linear colour, applied by the output pass (then sRGB-encoded).
+///
+/// [`ToneMapping::apply`] is the CPU twin of `shaders/output.wgsl`, used to
+/// check the GPU pass.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum ToneMapping {
+    /// Clamp to `[0, 1]` (exact below 1; what the accuracy tests compare). The default.
+    #[default]
+    None,
+    /// Stephen Hill's fit of the ACES RRT + sRGB ODT: filmic, saturated highlights roll off to white.
+    AcesFitted,
+    /// AgX (Troy Sobotka's curve, in the minimal polynomial fit): hues hold up better than ACES in
+    /// bright saturated lights.
+    AgX,
+}
+
+/// ACES fitted: sRGB → ACES AP1-ish input matrix (rows).
+const ACES_IN: [[f32; 3]; 3] = [
+    [0.597_19, 0.354_58, 0.048_23],
+    [0.076_00, 0.908_34, 0.015_66],
+    [0.028_40, 0.133_83, 0.837_77],
+];
+/// ACES fitted: output matrix back to linear sRGB (rows).
+const ACES_OUT: [[f32; 3]; 3] = [
+    [1.604_75, -0.531_08, -0.073_67],
+    [-0.102_08, 1.108_13, -0.006_05],
+    [-0.003_27, -0.072_76, 1.076_02],
+];
+/// AgX inset matrix (columns).
+const AGX_IN: [f32; 9] = [
+    0.842_479_06,
+    0.042_328_24,
+    0.042_375_65,
+    0.078_433_6,
+    0.878_468_6,
+    0.078_433_6,
+    0.079_223_75,
+    0.079_166_13,
+    0.879_142_97,
+];
+/// AgX outset matrix (columns).
+const AGX_OUT: [f32; 9] = [
+    1.196_879,
+    -0.052_896_85,
+    -0.052_971_64,
+    -0.098_020_88,
+    1.151_903_1,
+    -0.098_043_45,
+    -0.099_029_74,
+    -0.098_961_18,
+    1.151_073_7,
+];
+/// AgX log2 range.
+const AGX_MIN_EV: f32 = -12.473_931;
+const AGX_MAX_EV: f32 = 4.026_069;
+
+impl ToneMapping {
+    /// Maps a linear HDR colour to linear display colour in `[0, 1]`.
+    /// Non-finite and negative channels count as 0.
+    pub fn apply(self, rgb: Vec3) -> Vec3 {
+        let c = Vec3::from_array(rgb.to_array().map(|v| if v.is_finite() { v.max(0.0) } else { 0.0 }));
+        match self {
+            Self::None => c.min(Vec3::ONE),
+            Self::AcesFitted => {
+                let rows = |m: &[[f32; 3]; 3], v: Vec3| {
+                    Vec3::new(
+                        Vec3::from(m[0]).dot(v),
+                        Vec3::from(m[1]).dot(v),
+                        Vec3::from(m[2]).dot(v),
+                    )
+                };
+                let v = rows(&ACES_IN, c);
+                let a = v * (v + 0.024_578_6) - 0.000_090_537;
+                let b = v * (0.983_729 * v + 0.432_951) + 0.238_081;
+                rows(&ACES_OUT, a / b).clamp(Vec3::ZERO, Vec3::ONE)
+            }
+            Self::AgX => {
+                let v = Mat3::from_cols_array(&AGX_IN) * c;
+                let v = v
+                    .max(Vec3::splat(1e-10))
+                    .to_array()
+                    .map(|x| x.log2().clamp(AGX_MIN_EV, AGX_MAX_EV));
+                let x = (Vec3::from(v) - AGX_MIN_EV) / (AGX_MAX_EV - AGX_MIN_EV);
+                let (x2, x4) = (x * x, x * x * x * x);
+                let curve =
+                    15.5 * x4 * x2 - 40.14 * x4 * x + 31.96 * x4 - 6.868 * x2 * x + 0.4298 * x2 + 0.1191 * x - 0.002_32;
+                let display = Mat3::from_cols_array(&AGX_OUT) * curve;
+                Vec3::from(display.max(Vec3::ZERO).to_array().map(|d| d.powf(2.2))).min(Vec3::ONE)
+            }
+        }
+    }
 }
 
 /// The linear exposure for a camera at `ev100`: `1 / (1.2 · 2^ev100)`, the
@@ -110,11 +210,13 @@ impl Default for LightingSettings {
             shading: ShadingMode::PerPixel,
             exposure: 1.0,
             threads: 1,
+            tone_mapping: ToneMapping::None,
         }
     }
 }
 
-/// What the last frame did with the lights. Reset every frame.
+/// What the last frame did with the lights. Reset every frame, except
+/// [`LightingStats::surface`], which counts from the start.
 #[derive(Resource, Clone, Copy, Debug, Default, PartialEq)]
 pub struct LightingStats {
     /// Light entities found (all kinds).
@@ -148,6 +250,36 @@ pub struct LightingStats {
     /// The frame was not drawn because a packed array exceeded the GPU's
     /// storage-buffer limit (see [`RenderError::BufferLimit`](crate::RenderError::BufferLimit)).
     pub over_buffer_limit: bool,
+    /// Cumulative window-surface counters (kept across the per-frame reset;
+    /// zero without [`crate::window`]).
+    pub surface: SurfaceStats,
+}
+
+/// What the window's surface did since the app started: one counter per
+/// outcome of `wgpu::Surface::get_current_texture` and per action taken.
+/// Filled by [`crate::window`]; cumulative.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SurfaceStats {
+    /// Frames presented.
+    pub presented: u64,
+    /// Updates that ran with the render skipped (minimized, zero size, or an outcome below without a texture).
+    pub skipped: u64,
+    /// `Suboptimal`: presented, then the surface was reconfigured.
+    pub suboptimal: u64,
+    /// `Outdated`: reconfigured, frame skipped.
+    pub outdated: u64,
+    /// `Lost`: the surface was recreated, frame skipped.
+    pub lost: u64,
+    /// `Timeout`: frame skipped.
+    pub timeout: u64,
+    /// `Occluded`: frame skipped.
+    pub occluded: u64,
+    /// `Validation`: frame skipped, reported as a typed error.
+    pub validation: u64,
+    /// Surface configurations (the first, resizes, and the reconfigurations above).
+    pub configured: u64,
+    /// Surfaces created (the first and each recreation after `Lost`).
+    pub created: u64,
 }
 
 /// Wall time of each of Lantern's stages in one frame.

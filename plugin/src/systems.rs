@@ -214,7 +214,10 @@ pub fn prepare_lights(
     spots: Query<(Entity, &SpotLight, &Transform)>,
 ) {
     let start = Instant::now();
-    *stats = LightingStats::default();
+    *stats = LightingStats {
+        surface: stats.surface,
+        ..LightingStats::default()
+    };
     errors.end_frame();
     let packed = &mut *packed;
     packed.directional.clear();
@@ -465,6 +468,7 @@ pub fn render_frame(
     )>,
     mut draws: ResMut<DrawList>,
     mut draw_textures: Local<Vec<Option<TextureHandle>>>,
+    output: Option<Res<crate::output::OutputTarget>>,
 ) {
     let start = Instant::now();
     draws.objects.clear();
@@ -485,6 +489,9 @@ pub fn render_frame(
         draw_textures.push(texture.map(|t| t.0));
     }
     let Some(mut r) = renderer else { return };
+    if output.is_some_and(|o| o.skip_render) {
+        return;
+    }
     if let Err(e) = r.renderer.resize(size.width, size.height) {
         r.report(e);
         return;

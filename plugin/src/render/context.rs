@@ -1,4 +1,11 @@
 //! The wgpu device: created once, shared by every renderer that asks.
+//!
+//! A game that owns its device (to share it with a UI or another renderer)
+//! wraps it with [`GpuContext::from_parts`] and inserts it as a resource
+//! before adding [`LanternPlugin`](crate::LanternPlugin); Lantern then
+//! creates nothing of its own. Lantern's shaders read storage buffers in the
+//! vertex and fragment stages (five bindings per stage), which wgpu's default
+//! limits allow.
 
 use super::RenderError;
 
@@ -47,6 +54,24 @@ impl GpuContext {
             instance,
             adapter,
         })
+    }
+
+    /// Wraps a device the caller already owns. The handles are shared, not
+    /// copied: work Lantern submits goes to the caller's queue, in order with
+    /// the caller's own submissions.
+    pub fn from_parts(
+        instance: wgpu::Instance,
+        adapter: wgpu::Adapter,
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+    ) -> Self {
+        Self {
+            device,
+            queue,
+            adapter_info: adapter.get_info(),
+            instance,
+            adapter,
+        }
     }
 
     /// One line describing the adapter, e.g. `llvmpipe (Vulkan, Cpu)`.

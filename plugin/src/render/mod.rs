@@ -14,7 +14,8 @@
 //! base colour sampled from the draw's texture (1 for untextured draws), so
 //! textured materials can be checked too. Depth is reversed-Z
 //! `Depth32Float`, which keeps a 1e-3 near plane with a 1e5 far plane usable.
-//! A window surface is a later consumer of the same HDR target.
+//! Windows, a game's own views and PNG output all read the HDR target
+//! through the one output pass ([`output`]), which tone maps and encodes.
 //!
 //! # Specialization
 //! Pipelines are cached per [`PipelineKey`]: shading mode, AOVs, which light
@@ -31,10 +32,12 @@
 
 mod context;
 mod image;
+pub mod output;
 mod resources;
 
 pub use context::GpuContext;
 pub use image::{FrameImage, srgb_encode};
+pub use output::{OutputEncoding, OutputImage, OutputLoad, OutputPass, OutputView};
 use resources::{SyncedBuffer, Targets, texture_bind_group_layout, upload_texture};
 
 use crate::gpu::{GpuCluster, GpuFrame, GpuLight, GpuObject, GpuVertex};
@@ -85,6 +88,9 @@ pub enum RenderError {
     /// Writing an image failed.
     #[error("writing an image failed: {0}")]
     Image(String),
+    /// A view given to the output pass cannot be rendered to.
+    #[error("the output view cannot be used: {0}")]
+    OutputTarget(String),
 }
 
 /// Which light kinds a frame holds (the shader skips the others).
@@ -176,6 +182,10 @@ pub struct Renderer {
     order: Vec<(bool, u32, u32)>,
     /// Largest storage array accepted, in bytes.
     max_buffer_bytes: u64,
+    /// The output pass, built on first use.
+    output: Option<OutputPass>,
+    /// Frames drawn into the HDR target so far.
+    frames_rendered: u64,
 }
 
 impl Renderer {
@@ -262,6 +272,8 @@ impl Renderer {
             meshes: Vec::new(),
             order: Vec::new(),
             max_buffer_bytes: ctx_limit,
+            output: None,
+            frames_rendered: 0,
         })
     }
 
@@ -587,6 +599,7 @@ impl Renderer {
         }
         self.ctx.queue.submit([encoder.finish()]);
         self.order = order;
+        self.frames_rendered += 1;
         Ok(report)
     }
 
