@@ -3,7 +3,8 @@
 //! ```sh
 //! cargo run --release -p lantern --example render -- scene.glb --out out.png \
 //!     [--exr out.exr] [--aov DIR] [--width W] [--height H] [--camera N] \
-//!     [--mode per-pixel|per-vertex] [--grid XxYxZ] [--budget N] [--ev100 X]
+//!     [--mode per-pixel|per-vertex] [--grid XxYxZ] [--budget N] [--ev100 X] \
+//!     [--tone none|aces|agx]
 //! ```
 //!
 //! - `--camera N`: the file's N-th camera (in node order); default 0. With no
@@ -11,6 +12,9 @@
 //! - `--width`/`--height`: default 1280 wide, and the camera's `aspectRatio`
 //!   (else 16:9) for the height.
 //! - `--ev100`: default `lantern::gltf::BLENDER_EV100`.
+//! - `--tone`: the display transform of the PNG (default `none`, clamping);
+//!   the PNG goes through the same output pass as a window. The EXR and
+//!   AOVs stay linear.
 //! - `--aov DIR` writes `DIR/position.exr` (**world-space** position: the
 //!   renderer's camera-relative AOV plus the camera position, in f64; `w` is
 //!   the object id + 1, 0 for background), `DIR/normal.exr` (world-space unit
@@ -40,10 +44,11 @@ struct Args {
     grid: Option<ClusterGrid>,
     budget: Option<usize>,
     ev100: f32,
+    tone: ToneMapping,
 }
 
 const USAGE: &str = "usage: render SCENE.(glb|gltf) [--out out.png] [--exr out.exr] [--aov DIR] [--width W] [--height H] \
-[--camera N] [--mode per-pixel|per-vertex] [--grid XxYxZ] [--budget N] [--ev100 X]";
+[--camera N] [--mode per-pixel|per-vertex] [--grid XxYxZ] [--budget N] [--ev100 X] [--tone none|aces|agx]";
 
 fn parse() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
@@ -59,6 +64,7 @@ fn parse() -> Result<Args, String> {
         grid: None,
         budget: None,
         ev100: gltf::BLENDER_EV100,
+        tone: ToneMapping::None,
     };
     while let Some(arg) = it.next() {
         let mut value = || it.next().ok_or_else(|| format!("{arg} needs a value"));
@@ -72,6 +78,14 @@ fn parse() -> Result<Args, String> {
             "--camera" => a.camera = num(value()?)? as usize,
             "--budget" => a.budget = Some(num(value()?)? as usize),
             "--ev100" => a.ev100 = num(value()?)? as f32,
+            "--tone" => {
+                a.tone = match value()?.as_str() {
+                    "none" => ToneMapping::None,
+                    "aces" => ToneMapping::AcesFitted,
+                    "agx" => ToneMapping::AgX,
+                    t => return Err(format!("unknown tone mapping {t}")),
+                }
+            }
             "--mode" => {
                 a.mode = match value()?.as_str() {
                     "per-pixel" => ShadingMode::PerPixel,
@@ -161,6 +175,12 @@ fn run(a: Args) -> Result<(), String> {
     let t = Instant::now();
     app.update();
     let t_second = ms(t);
+    // The PNG: the frame through the output pass, as a window would show it.
+    let png = a.out.as_ref().and_then(|_| {
+        let mut r = app.world_mut().get_resource_mut::<LanternRenderer>()?;
+        let format = lantern::render::output::SRGB8_FORMAT;
+        Some(r.renderer.read_back_output(format, OutputLoad::default(), a.tone))
+    });
     let world = app.world();
     let Some(r) = world.get_resource::<LanternRenderer>() else {
         return Err("no GPU adapter: nothing was rendered".into());
@@ -241,7 +261,8 @@ first update {t_first:.2} ms (incl. pipeline builds and uploads), second update 
         covered.iter().fold(0.0f32, |m, &v| m.max(v))
     );
     if let Some(out) = &a.out {
-        frame.save_png(out).map_err(|e| e.to_string())?;
+        let png = png.ok_or("no renderer")?.map_err(|e| e.to_string())?;
+        png.save_png(out).map_err(|e| e.to_string())?;
         println!("wrote {out}");
     }
     if let Some(exr) = &a.exr {

@@ -20,7 +20,9 @@ use bevy_ecs::prelude::*;
 use glam::{EulerRot, Quat, Vec3};
 use lantern::gltf::{self, SpawnOptions};
 use lantern::prelude::*;
-use lantern::window::{Input, Key, LanternWindowPlugin, MouseButton, WindowControl, WindowSettings, WindowUnavailable};
+use lantern::window::{
+    Input, Key, LanternWindowPlugin, MouseButton, WindowControl, WindowInfo, WindowSettings, WindowUnavailable,
+};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -163,9 +165,16 @@ fn title(
     mut t: ResMut<Title>,
     stats: Res<LightingStats>,
     size: Res<ViewportSize>,
+    info: Res<WindowInfo>,
     mut control: ResMut<WindowControl>,
     mut exit: MessageWriter<AppExit>,
 ) {
+    if t.frames == 0 {
+        println!(
+            "window {}x{}, surface {:?} ({:?} sRGB encoding), present mode {:?}",
+            info.size.0, info.size.1, info.format, info.encoding, info.present_mode
+        );
+    }
     t.frames += 1;
     t.window_frames += 1;
     let elapsed = t.window_start.elapsed().as_secs_f64();

@@ -25,6 +25,9 @@ use super::{GpuContext, RenderError, Renderer};
 use crate::settings::ToneMapping;
 use std::collections::HashMap;
 
+/// The format headless PNG output is rendered in (8-bit, sRGB-encoded by the hardware).
+pub const SRGB8_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+
 /// The WGSL of the output pass, from `shaders/`.
 pub const OUTPUT_WGSL: &str = include_str!("../../../shaders/output.wgsl");
 
