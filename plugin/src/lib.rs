@@ -18,7 +18,11 @@
 //! 4. **Pack**: concatenate the directional and the kept lights into the
 //!    [`gpu`] light array, and fill the per-frame constants;
 //! 5. **Render**: validate the materials and build each draw's
-//!    [`GpuObject`](gpu::GpuObject), upload what changed and draw ([`render`]).
+//!    [`GpuObject`](gpu::GpuObject), upload what changed and draw ([`render`]), then write the
+//!    frame into the game's [`OutputTarget`] view, if it set one ([`output`]).
+//!
+//! With the `window` feature (on by default), [`window::LanternWindowPlugin`]
+//! opens a winit window and presents every frame through the same output pass.
 //!
 //! Gameplay code asks the same lights, on the CPU, how lit a point is and
 //! which lights reach it ([`LightProbe`], [`probe`]).
@@ -59,6 +63,7 @@ pub mod gpu;
 pub mod light;
 pub mod material;
 pub mod mesh;
+pub mod output;
 pub mod probe;
 pub mod reference;
 pub mod render;
@@ -66,6 +71,8 @@ pub mod runtime_dir;
 pub mod settings;
 pub mod systems;
 pub mod transform;
+#[cfg(feature = "window")]
+pub mod window;
 
 pub use error::{LightingError, LightingErrors};
 pub use light::{AmbientLight, DirectionalLight, PointLight, SpotLight};
@@ -74,9 +81,12 @@ pub use material::{
     Textures,
 };
 pub use mesh::{Mesh, MeshHandle, Meshes};
+pub use output::{OutputStatus, OutputTarget};
 pub use probe::{LightProbe, LightReach, Probe, ProbeError, ProbeLookup};
 pub use render::{FrameImage, GpuContext, RenderError, Renderer};
+pub use render::{OutputLoad, OutputView};
 pub use settings::{ClusterGrid, LightingSettings, LightingStats, ShadingMode, StageTimings, exposure_from_ev100};
+pub use settings::{SurfaceStats, ToneMapping};
 pub use systems::{DrawList, LanternRenderer, PackedLights, ViewportSize};
 pub use transform::{Camera, GlobalTransform, Transform};
 
@@ -92,6 +102,7 @@ pub mod prelude {
         LightProbe, LightingError, LightingErrors, LightingSettings, LightingStats, Mesh, MeshHandle, Meshes,
         PhongMaterial, PointLight, ShadingMode, SpotLight, Transform, ViewportSize,
     };
+    pub use crate::{OutputLoad, OutputTarget, OutputView, ToneMapping};
     pub use bevy_ecs::hierarchy::{ChildOf, Children};
 }
 
@@ -167,6 +178,7 @@ impl Plugin for LanternPlugin {
             .init_resource::<Meshes>()
             .init_resource::<PackedLights>()
             .init_resource::<DrawList>()
+            .init_resource::<OutputTarget>()
             .insert_resource(ViewportSize {
                 width: self.width,
                 height: self.height,
@@ -191,6 +203,9 @@ impl Plugin for LanternPlugin {
                     systems::assign_clusters.in_set(LanternSystems::Assign),
                     systems::pack_lights.in_set(LanternSystems::Pack),
                     systems::render_frame.in_set(LanternSystems::Render),
+                    output::write_output
+                        .in_set(LanternSystems::Render)
+                        .after(systems::render_frame),
                 ),
             );
         if !app.is_plugin_added::<TransformPlugin>() {

@@ -273,7 +273,10 @@ pub fn prepare_lights(
     mut bad_exposure: Local<Option<u32>>,
 ) {
     let start = Instant::now();
-    *stats = LightingStats::default();
+    *stats = LightingStats {
+        surface: stats.surface,
+        ..LightingStats::default()
+    };
     errors.end_frame();
     let packed = &mut *packed;
     packed.directional.clear();
@@ -532,6 +535,7 @@ pub fn render_frame(
     )>,
     mut draws: ResMut<DrawList>,
     mut draw_textures: Local<Vec<Option<TextureHandle>>>,
+    output: Option<Res<crate::output::OutputTarget>>,
 ) {
     let start = Instant::now();
     draws.objects.clear();
@@ -552,6 +556,9 @@ pub fn render_frame(
         draw_textures.push(texture.map(|t| t.0));
     }
     let Some(mut r) = renderer else { return };
+    if output.is_some_and(|o| o.skip_render) {
+        return;
+    }
     if let Err(e) = r.renderer.resize(size.width, size.height) {
         r.report(e);
         return;
