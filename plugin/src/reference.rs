@@ -87,19 +87,18 @@
 //! each pixel was shaded with (read back from the AOVs) and hold the result to
 //! the contract's target: max abs error ≤ 1e-3 · max(1, |reference|).
 
-use crate::gpu;
 use glam::DVec3;
 
 // The contract's values, exact in f64. The GPU uses the nearest f32 of each
 // (`crate::gpu`, checked against the WGSL with naga); a unit test below checks
 // that the two agree.
-/// Below this squared length a normal (or `cam − P`) is degenerate ([`gpu::DEGENERATE_SQ`]).
+/// Below this squared length a normal (or `cam − P`) is degenerate ([`crate::gpu::DEGENERATE_SQ`]).
 pub const DEGENERATE_SQ: f64 = 1e-12;
-/// Floor of `d²` in the attenuation: a punctual light acts as a 1 cm ball ([`gpu::MIN_DIST_SQ`]).
+/// Floor of `d²` in the attenuation: a punctual light acts as a 1 cm ball ([`crate::gpu::MIN_DIST_SQ`]).
 pub const MIN_DIST_SQ: f64 = 1e-4;
-/// Floor of `cos θ − cos φ` in the cone: `θ == φ` is a hard edge, not a NaN ([`gpu::MIN_CONE_SPAN`]).
+/// Floor of `cos θ − cos φ` in the cone: `θ == φ` is a hard edge, not a NaN ([`crate::gpu::MIN_CONE_SPAN`]).
 pub const MIN_CONE_SPAN: f64 = 1e-4;
-/// Below this distance a light has no direction from `P`; `L = N` is used ([`gpu::MIN_LIGHT_DIST`]).
+/// Below this distance a light has no direction from `P`; `L = N` is used ([`crate::gpu::MIN_LIGHT_DIST`]).
 pub const MIN_LIGHT_DIST: f64 = 1e-12;
 
 /// What kind of light, with its kind-specific parameters.
@@ -382,6 +381,8 @@ pub fn shade(p: DVec3, n: DVec3, v: DVec3, m: &RefMaterial, ambient: DVec3, ligh
 mod tests {
     use super::*;
     use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
+
+    use crate::gpu;
 
     const EPS: f64 = 1e-12;
 

@@ -14,12 +14,15 @@
 //! base colour sampled from the draw's texture (1 for untextured draws), so
 //! textured materials can be checked too. Depth is reversed-Z
 //! `Depth32Float`, which keeps a 1e-3 near plane with a 1e5 far plane usable.
-//! A window surface is a later consumer of the same HDR target.
+//! Windows, a game's own views and PNG output all read the HDR target
+//! through the one output pass ([`output`]), which tone maps and encodes.
 //!
 //! # Specialization
 //! Pipelines are cached per [`PipelineKey`]: shading mode, AOVs, which light
 //! kinds the frame holds, and whether the material has a specular term. Those
 //! reach WGSL as `override` constants, so dead branches compile away.
+//! [`Renderer::set_forced_features`] can compile features in regardless
+//! (the generic pipeline), which only the speed-against-error report uses.
 //!
 //! # Textures
 //! Every draw binds group 1: a base-colour texture (`Rgba8UnormSrgb`, so
@@ -31,10 +34,12 @@
 
 mod context;
 mod image;
+pub mod output;
 mod resources;
 
 pub use context::GpuContext;
 pub use image::{FrameImage, srgb_encode};
+pub use output::{OutputEncoding, OutputImage, OutputLoad, OutputPass, OutputView};
 use resources::{SyncedBuffer, Targets, texture_bind_group_layout, upload_texture};
 
 use crate::gpu::{GpuCluster, GpuFrame, GpuLight, GpuObject, GpuVertex, overrides};
@@ -85,6 +90,9 @@ pub enum RenderError {
     /// Writing an image failed.
     #[error("writing an image failed: {0}")]
     Image(String),
+    /// A view given to the output pass cannot be rendered to.
+    #[error("the output view cannot be used: {0}")]
+    OutputTarget(String),
 }
 
 /// Which light kinds a frame holds (the shader skips the others).
@@ -111,6 +119,64 @@ pub struct PipelineKey {
     pub specular: bool,
     /// Whether the base-colour texture modulates `k_a` and `k_d`.
     pub textured: bool,
+}
+
+/// Pipeline features compiled in even where a frame does not need them.
+///
+/// For measurement only: the `speed_vs_error` report renders with
+/// [`ForcedFeatures::ALL`] (the generic pipeline) and with one feature
+/// specialized at a time, to show what specialization buys. The default,
+/// nothing forced, is what Lantern always does: every pipeline compiles in
+/// only the light kinds the frame holds, the specular term only for materials
+/// with `k_s > 0`, and the texture only for textured draws. Forcing a feature
+/// on does not change the image beyond f32 rounding: a light kind that is
+/// absent is never met in the light loop, `k_s = 0` adds zero, and an
+/// untextured draw samples the 1×1 white texture.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct ForcedFeatures {
+    /// `HAS_DIRECTIONAL` in every pipeline.
+    pub directional: bool,
+    /// `HAS_POINT` in every pipeline.
+    pub point: bool,
+    /// `HAS_SPOT` in every pipeline.
+    pub spot: bool,
+    /// `HAS_SPECULAR` in every pipeline.
+    pub specular: bool,
+    /// `HAS_TEXTURE` in every pipeline.
+    pub texture: bool,
+}
+
+impl ForcedFeatures {
+    /// Nothing forced: fully specialized pipelines (Lantern's behaviour).
+    pub const NONE: Self = Self {
+        directional: false,
+        point: false,
+        spot: false,
+        specular: false,
+        texture: false,
+    };
+    /// Everything forced: the generic pipeline.
+    pub const ALL: Self = Self {
+        directional: true,
+        point: true,
+        spot: true,
+        specular: true,
+        texture: true,
+    };
+
+    /// `key` with the forced features added.
+    fn apply(self, key: PipelineKey) -> PipelineKey {
+        PipelineKey {
+            kinds: LightKinds {
+                directional: key.kinds.directional || self.directional,
+                point: key.kinds.point || self.point,
+                spot: key.kinds.spot || self.spot,
+            },
+            specular: key.specular || self.specular,
+            textured: key.textured || self.texture,
+            ..key
+        }
+    }
 }
 
 /// Everything one frame needs, already packed.
@@ -176,6 +242,12 @@ pub struct Renderer {
     order: Vec<(bool, u32, u32)>,
     /// Largest storage array accepted, in bytes.
     max_buffer_bytes: u64,
+    /// Features compiled into every pipeline (measurement only; default none).
+    forced: ForcedFeatures,
+    /// The output pass, built on first use.
+    output: Option<OutputPass>,
+    /// Frames drawn into the HDR target so far.
+    frames_rendered: u64,
 }
 
 impl Renderer {
@@ -264,6 +336,9 @@ impl Renderer {
             meshes: Vec::new(),
             order: Vec::new(),
             max_buffer_bytes: ctx_limit,
+            forced: ForcedFeatures::NONE,
+            output: None,
+            frames_rendered: 0,
         })
     }
 
@@ -282,6 +357,22 @@ impl Renderer {
     pub fn set_max_buffer_bytes(&mut self, bytes: u64) {
         let l = self.ctx.device.limits();
         self.max_buffer_bytes = bytes.min((l.max_storage_buffer_binding_size as u64).min(l.max_buffer_size));
+    }
+
+    /// Compiles `forced` into every pipeline from the next frame on (see
+    /// [`ForcedFeatures`]; for measuring what specialization buys).
+    pub fn set_forced_features(&mut self, forced: ForcedFeatures) {
+        self.forced = forced;
+    }
+
+    /// The features forced into every pipeline ([`ForcedFeatures::NONE`] unless set).
+    pub fn forced_features(&self) -> ForcedFeatures {
+        self.forced
+    }
+
+    /// The pipeline variants built so far (one per key drawn with).
+    pub fn pipeline_keys(&self) -> Vec<PipelineKey> {
+        self.pipelines.keys().copied().collect()
     }
 
     /// Target size in pixels.
@@ -503,13 +594,15 @@ impl Renderer {
             order.push((o.k_s.iter().any(|&k| k > 0.0), slot, i as u32));
         }
         order.sort_unstable();
-        let (mode, aov, kinds) = (data.mode, self.aov, data.kinds);
-        let key = |specular, slot: u32| PipelineKey {
-            mode,
-            aov,
-            kinds,
-            specular,
-            textured: slot != 0,
+        let (mode, aov, kinds, forced) = (data.mode, self.aov, data.kinds, self.forced);
+        let key = |specular, slot: u32| {
+            forced.apply(PipelineKey {
+                mode,
+                aov,
+                kinds,
+                specular,
+                textured: slot != 0,
+            })
         };
         for specular in [false, true] {
             for textured in [false, true] {
@@ -589,6 +682,7 @@ impl Renderer {
         }
         self.ctx.queue.submit([encoder.finish()]);
         self.order = order;
+        self.frames_rendered += 1;
         Ok(report)
     }
 
