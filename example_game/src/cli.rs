@@ -19,6 +19,9 @@ usage: example_game [options]
   --every N             write every Nth frame (default 30), plus the last one and a strip
   --no-frames           write no PNGs
   --frames N            give up after N frames (default 14400, four minutes of game time)
+  --bot                 let the bot play in the window too
+  --screenshot FILE     windowed: save the frame shown after --frames N (default 300) as PNG, then quit
+  --no-vsync            windowed: present as fast as possible (for measuring)
   -h, --help            this text
 
 keys (windowed): WASD or arrows move, R restarts, Escape quits
@@ -47,6 +50,14 @@ pub struct Args {
     pub frames_out: bool,
     /// Frame limit.
     pub max_frames: u64,
+    /// The frame limit was given.
+    pub frames_given: bool,
+    /// The bot plays in the window.
+    pub bot: bool,
+    /// Windowed screenshot file.
+    pub screenshot: Option<PathBuf>,
+    /// Windowed: wait for vsync.
+    pub vsync: bool,
     /// Help was asked for.
     pub help: bool,
 }
@@ -64,6 +75,10 @@ impl Default for Args {
             every: 30,
             frames_out: true,
             max_frames: 60 * 240,
+            frames_given: false,
+            bot: false,
+            screenshot: None,
+            vsync: true,
             help: false,
         }
     }
@@ -114,7 +129,13 @@ pub fn parse(args: impl IntoIterator<Item = String>) -> Result<Args, String> {
             "--out" => a.out = it.next().ok_or("--out needs a value")?.into(),
             "--every" => a.every = number::<u64>(&flag, it.next())?.max(1),
             "--no-frames" => a.frames_out = false,
-            "--frames" => a.max_frames = number::<u64>(&flag, it.next())?.max(1),
+            "--frames" => {
+                a.max_frames = number::<u64>(&flag, it.next())?.max(1);
+                a.frames_given = true;
+            }
+            "--bot" => a.bot = true,
+            "--screenshot" => a.screenshot = Some(it.next().ok_or("--screenshot needs a file")?.into()),
+            "--no-vsync" => a.vsync = false,
             "-h" | "--help" => a.help = true,
             other => return Err(format!("unknown argument {other}")),
         }

@@ -150,18 +150,35 @@ pub fn layout(info: &HudInfo, width: u32, height: u32) -> Vec<Quad> {
     if let Some(ms) = info.frame_ms {
         right.insert(0, format!("FRAME {ms:.1} MS"));
     }
-    right.push(match info.controller {
-        Controller::Bot => "BOT PLAYING".into(),
-        Controller::Keyboard => "WASD MOVE  R RESTART  ESC QUIT".into(),
-    });
+    if info.controller == Controller::Bot {
+        right.push("BOT PLAYING".into());
+    }
     let w = right.iter().map(|l| font::text_width(l, s)).max().unwrap_or(0) as f32 + 8.0 * u;
     let x = width as f32 - w - 4.0 * u;
     rect(&mut q, x, 4.0 * u, w, (right.len() as f32 * 10.0 + 5.0) * u, PANEL);
     for (i, line) in right.iter().enumerate() {
-        let color = if i + 1 == right.len() { DIM } else { TEXT };
+        let color = if line.starts_with("BOT") { DIM } else { TEXT };
         text(&mut q, x + 4.0 * u, (8.0 + 10.0 * i as f32) * u, s, line, color);
     }
-    text(&mut q, 6.0 * u, height as f32 - 12.0 * u, s, &info.level, DIM);
+    let bottom = height as f32 - 12.0 * u;
+    text(&mut q, 6.0 * u, bottom, s, &info.level, DIM);
+    if info.controller == Controller::Keyboard {
+        // The key hint at the bottom right, shortened when the frame is narrow.
+        let room = width as f32 - font::text_width(&info.level, s) as f32 - 18.0 * u;
+        let hint = ["WASD/ARROWS MOVE  R RESTART  ESC QUIT", "WASD MOVE R ESC"]
+            .into_iter()
+            .find(|h| font::text_width(h, s) as f32 <= room);
+        if let Some(h) = hint {
+            text(
+                &mut q,
+                width as f32 - font::text_width(h, s) as f32 - 6.0 * u,
+                bottom,
+                s,
+                h,
+                DIM,
+            );
+        }
+    }
 
     let banner = match info.outcome {
         Outcome::Playing => None,
@@ -232,9 +249,28 @@ mod tests {
 
     #[test]
     fn quads_stay_on_screen_and_the_banner_appears_only_at_the_end() {
-        for (w, h) in [(320, 180), (1280, 720)] {
-            let playing = layout(&info(Outcome::Playing), w, h);
-            let won = layout(&info(Outcome::Won), w, h);
+        for (w, h, controller) in [
+            (320, 180, Controller::Bot),
+            (1280, 720, Controller::Bot),
+            (320, 180, Controller::Keyboard),
+            (1280, 720, Controller::Keyboard),
+        ] {
+            let playing = layout(
+                &HudInfo {
+                    controller,
+                    ..info(Outcome::Playing)
+                },
+                w,
+                h,
+            );
+            let won = layout(
+                &HudInfo {
+                    controller,
+                    ..info(Outcome::Won)
+                },
+                w,
+                h,
+            );
             assert!(won.len() > playing.len());
             for q in &won {
                 assert!(

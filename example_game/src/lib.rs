@@ -29,6 +29,7 @@ pub mod probe;
 pub mod rng;
 pub mod scene;
 pub mod stats;
+pub mod window;
 
 use bevy_app::App;
 use lantern::prelude::*;

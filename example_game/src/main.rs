@@ -5,7 +5,7 @@ use example_game::cli::{self, Args, USAGE};
 use example_game::game::{Controller, GameConfig, Outcome};
 use example_game::headless::{self, HeadlessOptions, RunResult};
 use example_game::scene::SpawnReport;
-use example_game::{GameError, build_app, load_level};
+use example_game::{GameError, build_app, load_level, window};
 use lantern::prelude::*;
 use std::process::ExitCode;
 
@@ -26,26 +26,71 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let has_display = std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some();
+    let has_display = ["DISPLAY", "WAYLAND_DISPLAY"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some_and(|d| !d.is_empty()));
     if !args.headless && has_display {
-        eprintln!("windowed play is not built yet; playing headless");
+        match play_windowed(&args) {
+            Ok(code) => return code,
+            Err(Windowed::NoWindow(e)) => eprintln!("no window ({e}); playing headless with the bot"),
+            Err(Windowed::Game(e)) => return fail(e),
+        }
     }
     match play_headless(&args) {
         Ok(r) if r.won() => ExitCode::SUCCESS,
         Ok(_) => ExitCode::from(1),
-        Err(GameError::Level(e)) => {
-            eprintln!("error: {e}");
-            ExitCode::from(2)
-        }
-        Err(e @ GameError::Gltf { .. }) => {
-            eprintln!("error: {e}");
-            ExitCode::from(2)
-        }
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(3)
-        }
+        Err(e) => fail(e),
     }
+}
+
+fn fail(e: GameError) -> ExitCode {
+    eprintln!("error: {e}");
+    match e {
+        GameError::Level(_) | GameError::Gltf { .. } => ExitCode::from(2),
+        _ => ExitCode::from(3),
+    }
+}
+
+enum Windowed {
+    NoWindow(lantern::window::WindowError),
+    Game(GameError),
+}
+
+/// Plays in a window until it is closed or Escape; 0 on a clean exit.
+fn play_windowed(args: &Args) -> Result<ExitCode, Windowed> {
+    let source = load_level(&args.level).map_err(Windowed::Game)?;
+    let cfg = GameConfig {
+        controller: if args.bot {
+            Controller::Bot
+        } else {
+            Controller::Keyboard
+        },
+        fireflies: args.lights,
+        path_lights: args.path_lights,
+        seed: 1,
+    };
+    let opts = window::WindowOptions {
+        size: args.size.unwrap_or((1280, 720)),
+        vsync: args.vsync,
+        any_thread: false,
+        screenshot: args
+            .screenshot
+            .clone()
+            .map(|p| (if args.frames_given { args.max_frames } else { 300 }, p)),
+        max_frames: (args.frames_given && args.screenshot.is_none()).then_some(args.max_frames),
+    };
+    let mut app = window::build(&source, cfg, args.budget, &opts).map_err(Windowed::NoWindow)?;
+    println!(
+        "level: {} (windowed{})",
+        source.level().name,
+        if args.bot { ", bot playing" } else { "" }
+    );
+    let exit = app.run();
+    Ok(if exit.is_success() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(3)
+    })
 }
 
 fn play_headless(args: &Args) -> Result<RunResult, GameError> {

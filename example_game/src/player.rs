@@ -57,12 +57,10 @@ pub fn move_player(
     mut state: ResMut<GameState>,
     mut players: Query<(&mut Player, &mut Transform)>,
 ) {
-    let wanted = intent.0.take();
     for (mut p, mut t) in &mut players {
-        if !p.moving()
-            && state.outcome == Outcome::Playing
-            && let Some(dir) = wanted.filter(|d| d.abs().element_sum() == 1)
-        {
+        // The intent waits while a step is under way (a key tapped mid-step is the next step).
+        let ready = !p.moving() && state.outcome == Outcome::Playing;
+        if ready && let Some(dir) = intent.0.take().filter(|d| d.abs().element_sum() == 1) {
             p.from = p.tile;
             p.tile += dir;
             p.step = 0.0;
