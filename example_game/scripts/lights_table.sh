@@ -12,18 +12,20 @@ w=${size%x*}
 h=${size#*x}
 cargo build --release -q -p example_game --bin example_game
 bin=${CARGO_TARGET_DIR:-target}/release/example_game
-echo "| fireflies | outcome | frames | visible (peak) | kept (peak) | dropped (peak) | prepare | cull | assign | pack | render (CPU) | frame |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| fireflies | outcome | frames | visible (peak) | kept (peak) | dropped (peak) | visible / kept / pairs (median) | frames dropping a path light | prepare | cull | assign | pack | render (CPU) | frame |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 for n in $counts; do
     out=$("$bin" --headless --level "$level" --lights "$n" --no-frames --width "$w" --height "$h" || true)
     echo "$out" | awk -v n="$n" '
         function cell(name) { return sprintf("%.3f (%.3f)", med[name], p99[name]) }
         /^outcome:/ { split($0, a, ";"); sub(/^outcome: /, "", a[1]); outcome = a[1]; split(a[2], b, " "); frames = b[1] }
         /^  peaks:/ { visible = $2; kept = $4; dropped = $6 }
+        /^  medians:/ { pairs = $2 " / " $4 " / " $6 }
+        /^  path lights in view/ { path = $NF }
         /^(prepare|cull|assign|pack|frame) / { med[$1] = $2; p99[$1] = $3 }
         /^render \(CPU\)/ { med["render"] = $3; p99["render"] = $4 }
         END {
-            printf "| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", n, outcome, frames, visible, kept, dropped,
+            printf "| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", n, outcome, frames, visible, kept, dropped, pairs, path,
                 cell("prepare"), cell("cull"), cell("assign"), cell("pack"), cell("render"), cell("frame")
         }'
 done

@@ -130,7 +130,11 @@ pub fn run(app: &mut App, opts: &HeadlessOptions) -> Result<RunResult, GameError
         let elapsed = t0.elapsed();
         frame += 1;
         let stats = *app.world().resource::<LightingStats>();
-        timings.push(stats.timings, elapsed);
+        timings.push(
+            stats.timings,
+            elapsed,
+            [stats.lights_visible, stats.lights_kept, stats.cluster_light_pairs],
+        );
         peaks = LightPeaks {
             seen: peaks.seen.max(stats.lights_seen),
             visible: peaks.visible.max(stats.lights_visible),

@@ -160,6 +160,8 @@ fn report(r: &RunResult, spawn: &SpawnReport, budget: usize) {
         "  peaks: {} visible, {} kept, {} dropped, {} pairs",
         r.peaks.visible, r.peaks.kept, r.peaks.dropped, r.peaks.pairs
     );
+    let [visible, kept, pairs] = r.timings.median_lights();
+    println!("  medians: {visible} visible, {kept} kept, {pairs} pairs");
     println!(
         "  path lights in view kept by the ranking: {} of {} this frame; frames dropping one: {}",
         r.path_lights.kept, r.path_lights.visible, r.path_lights.frames_dropping

@@ -12,6 +12,8 @@ pub struct FrameSample {
     pub stages: StageTimings,
     /// The whole frame: `App::update()` plus waiting for the GPU to finish it.
     pub frame: Duration,
+    /// Lights in view, kept, and cluster-light pairs this frame.
+    pub lights: [usize; 3],
 }
 
 /// The timings of a run.
@@ -44,8 +46,16 @@ pub fn quantile(values: &mut [f64], q: f64) -> f64 {
 
 impl Timings {
     /// Records a frame.
-    pub fn push(&mut self, stages: StageTimings, frame: Duration) {
-        self.samples.push(FrameSample { stages, frame });
+    pub fn push(&mut self, stages: StageTimings, frame: Duration, lights: [usize; 3]) {
+        self.samples.push(FrameSample { stages, frame, lights });
+    }
+
+    /// Median over the frames of the lights in view, kept, and cluster-light pairs.
+    pub fn median_lights(&self) -> [usize; 3] {
+        [0, 1, 2].map(|k| {
+            let mut v: Vec<f64> = self.samples.iter().map(|s| s.lights[k] as f64).collect();
+            quantile(&mut v, 0.5) as usize
+        })
     }
 
     /// Median and p99 of each stage, of the four light stages together, and of the frame.
@@ -109,11 +119,12 @@ mod tests {
                 pack: d,
                 render: d,
             };
-            t.push(stages, d * 10);
+            t.push(stages, d * 10, [ms as usize; 3]);
         }
         let rows = t.summary();
         assert_eq!(rows.len(), 7);
         assert_eq!(rows[6].median_ms, 20.0);
         assert_eq!(rows[5].p99_ms, 12.0);
+        assert_eq!(t.median_lights(), [2, 2, 2]);
     }
 }
