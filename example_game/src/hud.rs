@@ -218,10 +218,10 @@ pub fn composite(img: &mut image::RgbImage, quads: &[Quad]) {
         for y in y0..y1 {
             for x in x0..x1 {
                 let px = img.get_pixel_mut(x as u32, y as u32);
-                for k in 0..3 {
-                    let under = srgb_to_linear(px.0[k] as f32 / 255.0);
-                    let v = under * (1.0 - a) + c[k] * a;
-                    px.0[k] = (lantern::render::srgb_encode(v) * 255.0).round() as u8;
+                for (channel, over) in px.0.iter_mut().zip(c) {
+                    let under = srgb_to_linear(*channel as f32 / 255.0);
+                    let v = under * (1.0 - a) + over * a;
+                    *channel = (lantern::render::srgb_encode(v) * 255.0).round() as u8;
                 }
             }
         }
