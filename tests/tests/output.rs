@@ -160,7 +160,7 @@ fn read_f32(ctx: &GpuContext, texture: &wgpu::Texture) -> Vec<[f32; 4]> {
         out.extend(
             view[start..start + row as usize]
                 .chunks_exact(16)
-                .map(|b| bytemuck::pod_read_unaligned::<[f32; 4]>(b)),
+                .map(bytemuck::pod_read_unaligned::<[f32; 4]>),
         );
     }
     out
@@ -331,4 +331,10 @@ fn the_render_stage_reports_what_it_did_with_the_view() {
         img.image.pixels().all(|p| p.0 == [255, 0, 0, 255]),
         "only the clear colour"
     );
+}
+
+#[test]
+fn the_included_output_shader_is_the_file_on_disk() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shaders/output.wgsl");
+    assert_eq!(std::fs::read_to_string(path).unwrap(), output::OUTPUT_WGSL);
 }

@@ -201,7 +201,7 @@ fn run_in_window() {
 const STEPS: usize = 11;
 
 /// The scripted session, one step at a time; each step waits for its condition.
-#[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments, clippy::collapsible_match)]
 fn script(
     mut s: ResMut<Script>,
     mut control: ResMut<WindowControl>,
