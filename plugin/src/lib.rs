@@ -94,6 +94,11 @@ use bevy_app::{App, Plugin, PostStartup, PostUpdate};
 use bevy_ecs::prelude::*;
 use bevy_transform::{TransformPlugin, TransformSystems};
 
+/// The README's Rust examples, compiled by `cargo test --doc`.
+#[cfg(doctest)]
+#[doc = include_str!("../../README.md")]
+pub struct ReadmeDoctests;
+
 /// The everyday imports.
 pub mod prelude {
     pub use crate::GlobalTransform;
