@@ -34,7 +34,10 @@ fn every_wgsl_file_validates() {
 }
 
 /// The WGSL sources the crate compiles (everything it `include_str!`s from `shaders/`).
-const COMPILED: &[(&str, &str)] = &[("phong.wgsl", lantern::render::PHONG_WGSL)];
+const COMPILED: &[(&str, &str)] = &[
+    ("phong.wgsl", lantern::render::PHONG_WGSL),
+    ("output.wgsl", lantern::render::output::OUTPUT_WGSL),
+];
 
 #[test]
 fn shaders_holds_only_the_wgsl_the_crate_compiles() {
