@@ -315,7 +315,7 @@ impl Renderer {
         let clusters = SyncedBuffer::new(device, "lantern clusters", st, 4096 * size_of::<GpuCluster>() as u64);
         let indices = SyncedBuffer::new(device, "lantern light indices", st, 4096 * 4);
         let objects = SyncedBuffer::new(device, "lantern objects", st, 64 * size_of::<GpuObject>() as u64);
-        let targets = Targets::new(device, width, height);
+        let targets = Targets::new(device, width, height, aov);
         let white = upload_texture(&ctx, &texture_layout, &Texture::solid([255; 4])).map(|(group, _)| group);
         Ok(Self {
             ctx,
@@ -392,7 +392,7 @@ impl Renderer {
             return Err(RenderError::ZeroSize { width, height });
         }
         if (width, height) != self.size() {
-            self.targets = Targets::new(&self.ctx.device, width, height);
+            self.targets = Targets::new(&self.ctx.device, width, height, self.aov);
         }
         Ok(())
     }
@@ -611,13 +611,10 @@ impl Renderer {
                 }
             }
         }
-        let views = [
-            &self.targets.color,
-            &self.targets.position,
-            &self.targets.normal,
-            &self.targets.albedo,
-        ]
-        .map(|t| t.create_view(&Default::default()));
+        let views: Vec<wgpu::TextureView> = std::iter::once(&self.targets.color)
+            .chain(self.targets.aovs.iter().flatten())
+            .map(|t| t.create_view(&Default::default()))
+            .collect();
         let depth_view = self.targets.depth.create_view(&Default::default());
         let attachment = |view| {
             Some(wgpu::RenderPassColorAttachment {
@@ -630,11 +627,7 @@ impl Renderer {
                 },
             })
         };
-        let color_attachments: Vec<_> = if self.aov {
-            views.iter().map(attachment).collect()
-        } else {
-            vec![attachment(&views[0])]
-        };
+        let color_attachments: Vec<_> = views.iter().map(attachment).collect();
         let mut encoder = self.ctx.device.create_command_encoder(&Default::default());
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -693,9 +686,7 @@ impl Renderer {
         let padded = row.next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as u64);
         let device = &self.ctx.device;
         let mut textures = vec![&self.targets.color];
-        if self.aov {
-            textures.extend([&self.targets.position, &self.targets.normal, &self.targets.albedo]);
-        }
+        textures.extend(self.targets.aovs.iter().flatten());
         let mut encoder = device.create_command_encoder(&Default::default());
         let staging: Vec<wgpu::Buffer> = textures
             .iter()

@@ -68,14 +68,13 @@ pub(super) struct Targets {
     pub(super) width: u32,
     pub(super) height: u32,
     pub(super) color: wgpu::Texture,
-    pub(super) position: wgpu::Texture,
-    pub(super) normal: wgpu::Texture,
-    pub(super) albedo: wgpu::Texture,
+    /// Position, normal and albedo AOVs; allocated only when AOVs are on.
+    pub(super) aovs: Option<[wgpu::Texture; 3]>,
     pub(super) depth: wgpu::Texture,
 }
 
 impl Targets {
-    pub(super) fn new(device: &wgpu::Device, width: u32, height: u32) -> Self {
+    pub(super) fn new(device: &wgpu::Device, width: u32, height: u32, aov: bool) -> Self {
         let tex = |label, format, usage| {
             device.create_texture(&wgpu::TextureDescriptor {
                 label: Some(label),
@@ -99,9 +98,13 @@ impl Targets {
             width,
             height,
             color: tex("lantern hdr colour", HDR_FORMAT, hdr),
-            position: tex("lantern position aov", HDR_FORMAT, hdr),
-            normal: tex("lantern normal aov", HDR_FORMAT, hdr),
-            albedo: tex("lantern albedo aov", HDR_FORMAT, hdr),
+            aovs: aov.then(|| {
+                [
+                    tex("lantern position aov", HDR_FORMAT, hdr),
+                    tex("lantern normal aov", HDR_FORMAT, hdr),
+                    tex("lantern albedo aov", HDR_FORMAT, hdr),
+                ]
+            }),
             depth: tex("lantern depth", DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT),
         }
     }
