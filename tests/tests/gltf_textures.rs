@@ -32,7 +32,7 @@ fn vertex_input_matches_gpu_vertex_attributes() {
             _ => None,
         })
         .collect();
-    let rust: Vec<(u32, u32)> = GpuVertex::ATTRIBUTES
+    let rust: Vec<(u32, u32)> = lantern::render::VERTEX_ATTRIBUTES
         .iter()
         .map(|a| {
             let n = match a.format {

@@ -150,7 +150,7 @@ const _: () = assert!(size_of::<GpuObject>() == 160);
 
 /// One vertex: object-space position, normal and base-colour texture
 /// coordinate. A vertex buffer, not a WGSL struct: its attribute offsets come
-/// from [`GpuVertex::ATTRIBUTES`] (checked against `VertexIn` in the WGSL by
+/// from [`VERTEX_ATTRIBUTES`](crate::render::VERTEX_ATTRIBUTES) (checked against `VertexIn` in the WGSL by
 /// `tests/tests/gltf_textures.rs`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -163,27 +163,6 @@ pub struct GpuVertex {
     pub uv: [f32; 2],
 }
 const _: () = assert!(size_of::<GpuVertex>() == 32);
-
-impl GpuVertex {
-    /// Vertex attributes at `@location(0)` (position), `@location(1)` (normal) and `@location(2)` (uv).
-    pub const ATTRIBUTES: [wgpu::VertexAttribute; 3] = [
-        wgpu::VertexAttribute {
-            format: wgpu::VertexFormat::Float32x3,
-            offset: offset_of!(GpuVertex, position) as u64,
-            shader_location: 0,
-        },
-        wgpu::VertexAttribute {
-            format: wgpu::VertexFormat::Float32x3,
-            offset: offset_of!(GpuVertex, normal) as u64,
-            shader_location: 1,
-        },
-        wgpu::VertexAttribute {
-            format: wgpu::VertexFormat::Float32x2,
-            offset: offset_of!(GpuVertex, uv) as u64,
-            shader_location: 2,
-        },
-    ];
-}
 
 /// A struct layout as Rust lays it out: `(WGSL struct name, size, [(field, offset)])`.
 pub type StructLayout = (&'static str, usize, &'static [(&'static str, usize)]);

@@ -51,6 +51,27 @@ use std::collections::HashMap;
 /// The one WGSL source, from `shaders/`.
 pub const PHONG_WGSL: &str = include_str!("../../../shaders/phong.wgsl");
 
+/// The vertex layout of [`GpuVertex`]: position at `@location(0)`, normal at
+/// `@location(1)`, uv at `@location(2)` (checked against the WGSL's `VertexIn`
+/// by `tests/tests/gltf_textures.rs`).
+pub const VERTEX_ATTRIBUTES: [wgpu::VertexAttribute; 3] = [
+    wgpu::VertexAttribute {
+        format: wgpu::VertexFormat::Float32x3,
+        offset: std::mem::offset_of!(GpuVertex, position) as u64,
+        shader_location: 0,
+    },
+    wgpu::VertexAttribute {
+        format: wgpu::VertexFormat::Float32x3,
+        offset: std::mem::offset_of!(GpuVertex, normal) as u64,
+        shader_location: 1,
+    },
+    wgpu::VertexAttribute {
+        format: wgpu::VertexFormat::Float32x2,
+        offset: std::mem::offset_of!(GpuVertex, uv) as u64,
+        shader_location: 2,
+    },
+];
+
 /// HDR colour and AOV format.
 pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 /// Depth format (reversed Z: cleared to 0, compare `Greater`).
@@ -504,7 +525,7 @@ impl Renderer {
                     buffers: &[Some(wgpu::VertexBufferLayout {
                         array_stride: size_of::<GpuVertex>() as u64,
                         step_mode: wgpu::VertexStepMode::Vertex,
-                        attributes: &GpuVertex::ATTRIBUTES,
+                        attributes: &VERTEX_ATTRIBUTES,
                     })],
                 },
                 primitive: wgpu::PrimitiveState {
