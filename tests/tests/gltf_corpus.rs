@@ -1,11 +1,12 @@
 //! Every file of the importer's corpus (`tests/corpus/gltf/`, also the fuzz
-//! seed corpus) goes through `lantern::gltf::load`: `ok-*` files must import,
-//! `bad-<Variant>-*` files must fail with `GltfError::<Variant>`, and nothing
-//! may panic. Then a deterministic mutation pass (byte flips, truncations,
+//! seed corpus) goes through `lantern::gltf::load` and, strict, `load_with`:
+//! `ok-*` files must import, `ok-bent-*` ones with a schema warning and a
+//! strict error, `bad-<Variant>-*` files must fail with `GltfError::<Variant>`
+//! in both modes, and nothing may panic. Then a deterministic mutation pass (byte flips, truncations,
 //! splices) over the corpus and the test scenes in `tests/assets/` checks "no panic" on
 //! thousands of broken inputs, so CI covers what the fuzz target explores.
 
-use lantern::gltf::{self, GltfError};
+use lantern::gltf::{self, GltfError, LoadOptions};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 
@@ -29,36 +30,54 @@ fn variant(e: &GltfError) -> String {
     s.split(|c: char| !c.is_alphanumeric()).next().unwrap_or("").to_string()
 }
 
-fn load_no_panic(path: &Path) -> Result<gltf::GltfScene, GltfError> {
-    catch_unwind(AssertUnwindSafe(|| gltf::load(path))).unwrap_or_else(|_| panic!("{} panicked", path.display()))
+fn load_no_panic(path: &Path, options: &LoadOptions) -> Result<gltf::GltfScene, GltfError> {
+    catch_unwind(AssertUnwindSafe(|| gltf::load_with(path, options)))
+        .unwrap_or_else(|_| panic!("{} panicked", path.display()))
 }
 
 #[test]
 fn every_corpus_file_imports_or_fails_with_its_expected_error() {
     let files = corpus_files();
     assert!(files.len() >= 50, "corpus has only {} files", files.len());
-    let (mut ok, mut bad) = (0, 0);
+    let (mut ok, mut bent, mut bad) = (0, 0, 0);
     for path in &files {
         let name = path.file_name().unwrap().to_str().unwrap();
-        let result = load_no_panic(path);
+        let result = load_no_panic(path, &LoadOptions::default());
+        let strict = load_no_panic(path, &LoadOptions::strict());
         if name.starts_with("ok-") {
             let scene = result.unwrap_or_else(|e| panic!("{name}: {e}"));
             assert!(!scene.objects.is_empty(), "{name}: nothing to draw");
-            ok += 1;
+            let violations: Vec<_> = scene.warnings.iter().filter(|w| w.is_schema_violation()).collect();
+            if name.starts_with("ok-bent-") {
+                assert!(
+                    !violations.is_empty(),
+                    "{name}: no schema warning in {:?}",
+                    scene.warnings
+                );
+                let e = strict
+                    .err()
+                    .unwrap_or_else(|| panic!("{name}: strict mode accepted it"));
+                assert_eq!(Some(e), violations[0].strict_error(), "{name}");
+                bent += 1;
+            } else {
+                assert!(violations.is_empty(), "{name}: {violations:?}");
+                let s = strict.unwrap_or_else(|e| panic!("{name} (strict): {e}"));
+                assert_eq!(s.warnings, scene.warnings, "{name}");
+                ok += 1;
+            }
         } else {
             let expected = name.strip_prefix("bad-").unwrap().split('-').next().unwrap();
-            match result {
-                Ok(_) => panic!("{name}: imported, expected {expected}"),
-                Err(e) => {
-                    assert_eq!(variant(&e), expected, "{name}: got {e:?}");
-                    println!("{name}: {e}");
+            for (mode, result) in [("lenient", result), ("strict", strict)] {
+                match result {
+                    Ok(_) => panic!("{name}: imported ({mode}), expected {expected}"),
+                    Err(e) => assert_eq!(variant(&e), expected, "{name} ({mode}): got {e:?}"),
                 }
             }
             bad += 1;
         }
     }
-    println!("{ok} good and {bad} broken files behaved");
-    assert!(ok >= 10 && bad >= 40);
+    println!("{ok} good, {bent} bent and {bad} broken files behaved");
+    assert!(ok >= 10 && bent >= 3 && bad >= 40);
 }
 
 #[test]
@@ -71,15 +90,19 @@ fn light_errors_name_the_light_and_field() {
         ("bad-InvalidLight-outer-gt-half-pi.gltf", "spot.outerConeAngle"),
         ("bad-InvalidLight-intensity-negative.gltf", "intensity"),
         ("bad-InvalidLight-intensity-overflow.gltf", "intensity"),
-        ("bad-InvalidLight-color-over-one.gltf", "color"),
+        ("bad-InvalidLight-color-negative.gltf", "color"),
+        // Strict mode: a colour above 1 breaks the schema.
+        ("ok-bent-light-color-over-one.gltf", "color"),
     ];
     for (file, want_field) in cases {
-        match gltf::load(corpus_dir().join(file)) {
+        match gltf::load_with(corpus_dir().join(file), &LoadOptions::strict()) {
             Err(GltfError::InvalidLight { light, field, reason }) => {
                 // Each file has a valid point light 0 before the bad light 1.
                 assert_eq!(light, 1, "{file}");
                 assert_eq!(field, want_field, "{file}: {reason}");
-                let msg = gltf::load(corpus_dir().join(file)).unwrap_err().to_string();
+                let msg = gltf::load_with(corpus_dir().join(file), &LoadOptions::strict())
+                    .unwrap_err()
+                    .to_string();
                 assert!(msg.contains("light 1"), "{msg}");
             }
             other => panic!("{file}: {other:?}"),

@@ -5,7 +5,7 @@
 //! buffers, spawning, and one textured render against the reference.
 
 use glam::{Quat, Vec3};
-use lantern::gltf::{self, BLENDER_EV100, GltfError, LightKind, SpawnOptions};
+use lantern::gltf::{self, BLENDER_EV100, GltfError, GltfWarning, LightKind, SpawnOptions};
 use lantern::prelude::*;
 use lantern::{AddressMode, FilterMode};
 use lantern_tests::*;
@@ -103,7 +103,10 @@ fn strips_convert_and_points_are_skipped_with_a_warning() {
     let points = load("ok-points-skipped.gltf");
     assert_eq!(points.meshes.len(), 1, "only the triangle primitive");
     assert!(
-        points.warnings.iter().any(|w| w.contains("Points")),
+        points
+            .warnings
+            .iter()
+            .any(|w| matches!(w, GltfWarning::NotTriangles { mode: "Points", .. }) && w.to_string().contains("Points")),
         "{:?}",
         points.warnings
     );

@@ -351,6 +351,11 @@ impl Elements<'_> {
         }
     }
 
+    /// The number of elements.
+    pub fn len(&self) -> usize {
+        self.count
+    }
+
     /// The elements as `N` floats each (integer types converted, normalized ones scaled).
     pub fn floats<const N: usize>(&self) -> Vec<[f32; N]> {
         let n = N.min(self.components);
@@ -386,8 +391,9 @@ pub(super) const MAX_IMAGE_BYTES: u64 = 512 << 20;
 /// Largest image side accepted.
 pub(super) const MAX_IMAGE_SIDE: u32 = 16384;
 
-/// Decodes a PNG or JPEG to RGBA8, with the decoder's allocation limited.
-pub(super) fn decode_image(bytes: &[u8], mime: Option<&str>) -> Result<(u32, u32, Vec<u8>), String> {
+/// Decodes a PNG or JPEG to RGBA8, with the decoder's allocation limited to
+/// [`MAX_IMAGE_BYTES`] and to `budget` bytes.
+pub(super) fn decode_image(bytes: &[u8], mime: Option<&str>, budget: u64) -> Result<(u32, u32, Vec<u8>), String> {
     let format = match mime {
         Some("image/png") => image::ImageFormat::Png,
         Some("image/jpeg") => image::ImageFormat::Jpeg,
@@ -401,7 +407,7 @@ pub(super) fn decode_image(bytes: &[u8], mime: Option<&str>) -> Result<(u32, u32
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(MAX_IMAGE_SIDE);
     limits.max_image_height = Some(MAX_IMAGE_SIDE);
-    limits.max_alloc = Some(MAX_IMAGE_BYTES);
+    limits.max_alloc = Some(MAX_IMAGE_BYTES.min(budget));
     reader.limits(limits);
     let img = reader.decode().map_err(|e| e.to_string())?;
     let rgba = img.into_rgba8();

@@ -1,8 +1,8 @@
 //! The importer proper: from a validated glTF document to a [`GltfScene`].
 
+use super::options::Budget;
 use super::*;
 use crate::light::{DirectionalLight, PointLight, SpotLight};
-use crate::material::{AddressMode, FilterMode, MAX_SHININESS, PhongMaterial, Texture, TextureSampler};
 use crate::mesh::Mesh;
 use crate::transform::{Camera, Transform};
 use ::gltf::json;
@@ -39,11 +39,17 @@ pub(super) struct Importer<'a> {
     pub(super) root: &'a json::Root,
     pub(super) buffers: &'a [Vec<u8>],
     pub(super) base: Option<&'a Path>,
+    pub(super) options: LoadOptions,
+    pub(super) budget: Budget,
     pub(super) scene: GltfScene,
+    /// Every `KHR_lights_punctual` light, validated once.
+    pub(super) lights: Vec<LightKind>,
     /// glTF mesh → its drawable primitives: (primitive, index into meshes, material, texture).
     pub(super) mesh_cache: HashMap<usize, Vec<(usize, usize, usize, Option<usize>)>>,
-    /// glTF texture → index into scene.textures (None: failed to decode earlier).
-    pub(super) texture_cache: HashMap<usize, usize>,
+    /// (glTF image, glTF sampler) → index into scene.textures.
+    pub(super) texture_cache: HashMap<(usize, Option<usize>), usize>,
+    /// glTF image → its decoded RGBA8 pixels (width, height, texels).
+    pub(super) image_cache: HashMap<usize, (u32, u32, Vec<u8>)>,
 }
 
 fn finite3(v: [f32; 3]) -> bool {
@@ -89,7 +95,9 @@ impl Importer<'_> {
             base_color_texture: None,
             tex_coord: 0,
         });
-        self.validate_lights()?;
+        self.lights = (0..self.lights_json().len())
+            .map(|i| self.light(i))
+            .collect::<Result<_, _>>()?;
         let roots: Vec<usize> =
             match self
                 .root
@@ -110,13 +118,19 @@ impl Importer<'_> {
             };
         // Depth-first, iterative (no recursion to overflow), each node at most once.
         let mut visited = vec![false; self.root.nodes.len()];
-        let mut stack: Vec<(usize, DMat4, Option<usize>)> =
-            roots.iter().rev().map(|&n| (n, DMat4::IDENTITY, None)).collect();
-        while let Some((index, parent_world, parent)) = stack.pop() {
+        let mut stack: Vec<(usize, DMat4, Option<usize>, usize)> =
+            roots.iter().rev().map(|&n| (n, DMat4::IDENTITY, None, 1)).collect();
+        while let Some((index, parent_world, parent, depth)) = stack.pop() {
             if std::mem::replace(&mut visited[index], true) {
                 return Err(GltfError::InvalidNode {
                     node: index,
                     reason: "reached twice: the node hierarchy has a cycle or a node with two parents".into(),
+                });
+            }
+            if depth > self.options.max_depth {
+                return Err(GltfError::TooDeep {
+                    node: index,
+                    limit: self.options.max_depth,
                 });
             }
             let node = &self.root.nodes[index];
@@ -131,26 +145,39 @@ impl Importer<'_> {
             });
             self.place(index, node, &world)?;
             for child in node.children.iter().flatten().rev() {
-                stack.push((child.value(), world, Some(index)));
+                stack.push((child.value(), world, Some(index), depth + 1));
             }
         }
         Ok(self.scene)
     }
 
-    fn warn(&mut self, w: String) {
+    /// Records a warning; in strict mode a schema violation is its error instead.
+    pub(super) fn warn(&mut self, w: GltfWarning) -> Result<(), GltfError> {
+        if self.options.strict
+            && let Some(e) = w.strict_error()
+        {
+            return Err(e);
+        }
         log::warn!("lantern gltf: {w}");
         self.scene.warnings.push(w);
+        Ok(())
     }
 
     /// The node's world transform for drawing, and its rotation-only version for lights and cameras.
-    fn decompose(&mut self, index: usize, world: &DMat4, which: &str) -> Result<(Transform, Transform), GltfError> {
+    fn decompose(
+        &mut self,
+        index: usize,
+        world: &DMat4,
+        which: &'static str,
+    ) -> Result<(Transform, Transform), GltfError> {
         let (s, r, t) = world.to_scale_rotation_translation();
         let rebuilt = DMat4::from_scale_rotation_translation(s, r, t);
         let scale = world.abs().to_cols_array().iter().fold(1.0f64, |a, &b| a.max(b));
         if !rebuilt.abs_diff_eq(*world, 1e-5 * scale) {
-            self.warn(format!(
-                "node {index}: the {which} matrix has shear, which a Transform cannot hold; approximated"
-            ));
+            self.warn(GltfWarning::Shear {
+                node: index,
+                matrix: which,
+            })?;
         }
         if !(s.is_finite() && r.is_finite() && t.is_finite()) {
             return Err(GltfError::InvalidNode {
@@ -181,6 +208,9 @@ impl Importer<'_> {
         let (full, rigid) = self.decompose(index, world, "world")?;
         if let Some(mesh) = node.mesh {
             let prims = self.mesh(mesh.value())?;
+            self.budget.objects(prims.len() as u64, || {
+                format!("node {index}: drawables (node × primitive pairs)")
+            })?;
             for (primitive, mesh_index, material, texture) in prims {
                 self.scene.objects.push(SceneObject {
                     node: index,
@@ -197,7 +227,9 @@ impl Importer<'_> {
         }
         if let Some(l) = has_light {
             let light = l.light.value();
-            let kind = self.light(light)?;
+            let kind = *self.lights.get(light).ok_or_else(|| GltfError::IndexOutOfRange {
+                path: format!("nodes[{index}].extensions.KHR_lights_punctual.light"),
+            })?;
             let name = self.lights_json().get(light).and_then(|l| l.name.clone());
             self.scene.lights.push(SceneLight {
                 node: index,
@@ -218,15 +250,9 @@ impl Importer<'_> {
             .map_or(&[], |l| &l.lights)
     }
 
-    /// Every light in the file is checked, referenced or not: a bad value is a bad file.
-    fn validate_lights(&self) -> Result<(), GltfError> {
-        for i in 0..self.lights_json().len() {
-            self.light(i)?;
-        }
-        Ok(())
-    }
-
-    fn light(&self, index: usize) -> Result<LightKind, GltfError> {
+    /// Validates light `index` and converts it. Every light in the file is
+    /// checked once, referenced or not: a bad value is a bad file.
+    fn light(&mut self, index: usize) -> Result<LightKind, GltfError> {
         use json::extensions::scene::khr_lights_punctual::Type;
         let bad = |field: &'static str, reason: String| GltfError::InvalidLight {
             light: index,
@@ -238,9 +264,16 @@ impl Importer<'_> {
             .get(index)
             .ok_or_else(|| GltfError::IndexOutOfRange {
                 path: format!("extensions.KHR_lights_punctual.lights[{index}]"),
+            })?
+            .clone();
+        if !l.color.iter().all(|c| c.is_finite() && *c >= 0.0) {
+            return Err(bad("color", format!("{:?} is not finite and >= 0", l.color)));
+        }
+        if l.color.iter().any(|&c| c > 1.0) {
+            self.warn(GltfWarning::LightColorAboveOne {
+                light: index,
+                color: l.color,
             })?;
-        if !l.color.iter().all(|c| c.is_finite() && (0.0..=1.0).contains(c)) {
-            return Err(bad("color", format!("{:?} is outside [0, 1]", l.color)));
         }
         if !(l.intensity.is_finite() && l.intensity >= 0.0) {
             return Err(bad("intensity", format!("{} is not a finite value >= 0", l.intensity)));
@@ -251,6 +284,12 @@ impl Importer<'_> {
             return Err(bad("range", format!("{r} is not a finite value > 0")));
         }
         let color = Vec3::from_array(l.color) * l.intensity;
+        if !color.is_finite() {
+            return Err(bad(
+                "intensity",
+                format!("{} × color {:?} overflows f32", l.intensity, l.color),
+            ));
+        }
         let ty = match &l.type_ {
             Checked::Valid(t) => *t,
             Checked::Invalid => return Err(bad("type", "is not directional, point or spot".into())),
@@ -299,10 +338,7 @@ impl Importer<'_> {
         match &c.type_ {
             Checked::Valid(json::camera::Type::Perspective) => {}
             Checked::Valid(json::camera::Type::Orthographic) => {
-                self.warn(format!(
-                    "camera {index} is orthographic, which Lantern does not draw; skipped"
-                ));
-                return Ok(());
+                return self.warn(GltfWarning::OrthographicCamera { camera: index });
             }
             Checked::Invalid => return Err(bad("invalid type".into())),
         }
@@ -341,96 +377,6 @@ impl Importer<'_> {
         Ok(())
     }
 
-    fn material(&mut self, index: usize) -> Result<GltfMaterial, GltfError> {
-        let m = &self.root.materials[index];
-        let pbr = &m.pbr_metallic_roughness;
-        let bad = |reason: String| GltfError::InvalidMaterial {
-            material: index,
-            reason,
-        };
-        let base = pbr.base_color_factor.0;
-        if !base.iter().all(|c| c.is_finite() && (0.0..=1.0).contains(c)) {
-            return Err(bad(format!("baseColorFactor {base:?} is outside [0, 1]")));
-        }
-        let (metallic, roughness) = (pbr.metallic_factor.0, pbr.roughness_factor.0);
-        for (name, v) in [("metallicFactor", metallic), ("roughnessFactor", roughness)] {
-            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
-                return Err(bad(format!("{name} {v} is outside [0, 1]")));
-            }
-        }
-        let specular = match m.extensions.as_ref().and_then(|e| e.specular.as_ref()) {
-            Some(s) => {
-                let (f, c) = (s.specular_factor.0, s.specular_color_factor.0);
-                if !(f.is_finite() && (0.0..=1.0).contains(&f)) || !c.iter().all(|x| x.is_finite() && *x >= 0.0) {
-                    return Err(bad(format!(
-                        "KHR_materials_specular factor {f} / colour {c:?} is out of range"
-                    )));
-                }
-                Some(Vec3::from_array(c).map(|x| (0.04 * x).min(1.0)) * f)
-            }
-            None => None,
-        };
-        let mut texture = None;
-        let mut tex_coord = 0;
-        if let Some(info) = &pbr.base_color_texture {
-            tex_coord = info.tex_coord;
-            texture = self.texture(info.index.value())?;
-        }
-        Ok(GltfMaterial {
-            name: m.name.clone(),
-            phong: phong_from_pbr([base[0], base[1], base[2]], metallic, roughness, specular),
-            base_color_texture: texture,
-            tex_coord,
-        })
-    }
-
-    fn texture(&mut self, index: usize) -> Result<Option<usize>, GltfError> {
-        if let Some(&t) = self.texture_cache.get(&index) {
-            return Ok(Some(t));
-        }
-        let tex = &self.root.textures[index];
-        let image_index = tex.source.value();
-        let image = &self.root.images[image_index];
-        let img_err = |reason: String| GltfError::Image {
-            image: image_index,
-            reason,
-        };
-        let mut mime = image.mime_type.as_ref().map(|m| m.0.clone());
-        let owned;
-        let bytes: &[u8] = match (&image.uri, image.buffer_view) {
-            (Some(uri), _) => match data::resolve_uri(uri, self.base).map_err(img_err)? {
-                data::UriSource::Data(d, media) => {
-                    if mime.is_none() && media.starts_with("image/") {
-                        mime = Some(media);
-                    }
-                    owned = d;
-                    &owned
-                }
-                data::UriSource::File(path) => {
-                    owned = data::read_file_bounded(&path, data::MAX_EXTERNAL_FILE).map_err(img_err)?;
-                    &owned
-                }
-            },
-            (None, Some(view)) => {
-                if mime.is_none() {
-                    return Err(img_err("a bufferView image needs a mimeType".into()));
-                }
-                data::view_bytes(self.root, self.buffers, view.value())?
-            }
-            (None, None) => return Err(img_err("neither uri nor bufferView".into())),
-        };
-        let (w, h, rgba) = data::decode_image(bytes, mime.as_deref()).map_err(img_err)?;
-        let sampler = match tex.sampler {
-            Some(s) => sampler(&self.root.samplers[s.value()]),
-            None => TextureSampler::default(),
-        };
-        let texture = Texture::new(w, h, rgba, sampler).map_err(|e| img_err(e.to_string()))?;
-        self.scene.textures.push(texture);
-        let t = self.scene.textures.len() - 1;
-        self.texture_cache.insert(index, t);
-        Ok(Some(t))
-    }
-
     fn mesh(&mut self, index: usize) -> Result<Vec<(usize, usize, usize, Option<usize>)>, GltfError> {
         if let Some(p) = self.mesh_cache.get(&index) {
             return Ok(p.clone());
@@ -445,15 +391,38 @@ impl Importer<'_> {
             };
             let textured = tex.filter(|_| !mesh.uvs.is_empty());
             if tex.is_some() && textured.is_none() {
-                self.warn(format!(
-                    "mesh {index} primitive {pi}: material {material} is textured but TEXCOORD_{set} is missing; drawn untextured"
-                ));
+                self.warn(GltfWarning::MissingTexCoord {
+                    mesh: index,
+                    primitive: pi,
+                    material,
+                    set,
+                })?;
             }
             self.scene.meshes.push(mesh);
             out.push((pi, self.scene.meshes.len() - 1, material, textured));
         }
         self.mesh_cache.insert(index, out.clone());
         Ok(out)
+    }
+
+    /// Charges `bytes` of geometry for mesh `mesh` primitive `pi` to the budget.
+    fn charge(&mut self, mesh: usize, pi: usize, what: &str, bytes: usize) -> Result<(), GltfError> {
+        self.budget.geometry(bytes as u64, || {
+            format!("mesh {mesh} primitive {pi}: {what} ({bytes} bytes)")
+        })
+    }
+
+    /// Reads a float attribute of `N` components, charging its decoded size first.
+    fn attribute<const N: usize>(
+        &mut self,
+        (mesh, pi): (usize, usize),
+        accessor: usize,
+        what: &str,
+        accept: &dyn Fn(ComponentType, Type, bool) -> bool,
+    ) -> Result<Vec<[f32; N]>, GltfError> {
+        let elements = data::accessor(self.root, self.buffers, accessor, what, accept)?;
+        self.charge(mesh, pi, what, elements.len().saturating_mul(4 * N))?;
+        Ok(elements.floats::<N>())
     }
 
     fn primitive(
@@ -473,38 +442,47 @@ impl Importer<'_> {
             Checked::Valid(m) => *m,
             Checked::Invalid => return Err(bad("invalid mode".into())),
         };
-        if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
-            self.warn(format!(
-                "mesh {mesh} primitive {pi}: mode {mode:?} is not triangles; skipped"
-            ));
+        let skipped = match mode {
+            Mode::Points => "Points",
+            Mode::Lines => "Lines",
+            Mode::LineLoop => "LineLoop",
+            Mode::LineStrip => "LineStrip",
+            Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan => "",
+        };
+        if !skipped.is_empty() {
+            self.warn(GltfWarning::NotTriangles {
+                mesh,
+                primitive: pi,
+                mode: skipped,
+            })?;
             return Ok(None);
         }
         let attr = |s: Semantic| prim.attributes.get(&Checked::Valid(s)).map(|a| a.value());
         let float3 = |c: ComponentType, t: Type, _n: bool| c == ComponentType::F32 && t == Type::Vec3;
+        let uv_ok = |c: ComponentType, t: Type, norm: bool| {
+            t == Type::Vec2
+                && (c == ComponentType::F32 || (norm && matches!(c, ComponentType::U8 | ComponentType::U16)))
+        };
+        let at = (mesh, pi);
         let pos_index = attr(Semantic::Positions).ok_or_else(|| bad("no POSITION attribute".into()))?;
-        let positions: Vec<Vec3> = data::accessor(self.root, self.buffers, pos_index, "POSITION", &float3)?
-            .floats::<3>()
+        let positions: Vec<Vec3> = self
+            .attribute::<3>(at, pos_index, "POSITION", &float3)?
             .into_iter()
             .map(Vec3::from_array)
             .collect();
         let n = positions.len();
         let normals: Option<Vec<Vec3>> = match attr(Semantic::Normals) {
             Some(a) => Some(
-                data::accessor(self.root, self.buffers, a, "NORMAL", &float3)?
-                    .floats::<3>()
+                self.attribute::<3>(at, a, "NORMAL", &float3)?
                     .into_iter()
                     .map(Vec3::from_array)
                     .collect(),
             ),
             None => None,
         };
-        let uv_ok = |c: ComponentType, t: Type, norm: bool| {
-            t == Type::Vec2
-                && (c == ComponentType::F32 || (norm && matches!(c, ComponentType::U8 | ComponentType::U16)))
-        };
         let uvs: Vec<Vec2> = match uv_set.and_then(|s| attr(Semantic::TexCoords(s))) {
-            Some(a) => data::accessor(self.root, self.buffers, a, "TEXCOORD", &uv_ok)?
-                .floats::<2>()
+            Some(a) => self
+                .attribute::<2>(at, a, "TEXCOORD", &uv_ok)?
                 .into_iter()
                 .map(Vec2::from_array)
                 .collect(),
@@ -521,12 +499,70 @@ impl Importer<'_> {
         if !positions.iter().all(|p| p.is_finite()) {
             return Err(bad("POSITION has a non-finite value".into()));
         }
-        let indices: Vec<u32> = match prim.indices {
+        if !uvs.iter().all(|p| p.is_finite()) {
+            return Err(bad("TEXCOORD has a non-finite value".into()));
+        }
+        let normals = match normals {
+            Some(normals) => Some(self.finite_normals(mesh, pi, normals)?),
+            None => None,
+        };
+        let indices = self.triangle_indices(at, prim.indices.map(|a| a.value()), n, mode)?;
+        let mesh = match normals {
+            Some(normals) => Mesh {
+                positions,
+                normals,
+                indices,
+                uvs,
+            },
+            None => {
+                let per_vertex = 12 + 12 + 4 + if uvs.is_empty() { 0 } else { 8 };
+                self.charge(
+                    mesh,
+                    pi,
+                    "flat-shaded vertices",
+                    indices.len().saturating_mul(per_vertex),
+                )?;
+                flat_shaded(&positions, &uvs, &indices)
+            }
+        };
+        Ok(Some(mesh))
+    }
+
+    /// Non-finite normals become zero (the shader then uses the face normal,
+    /// `docs/LIGHTING.md`), with a warning; an error in strict mode.
+    fn finite_normals(&mut self, mesh: usize, pi: usize, mut normals: Vec<Vec3>) -> Result<Vec<Vec3>, GltfError> {
+        let bad = normals.iter().filter(|v| !v.is_finite()).count();
+        if bad > 0 {
+            self.warn(GltfWarning::NonFiniteNormals {
+                mesh,
+                primitive: pi,
+                count: bad,
+            })?;
+            for v in normals.iter_mut().filter(|v| !v.is_finite()) {
+                *v = Vec3::ZERO;
+            }
+        }
+        Ok(normals)
+    }
+
+    /// The primitive's triangle list: its index accessor (or `0..n`), checked
+    /// against the vertex count and converted from strips and fans.
+    fn triangle_indices(
+        &mut self,
+        (mesh, pi): (usize, usize),
+        accessor: Option<usize>,
+        n: usize,
+        mode: json::mesh::Mode,
+    ) -> Result<Vec<u32>, GltfError> {
+        use json::mesh::Mode;
+        let indices: Vec<u32> = match accessor {
             Some(a) => {
                 let idx_ok = |c: ComponentType, t: Type, _n: bool| {
                     t == Type::Scalar && matches!(c, ComponentType::U8 | ComponentType::U16 | ComponentType::U32)
                 };
-                let idx = data::accessor(self.root, self.buffers, a.value(), "indices", &idx_ok)?.indices();
+                let elements = data::accessor(self.root, self.buffers, a, "indices", &idx_ok)?;
+                self.charge(mesh, pi, "indices", elements.len().saturating_mul(4))?;
+                let idx = elements.indices();
                 if let Some(&bad_index) = idx.iter().find(|&&i| i as usize >= n) {
                     return Err(GltfError::VertexIndexOutOfRange {
                         mesh,
@@ -537,9 +573,20 @@ impl Importer<'_> {
                 }
                 idx
             }
-            None => (0..n as u32).collect(),
+            None => {
+                self.charge(mesh, pi, "indices", n.saturating_mul(4))?;
+                (0..n as u32).collect()
+            }
         };
-        let indices = match mode {
+        if matches!(mode, Mode::TriangleStrip | Mode::TriangleFan) {
+            self.charge(
+                mesh,
+                pi,
+                "strip or fan triangles",
+                indices.len().saturating_sub(2).saturating_mul(12),
+            )?;
+        }
+        Ok(match mode {
             Mode::TriangleStrip => (2..indices.len())
                 .flat_map(|i| {
                     if i % 2 == 0 {
@@ -553,22 +600,16 @@ impl Importer<'_> {
                 .flat_map(|i| [indices[i - 1], indices[i], indices[0]])
                 .collect(),
             _ => {
-                if indices.len() % 3 != 0 {
-                    return Err(bad(format!("{} indices is not a multiple of 3", indices.len())));
+                if !indices.len().is_multiple_of(3) {
+                    return Err(GltfError::BadPrimitive {
+                        mesh,
+                        primitive: pi,
+                        reason: format!("{} indices is not a multiple of 3", indices.len()),
+                    });
                 }
                 indices
             }
-        };
-        let mesh = match normals {
-            Some(normals) => Mesh {
-                positions,
-                normals,
-                indices,
-                uvs,
-            },
-            None => flat_shaded(&positions, &uvs, &indices),
-        };
-        Ok(Some(mesh))
+        })
     }
 }
 
@@ -590,75 +631,9 @@ fn flat_shaded(positions: &[Vec3], uvs: &[Vec2], indices: &[u32]) -> Mesh {
     mesh
 }
 
-/// The metallic-roughness → Phong mapping of the module docs. `specular_f0`
-/// is the dielectric F0 from `KHR_materials_specular` (`None`: 0.04).
-pub fn phong_from_pbr(base_color: [f32; 3], metallic: f32, roughness: f32, specular_f0: Option<Vec3>) -> PhongMaterial {
-    let base = Vec3::from_array(base_color);
-    let shininess = shininess_from_roughness(roughness);
-    let f0 = specular_f0.unwrap_or(Vec3::splat(0.04)).lerp(base, metallic);
-    PhongMaterial {
-        k_a: base,
-        k_d: base,
-        k_s: f0 * (shininess + 2.0) / 2.0,
-        shininess,
-    }
-}
-
-/// `a = 2/α² − 2` with `α = roughness²`, clamped to [0, 2048].
-pub fn shininess_from_roughness(roughness: f32) -> f32 {
-    let alpha = (roughness * roughness).max(1e-4);
-    (2.0 / (alpha * alpha) - 2.0).clamp(0.0, MAX_SHININESS)
-}
-
-fn sampler(s: &json::texture::Sampler) -> TextureSampler {
-    use json::texture::{MagFilter, MinFilter, WrappingMode};
-    let mut out = TextureSampler::default();
-    if let Some(Checked::Valid(m)) = s.mag_filter {
-        out.mag_filter = match m {
-            MagFilter::Nearest => FilterMode::Nearest,
-            MagFilter::Linear => FilterMode::Linear,
-        };
-    }
-    if let Some(Checked::Valid(m)) = s.min_filter {
-        let (min, mip) = match m {
-            MinFilter::Nearest => (FilterMode::Nearest, None),
-            MinFilter::Linear => (FilterMode::Linear, None),
-            MinFilter::NearestMipmapNearest => (FilterMode::Nearest, Some(FilterMode::Nearest)),
-            MinFilter::LinearMipmapNearest => (FilterMode::Linear, Some(FilterMode::Nearest)),
-            MinFilter::NearestMipmapLinear => (FilterMode::Nearest, Some(FilterMode::Linear)),
-            MinFilter::LinearMipmapLinear => (FilterMode::Linear, Some(FilterMode::Linear)),
-        };
-        out.min_filter = min;
-        out.mipmap_filter = mip;
-    }
-    let wrap = |w: &Checked<WrappingMode>| match w {
-        Checked::Valid(WrappingMode::ClampToEdge) => AddressMode::ClampToEdge,
-        Checked::Valid(WrappingMode::MirroredRepeat) => AddressMode::MirroredRepeat,
-        _ => AddressMode::Repeat,
-    };
-    out.wrap_u = wrap(&s.wrap_s);
-    out.wrap_v = wrap(&s.wrap_t);
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn roughness_maps_to_clamped_shininess() {
-        assert_eq!(shininess_from_roughness(1.0), 0.0);
-        assert_eq!(shininess_from_roughness(0.0), MAX_SHININESS);
-        let a = shininess_from_roughness(0.5);
-        assert!((a - (2.0 / 0.0625 - 2.0)).abs() < 1e-3, "{a}");
-        let m = phong_from_pbr([0.5, 0.25, 1.0], 0.0, 0.5, None);
-        assert_eq!(m.k_d, Vec3::new(0.5, 0.25, 1.0));
-        assert_eq!(m.k_a, m.k_d);
-        assert!((m.k_s.x - 0.04 * (30.0 + 2.0) / 2.0).abs() < 1e-5);
-        // Metallic tints the highlight with the base colour.
-        let metal = phong_from_pbr([1.0, 0.5, 0.0], 1.0, 1.0, None);
-        assert_eq!(metal.k_s, Vec3::new(1.0, 0.5, 0.0));
-    }
 
     #[test]
     fn strips_and_fans_and_flat_normals() {

@@ -40,10 +40,13 @@
 //!   linear `color`, `intensity`, optional `range`, spot `innerConeAngle`
 //!   (default 0) and `outerConeAngle` (default π/4). A light shines down its
 //!   node's −Z; node scale affects neither range nor cone. Beyond what the
-//!   `gltf` crate checks, the importer requires finite values, `color` in
-//!   [0, 1], `intensity ≥ 0`, `range > 0` and `0 ≤ inner ≤ outer ≤ π/2`
+//!   `gltf` crate checks, the importer requires finite values, `color ≥ 0`,
+//!   `intensity ≥ 0`, `range > 0` and `0 ≤ inner ≤ outer ≤ π/2`
 //!   (`inner == outer` is accepted as a hard edge: Blender writes it); a
-//!   violation is [`GltfError::InvalidLight`] naming the light index.
+//!   violation is [`GltfError::InvalidLight`] naming the light index. A
+//!   `color` component above 1 (Blender writes one when a user sets it) is
+//!   more intensity: accepted with [`GltfWarning::LightColorAboveOne`], an
+//!   error in strict mode ([`LoadOptions`]).
 //!
 //! # Units and exposure
 //! Lantern's colours are `color × intensity`, the same value in the diffuse
@@ -60,6 +63,8 @@
 //!   from sRGB, when present, with its sampler's filters and wrap modes);
 //!   `k_a = k_d` (the scene's ambient light is black unless the game sets one).
 //!   Metallic does not darken `k_d`; it only tints the highlight (below).
+//!   A colour channel above 1 is accepted as a brighter albedo with
+//!   [`GltfWarning::BaseColorAboveOne`] (an error in strict mode).
 //! - Shininess: `α = roughness²` and `a = 2/α² − 2` (the Blinn-Phong exponent
 //!   matching a GGX lobe of that width), clamped to [0, 2048].
 //! - `k_s = F0 · (a + 2) / 2`: `F0` is the normal-incidence reflectance,
@@ -76,23 +81,36 @@
 //! - A primitive without a material gets the glTF default material (white,
 //!   metallic 1, roughness 1).
 //!
-//! # Errors and memory
+//! # Errors, warnings and memory
 //! Every failure is a [`GltfError`] naming the element (buffer, view,
-//! accessor, mesh/primitive, image, light, camera, node or JSON path). The
+//! accessor, mesh/primitive, image, light, camera, node or JSON path), and
+//! everything skipped, approximated or bent is a [`GltfWarning`] in
+//! [`GltfScene::warnings`]. [`load_with`] takes [`LoadOptions`]: `strict`
+//! turns every schema violation Lantern could render into its error (the
+//! rules and the limits are on [`LoadOptions`]). The
 //! `gltf` crate's validation runs first; the importer then reads the JSON
 //! itself, so none of that crate's internal `unwrap`s can be reached. Every
 //! offset, stride and count is checked against the bytes that really exist
-//! before anything is allocated, so memory follows the file's real size.
-//! Images are decoded with the decoder's allocation capped at 512 MiB and
-//! 16384 pixels a side.
+//! before anything is allocated, and what the importer builds is budgeted
+//! ([`GltfError::TooLarge`], [`GltfError::TooDeep`]), so memory and time
+//! follow the file's real size: see [`LoadOptions`] and the limits next to
+//! it ([`MAX_GEOMETRY_PER_BYTE`] and friends). Images are decoded once each,
+//! with the decoder's allocation capped at 512 MiB and 16384 pixels a side,
+//! and all texels together at [`MAX_TEXEL_BYTES`].
 
 mod data;
 mod import;
+mod materials;
+mod options;
 mod spawn;
 
 use import::{Importer, validation_error};
-pub use import::{phong_from_pbr, shininess_from_roughness};
+pub use materials::{phong_from_pbr, shininess_from_roughness};
 
+pub use options::{
+    DEFAULT_MAX_DEPTH, GltfWarning, LoadOptions, MAX_GEOMETRY_BASE, MAX_GEOMETRY_PER_BYTE, MAX_OBJECTS_BASE,
+    MAX_TEXEL_BYTES,
+};
 pub use spawn::{GltfLight, GltfNode, SpawnOptions, Spawned, spawn_scene};
 
 use crate::light::{DirectionalLight, PointLight, SpotLight};
@@ -281,6 +299,23 @@ pub enum GltfError {
         /// Why.
         reason: String,
     },
+    /// The file asks for more than the limits of [`LoadOptions`]' docs allow
+    /// (geometry, drawables or decoded texels out of proportion to its size).
+    #[error("{what} exceeds the importer's limit of {limit}")]
+    TooLarge {
+        /// What was being built, and how much it needed.
+        what: String,
+        /// The limit (bytes, or drawables).
+        limit: u64,
+    },
+    /// The node hierarchy is deeper than [`LoadOptions::max_depth`].
+    #[error("node {node} is deeper than the limit of {limit} levels")]
+    TooDeep {
+        /// The first node found past the limit.
+        node: usize,
+        /// [`LoadOptions::max_depth`].
+        limit: usize,
+    },
 }
 
 /// Extensions the importer implements (so they may appear in `extensionsRequired`).
@@ -389,25 +424,36 @@ pub struct GltfScene {
     pub lights: Vec<SceneLight>,
     /// Perspective cameras, in node order.
     pub cameras: Vec<SceneCamera>,
-    /// What was skipped or approximated.
-    pub warnings: Vec<String>,
+    /// What was skipped, approximated or accepted against the schema, in the order found.
+    pub warnings: Vec<GltfWarning>,
 }
 
-/// Loads a `.gltf` or `.glb` file; external buffers and images are read
-/// relative to its directory.
+/// Loads a `.gltf` or `.glb` file with the default (lenient) [`LoadOptions`];
+/// external buffers and images are read relative to its directory.
 pub fn load(path: impl AsRef<Path>) -> Result<GltfScene, GltfError> {
+    load_with(path, &LoadOptions::default())
+}
+
+/// Loads a `.gltf` or `.glb` file with `options` (strict mode, depth limit).
+pub fn load_with(path: impl AsRef<Path>, options: &LoadOptions) -> Result<GltfScene, GltfError> {
     let path = path.as_ref();
     let bytes = data::read_file_bounded(path, data::MAX_EXTERNAL_FILE).map_err(|reason| GltfError::Io {
         path: path.display().to_string(),
         reason,
     })?;
     let base = path.parent().unwrap_or(Path::new("."));
-    load_slice(&bytes, Some(base))
+    load_slice_with(&bytes, Some(base), options)
 }
 
-/// Loads glTF JSON or GLB bytes. External URIs are resolved under `base`;
-/// with `None` only embedded data (GLB `BIN`, `data:` URIs) can be used.
+/// Loads glTF JSON or GLB bytes with the default [`LoadOptions`]. External
+/// URIs are resolved under `base`; with `None` only embedded data (GLB `BIN`,
+/// `data:` URIs) can be used.
 pub fn load_slice(bytes: &[u8], base: Option<&Path>) -> Result<GltfScene, GltfError> {
+    load_slice_with(bytes, base, &LoadOptions::default())
+}
+
+/// [`load_slice`] with `options`.
+pub fn load_slice_with(bytes: &[u8], base: Option<&Path>, options: &LoadOptions) -> Result<GltfScene, GltfError> {
     let container = data::split_container(bytes)?;
     let root: json::Root = json::deserialize::from_slice(container.json).map_err(|e| GltfError::Json(e.to_string()))?;
     for ext in &root.extensions_required {
@@ -431,26 +477,53 @@ pub fn load_slice(bytes: &[u8], base: Option<&Path>) -> Result<GltfScene, GltfEr
     let document = ::gltf::Document::from_json(root).map_err(validation_error)?;
     let root = document.into_json();
     let buffers = data::load_buffers(&root, container.bin, base)?;
+    let buffer_bytes = buffers.iter().map(|b| b.len() as u64).sum();
     Importer {
         root: &root,
         buffers: &buffers,
         base,
+        options: *options,
+        budget: options::Budget::new(container.json.len(), buffer_bytes),
         scene: GltfScene::default(),
+        lights: Vec::new(),
         mesh_cache: HashMap::new(),
         texture_cache: HashMap::new(),
+        image_cache: HashMap::new(),
     }
     .run()
 }
 
 impl GltfScene {
-    /// World-space bounds of every drawable (vertices through their transforms), or `None`.
+    /// World-space bounds of every drawable: each mesh's box (over its
+    /// vertices) through the drawable's transform, or `None`. Exact for
+    /// drawables that are not rotated, a little larger for rotated ones; the
+    /// cost is one pass over each mesh plus eight corners per drawable, so a
+    /// mesh instanced by many nodes is not walked once per node.
     pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
+        let boxes: Vec<Option<(Vec3, Vec3)>> = self
+            .meshes
+            .iter()
+            .map(|m| {
+                let first = *m.positions.first()?;
+                Some(
+                    m.positions
+                        .iter()
+                        .fold((first, first), |(lo, hi), &p| (lo.min(p), hi.max(p))),
+                )
+            })
+            .collect();
         let mut out: Option<(Vec3, Vec3)> = None;
         for o in &self.objects {
+            let Some((lo, hi)) = boxes[o.mesh] else { continue };
             let m = o.transform.to_matrix();
-            for &p in &self.meshes[o.mesh].positions {
-                let w = m.transform_point3(p);
-                out = Some(out.map_or((w, w), |(lo, hi)| (lo.min(w), hi.max(w))));
+            for k in 0..8 {
+                let corner = Vec3::new(
+                    if k & 1 == 0 { lo.x } else { hi.x },
+                    if k & 2 == 0 { lo.y } else { hi.y },
+                    if k & 4 == 0 { lo.z } else { hi.z },
+                );
+                let w = m.transform_point3(corner);
+                out = Some(out.map_or((w, w), |(a, b)| (a.min(w), b.max(w))));
             }
         }
         out
@@ -459,7 +532,11 @@ impl GltfScene {
     /// A camera framing the bounds (used when a file has no camera): 45° down-right
     /// of the centre, far enough that the bounding sphere fits a 50° vertical field of view.
     pub fn framing_camera(&self, aspect: f32) -> (Camera, Transform) {
-        let (lo, hi) = self.bounds().unwrap_or((Vec3::splat(-1.0), Vec3::splat(1.0)));
+        // Bounds too large for f32 maths (|hi − lo| overflows) frame the unit box instead.
+        let (lo, hi) = self
+            .bounds()
+            .filter(|(lo, hi)| ((*hi - *lo) * 16.0).is_finite() && (*hi + *lo).is_finite())
+            .unwrap_or((Vec3::splat(-1.0), Vec3::splat(1.0)));
         let center = (lo + hi) * 0.5;
         let radius = ((hi - lo).length() * 0.5).max(1e-3);
         let fov_y = 50f32.to_radians();

@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
 """Writes the glTF importer's test corpus (run from this directory).
 
-Files named `ok-*.gltf` must import; `bad-<Variant>-*.gl*` must fail with
-`GltfError::<Variant>` and never panic. Every file is small and hand-made;
+Files named `ok-*.gltf` must import; `ok-bent-*` bend the schema in a way
+Lantern can render (a colour above 1, NaN normals): they import with a
+schema warning and fail in strict mode. `bad-<Variant>-*.gl*` must fail with
+`GltfError::<Variant>` in both modes and never panic. Every file is small and hand-made;
 buffers and images are embedded as base64 data: URIs unless the test is
 about external files. The corpus is committed; this script documents how
 each file was made and regenerates them.
@@ -241,7 +243,10 @@ light_file("bad-InvalidLight-inner-gt-outer.gltf", {"type": "spot", "spot": {"in
 light_file("bad-InvalidLight-outer-gt-half-pi.gltf", {"type": "spot", "spot": {"outerConeAngle": 1.6}})
 light_file("bad-InvalidLight-inner-negative.gltf", {"type": "spot", "spot": {"innerConeAngle": -0.1}})
 light_file("bad-InvalidLight-intensity-negative.gltf", {"type": "directional", "intensity": -1})
-light_file("bad-InvalidLight-color-over-one.gltf", {"type": "point", "color": [2, 1, 1]})
+# Blender writes a colour component above 1 when a user or a script sets one: accepted with a
+# warning (an error in strict mode). A negative component cannot be rendered in either mode.
+light_file("ok-bent-light-color-over-one.gltf", {"type": "point", "color": [1, 0.28, 1.1], "intensity": 5})
+light_file("bad-InvalidLight-color-negative.gltf", {"type": "point", "color": [1, -0.1, 1]})
 light_file("bad-InvalidLight-intensity-overflow.gltf", {"type": "point", "intensity": 1e300})
 light_file("bad-Invalid-spot-without-spot-object.gltf", {"type": "spot"})
 light_file("bad-Invalid-light-type.gltf", {"type": "area"})
@@ -261,8 +266,21 @@ def two_parents(d):
     d["scenes"][0]["nodes"] = [0, 1]
 write("bad-InvalidNode-two-parents.gltf", quad_doc(extra=two_parents))
 write("bad-InvalidNode-zero-quaternion.gltf", quad_doc(extra=lambda d: d["nodes"][0].update(rotation=[0, 0, 0, 0])))
-write("bad-InvalidMaterial-base-color.gltf", quad_doc(extra=lambda d: (d.update(materials=[{"pbrMetallicRoughness": {"baseColorFactor": [1, 1, 5, 1]}}]),
-      d["meshes"][0]["primitives"][0].update(material=0))))
+def base_color(factor):
+    return lambda d: (d.update(materials=[{"pbrMetallicRoughness": {"baseColorFactor": factor}}]),
+                      d["meshes"][0]["primitives"][0].update(material=0))
+write("ok-bent-base-color-over-one.gltf", quad_doc(extra=base_color([1, 1, 5, 1])))
+write("bad-InvalidMaterial-base-color-negative.gltf", quad_doc(extra=base_color([1, -1, 1, 1])))
+def nan_normals(d):
+    # Normals 1 and 2 of the quad are NaN (some exporters write them for degenerate triangles).
+    blob = bytearray(base64.b64decode(d["buffers"][0]["uri"].split(",", 1)[1]))
+    view = d["bufferViews"][d["accessors"][1]["bufferView"]]
+    nan = struct.pack("<3f", float("nan"), float("nan"), float("nan"))
+    for k in (1, 2):
+        at = view["byteOffset"] + 12 * k
+        blob[at:at + 12] = nan
+    d["buffers"][0]["uri"] = b64(bytes(blob))
+write("ok-bent-nan-normals.gltf", quad_doc(extra=nan_normals))
 write("bad-UnsupportedExtension-draco.gltf", quad_doc(extra=lambda d: d.update(
     extensionsUsed=["KHR_draco_mesh_compression"], extensionsRequired=["KHR_draco_mesh_compression"])))
 def image_no_mime(d):
