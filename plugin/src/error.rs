@@ -9,8 +9,10 @@
 //! logged once (not every frame). Nothing else is affected, so the GPU may
 //! assume finite maths.
 
+use crate::gpu::{GpuLight, GpuObject};
 use crate::light::{DirectionalLight, PointLight, SpotLight};
 use crate::material::{MAX_SHININESS, PhongMaterial};
+use crate::transform::Camera;
 use crate::transform::GlobalTransform;
 use bevy_ecs::prelude::*;
 use glam::Vec3;
@@ -64,6 +66,26 @@ pub enum LightingError {
         /// The field the direction comes from.
         field: &'static str,
     },
+    /// Finite inputs whose GPU record is not finite: a colour times the
+    /// exposure, `1 / range`, or a position (or model matrix) made relative to
+    /// the camera, past `f32::MAX`.
+    #[error("entity {entity}: `{field}` overflows f32 in the GPU record (after exposure, 1/range or camera-relative)")]
+    Overflow {
+        /// The offending entity.
+        entity: Entity,
+        /// The field, e.g. `PointLight.diffuse`.
+        field: &'static str,
+    },
+    /// A camera that gives no usable view: a field of view outside (0, π),
+    /// `near ≤ 0`, `far ≤ near`, a value or transform that is not finite, or
+    /// a projection that overflows. Nothing is drawn while it stands.
+    #[error("entity {entity}: the camera {reason}")]
+    InvalidCamera {
+        /// The camera entity.
+        entity: Entity,
+        /// What is wrong.
+        reason: &'static str,
+    },
     /// Spot angles outside `0 ≤ inner ≤ outer ≤ π/2`.
     #[error("entity {entity}: spot angles need 0 <= inner <= outer <= pi/2, got inner {inner}, outer {outer}")]
     InvalidConeAngles {
@@ -85,6 +107,8 @@ impl LightingError {
             | Self::NonPositiveRange { entity, .. }
             | Self::ShininessOutOfRange { entity, .. }
             | Self::ZeroDirection { entity, .. }
+            | Self::Overflow { entity, .. }
+            | Self::InvalidCamera { entity, .. }
             | Self::InvalidConeAngles { entity, .. } => entity,
         }
     }
@@ -255,6 +279,71 @@ pub fn validate_material(entity: Entity, m: &PhongMaterial) -> Result<(), Lighti
         return Err(LightingError::ShininessOutOfRange {
             entity,
             value: m.shininess,
+        });
+    }
+    Ok(())
+}
+
+/// Validates a camera: its fields and its transform.
+pub fn validate_camera(entity: Entity, c: &Camera, t: &GlobalTransform) -> Result<(), LightingError> {
+    let bad = |reason| Err(LightingError::InvalidCamera { entity, reason });
+    if !(c.fov_y.is_finite() && c.fov_y > 0.0 && c.fov_y < std::f32::consts::PI) {
+        return bad("field of view is not in (0, π)");
+    }
+    if !(c.near.is_finite() && c.near > 0.0) {
+        return bad("near plane is not a finite value > 0");
+    }
+    if !(c.far.is_finite() && c.far > c.near) {
+        return bad("far plane is not a finite value > near");
+    }
+    if !t.affine().is_finite() {
+        return bad("transform is not finite");
+    }
+    if crate::transform::forward(t).length_squared() < 1e-12 {
+        return bad("transform has no direction (zero scale)");
+    }
+    Ok(())
+}
+
+fn all_finite(values: &[f32]) -> bool {
+    values.iter().all(|v| v.is_finite())
+}
+
+/// The error for a light whose colour times the exposure overflows f32.
+pub fn overflow_after_exposure(entity: Entity) -> LightingError {
+    LightingError::Overflow { entity, field: EXPOSED }
+}
+
+const EXPOSED: &str = "diffuse/specular × exposure";
+
+/// Checks the light record the GPU reads (exposed colours, `1 / range`,
+/// camera-relative position): finite inputs can still overflow there.
+pub fn validate_gpu_light(entity: Entity, l: &GpuLight) -> Result<(), LightingError> {
+    let field = if !(all_finite(&l.diffuse) && all_finite(&l.specular)) {
+        EXPOSED
+    } else if !all_finite(&l.position) {
+        "GlobalTransform.translation (camera-relative)"
+    } else if !all_finite(&[l.inv_range, l.cos_outer, l.inv_cone_span]) || !all_finite(&l.direction) {
+        "range (1 / range)"
+    } else {
+        return Ok(());
+    };
+    Err(LightingError::Overflow { entity, field })
+}
+
+/// Checks the object record the GPU reads: its camera-relative model matrix
+/// (the material was validated before).
+pub fn validate_gpu_object(entity: Entity, t: &GlobalTransform, o: &GpuObject) -> Result<(), LightingError> {
+    if !t.affine().is_finite() {
+        return Err(LightingError::NonFinite {
+            entity,
+            field: "GlobalTransform",
+        });
+    }
+    if !(all_finite(o.model.as_flattened()) && all_finite(o.normal_matrix.as_flattened())) {
+        return Err(LightingError::Overflow {
+            entity,
+            field: "GlobalTransform (camera-relative model matrix)",
         });
     }
     Ok(())

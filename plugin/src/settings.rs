@@ -132,6 +132,9 @@ pub struct LightingStats {
     pub lights_dropped: usize,
     /// Drawable entities rejected because their material is invalid.
     pub materials_invalid: usize,
+    /// Drawable entities rejected because their transform is not finite, or
+    /// overflows once made relative to the camera.
+    pub objects_invalid: usize,
     /// Clusters in the grid.
     pub clusters: usize,
     /// Entries in the cluster index list.

@@ -188,7 +188,8 @@ fn reach(range: Option<f32>, intensity: f32, e_min: f32) -> f32 {
     range.unwrap_or_else(|| (intensity / e_min.max(f32::MIN_POSITIVE)).sqrt())
 }
 
-/// Keeps a validated point or spot light if its bound touches the frustum.
+/// Keeps a validated point or spot light if its bound touches the frustum
+/// and its GPU record is finite.
 fn consider(
     packed: &mut PackedLights,
     view: &ViewState,
@@ -196,11 +197,12 @@ fn consider(
     bound: LightBound,
     intensity: f32,
     gpu: impl FnOnce() -> GpuLight,
-) {
+) -> Result<(), error::LightingError> {
     let layout = &view.layout;
     if layout.sphere_visible(bound.center, bound.radius) {
         let score = cluster::contribution_estimate(intensity, &bound, layout.near);
         let gpu = gpu();
+        error::validate_gpu_light(entity, &gpu)?;
         packed.candidates.push((
             score,
             entity.to_bits(),
@@ -212,6 +214,27 @@ fn consider(
             },
         ));
     }
+    Ok(())
+}
+
+/// The view of the first camera, if it is valid; an invalid one is reported and gives no view.
+fn checked_view(
+    camera: Option<(Entity, &Camera, &GlobalTransform)>,
+    settings: &LightingSettings,
+    size: ViewportSize,
+    previous: Option<ViewState>,
+    errors: &mut LightingErrors,
+) -> Option<ViewState> {
+    let (entity, c, t) = camera?;
+    let view = error::validate_camera(entity, c, t).and_then(|()| {
+        let view = camera_view(c, t, settings, size, previous);
+        let finite = view.view_proj.is_finite() && view.forward.is_finite() && view.origin.is_finite();
+        finite.then_some(view).ok_or(error::LightingError::InvalidCamera {
+            entity,
+            reason: "projection overflows f32 (near plane too small for the far plane)",
+        })
+    });
+    view.map_err(|e| errors.report(e)).ok()
 }
 
 /// The exposure to shade with: `exposure` if it is finite and ≥ 0, else 1.0.
@@ -240,7 +263,7 @@ pub fn prepare_lights(
     mut stats: ResMut<LightingStats>,
     mut errors: ResMut<LightingErrors>,
     mut packed: ResMut<PackedLights>,
-    cameras: Query<(&Camera, &GlobalTransform)>,
+    cameras: Query<(Entity, &Camera, &GlobalTransform)>,
     directional: Query<(Entity, &DirectionalLight, &GlobalTransform)>,
     points: Query<(Entity, Ref<PointLight>, &GlobalTransform)>,
     spots: Query<(Entity, &SpotLight, &GlobalTransform)>,
@@ -253,25 +276,26 @@ pub fn prepare_lights(
     packed.directional.clear();
     packed.candidates.clear();
     let previous = packed.view.take();
-    packed.view = cameras
-        .iter()
-        .next()
-        .map(|(c, t)| camera_view(c, t, &settings, *size, previous));
+    packed.view = checked_view(cameras.iter().next(), &settings, *size, previous, &mut errors);
     stats.lights_seen = directional.iter().len() + points.iter().len() + spots.iter().len();
     let Some(view) = packed.view.take() else { return };
     let e_min = settings.min_irradiance;
     let (exposure, _) = checked_exposure(settings.exposure, &mut bad_exposure);
     let mut invalid = 0;
     for (entity, l, t) in &directional {
-        let l = &l.exposed(exposure);
-        match error::validate_directional(entity, l, t) {
-            Ok(dir) => packed.directional.push(GpuLight {
+        let checked = error::validate_directional(entity, l, t).and_then(|dir| {
+            let l = l.exposed(exposure);
+            let gpu = GpuLight {
                 kind: LIGHT_DIRECTIONAL,
                 direction: dir.to_array(),
                 diffuse: l.diffuse.to_array(),
                 specular: l.specular.to_array(),
                 ..Default::default()
-            }),
+            };
+            error::validate_gpu_light(entity, &gpu).map(|()| gpu)
+        });
+        match checked {
+            Ok(gpu) => packed.directional.push(gpu),
             Err(e) => {
                 invalid += 1;
                 errors.report(e);
@@ -291,9 +315,14 @@ pub fn prepare_lights(
             continue;
         }
         let intensity = peak_intensity(light.diffuse, light.specular) * exposure;
+        if !intensity.is_finite() {
+            invalid += 1;
+            errors.report(error::overflow_after_exposure(entity));
+            continue;
+        }
         let pos = relative(t.translation(), view.origin);
         let bound = LightBound::point(view.view_rotation * pos, reach(light.range, intensity, e_min));
-        consider(packed, &view, entity, bound, intensity, || {
+        let considered = consider(packed, &view, entity, bound, intensity, || {
             let l = light.exposed(exposure);
             GpuLight {
                 position: pos.to_array(),
@@ -304,9 +333,12 @@ pub fn prepare_lights(
                 ..Default::default()
             }
         });
+        if let Err(e) = considered {
+            invalid += 1;
+            errors.report(e);
+        }
     }
     for (entity, l, t) in &spots {
-        let l = &l.exposed(exposure);
         let axis = match error::validate_spot(entity, l, t) {
             Ok(axis) => axis,
             Err(e) => {
@@ -315,11 +347,17 @@ pub fn prepare_lights(
                 continue;
             }
         };
+        let l = &l.exposed(exposure);
         let intensity = peak_intensity(l.diffuse, l.specular);
+        if !intensity.is_finite() {
+            invalid += 1;
+            errors.report(error::overflow_after_exposure(entity));
+            continue;
+        }
         let pos = relative(t.translation(), view.origin);
         let r = reach(l.range, intensity, e_min);
         let bound = LightBound::spot(view.view_rotation * pos, view.view_rotation * axis, r, l.outer_angle);
-        consider(packed, &view, entity, bound, intensity, || {
+        let considered = consider(packed, &view, entity, bound, intensity, || {
             let (cos_in, cos_out) = (l.inner_angle.cos(), l.outer_angle.cos());
             GpuLight {
                 position: pos.to_array(),
@@ -332,6 +370,10 @@ pub fn prepare_lights(
                 inv_cone_span: 1.0 / (cos_in - cos_out).max(MIN_CONE_SPAN),
             }
         });
+        if let Err(e) = considered {
+            invalid += 1;
+            errors.report(e);
+        }
     }
     packed.view = Some(view);
     stats.lights_invalid = invalid;
@@ -410,12 +452,29 @@ pub fn assign_clusters(
     stats.timings.assign = start.elapsed();
 }
 
+/// The ambient colour to shade with: `color` if it is finite and ≥ 0, else
+/// black. A bad value is logged when it first appears (`last_bad` holds its
+/// bits), not every frame.
+fn checked_ambient(color: Vec3, last_bad: &mut Option<[u32; 3]>) -> Vec3 {
+    if color.is_finite() && color.min_element() >= 0.0 {
+        *last_bad = None;
+        return color;
+    }
+    let bits = color.to_array().map(f32::to_bits);
+    if *last_bad != Some(bits) {
+        log::warn!("lantern: AmbientLight::color {color} is not finite and >= 0; using black");
+        *last_bad = Some(bits);
+    }
+    Vec3::ZERO
+}
+
 /// `Pack`: the light array (directional first) and the per-frame constants.
 pub fn pack_lights(
     ambient: Res<AmbientLight>,
     size: Res<ViewportSize>,
     mut stats: ResMut<LightingStats>,
     mut packed: ResMut<PackedLights>,
+    mut bad_ambient: Local<Option<[u32; 3]>>,
 ) {
     let start = Instant::now();
     let packed = &mut *packed;
@@ -441,7 +500,7 @@ pub fn pack_lights(
         view_proj: view.view_proj.to_cols_array_2d(),
         camera_forward: view.forward.to_array(),
         directional_count: packed.directional.len() as u32,
-        ambient: ambient.color.to_array(),
+        ambient: checked_ambient(ambient.color, &mut bad_ambient).to_array(),
         light_count: packed.lights.len() as u32,
         grid: l.dims,
         first_slice_depth: l.first_slice_depth,
@@ -504,6 +563,11 @@ pub fn render_frame(
             continue;
         }
         let object = gpu_object(t, m, view.origin, draws.objects.len() as u32);
+        if let Err(e) = error::validate_gpu_object(entity, t, &object) {
+            stats.objects_invalid += 1;
+            errors.report(e);
+            continue;
+        }
         draws.objects.push(object);
         draws.meshes.push(*mesh);
         draws.entities.push(entity);

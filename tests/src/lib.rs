@@ -9,6 +9,8 @@ use lantern::reference::{self, RefLight, RefMaterial};
 use lantern::{DrawList, FrameImage, GpuContext};
 use std::sync::OnceLock;
 
+pub mod fuzz;
+
 /// Whether a missing adapter must fail the test (`CI` or `LANTERN_REQUIRE_GPU=1`).
 pub fn gpu_required() -> bool {
     std::env::var_os("CI").is_some_and(|v| !v.is_empty() && v != "0" && v != "false")

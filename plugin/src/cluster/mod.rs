@@ -146,7 +146,13 @@ impl ClusterLayout {
     /// Fits `grid` to a perspective view with vertical field of view `fov_y`, `aspect = w / h`.
     pub fn new(grid: &ClusterGrid, fov_y: f32, aspect: f32, near: f32, far: f32) -> Self {
         let dims = [grid.x.max(1), grid.y.max(1), grid.z.max(1)];
-        let first = grid.first_slice_depth.clamp(near, far);
+        // A NaN split depth (a bad setting) falls back to the default one.
+        let first = if grid.first_slice_depth.is_nan() {
+            ClusterGrid::default().first_slice_depth
+        } else {
+            grid.first_slice_depth
+        };
+        let first = first.clamp(near, far);
         let slice_scale = if dims[2] > 1 && far > first {
             (dims[2] - 1) as f32 / (far / first).ln()
         } else {
@@ -293,10 +299,12 @@ impl ClusterLayout {
         let half = 0.5 * n as f32;
         let pad = INFLATE * n as f32;
         // `as i32` truncates instead of flooring; after clamping to [0, n − 1] the result is the same
-        // (and avoids a libm call on baseline x86-64).
+        // (and avoids a libm call on baseline x86-64). Clamping to [−1, n] first changes nothing after
+        // that, and keeps a huge bound's `last − b` from overflowing.
+        let edge = |s: f32| s.clamp(-1.0, n as f32) as i32;
         let (mut a, mut b) = (
-            (s_lo * tiles_per_slope + half - pad) as i32,
-            (s_hi * tiles_per_slope + half + pad) as i32,
+            edge(s_lo * tiles_per_slope + half - pad),
+            edge(s_hi * tiles_per_slope + half + pad),
         );
         let last = n as i32 - 1;
         if flip {
