@@ -10,6 +10,7 @@ use lantern::{DrawList, FrameImage, GpuContext};
 use std::sync::OnceLock;
 
 pub mod fuzz;
+pub mod gltf_gen;
 
 /// Whether a missing adapter must fail the test (`CI` or `LANTERN_REQUIRE_GPU=1`).
 pub fn gpu_required() -> bool {
