@@ -11,6 +11,7 @@ use std::sync::OnceLock;
 
 pub mod fuzz;
 pub mod gltf_gen;
+pub mod validation;
 
 /// Whether a missing adapter must fail the test (`CI` or `LANTERN_REQUIRE_GPU=1`).
 pub fn gpu_required() -> bool {
@@ -18,17 +19,30 @@ pub fn gpu_required() -> bool {
         || std::env::var("LANTERN_REQUIRE_GPU").is_ok_and(|v| v == "1")
 }
 
-/// The shared device for this test binary. Without an adapter: `None` after a
-/// skip message, or a panic when a GPU is required.
+/// The shared device for this test binary, on an instance with the Vulkan
+/// validation layer ([`validation`]). Without an adapter: `None` after a
+/// skip message, or a panic when a GPU is required. Panics if a validation
+/// error has been logged in this binary so far.
 pub fn gpu() -> Option<GpuContext> {
     static CTX: OnceLock<Result<GpuContext, String>> = OnceLock::new();
     let ctx = CTX.get_or_init(|| {
-        let r = GpuContext::new_headless().map_err(|e| e.to_string());
+        let counting = validation::install_counter();
+        let r = GpuContext::from_instance(validation::instance(), None).map_err(|e| e.to_string());
         if let Ok(ctx) = &r {
-            eprintln!("GPU tests run on: {}", ctx.describe());
+            let layer = match (counting, validation::layer_missing()) {
+                (false, _) => "validation errors not counted (another logger is installed)",
+                (true, true) => "Vulkan validation layer NOT found",
+                (true, false) => "validation on",
+            };
+            eprintln!("GPU tests run on: {} ({layer})", ctx.describe());
+            let vulkan = ctx.adapter_info.backend == wgpu::Backend::Vulkan;
+            if gpu_required() && vulkan && validation::layer_missing() && validation::validation_requested() {
+                return Err("the Vulkan validation layer is required (install vulkan-validationlayers)".into());
+            }
         }
         r
     });
+    validation::assert_no_errors();
     match ctx {
         Ok(ctx) => Some(ctx.clone()),
         Err(e) if gpu_required() => panic!("a GPU adapter is required (CI or LANTERN_REQUIRE_GPU=1 is set): {e}"),
@@ -63,7 +77,9 @@ pub fn render(app: &mut App) -> FrameImage {
     app.update();
     let r = app.world().resource::<LanternRenderer>();
     assert!(r.last_error.is_none(), "render error: {:?}", r.last_error);
-    r.renderer.read_back().expect("readback")
+    let image = r.renderer.read_back().expect("readback");
+    validation::assert_no_errors();
+    image
 }
 
 /// Every valid light in the world, in f64, relative to the camera, with
