@@ -1,6 +1,10 @@
 //! Fuzzes the glTF importer: any bytes (JSON or GLB) must give a scene or a
-//! `GltfError`, never a panic, and memory must follow the input's size.
-//! Seed corpus: `tests/corpus/gltf/` (relative URIs resolve there).
+//! `GltfError` in both lenient and strict mode, never a panic; a loaded scene
+//! is spawned and run for a frame, and what the GPU would read must be finite.
+//! Memory follows the input's size (libFuzzer's `-rss_limit_mb` and
+//! `-malloc_limit_mb` catch a file that asks for more). The body is
+//! `lantern_tests::fuzz::gltf_import`. Seed corpus: `tests/corpus/gltf/`
+//! (relative URIs resolve there).
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
@@ -8,9 +12,5 @@ use std::path::Path;
 
 fuzz_target!(|data: &[u8]| {
     let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/corpus/gltf");
-    if let Ok(scene) = lantern::gltf::load_slice(data, Some(&base)) {
-        // Exercise what a game does next with a loaded scene.
-        let _ = scene.bounds();
-        let _ = scene.framing_camera(16.0 / 9.0);
-    }
+    lantern_tests::fuzz::gltf_import(data, Some(&base), None);
 });
