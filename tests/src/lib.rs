@@ -29,10 +29,15 @@ pub fn gpu() -> Option<GpuContext> {
         let counting = validation::install_counter();
         let r = GpuContext::from_instance(validation::instance(), None).map_err(|e| e.to_string());
         if let Ok(ctx) = &r {
-            let layer = match (counting, validation::layer_missing()) {
-                (false, _) => "validation errors not counted (another logger is installed)",
-                (true, true) => "Vulkan validation layer NOT found",
-                (true, false) => "validation on",
+            let layer = match (
+                validation::validation_requested(),
+                counting,
+                validation::layer_missing(),
+            ) {
+                (false, _, _) => "validation off: WGPU_VALIDATION=0",
+                (true, false, _) => "validation errors not counted (another logger is installed)",
+                (true, true, true) => "Vulkan validation layer NOT found",
+                (true, true, false) => "validation on",
             };
             eprintln!("GPU tests run on: {} ({layer})", ctx.describe());
             let vulkan = ctx.adapter_info.backend == wgpu::Backend::Vulkan;
