@@ -233,7 +233,7 @@ pub fn check_scene(scene: &gltf::GltfScene) {
     }
 }
 
-fn spawn_light(app: &mut App, input: &mut Input, kind: u8) -> bevy_ecs::entity::Entity {
+fn spawn_light(app: &mut App, input: &mut Input<'_>, kind: u8) -> bevy_ecs::entity::Entity {
     let flags = input.byte();
     let (diffuse, specular) = (input.vec3(), input.vec3());
     let range = (flags & 2 != 0).then(|| input.f32());
@@ -284,18 +284,60 @@ fn settings(input: &mut Input) -> LightingSettings {
     s
 }
 
-/// The `lights_frame` target: see the module docs.
-pub fn lights_frame(data: &[u8], ctx: Option<&GpuContext>) {
-    drop(run_lights_frame(data, ctx));
+thread_local! {
+    /// One app per thread and mode (CPU only, rendering), reused across inputs:
+    /// building an app costs far more than a frame.
+    static APPS: std::cell::RefCell<[Option<App>; 2]> = const { std::cell::RefCell::new([None, None]) };
 }
 
-/// [`lights_frame`], returning the app after its last frame (for tests that look further).
+/// The `lights_frame` target: see the module docs. Runs on this thread's
+/// reused app ([`reset`] between inputs), with rendering when `ctx` is given.
+pub fn lights_frame(data: &[u8], ctx: Option<&GpuContext>) {
+    APPS.with_borrow_mut(|apps| {
+        let app = apps[ctx.is_some() as usize].get_or_insert_with(|| fuzz_app(ctx, 24, 16));
+        reset(app);
+        lights_frame_on(app, data);
+    });
+}
+
+/// [`lights_frame`] on a fresh app, returned after its last frame (for tests that look further).
 pub fn run_lights_frame(data: &[u8], ctx: Option<&GpuContext>) -> App {
+    let mut app = fuzz_app(ctx, 24, 16);
+    lights_frame_on(&mut app, data);
+    app
+}
+
+/// Makes a reused app as good as new for the next input: the entities an
+/// input spawns are despawned, and the per-frame resources (errors, stats,
+/// packed lights, draw list) replaced. What is left is the plugin's systems,
+/// their local caches and log-once state, the meshes and the renderer.
+pub fn reset(app: &mut App) {
+    use bevy_ecs::query::{Or, With};
+    let world = app.world_mut();
+    let spawned: Vec<_> = world
+        .query_filtered::<bevy_ecs::entity::Entity, Or<(
+            With<Camera>,
+            With<DirectionalLight>,
+            With<PointLight>,
+            With<SpotLight>,
+            With<MeshHandle>,
+        )>>()
+        .iter(world)
+        .collect();
+    for e in spawned {
+        world.despawn(e);
+    }
+    world.insert_resource(lantern::LightingErrors::default());
+    world.insert_resource(LightingStats::default());
+    world.insert_resource(PackedLights::default());
+    world.insert_resource(DrawList::default());
+}
+
+fn lights_frame_on(app: &mut App, data: &[u8]) {
     let mut input = Input::new(data);
     let counts = input.byte();
     let (lights, objects) = (counts & 7, (counts >> 3) & 3);
     let change_after_first_frame = counts & 0x80 != 0;
-    let mut app = fuzz_app(ctx, 24, 16);
     app.insert_resource(settings(&mut input));
     app.insert_resource(AmbientLight { color: input.vec3() });
     let camera = Camera {
@@ -309,9 +351,9 @@ pub fn run_lights_frame(data: &[u8], ctx: Option<&GpuContext>) -> App {
     let mut light_entities = Vec::new();
     for _ in 0..lights {
         let kind = input.byte() % 3;
-        light_entities.push(spawn_light(&mut app, &mut input, kind));
+        light_entities.push(spawn_light(app, &mut input, kind));
     }
-    let cube = app.world_mut().resource_mut::<Meshes>().add(Mesh::cube(1.0));
+    let cube = cube(app);
     for _ in 0..objects {
         let raw = input.byte() & 1 != 0;
         let material = PhongMaterial {
@@ -324,10 +366,10 @@ pub fn run_lights_frame(data: &[u8], ctx: Option<&GpuContext>) -> App {
         app.world_mut().spawn((cube, material, t));
     }
     app.update();
-    check_frame(&app);
-    check_pixels(&app);
+    check_frame(app);
+    check_pixels(app);
     if !change_after_first_frame || input.is_empty() {
-        return app;
+        return;
     }
     // Move every light and recolour the point lights: a light valid last
     // frame whose component is unchanged only has its position re-checked.
@@ -345,7 +387,16 @@ pub fn run_lights_frame(data: &[u8], ctx: Option<&GpuContext>) -> App {
         }
     }
     app.update();
-    check_frame(&app);
-    check_pixels(&app);
-    app
+    check_frame(app);
+    check_pixels(app);
+}
+
+/// The unit cube every drawable uses, added once per app.
+fn cube(app: &mut App) -> MeshHandle {
+    let mut meshes = app.world_mut().resource_mut::<Meshes>();
+    if meshes.is_empty() {
+        meshes.add(Mesh::cube(1.0))
+    } else {
+        MeshHandle(0)
+    }
 }
