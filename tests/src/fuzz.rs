@@ -153,14 +153,18 @@ pub fn check_frame(app: &App) {
     world.resource::<DrawList>().objects.iter().for_each(check_object);
 }
 
+/// Frames [`check_pixels`] has read back with at least one draw in them.
+pub static FRAMES_DRAWN: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
 /// With a renderer: reads the frame back and asserts every pixel is finite.
 fn check_pixels(app: &App) {
     let Some(r) = app.world().get_resource::<LanternRenderer>() else {
         return;
     };
-    if r.last_error.is_some() {
+    if r.last_error.is_some() || app.world().resource::<LightingStats>().draws == 0 {
         return;
     }
+    FRAMES_DRAWN.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let image = r.renderer.read_back().expect("read back");
     for (i, c) in image.color.iter().enumerate() {
         assert!(c.iter().all(|v| v.is_finite()), "pixel {i} is {c:?}");
@@ -286,15 +290,17 @@ fn settings(input: &mut Input) -> LightingSettings {
 
 thread_local! {
     /// One app per thread and mode (CPU only, rendering), reused across inputs:
-    /// building an app costs far more than a frame.
-    static APPS: std::cell::RefCell<[Option<App>; 2]> = const { std::cell::RefCell::new([None, None]) };
+    /// building an app costs far more than a frame. Leaked, not dropped: an
+    /// app's destructor reaches other thread-locals, which may already be
+    /// gone when this thread exits.
+    static APPS: std::cell::RefCell<[Option<&'static mut App>; 2]> = const { std::cell::RefCell::new([None, None]) };
 }
 
 /// The `lights_frame` target: see the module docs. Runs on this thread's
 /// reused app ([`reset`] between inputs), with rendering when `ctx` is given.
 pub fn lights_frame(data: &[u8], ctx: Option<&GpuContext>) {
     APPS.with_borrow_mut(|apps| {
-        let app = apps[ctx.is_some() as usize].get_or_insert_with(|| fuzz_app(ctx, 24, 16));
+        let app = apps[ctx.is_some() as usize].get_or_insert_with(|| Box::leak(Box::new(fuzz_app(ctx, 24, 16))));
         reset(app);
         lights_frame_on(app, data);
     });
