@@ -30,7 +30,7 @@ pub fn data_uri(data: &[u8]) -> String {
 /// A GLB container around `json` and an optional `BIN` chunk.
 pub fn glb(json: &Value, bin: Option<&[u8]>) -> Vec<u8> {
     let mut j = serde_json::to_vec(json).unwrap();
-    while j.len() % 4 != 0 {
+    while !j.len().is_multiple_of(4) {
         j.push(b' ');
     }
     let mut chunks = Vec::new();
