@@ -10,6 +10,7 @@
 //! assume finite maths. A rejected camera is handled the same way, and
 //! without a valid camera no frame is drawn.
 
+use crate::gpu::{GpuLight, GpuObject};
 use crate::light::{DirectionalLight, PointLight, SpotLight};
 use crate::material::{MAX_SHININESS, PhongMaterial};
 use crate::transform::{Camera, GlobalTransform};
@@ -65,6 +66,16 @@ pub enum LightingError {
         /// The field the direction comes from.
         field: &'static str,
     },
+    /// Finite inputs whose GPU record is not finite: a colour times the
+    /// exposure, `1 / range`, or a position (or model matrix) made relative to
+    /// the camera, past `f32::MAX`.
+    #[error("entity {entity}: `{field}` overflows f32 in the GPU record (after exposure, 1/range or camera-relative)")]
+    Overflow {
+        /// The offending entity.
+        entity: Entity,
+        /// The field, e.g. `PointLight.diffuse`.
+        field: &'static str,
+    },
     /// Spot angles outside `0 ≤ inner ≤ outer ≤ π/2`.
     #[error("entity {entity}: spot angles need 0 <= inner <= outer <= pi/2, got inner {inner}, outer {outer}")]
     InvalidConeAngles {
@@ -99,6 +110,7 @@ impl LightingError {
             | Self::ShininessOutOfRange { entity, .. }
             | Self::ZeroDirection { entity, .. }
             | Self::InvalidConeAngles { entity, .. }
+            | Self::Overflow { entity, .. }
             | Self::InvalidCamera { entity, .. } => entity,
         }
     }
@@ -309,6 +321,50 @@ pub fn validate_material(entity: Entity, m: &PhongMaterial) -> Result<(), Lighti
         return Err(LightingError::ShininessOutOfRange {
             entity,
             value: m.shininess,
+        });
+    }
+    Ok(())
+}
+
+fn all_finite(values: &[f32]) -> bool {
+    values.iter().all(|v| v.is_finite())
+}
+
+/// The error for a light whose colour times the exposure overflows f32.
+pub fn overflow_after_exposure(entity: Entity) -> LightingError {
+    LightingError::Overflow { entity, field: EXPOSED }
+}
+
+const EXPOSED: &str = "diffuse/specular × exposure";
+
+/// Checks the light record the GPU reads (exposed colours, `1 / range`,
+/// camera-relative position): finite inputs can still overflow there.
+pub fn validate_gpu_light(entity: Entity, l: &GpuLight) -> Result<(), LightingError> {
+    let field = if !(all_finite(&l.diffuse) && all_finite(&l.specular)) {
+        EXPOSED
+    } else if !all_finite(&l.position) {
+        "GlobalTransform.translation (camera-relative)"
+    } else if !all_finite(&[l.inv_range, l.cos_outer, l.inv_cone_span]) || !all_finite(&l.direction) {
+        "range (1 / range)"
+    } else {
+        return Ok(());
+    };
+    Err(LightingError::Overflow { entity, field })
+}
+
+/// Checks the object record the GPU reads: its camera-relative model matrix
+/// (the material was validated before).
+pub fn validate_gpu_object(entity: Entity, t: &GlobalTransform, o: &GpuObject) -> Result<(), LightingError> {
+    if !t.affine().is_finite() {
+        return Err(LightingError::NonFinite {
+            entity,
+            field: "GlobalTransform",
+        });
+    }
+    if !(all_finite(o.model.as_flattened()) && all_finite(o.normal_matrix.as_flattened())) {
+        return Err(LightingError::Overflow {
+            entity,
+            field: "GlobalTransform (camera-relative model matrix)",
         });
     }
     Ok(())

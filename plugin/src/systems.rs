@@ -192,13 +192,17 @@ fn checked_view(
     previous: Option<ViewState>,
     errors: &mut LightingErrors,
 ) -> Option<ViewState> {
-    match error::validate_camera(entity, cam, t) {
-        Ok(()) => Some(camera_view(cam, t, settings, size, previous)),
-        Err(e) => {
-            errors.report(e);
-            None
-        }
-    }
+    let view = error::validate_camera(entity, cam, t).and_then(|()| {
+        let view = camera_view(cam, t, settings, size, previous);
+        let finite = view.view_proj.is_finite() && view.forward.is_finite() && view.origin.is_finite();
+        finite.then_some(view).ok_or(error::LightingError::InvalidCamera {
+            entity,
+            field: "Camera.near",
+            expected: "must keep the projection finite (too small for the far plane)",
+            value: cam.near,
+        })
+    });
+    view.map_err(|e| errors.report(e)).ok()
 }
 
 /// `p − origin`, rounded once to f32. The origin is the camera's f32
@@ -212,8 +216,9 @@ fn reach(range: Option<f32>, intensity: f32, e_min: f32) -> f32 {
     range.unwrap_or_else(|| (intensity / e_min.max(f32::MIN_POSITIVE)).sqrt())
 }
 
-/// Keeps a validated point or spot light if its bound touches the frustum.
-/// Its score is the perspective estimate; [`cull_lights`] replaces it for an orthographic view.
+/// Keeps a validated point or spot light if its bound touches the frustum
+/// and its GPU record is finite. Its score is the perspective estimate;
+/// [`cull_lights`] replaces it for an orthographic view.
 fn consider(
     packed: &mut PackedLights,
     view: &ViewState,
@@ -221,11 +226,12 @@ fn consider(
     bound: LightBound,
     intensity: f32,
     gpu: impl FnOnce() -> GpuLight,
-) {
+) -> Result<(), error::LightingError> {
     let layout = &view.layout;
     if layout.sphere_visible(bound.center, bound.radius) {
         let score = cluster::contribution_estimate(intensity, &bound, layout.near);
         let gpu = gpu();
+        error::validate_gpu_light(entity, &gpu)?;
         packed.candidates.push((
             score,
             entity.to_bits(),
@@ -237,6 +243,7 @@ fn consider(
             },
         ));
     }
+    Ok(())
 }
 
 /// The exposure to shade with: `exposure` if it is finite and ≥ 0, else 1.0.
@@ -293,16 +300,20 @@ pub fn prepare_lights(
     let (exposure, _) = checked_exposure(settings.exposure, &mut bad_exposure);
     let mut invalid = 0;
     for (entity, l, t) in &directional {
-        let l = &l.exposed(exposure);
-        match error::validate_directional(entity, l, t) {
-            Ok(dir) => {
-                packed.directional.push(GpuLight {
-                    kind: LIGHT_DIRECTIONAL,
-                    direction: dir.to_array(),
-                    diffuse: l.diffuse.to_array(),
-                    specular: l.specular.to_array(),
-                    ..Default::default()
-                });
+        let checked = error::validate_directional(entity, l, t).and_then(|dir| {
+            let l = l.exposed(exposure);
+            let gpu = GpuLight {
+                kind: LIGHT_DIRECTIONAL,
+                direction: dir.to_array(),
+                diffuse: l.diffuse.to_array(),
+                specular: l.specular.to_array(),
+                ..Default::default()
+            };
+            error::validate_gpu_light(entity, &gpu).map(|()| gpu)
+        });
+        match checked {
+            Ok(gpu) => {
+                packed.directional.push(gpu);
                 packed.directional_entities.push(entity);
             }
             Err(e) => {
@@ -324,9 +335,14 @@ pub fn prepare_lights(
             continue;
         }
         let intensity = peak_intensity(light.diffuse, light.specular) * exposure;
+        if !intensity.is_finite() {
+            invalid += 1;
+            errors.report(error::overflow_after_exposure(entity));
+            continue;
+        }
         let pos = relative(t.translation(), view.origin);
         let bound = LightBound::point(view.view_rotation * pos, reach(light.range, intensity, e_min));
-        consider(packed, &view, entity, bound, intensity, || {
+        let considered = consider(packed, &view, entity, bound, intensity, || {
             let l = light.exposed(exposure);
             GpuLight {
                 position: pos.to_array(),
@@ -337,9 +353,12 @@ pub fn prepare_lights(
                 ..Default::default()
             }
         });
+        if let Err(e) = considered {
+            invalid += 1;
+            errors.report(e);
+        }
     }
     for (entity, l, t) in &spots {
-        let l = &l.exposed(exposure);
         let axis = match error::validate_spot(entity, l, t) {
             Ok(axis) => axis,
             Err(e) => {
@@ -348,11 +367,17 @@ pub fn prepare_lights(
                 continue;
             }
         };
+        let l = &l.exposed(exposure);
         let intensity = peak_intensity(l.diffuse, l.specular);
+        if !intensity.is_finite() {
+            invalid += 1;
+            errors.report(error::overflow_after_exposure(entity));
+            continue;
+        }
         let pos = relative(t.translation(), view.origin);
         let r = reach(l.range, intensity, e_min);
         let bound = LightBound::spot(view.view_rotation * pos, view.view_rotation * axis, r, l.outer_angle);
-        consider(packed, &view, entity, bound, intensity, || {
+        let considered = consider(packed, &view, entity, bound, intensity, || {
             let (cos_in, cos_out) = (l.inner_angle.cos(), l.outer_angle.cos());
             GpuLight {
                 position: pos.to_array(),
@@ -365,6 +390,10 @@ pub fn prepare_lights(
                 inv_cone_span: 1.0 / (cos_in - cos_out).max(MIN_CONE_SPAN),
             }
         });
+        if let Err(e) = considered {
+            invalid += 1;
+            errors.report(e);
+        }
     }
     packed.view = Some(view);
     stats.lights_invalid = invalid;
@@ -452,12 +481,29 @@ pub fn assign_clusters(
     stats.timings.assign = start.elapsed();
 }
 
+/// The ambient colour to shade with: `color` if it is finite and ≥ 0, else
+/// black. A bad value is logged when it first appears (`last_bad` holds its
+/// bits), not every frame.
+fn checked_ambient(color: Vec3, last_bad: &mut Option<[u32; 3]>) -> Vec3 {
+    if color.is_finite() && color.min_element() >= 0.0 {
+        *last_bad = None;
+        return color;
+    }
+    let bits = color.to_array().map(f32::to_bits);
+    if *last_bad != Some(bits) {
+        log::warn!("lantern: AmbientLight::color {color} is not finite and >= 0; using black");
+        *last_bad = Some(bits);
+    }
+    Vec3::ZERO
+}
+
 /// `Pack`: the light array (directional first) and the per-frame constants.
 pub fn pack_lights(
     ambient: Res<AmbientLight>,
     size: Res<ViewportSize>,
     mut stats: ResMut<LightingStats>,
     mut packed: ResMut<PackedLights>,
+    mut bad_ambient: Local<Option<[u32; 3]>>,
 ) {
     let start = Instant::now();
     let packed = &mut *packed;
@@ -484,7 +530,7 @@ pub fn pack_lights(
         view_proj: view.view_proj.to_cols_array_2d(),
         camera_forward: view.forward.to_array(),
         directional_count: packed.directional.len() as u32,
-        ambient: ambient.color.to_array(),
+        ambient: checked_ambient(ambient.color, &mut bad_ambient).to_array(),
         light_count: packed.lights.len() as u32,
         grid: l.dims,
         first_slice_depth: l.first_slice_depth,
@@ -550,6 +596,11 @@ pub fn render_frame(
             continue;
         }
         let object = gpu_object(t, m, view.origin, draws.objects.len() as u32);
+        if let Err(e) = error::validate_gpu_object(entity, t, &object) {
+            stats.objects_invalid += 1;
+            errors.report(e);
+            continue;
+        }
         draws.objects.push(object);
         draws.meshes.push(*mesh);
         draws.entities.push(entity);

@@ -9,7 +9,10 @@ use lantern::reference::{self, RefLight, RefMaterial, RefView};
 use lantern::{DrawList, FrameImage, GpuContext};
 use std::sync::OnceLock;
 
+pub mod fuzz;
+pub mod gltf_gen;
 pub mod hard_cases;
+pub mod validation;
 
 /// Whether a missing adapter must fail the test (`CI` or `LANTERN_REQUIRE_GPU=1`).
 pub fn gpu_required() -> bool {
@@ -17,17 +20,35 @@ pub fn gpu_required() -> bool {
         || std::env::var("LANTERN_REQUIRE_GPU").is_ok_and(|v| v == "1")
 }
 
-/// The shared device for this test binary. Without an adapter: `None` after a
-/// skip message, or a panic when a GPU is required.
+/// The shared device for this test binary, on an instance with the Vulkan
+/// validation layer ([`validation`]). Without an adapter: `None` after a
+/// skip message, or a panic when a GPU is required. Panics if a validation
+/// error has been logged in this binary so far.
 pub fn gpu() -> Option<GpuContext> {
     static CTX: OnceLock<Result<GpuContext, String>> = OnceLock::new();
     let ctx = CTX.get_or_init(|| {
-        let r = GpuContext::new_headless().map_err(|e| e.to_string());
+        let counting = validation::install_counter();
+        let r = GpuContext::from_instance(validation::instance(), None).map_err(|e| e.to_string());
         if let Ok(ctx) = &r {
-            eprintln!("GPU tests run on: {}", ctx.describe());
+            let layer = match (
+                validation::validation_requested(),
+                counting,
+                validation::layer_missing(),
+            ) {
+                (false, _, _) => "validation off: WGPU_VALIDATION=0",
+                (true, false, _) => "validation errors not counted (another logger is installed)",
+                (true, true, true) => "Vulkan validation layer NOT found",
+                (true, true, false) => "validation on",
+            };
+            eprintln!("GPU tests run on: {} ({layer})", ctx.describe());
+            let vulkan = ctx.adapter_info.backend == wgpu::Backend::Vulkan;
+            if gpu_required() && vulkan && validation::layer_missing() && validation::validation_requested() {
+                return Err("the Vulkan validation layer is required (install vulkan-validationlayers)".into());
+            }
         }
         r
     });
+    validation::assert_no_errors();
     match ctx {
         Ok(ctx) => Some(ctx.clone()),
         Err(e) if gpu_required() => panic!("a GPU adapter is required (CI or LANTERN_REQUIRE_GPU=1 is set): {e}"),
@@ -62,7 +83,9 @@ pub fn render(app: &mut App) -> FrameImage {
     app.update();
     let r = app.world().resource::<LanternRenderer>();
     assert!(r.last_error.is_none(), "render error: {:?}", r.last_error);
-    r.renderer.read_back().expect("readback")
+    let image = r.renderer.read_back().expect("readback");
+    validation::assert_no_errors();
+    image
 }
 
 /// Every valid light in the world, in f64, relative to the camera, with
