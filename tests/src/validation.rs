@@ -38,6 +38,9 @@ impl log::Log for Counter {
         // The layer's messages come through wgpu-hal's Vulkan debug callback
         // (other backends' start-up errors, such as EGL's, are not validation).
         if r.level() == log::Level::Error && r.target() == "wgpu_hal::vulkan::instance" {
+            if known_layer_mismatch(&text) {
+                return;
+            }
             record_error(text);
         } else if text.contains("unable to find layer") {
             LAYER_MISSING.store(true, Ordering::SeqCst);
@@ -46,6 +49,28 @@ impl log::Log for Counter {
     }
 
     fn flush(&self) {}
+}
+
+/// Whether a record belongs to the one message Debian's validation layer
+/// (1.3.239, whose SPIRV-Tools predate SPIR-V's `SourceLanguage` 10, WGSL)
+/// gives for every shader naga writes with debug info (instances created with
+/// `InstanceFlags::DEBUG`, as the window and a game's own device are in debug
+/// builds): `InconsistentSpirv ... Invalid source language operand: 10`. The
+/// message comes as three records (header, text, objects); all three are
+/// dropped, and nothing else.
+fn known_layer_mismatch(text: &str) -> bool {
+    static IN_MISMATCH: AtomicBool = AtomicBool::new(false);
+    if text.contains("UNASSIGNED-CoreValidation-Shader-InconsistentSpirv") {
+        let ours = !text.contains("Validation Error") || text.contains("Invalid source language operand: 10");
+        IN_MISMATCH.store(ours, Ordering::SeqCst);
+        return ours;
+    }
+    if IN_MISMATCH.load(Ordering::SeqCst) && text.trim_start().starts_with("objects:") {
+        IN_MISMATCH.store(false, Ordering::SeqCst);
+        return true;
+    }
+    IN_MISMATCH.store(false, Ordering::SeqCst);
+    false
 }
 
 fn record_error(text: String) {
