@@ -12,5 +12,5 @@ use std::path::Path;
 
 fuzz_target!(|data: &[u8]| {
     let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/corpus/gltf");
-    lantern_tests::fuzz::gltf_import(data, Some(&base), None);
+    let _loaded = lantern_tests::fuzz::gltf_import(data, Some(&base), None);
 });

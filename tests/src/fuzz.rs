@@ -186,8 +186,9 @@ pub fn fuzz_app(ctx: Option<&GpuContext>, width: u32, height: u32) -> App {
     app
 }
 
-/// The `gltf_import` target: see the module docs. Relative URIs resolve under `base`.
-pub fn gltf_import(data: &[u8], base: Option<&Path>, ctx: Option<&GpuContext>) {
+/// The `gltf_import` target: see the module docs. Relative URIs resolve
+/// under `base`. Returns whether the input loaded (leniently).
+pub fn gltf_import(data: &[u8], base: Option<&Path>, ctx: Option<&GpuContext>) -> bool {
     let lenient = gltf::load_slice(data, base);
     let strict = gltf::load_slice_with(data, base, &LoadOptions::strict());
     match (&lenient, &strict) {
@@ -195,7 +196,7 @@ pub fn gltf_import(data: &[u8], base: Option<&Path>, ctx: Option<&GpuContext>) {
         (Ok(l), Ok(s)) => assert_eq!(l.warnings, s.warnings, "strict accepts only when nothing is bent"),
         _ => {}
     }
-    let Ok(scene) = lenient else { return };
+    let Ok(scene) = lenient else { return false };
     check_scene(&scene);
     let mut app = fuzz_app(ctx, 32, 18);
     let spawned = gltf::spawn_scene(app.world_mut(), &scene, &SpawnOptions::default());
@@ -203,6 +204,7 @@ pub fn gltf_import(data: &[u8], base: Option<&Path>, ctx: Option<&GpuContext>) {
     app.update();
     check_frame(&app);
     check_pixels(&app);
+    true
 }
 
 /// A loaded scene holds only finite, in-range data.

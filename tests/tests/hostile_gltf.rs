@@ -384,7 +384,7 @@ fn every_float_field_overflowing_gives_an_error_or_a_finite_scene() {
                 Err(_) => errors += 1,
             }
             // Both modes, spawned and run for a frame when it loads.
-            fuzz::gltf_import(&data, None, None);
+            let _ = fuzz::gltf_import(&data, None, None);
         }
     }
     println!(
