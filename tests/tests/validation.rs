@@ -43,7 +43,10 @@ fn counted_error_child() {
 fn the_vulkan_validation_layer_is_loaded() {
     let Some(ctx) = gpu() else { return };
     if ctx.adapter_info.backend != wgpu::Backend::Vulkan || !validation::validation_requested() {
-        println!("SKIPPED: not Vulkan ({:?}), or WGPU_VALIDATION=0", ctx.adapter_info.backend);
+        println!(
+            "SKIPPED: not Vulkan ({:?}), or WGPU_VALIDATION=0",
+            ctx.adapter_info.backend
+        );
         return;
     }
     assert!(
