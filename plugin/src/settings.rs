@@ -141,7 +141,7 @@ const AGX_IN: [f32; 9] = [
     0.078_433_6,
     0.079_223_75,
     0.079_166_13,
-    0.879_142_97,
+    0.879_143,
 ];
 /// AgX outset matrix (columns).
 const AGX_OUT: [f32; 9] = [
@@ -234,6 +234,9 @@ pub struct LightingStats {
     pub lights_dropped: usize,
     /// Drawable entities rejected because their material is invalid.
     pub materials_invalid: usize,
+    /// Drawable entities rejected because their transform is not finite, or
+    /// overflows once made relative to the camera.
+    pub objects_invalid: usize,
     /// Clusters in the grid.
     pub clusters: usize,
     /// Entries in the cluster index list.

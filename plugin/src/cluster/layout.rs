@@ -96,7 +96,13 @@ impl ClusterLayout {
         let (first, slice_scale) = if ortho {
             (near, if far > near { z as f32 / (far - near) } else { 0.0 })
         } else {
-            let first = grid.first_slice_depth.clamp(near, far);
+            // A NaN split depth (a bad setting) falls back to the default one.
+            let first = if grid.first_slice_depth.is_nan() {
+                ClusterGrid::default().first_slice_depth
+            } else {
+                grid.first_slice_depth
+            };
+            let first = first.clamp(near, far);
             let scale = if z > 1 && far > first {
                 (z - 1) as f32 / (far / first).ln()
             } else {
@@ -343,9 +349,12 @@ impl ClusterLayout {
         let pad = INFLATE * n as f32;
         // `as i32` truncates instead of flooring; after clamping to [0, n − 1] the result is the same
         // (and avoids a libm call on baseline x86-64).
+        // Clamping to [−1, n] before the cast changes nothing after the final clamp to
+        // [0, n − 1], and keeps a huge bound's `last − b` from overflowing.
+        let edge = |s: f32| s.clamp(-1.0, n as f32) as i32;
         let (mut a, mut b) = (
-            (s_lo * tiles_per_slope + half - pad) as i32,
-            (s_hi * tiles_per_slope + half + pad) as i32,
+            edge(s_lo * tiles_per_slope + half - pad),
+            edge(s_hi * tiles_per_slope + half + pad),
         );
         let last = n as i32 - 1;
         if flip {
