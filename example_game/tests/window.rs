@@ -15,12 +15,8 @@ use example_game::window::{self, WindowOptions};
 use example_game::{LevelSpec, load_level};
 use lantern::window::{Key, WindowControl, WindowInput};
 use lantern::{GpuContext, LightingStats, OutputStatus, OutputTarget, ViewportSize};
-use lantern_tests::gpu_required;
-use std::path::Path;
-use std::process::{Child, Command};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
-use std::time::Duration;
 
 const TEST_NAME: &str = "windowed_game_end_to_end";
 const SIZE: (u32, u32) = (320, 180);
@@ -29,77 +25,7 @@ const MAX_UPDATES: u32 = 2000;
 
 #[test]
 fn windowed_game_end_to_end() {
-    if std::env::var_os("DISPLAY").is_some_and(|d| !d.is_empty()) {
-        run_in_window();
-        return;
-    }
-    let Some(xvfb) = find_in_path("Xvfb") else {
-        let msg = "no DISPLAY and no Xvfb (Debian package xvfb)";
-        assert!(!gpu_required(), "{msg}, and CI or LANTERN_REQUIRE_GPU=1 is set");
-        eprintln!("SKIPPED: {msg}");
-        return;
-    };
-    let (server, display) = start_xvfb(&xvfb);
-    let status = Command::new(std::env::current_exe().unwrap())
-        .args([TEST_NAME, "--exact", "--nocapture", "--test-threads=1"])
-        .env("DISPLAY", &display)
-        .status();
-    stop_xvfb(server, &display);
-    let status = status.expect("run the test again under Xvfb");
-    assert!(
-        status.success(),
-        "the windowed game failed under Xvfb {display}: {status}"
-    );
-}
-
-fn find_in_path(name: &str) -> Option<std::path::PathBuf> {
-    std::env::split_paths(&std::env::var_os("PATH")?)
-        .map(|d| d.join(name))
-        .find(|p| p.is_file())
-}
-
-/// Starts `Xvfb :N` on the first free display number and waits for its socket.
-fn start_xvfb(xvfb: &Path) -> (Child, String) {
-    for n in 200..300 {
-        let (lock, socket) = (format!("/tmp/.X{n}-lock"), format!("/tmp/.X11-unix/X{n}"));
-        if Path::new(&lock).exists() || Path::new(&socket).exists() {
-            continue;
-        }
-        let mut child = Command::new(xvfb)
-            .args([format!(":{n}"), "-screen".into(), "0".into(), "1024x768x24".into()])
-            .args(["-nolisten", "tcp"])
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .expect("start Xvfb");
-        for _ in 0..200 {
-            if Path::new(&socket).exists() {
-                return (child, format!(":{n}"));
-            }
-            if let Ok(Some(_)) = child.try_wait() {
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        let _ = child.kill();
-        let _ = child.wait();
-    }
-    panic!("could not start Xvfb on displays :200 to :299");
-}
-
-/// Stops our Xvfb with SIGTERM, so it removes its lock file and socket.
-fn stop_xvfb(mut server: Child, display: &str) {
-    let terminated = Command::new("kill")
-        .arg(server.id().to_string())
-        .status()
-        .is_ok_and(|s| s.success());
-    if !terminated {
-        let _ = server.kill();
-    }
-    let _ = server.wait();
-    let n = &display[1..];
-    let _ = std::fs::remove_file(format!("/tmp/.X{n}-lock"));
-    let _ = std::fs::remove_file(format!("/tmp/.X11-unix/X{n}"));
+    lantern_tests::xvfb::in_a_display(TEST_NAME, "the windowed game", run_in_window);
 }
 
 /// What the script saw, handed out of the app (which `run` consumes).

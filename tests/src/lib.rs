@@ -13,6 +13,7 @@ pub mod fuzz;
 pub mod gltf_gen;
 pub mod hard_cases;
 pub mod validation;
+pub mod xvfb;
 
 /// Whether a missing adapter must fail the test (`CI` or `LANTERN_REQUIRE_GPU=1`).
 pub fn gpu_required() -> bool {
