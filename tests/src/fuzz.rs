@@ -153,7 +153,7 @@ pub fn check_frame(app: &App) {
     world.resource::<DrawList>().objects.iter().for_each(check_object);
 }
 
-/// Frames [`check_pixels`] has read back with at least one draw in them.
+/// Frames the GPU checks have read back with at least one draw in them.
 pub static FRAMES_DRAWN: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
 /// With a renderer: reads the frame back and asserts every pixel is finite.
