@@ -69,6 +69,7 @@ pub mod reference;
 pub mod render;
 pub mod runtime_dir;
 pub mod settings;
+pub mod store;
 pub mod systems;
 pub mod transform;
 #[cfg(feature = "window")]
@@ -81,9 +82,10 @@ pub use material::{
     Textures,
 };
 pub use mesh::{Mesh, MeshHandle, Meshes};
+pub use store::{Store, StoreHandle};
 pub use output::{OutputStatus, OutputTarget};
 pub use probe::{LightProbe, LightReach, Probe, ProbeError, ProbeLookup};
-pub use render::{FrameImage, GpuContext, RenderError, Renderer};
+pub use render::{FrameImage, GpuContext, GpuMemory, RenderError, Renderer};
 pub use render::{OutputLoad, OutputView};
 pub use settings::{ClusterGrid, LightingSettings, LightingStats, ShadingMode, StageTimings, exposure_from_ev100};
 pub use settings::{SurfaceStats, ToneMapping};

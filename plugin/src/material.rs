@@ -3,12 +3,14 @@
 //! [`PhongMaterial`] is the per-entity material of `docs/LIGHTING.md`. The
 //! rest of the file is its base-colour texture: [`Texture`] (RGBA8 texels,
 //! sRGB colour, with a mip chain when the sampler needs one) and its
-//! [`TextureSampler`], the world's append-only store [`Textures`] with its
+//! [`TextureSampler`], the world's store [`Textures`] with its
 //! [`TextureHandle`]s, and the [`BaseColorTexture`] component that links an
 //! entity to one.
 
 use bevy_ecs::prelude::*;
 use glam::Vec3;
+
+use crate::store::Store;
 
 /// Largest accepted shininess exponent.
 pub const MAX_SHININESS: f32 = 2048.0;
@@ -281,9 +283,10 @@ fn downsample(src: &[u8], w: u32, h: u32) -> Vec<u8> {
     out
 }
 
-/// Refers to a texture stored in [`Textures`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct TextureHandle(pub u32);
+crate::store::store_handle!(
+    /// Refers to a texture stored in [`Textures`].
+    TextureHandle
+);
 
 /// A base-colour texture for the entity's [`PhongMaterial`]: the sampled
 /// (linear) colour multiplies `k_d` and `k_a` per pixel; `k_s` is unchanged.
@@ -293,35 +296,10 @@ pub struct TextureHandle(pub u32);
 #[derive(Component, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct BaseColorTexture(pub TextureHandle);
 
-/// Every texture the world can draw with. Like [`Meshes`](crate::Meshes), append-only;
-/// textures are uploaded once, the first frame after they are added.
-#[derive(Resource, Default, Debug)]
-pub struct Textures {
-    textures: Vec<Texture>,
-}
-
-impl Textures {
-    /// Stores a texture and returns its handle.
-    pub fn add(&mut self, texture: Texture) -> TextureHandle {
-        self.textures.push(texture);
-        TextureHandle(self.textures.len() as u32 - 1)
-    }
-
-    /// The texture behind a handle, if it exists.
-    pub fn get(&self, handle: TextureHandle) -> Option<&Texture> {
-        self.textures.get(handle.0 as usize)
-    }
-
-    /// Number of stored textures.
-    pub fn len(&self) -> usize {
-        self.textures.len()
-    }
-
-    /// Whether no texture is stored.
-    pub fn is_empty(&self) -> bool {
-        self.textures.is_empty()
-    }
-}
+/// Every texture the world can draw with ([`Store::add`], [`Store::remove`],
+/// [`Store::get`]). Like [`Meshes`](crate::Meshes): a texture is uploaded the
+/// first frame after it is added and freed the first frame after it is removed.
+pub type Textures = Store<Texture, TextureHandle>;
 
 #[cfg(test)]
 mod tests {

@@ -4,6 +4,8 @@ use bevy_ecs::prelude::*;
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 
+use crate::store::Store;
+
 /// An indexed triangle list with per-vertex normals and texture coordinates.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Mesh {
@@ -119,43 +121,21 @@ impl Mesh {
     }
 }
 
-/// Refers to a mesh stored in [`Meshes`]. Put it on an entity together with a
-/// [`PhongMaterial`](crate::PhongMaterial) to draw it; it requires a
-/// [`Transform`](crate::Transform) (the identity when none is given) and is
-/// drawn at the entity's `GlobalTransform`.
-#[derive(Component, Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-#[require(crate::transform::Transform)]
-pub struct MeshHandle(pub u32);
+crate::store::store_handle!(
+    /// Refers to a mesh stored in [`Meshes`]. Put it on an entity together with a
+    /// [`PhongMaterial`](crate::PhongMaterial) to draw it; it requires a
+    /// [`Transform`](crate::Transform) (the identity when none is given) and is
+    /// drawn at the entity's `GlobalTransform`. A handle whose mesh was removed
+    /// draws nothing.
+    #[derive(Component)]
+    #[require(crate::transform::Transform)]
+    MeshHandle
+);
 
-/// Every mesh the world can draw. Meshes are uploaded to the GPU once, the
-/// first frame after they are added.
-#[derive(Resource, Default, Debug)]
-pub struct Meshes {
-    meshes: Vec<Mesh>,
-}
-
-impl Meshes {
-    /// Stores a mesh and returns its handle.
-    pub fn add(&mut self, mesh: Mesh) -> MeshHandle {
-        self.meshes.push(mesh);
-        MeshHandle(self.meshes.len() as u32 - 1)
-    }
-
-    /// The mesh behind a handle, if it exists.
-    pub fn get(&self, handle: MeshHandle) -> Option<&Mesh> {
-        self.meshes.get(handle.0 as usize)
-    }
-
-    /// Number of stored meshes.
-    pub fn len(&self) -> usize {
-        self.meshes.len()
-    }
-
-    /// Whether no mesh is stored.
-    pub fn is_empty(&self) -> bool {
-        self.meshes.is_empty()
-    }
-}
+/// Every mesh the world can draw ([`Store::add`], [`Store::remove`], [`Store::get`]).
+/// A mesh is uploaded to the GPU the first frame after it is added, and its GPU
+/// buffers are freed the first frame after it is removed.
+pub type Meshes = Store<Mesh, MeshHandle>;
 
 #[cfg(test)]
 mod tests {

@@ -220,7 +220,10 @@ impl Default for LightingSettings {
 /// [`LightingStats::surface`], which counts from the start.
 #[derive(Resource, Clone, Copy, Debug, Default, PartialEq)]
 pub struct LightingStats {
-    /// Light entities found (all kinds).
+    /// Light entities found (all kinds). On every frame with a valid camera,
+    /// `lights_seen = lights_valid + lights_invalid` and `lights_visible =
+    /// lights_kept + lights_dropped` (the soak checks both every frame);
+    /// without one no light is validated, and only this count is filled in.
     pub lights_seen: usize,
     /// Lights that passed validation.
     pub lights_valid: usize,

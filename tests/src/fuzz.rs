@@ -403,9 +403,6 @@ fn lights_frame_on(app: &mut App, data: &[u8]) {
 /// The unit cube every drawable uses, added once per app.
 fn cube(app: &mut App) -> MeshHandle {
     let mut meshes = app.world_mut().resource_mut::<Meshes>();
-    if meshes.is_empty() {
-        meshes.add(Mesh::cube(1.0))
-    } else {
-        MeshHandle(0)
-    }
+    let first = meshes.iter().next().map(|(handle, _)| handle);
+    first.unwrap_or_else(|| meshes.add(Mesh::cube(1.0)))
 }

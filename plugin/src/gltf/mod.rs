@@ -1,6 +1,6 @@
 //! glTF 2.0 import (`.gltf` with external or embedded buffers, and `.glb`),
 //! with `KHR_lights_punctual` and `KHR_materials_specular`, and one call to
-//! turn a scene into Lantern entities ([`spawn_scene`]).
+//! turn a scene into Lantern entities ([`spawn_scene`]) and back ([`despawn_scene`]).
 //!
 //! ```no_run
 //! use bevy_app::App;
@@ -113,7 +113,7 @@ pub use options::{
     DEFAULT_MAX_DEPTH, GltfWarning, LoadOptions, MAX_GEOMETRY_BASE, MAX_GEOMETRY_PER_BYTE, MAX_OBJECTS_BASE,
     MAX_TEXEL_BYTES,
 };
-pub use spawn::{GltfLight, GltfNode, SpawnOptions, Spawned, spawn_scene};
+pub use spawn::{GltfLight, GltfNode, SpawnOptions, Spawned, despawn_scene, spawn_scene};
 
 use crate::light::{DirectionalLight, PointLight, SpotLight};
 use crate::material::{PhongMaterial, Texture};

@@ -53,6 +53,10 @@ pub struct Spawned {
     pub camera: Option<Entity>,
     /// Whether the camera frames the bounds because the file has none (or not camera `i`).
     pub framing_camera: bool,
+    /// The meshes added to [`Meshes`], parallel to [`GltfScene::meshes`].
+    pub meshes: Vec<MeshHandle>,
+    /// The textures added to [`Textures`], parallel to [`GltfScene::textures`].
+    pub textures: Vec<TextureHandle>,
 }
 
 /// Spawns a scene: meshes go into [`Meshes`], textures into [`Textures`]
@@ -120,5 +124,46 @@ pub fn spawn_scene(world: &mut World, scene: &GltfScene, options: &SpawnOptions)
         };
         out.camera = Some(id);
     }
+    out.meshes = meshes;
+    out.textures = textures;
     out
+}
+
+/// Unloads what [`spawn_scene`] created: despawns its entities (children
+/// with their parents) and removes its meshes and textures from [`Meshes`]
+/// and [`Textures`], so the renderer frees their GPU memory on its next
+/// frame. Entities the game already despawned are skipped; nothing else in
+/// the world is touched.
+///
+/// ```
+/// use bevy_ecs::world::World;
+/// use lantern::gltf::{self, GltfNode, SpawnOptions};
+/// use lantern::{Meshes, PhongMaterial};
+///
+/// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/assets/spot-gallery.gltf");
+/// let scene = gltf::load(path).unwrap();
+/// let mut world = World::new();
+/// let spawned = gltf::spawn_scene(&mut world, &scene, &SpawnOptions::default());
+/// assert!(world.query::<&PhongMaterial>().iter(&world).count() > 0);
+/// gltf::despawn_scene(&mut world, &spawned);
+/// assert_eq!(world.query::<&GltfNode>().iter(&world).count(), 0);
+/// assert!(world.resource::<Meshes>().is_empty());
+/// ```
+pub fn despawn_scene(world: &mut World, spawned: &Spawned) {
+    let roots = spawned.nodes.iter().chain(&spawned.objects).chain(&spawned.lights);
+    for &e in roots.chain(spawned.camera.iter()) {
+        if let Ok(entity) = world.get_entity_mut(e) {
+            entity.despawn();
+        }
+    }
+    if let Some(mut meshes) = world.get_resource_mut::<Meshes>() {
+        for &m in &spawned.meshes {
+            meshes.remove(m);
+        }
+    }
+    if let Some(mut textures) = world.get_resource_mut::<Textures>() {
+        for &t in &spawned.textures {
+            textures.remove(t);
+        }
+    }
 }

@@ -30,7 +30,9 @@
 //! [`BaseColorTexture`](crate::BaseColorTexture) bind a 1×1 white texture
 //! with a nearest sampler and use pipelines without `HAS_TEXTURE`, so they
 //! shade exactly as before textures existed. [`Renderer::sync_textures`]
-//! uploads new [`Textures`] (append-only, like meshes).
+//! mirrors [`Textures`] as [`Renderer::sync_meshes`] mirrors [`Meshes`]: what
+//! was added is uploaded, what was removed is freed ([`Renderer::memory`]
+//! reports what is held).
 
 mod context;
 mod image;
@@ -40,7 +42,7 @@ mod resources;
 pub use context::GpuContext;
 pub use image::{FrameImage, srgb_encode};
 pub use output::{OutputEncoding, OutputImage, OutputLoad, OutputPass, OutputView};
-use resources::{SyncedBuffer, Targets, texture_bind_group_layout, upload_texture};
+use resources::{Mirror, SyncedBuffer, Targets, texture_bind_group_layout, upload_mesh, upload_texture};
 
 use crate::gpu::{GpuCluster, GpuFrame, GpuLight, GpuObject, GpuVertex, overrides};
 use crate::material::{Texture, TextureHandle, Textures};
@@ -233,10 +235,44 @@ pub struct RenderReport {
     pub draws: usize,
 }
 
-struct GpuMesh {
+pub(super) struct GpuMesh {
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
     index_count: u32,
+}
+
+impl GpuMesh {
+    fn bytes(&self) -> u64 {
+        self.vertices.size() + self.indices.size()
+    }
+}
+
+/// A base-colour texture on the GPU: its group-1 bind group and size.
+struct GpuTexture {
+    group: wgpu::BindGroup,
+    bytes: u64,
+}
+
+/// The GPU memory a [`Renderer`] holds, in bytes, by kind (what it allocated;
+/// the driver may round up). Flat over a long run once every buffer has
+/// reached the largest size the scene needs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct GpuMemory {
+    /// Vertex and index buffers of the meshes uploaded.
+    pub meshes: u64,
+    /// Base-colour textures uploaded, with their mip chains (the 1×1 white default included).
+    pub textures: u64,
+    /// The per-frame storage and uniform buffers (frame, lights, clusters, indices, objects).
+    pub buffers: u64,
+    /// The HDR colour, depth and AOV targets.
+    pub targets: u64,
+}
+
+impl GpuMemory {
+    /// Everything together.
+    pub fn total(&self) -> u64 {
+        self.meshes + self.textures + self.buffers + self.targets
+    }
 }
 
 /// The headless renderer. See the module docs.
@@ -248,9 +284,11 @@ pub struct Renderer {
     bind_group_layout: wgpu::BindGroupLayout,
     pipeline_layout: wgpu::PipelineLayout,
     texture_layout: wgpu::BindGroupLayout,
-    /// Group-1 bind groups: `[0]` is the white default, `[k + 1]` is texture `k`
-    /// (`None` when it could not be uploaded: it draws untextured).
-    textures: Vec<Option<wgpu::BindGroup>>,
+    /// The group-1 default: a 1×1 white texture (group slot 0).
+    white: Option<GpuTexture>,
+    /// [`Textures`] on the GPU: slot `k` is group slot `k + 1` (`None` inside
+    /// when it could not be uploaded: it draws untextured).
+    textures: Mirror<Option<GpuTexture>>,
     pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
     frame: SyncedBuffer,
     lights: SyncedBuffer,
@@ -258,7 +296,7 @@ pub struct Renderer {
     indices: SyncedBuffer,
     objects: SyncedBuffer,
     bind_group: Option<wgpu::BindGroup>,
-    meshes: Vec<GpuMesh>,
+    meshes: Mirror<GpuMesh>,
     /// Scratch: draw order grouped by pipeline variant, reused every frame.
     order: Vec<(bool, u32, u32)>,
     /// Largest storage array accepted, in bytes.
@@ -337,7 +375,8 @@ impl Renderer {
         let indices = SyncedBuffer::new(device, "lantern light indices", st, 4096 * 4);
         let objects = SyncedBuffer::new(device, "lantern objects", st, 64 * size_of::<GpuObject>() as u64);
         let targets = Targets::new(device, width, height, aov);
-        let white = upload_texture(&ctx, &texture_layout, &Texture::solid([255; 4])).map(|(group, _)| group);
+        let white = upload_texture(&ctx, &texture_layout, &Texture::solid([255; 4]))
+            .map(|(group, bytes)| GpuTexture { group, bytes: bytes as u64 });
         Ok(Self {
             ctx,
             aov,
@@ -346,7 +385,8 @@ impl Renderer {
             bind_group_layout,
             pipeline_layout,
             texture_layout,
-            textures: vec![white],
+            white,
+            textures: Mirror::default(),
             pipelines: HashMap::new(),
             frame,
             lights,
@@ -354,7 +394,7 @@ impl Renderer {
             indices,
             objects,
             bind_group: None,
-            meshes: Vec::new(),
+            meshes: Mirror::default(),
             order: Vec::new(),
             max_buffer_bytes: ctx_limit,
             forced: ForcedFeatures::NONE,
@@ -418,69 +458,75 @@ impl Renderer {
         Ok(())
     }
 
-    /// Uploads meshes added since the last call. Returns the bytes uploaded.
+    /// Mirrors [`Meshes`]: uploads the meshes added since the last call and
+    /// frees the buffers of those removed. Returns the bytes uploaded.
     pub fn sync_meshes(&mut self, meshes: &Meshes) -> usize {
-        let mut bytes = 0;
-        while self.meshes.len() < meshes.len() {
-            let mesh = meshes
-                .get(MeshHandle(self.meshes.len() as u32))
-                .expect("index below len");
-            let verts: Vec<GpuVertex> = mesh
-                .positions
-                .iter()
-                .zip(&mesh.normals)
-                .enumerate()
-                .map(|(i, (p, n))| GpuVertex {
-                    position: p.to_array(),
-                    normal: n.to_array(),
-                    uv: mesh.uvs.get(i).copied().unwrap_or_default().to_array(),
-                })
-                .collect();
-            let device = &self.ctx.device;
-            let make = |label, contents: &[u8], usage| {
-                let buffer = device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some(label),
-                    size: (contents.len() as u64).max(4).next_multiple_of(4),
-                    usage: usage | wgpu::BufferUsages::COPY_DST,
-                    mapped_at_creation: false,
-                });
-                if !contents.is_empty() {
-                    self.ctx.queue.write_buffer(&buffer, 0, contents);
-                }
-                buffer
-            };
-            let vb = bytemuck::cast_slice(&verts);
-            let ib = bytemuck::cast_slice(&mesh.indices);
-            bytes += vb.len() + ib.len();
-            self.meshes.push(GpuMesh {
-                vertices: make("lantern vertices", vb, wgpu::BufferUsages::VERTEX),
-                indices: make("lantern indices", ib, wgpu::BufferUsages::INDEX),
-                index_count: mesh.indices.len() as u32,
-            });
-        }
-        bytes
+        let ctx = &self.ctx;
+        self.meshes.sync(meshes, |mesh| {
+            let gpu = upload_mesh(ctx, mesh);
+            let bytes = gpu.bytes() as usize;
+            (gpu, bytes)
+        })
     }
 
-    /// Uploads textures added since the last call. Returns the bytes uploaded.
+    /// Mirrors [`Textures`] like [`sync_meshes`](Self::sync_meshes). Returns the bytes uploaded.
     /// A texture larger than the device allows is left out (logged) and draws untextured.
     pub fn sync_textures(&mut self, textures: &Textures) -> usize {
-        let mut bytes = 0;
-        while self.textures.len() < textures.len() + 1 {
-            let handle = TextureHandle(self.textures.len() as u32 - 1);
-            let uploaded = textures
-                .get(handle)
-                .and_then(|t| upload_texture(&self.ctx, &self.texture_layout, t));
-            bytes += uploaded.as_ref().map_or(0, |(_, n)| *n);
-            self.textures.push(uploaded.map(|(group, _)| group));
-        }
-        bytes
+        let (ctx, layout) = (&self.ctx, &self.texture_layout);
+        self.textures.sync(textures, |t| match upload_texture(ctx, layout, t) {
+            Some((group, bytes)) => (
+                Some(GpuTexture {
+                    group,
+                    bytes: bytes as u64,
+                }),
+                bytes,
+            ),
+            None => (None, 0),
+        })
     }
 
     /// The group-1 slot of a draw: its texture when uploaded, else the white default (0).
     fn texture_slot(&self, texture: Option<TextureHandle>) -> u32 {
         match texture {
-            Some(h) if matches!(self.textures.get(h.0 as usize + 1), Some(Some(_))) => h.0 + 1,
+            Some(h) if matches!(self.textures.get(h), Some(Some(_))) => h.index() + 1,
             _ => 0,
+        }
+    }
+
+    /// The bind group of a group-1 slot from [`texture_slot`](Self::texture_slot).
+    fn texture_group(&self, slot: u32) -> Option<&wgpu::BindGroup> {
+        let texture = match slot {
+            0 => self.white.as_ref(),
+            k => self.textures.by_index(k - 1)?.as_ref(),
+        };
+        texture.map(|t| &t.group)
+    }
+
+    /// The GPU memory held now, by kind.
+    pub fn memory(&self) -> GpuMemory {
+        let texture_bytes = |t: &wgpu::Texture| {
+            let texel = t.format().block_copy_size(None).unwrap_or(4) as u64;
+            t.width() as u64 * t.height() as u64 * texel
+        };
+        let targets = std::iter::once(&self.targets.color)
+            .chain(self.targets.aovs.iter().flatten())
+            .chain(std::iter::once(&self.targets.depth))
+            .map(texture_bytes)
+            .sum();
+        GpuMemory {
+            meshes: self.meshes.values().map(GpuMesh::bytes).sum(),
+            textures: self
+                .textures
+                .values()
+                .chain(std::iter::once(&self.white))
+                .flatten()
+                .map(|t| t.bytes)
+                .sum(),
+            buffers: [&self.frame, &self.lights, &self.clusters, &self.indices, &self.objects]
+                .iter()
+                .map(|b| b.buffer.size())
+                .sum(),
+            targets,
         }
     }
 
@@ -670,13 +716,13 @@ impl Renderer {
             let mut current = None;
             let mut bound_slot = None;
             for &(specular, slot, i) in &order {
-                let Some(mesh) = self.meshes.get(data.meshes[i as usize].0 as usize) else {
+                let Some(mesh) = self.meshes.get(data.meshes[i as usize]) else {
                     continue;
                 };
                 if mesh.index_count == 0 {
                     continue;
                 }
-                let Some(Some(group)) = self.textures.get(slot as usize) else {
+                let Some(group) = self.texture_group(slot) else {
                     continue;
                 };
                 let variant = (specular, slot != 0);

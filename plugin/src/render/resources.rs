@@ -1,7 +1,112 @@
 //! GPU resources the renderer owns: synced storage buffers, render targets, textures.
 
-use super::{DEPTH_FORMAT, GpuContext, HDR_FORMAT};
+use super::{DEPTH_FORMAT, GpuContext, GpuMesh, HDR_FORMAT};
+use crate::gpu::GpuVertex;
 use crate::material::{AddressMode, FilterMode, Texture};
+use crate::mesh::Mesh;
+use crate::store::{Store, StoreHandle};
+
+/// The GPU side of a [`Store`], slot by slot: `G` is what one value became on
+/// the GPU. Dropping a `G` frees its GPU memory.
+pub(super) struct Mirror<G> {
+    /// The store identity and revision last mirrored.
+    seen: Option<(u64, u64)>,
+    /// Per store slot: the generation mirrored and its GPU copy.
+    slots: Vec<Option<(u32, G)>>,
+}
+
+impl<G> Default for Mirror<G> {
+    fn default() -> Self {
+        Self {
+            seen: None,
+            slots: Vec::new(),
+        }
+    }
+}
+
+impl<G> Mirror<G> {
+    /// Uploads what the store gained and drops what it lost since the last
+    /// call (nothing at all when its revision did not move). `upload` returns
+    /// the GPU copy and the bytes it wrote; the sum is returned.
+    pub(super) fn sync<T: Send + Sync + 'static, H: StoreHandle + Send + Sync + 'static>(
+        &mut self,
+        store: &Store<T, H>,
+        mut upload: impl FnMut(&T) -> (G, usize),
+    ) -> usize {
+        if self.seen == Some(store.revision()) {
+            return 0;
+        }
+        if self.seen.map(|(id, _)| id) != Some(store.revision().0) {
+            self.slots.clear();
+        }
+        self.seen = Some(store.revision());
+        self.slots.truncate(store.slot_count());
+        self.slots.resize_with(store.slot_count(), || None);
+        let mut bytes = 0;
+        for (index, mirrored) in self.slots.iter_mut().enumerate() {
+            match store.slot(index) {
+                Some((handle, _)) if matches!(mirrored, Some((g, _)) if *g == handle.generation()) => {}
+                Some((handle, value)) => {
+                    let (gpu, n) = upload(value);
+                    bytes += n;
+                    *mirrored = Some((handle.generation(), gpu));
+                }
+                None => *mirrored = None,
+            }
+        }
+        bytes
+    }
+
+    /// The GPU copy behind a handle, if it is mirrored at that handle's generation.
+    pub(super) fn get<H: StoreHandle>(&self, handle: H) -> Option<&G> {
+        match self.slots.get(handle.index() as usize)? {
+            Some((generation, gpu)) if *generation == handle.generation() => Some(gpu),
+            _ => None,
+        }
+    }
+
+    /// The GPU copy in slot `index`, whatever its generation.
+    pub(super) fn by_index(&self, index: u32) -> Option<&G> {
+        self.slots.get(index as usize)?.as_ref().map(|(_, gpu)| gpu)
+    }
+
+    /// Every GPU copy held.
+    pub(super) fn values(&self) -> impl Iterator<Item = &G> {
+        self.slots.iter().flatten().map(|(_, gpu)| gpu)
+    }
+}
+
+/// Uploads one mesh's vertex and index buffers.
+pub(super) fn upload_mesh(ctx: &GpuContext, mesh: &Mesh) -> GpuMesh {
+    let verts: Vec<GpuVertex> = mesh
+        .positions
+        .iter()
+        .zip(&mesh.normals)
+        .enumerate()
+        .map(|(i, (p, n))| GpuVertex {
+            position: p.to_array(),
+            normal: n.to_array(),
+            uv: mesh.uvs.get(i).copied().unwrap_or_default().to_array(),
+        })
+        .collect();
+    let make = |label, contents: &[u8], usage| {
+        let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: (contents.len() as u64).max(4).next_multiple_of(4),
+            usage: usage | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        if !contents.is_empty() {
+            ctx.queue.write_buffer(&buffer, 0, contents);
+        }
+        buffer
+    };
+    GpuMesh {
+        vertices: make("lantern vertices", bytemuck::cast_slice(&verts), wgpu::BufferUsages::VERTEX),
+        indices: make("lantern indices", bytemuck::cast_slice(&mesh.indices), wgpu::BufferUsages::INDEX),
+        index_count: mesh.indices.len() as u32,
+    }
+}
 
 /// A storage or uniform buffer that grows geometrically and remembers what it holds,
 /// so unchanged data is not uploaded again.
