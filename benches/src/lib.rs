@@ -2,13 +2,15 @@
 //! and the speed-against-error report ([`report`]) with its scenes
 //! ([`scenes`]), its exact images ([`exact`]) and its plot ([`plot`]); the
 //! hard-case gallery ([`gallery`]) renders the scenes of
-//! `lantern_tests::hard_cases` against the same exact images.
+//! `lantern_tests::hard_cases` against the same exact images; the soak
+//! ([`soak`]) runs a busy scene for thousands of frames.
 
 pub mod exact;
 pub mod gallery;
 pub mod plot;
 pub mod report;
 pub mod scenes;
+pub mod soak;
 
 use bevy_app::{App, Update};
 use bevy_ecs::prelude::*;
@@ -53,9 +55,11 @@ pub fn wobble(mut tick: ResMut<Tick>, mut q: Query<(&Wobble, &mut Transform)>) {
     }
 }
 
-struct Lcg(u64);
+/// A small deterministic generator for scene layouts.
+pub(crate) struct Lcg(pub(crate) u64);
 impl Lcg {
-    fn f(&mut self) -> f32 {
+    /// Uniform in `[0, 1)`.
+    pub(crate) fn f(&mut self) -> f32 {
         self.0 = self
             .0
             .wrapping_mul(6364136223846793005)
