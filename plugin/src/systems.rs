@@ -610,6 +610,11 @@ pub fn render_frame(
     if output.is_some_and(|o| o.skip_render) {
         return;
     }
+    // A lost device draws nothing more; every frame says why.
+    if let Err(e) = r.renderer.context().check_device() {
+        r.report(e);
+        return;
+    }
     if let Err(e) = r.renderer.resize(size.width, size.height) {
         r.report(e);
         return;

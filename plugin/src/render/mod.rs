@@ -39,7 +39,7 @@ mod image;
 pub mod output;
 mod resources;
 
-pub use context::GpuContext;
+pub use context::{DeviceLoss, GpuContext};
 pub use image::{FrameImage, srgb_encode};
 pub use output::{OutputEncoding, OutputImage, OutputLoad, OutputPass, OutputView};
 use resources::{Mirror, SyncedBuffer, Targets, texture_bind_group_layout, upload_mesh, upload_texture};
@@ -116,6 +116,15 @@ pub enum RenderError {
     /// A view given to the output pass cannot be rendered to.
     #[error("the output view cannot be used: {0}")]
     OutputTarget(String),
+    /// The GPU device was lost (see [`GpuContext`]'s device-loss section):
+    /// nothing more can be drawn with it.
+    #[error("the GPU device was lost ({reason}){}", if message.is_empty() { String::new() } else { format!(": {message}") })]
+    DeviceLost {
+        /// wgpu's `DeviceLostReason`, e.g. `Destroyed`.
+        reason: String,
+        /// The driver's message (may be empty).
+        message: String,
+    },
 }
 
 /// Which light kinds a frame holds (the shader skips the others).
@@ -748,12 +757,16 @@ impl Renderer {
 
     /// Copies the targets back to the CPU and waits for them.
     pub fn read_back(&self) -> Result<FrameImage, RenderError> {
+        self.ctx.check_device()?;
         let (w, h) = self.size();
         let row = w as u64 * 16;
         let padded = row.next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as u64);
         let device = &self.ctx.device;
         let mut textures = vec![&self.targets.color];
         textures.extend(self.targets.aovs.iter().flatten());
+        // A device lost behind Lantern's back (nobody reported it) makes these
+        // calls invalid: catch that as an error instead of wgpu's panic.
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let mut encoder = device.create_command_encoder(&Default::default());
         let staging: Vec<wgpu::Buffer> = textures
             .iter()
@@ -786,6 +799,10 @@ impl Renderer {
         self.ctx.queue.submit([encoder.finish()]);
         for buf in &staging {
             buf.map_async(wgpu::MapMode::Read, .., |_| {});
+        }
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            self.ctx.check_device()?;
+            return Err(RenderError::Readback(e.to_string()));
         }
         device
             .poll(wgpu::PollType::wait_indefinitely())

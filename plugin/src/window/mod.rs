@@ -210,6 +210,39 @@ pub struct WindowInfo {
     pub last_error: Option<WindowError>,
 }
 
+/// What ended a windowed app, readable after `app.run()` (which consumes
+/// the app's world): clone it out of the world before running.
+///
+/// ```no_run
+/// # use bevy_app::App;
+/// # use lantern::window::{LanternWindowPlugin, WindowOutcome};
+/// let mut app = App::new();
+/// app.add_plugins(LanternWindowPlugin::new("my game", 1280, 720));
+/// let outcome = app.world().resource::<WindowOutcome>().clone();
+/// let exit = app.run();
+/// if let Some(e) = outcome.error() {
+///     eprintln!("the game stopped: {e}");
+/// }
+/// # let _ = exit;
+/// ```
+#[derive(Resource, Clone, Debug, Default)]
+pub struct WindowOutcome(std::sync::Arc<std::sync::Mutex<Option<WindowError>>>);
+
+impl WindowOutcome {
+    /// The error that ended the app, if one did (a lost device, a window that
+    /// could not be created); `None` after a normal close.
+    pub fn error(&self) -> Option<WindowError> {
+        self.0.lock().map(|e| e.clone()).unwrap_or_else(|p| p.into_inner().clone())
+    }
+
+    pub(crate) fn set(&self, e: WindowError) {
+        match self.0.lock() {
+            Ok(mut slot) => *slot = Some(e),
+            Err(p) => *p.into_inner() = Some(e),
+        }
+    }
+}
+
 /// Inserted instead of a window when the event loop or the device could not
 /// be created; `app.run()` then returns an error exit without running.
 #[derive(Resource, Clone, Debug, PartialEq)]
@@ -267,6 +300,7 @@ impl Plugin for LanternWindowPlugin {
         app.init_resource::<Input>()
             .init_resource::<WindowControl>()
             .init_resource::<WindowInfo>()
+            .init_resource::<WindowOutcome>()
             .add_message::<KeyInput>()
             .add_message::<MouseMotion>();
         let opened = event_loop(self.window.any_thread).and_then(|event_loop| {
@@ -296,6 +330,7 @@ impl Plugin for LanternWindowPlugin {
             }
             Err(e) => {
                 log::error!("lantern: {e}");
+                app.world().resource::<WindowOutcome>().set(e.clone());
                 app.insert_resource(WindowUnavailable(e));
                 app.set_runner(|_| AppExit::error());
             }

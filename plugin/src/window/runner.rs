@@ -12,7 +12,7 @@
 
 use super::input::{Input, KeyInput, MouseMotion, button_from_winit, key_from_winit};
 use super::surface::{Acquired, WindowSurface};
-use super::{CapturedFrame, WindowControl, WindowError, WindowInfo, WindowInput, WindowSettings};
+use super::{CapturedFrame, WindowControl, WindowError, WindowInfo, WindowInput, WindowOutcome, WindowSettings};
 use crate::output::{OutputStatus, OutputTarget};
 use crate::render::{GpuContext, OutputLoad, OutputView, output};
 use crate::settings::{LightingSettings, LightingStats, SurfaceStats};
@@ -45,6 +45,9 @@ pub(crate) fn run(mut app: App, event_loop: EventLoop<()>, settings: WindowSetti
     });
     let Some(ctx) = ctx else {
         log::error!("lantern: {}", WindowError::NoRenderer);
+        if let Some(outcome) = world.get_resource::<WindowOutcome>() {
+            outcome.set(WindowError::NoRenderer);
+        }
         return AppExit::error();
     };
     let mut runner = Runner {
@@ -95,6 +98,9 @@ impl Runner {
 
     fn fail(&mut self, event_loop: &ActiveEventLoop, e: WindowError) {
         log::error!("lantern: {e}");
+        if let Some(outcome) = self.app.world().get_resource::<WindowOutcome>() {
+            outcome.set(e.clone());
+        }
         self.info().last_error = Some(e);
         self.exit = Some(AppExit::error());
         event_loop.exit();
@@ -191,6 +197,11 @@ impl Runner {
 
     /// One update, drawn into the next surface texture when the window is visible.
     fn frame(&mut self, event_loop: &ActiveEventLoop) {
+        // A lost device cannot present again: exit with the typed error.
+        if let Err(e) = self.ctx.check_device() {
+            self.fail(event_loop, WindowError::Device(e));
+            return;
+        }
         let mut stats = self.surface_stats();
         let mut acquired = Acquired::Skip;
         if self.visible() {
