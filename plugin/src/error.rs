@@ -19,6 +19,17 @@ use glam::Vec3;
 use std::collections::HashMap;
 use std::f32::consts::FRAC_PI_2;
 
+/// The largest colour channel accepted: light colours (before and after the
+/// exposure), material coefficients and the ambient colour. With it, every
+/// sum the shader forms stays far inside f32: at most 1e12 × 1e12 × 1e4
+/// (`1 / MIN_DIST_SQ`) × 2 terms per light × 1,025 lights ≈ 2e31.
+pub const MAX_COLOR: f32 = 1e12;
+
+/// The largest camera-relative coordinate accepted: a light's position and
+/// each entry of a drawable's camera-relative model matrix. Squared distances
+/// then stay below about 1.2e37, inside f32.
+pub const MAX_DISTANCE: f32 = 1e18;
+
 /// Why a light or material was rejected. Each variant names the entity and the field.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum LightingError {
@@ -76,6 +87,18 @@ pub enum LightingError {
         /// The field, e.g. `PointLight.diffuse`.
         field: &'static str,
     },
+    /// A finite value past the magnitude limits ([`MAX_COLOR`], [`MAX_DISTANCE`]).
+    #[error("entity {entity}: `{field}` is {value:e}, past the limit {limit:e}")]
+    TooLarge {
+        /// The offending entity.
+        entity: Entity,
+        /// The field, e.g. `PointLight.diffuse`.
+        field: &'static str,
+        /// The largest magnitude found.
+        value: f32,
+        /// The limit it passed.
+        limit: f32,
+    },
     /// Spot angles outside `0 ≤ inner ≤ outer ≤ π/2`.
     #[error("entity {entity}: spot angles need 0 <= inner <= outer <= pi/2, got inner {inner}, outer {outer}")]
     InvalidConeAngles {
@@ -111,6 +134,7 @@ impl LightingError {
             | Self::ZeroDirection { entity, .. }
             | Self::InvalidConeAngles { entity, .. }
             | Self::Overflow { entity, .. }
+            | Self::TooLarge { entity, .. }
             | Self::InvalidCamera { entity, .. } => entity,
         }
     }
@@ -183,7 +207,24 @@ fn color(entity: Entity, field: &'static str, v: Vec3) -> Result<(), LightingErr
             value: v,
         });
     }
+    at_most(entity, field, v.max_element(), MAX_COLOR)
+}
+
+fn at_most(entity: Entity, field: &'static str, value: f32, limit: f32) -> Result<(), LightingError> {
+    if value > limit {
+        return Err(LightingError::TooLarge {
+            entity,
+            field,
+            value,
+            limit,
+        });
+    }
     Ok(())
+}
+
+/// The largest magnitude in `values`.
+fn max_abs(values: &[f32]) -> f32 {
+    values.iter().fold(0.0, |m: f32, v| m.max(v.abs()))
 }
 
 fn range(entity: Entity, field: &'static str, r: Option<f32>) -> Result<(), LightingError> {
@@ -330,9 +371,25 @@ fn all_finite(values: &[f32]) -> bool {
     values.iter().all(|v| v.is_finite())
 }
 
-/// The error for a light whose colour times the exposure overflows f32.
-pub fn overflow_after_exposure(entity: Entity) -> LightingError {
-    LightingError::Overflow { entity, field: EXPOSED }
+/// Whether a light's peak intensity after the exposure is acceptable
+/// (finite and at most [`MAX_COLOR`]).
+pub fn exposed_ok(intensity: f32) -> bool {
+    intensity <= MAX_COLOR
+}
+
+/// The error for a light whose colour times the exposure is past
+/// [`MAX_COLOR`] ([`LightingError::TooLarge`]) or overflows f32 ([`LightingError::Overflow`]).
+pub fn exposed_too_large(entity: Entity, intensity: f32) -> LightingError {
+    if intensity.is_finite() {
+        LightingError::TooLarge {
+            entity,
+            field: EXPOSED,
+            value: intensity,
+            limit: MAX_COLOR,
+        }
+    } else {
+        LightingError::Overflow { entity, field: EXPOSED }
+    }
 }
 
 const EXPOSED: &str = "diffuse/specular × exposure";
@@ -340,14 +397,16 @@ const EXPOSED: &str = "diffuse/specular × exposure";
 /// Checks the light record the GPU reads (exposed colours, `1 / range`,
 /// camera-relative position): finite inputs can still overflow there.
 pub fn validate_gpu_light(entity: Entity, l: &GpuLight) -> Result<(), LightingError> {
+    const POSITION: &str = "GlobalTransform.translation (camera-relative)";
     let field = if !(all_finite(&l.diffuse) && all_finite(&l.specular)) {
         EXPOSED
     } else if !all_finite(&l.position) {
-        "GlobalTransform.translation (camera-relative)"
+        POSITION
     } else if !all_finite(&[l.inv_range, l.cos_outer, l.inv_cone_span]) || !all_finite(&l.direction) {
         "range (1 / range)"
     } else {
-        return Ok(());
+        at_most(entity, EXPOSED, max_abs(&l.diffuse).max(max_abs(&l.specular)), MAX_COLOR)?;
+        return at_most(entity, POSITION, max_abs(&l.position), MAX_DISTANCE);
     };
     Err(LightingError::Overflow { entity, field })
 }
@@ -361,13 +420,11 @@ pub fn validate_gpu_object(entity: Entity, t: &GlobalTransform, o: &GpuObject) -
             field: "GlobalTransform",
         });
     }
+    const MODEL: &str = "GlobalTransform (camera-relative model matrix)";
     if !(all_finite(o.model.as_flattened()) && all_finite(o.normal_matrix.as_flattened())) {
-        return Err(LightingError::Overflow {
-            entity,
-            field: "GlobalTransform (camera-relative model matrix)",
-        });
+        return Err(LightingError::Overflow { entity, field: MODEL });
     }
-    Ok(())
+    at_most(entity, MODEL, max_abs(o.model.as_flattened()), MAX_DISTANCE)
 }
 
 #[cfg(test)]

@@ -335,9 +335,9 @@ pub fn prepare_lights(
             continue;
         }
         let intensity = peak_intensity(light.diffuse, light.specular) * exposure;
-        if !intensity.is_finite() {
+        if !error::exposed_ok(intensity) {
             invalid += 1;
-            errors.report(error::overflow_after_exposure(entity));
+            errors.report(error::exposed_too_large(entity, intensity));
             continue;
         }
         let pos = relative(t.translation(), view.origin);
@@ -369,9 +369,9 @@ pub fn prepare_lights(
         };
         let l = &l.exposed(exposure);
         let intensity = peak_intensity(l.diffuse, l.specular);
-        if !intensity.is_finite() {
+        if !error::exposed_ok(intensity) {
             invalid += 1;
-            errors.report(error::overflow_after_exposure(entity));
+            errors.report(error::exposed_too_large(entity, intensity));
             continue;
         }
         let pos = relative(t.translation(), view.origin);
@@ -481,17 +481,18 @@ pub fn assign_clusters(
     stats.timings.assign = start.elapsed();
 }
 
-/// The ambient colour to shade with: `color` if it is finite and ≥ 0, else
+/// The ambient colour to shade with: `color` if it is finite, ≥ 0 and at most
+/// [`MAX_COLOR`](error::MAX_COLOR), else
 /// black. A bad value is logged when it first appears (`last_bad` holds its
 /// bits), not every frame.
 fn checked_ambient(color: Vec3, last_bad: &mut Option<[u32; 3]>) -> Vec3 {
-    if color.is_finite() && color.min_element() >= 0.0 {
+    if color.is_finite() && color.min_element() >= 0.0 && color.max_element() <= error::MAX_COLOR {
         *last_bad = None;
         return color;
     }
     let bits = color.to_array().map(f32::to_bits);
     if *last_bad != Some(bits) {
-        log::warn!("lantern: AmbientLight::color {color} is not finite and >= 0; using black");
+        log::warn!("lantern: AmbientLight::color {color} is not finite, >= 0 and <= MAX_COLOR; using black");
         *last_bad = Some(bits);
     }
     Vec3::ZERO

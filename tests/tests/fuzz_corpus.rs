@@ -154,21 +154,42 @@ fn finite_values_whose_gpu_record_overflows_are_rejected() {
         assert!(packed(&app).lights.is_empty());
         assert_eq!(app.world().resource::<LightingStats>().lights_invalid, 1);
     };
-    // Exposure × colour: 3e38 × 10 for a point light (validated before exposure).
-    let bright = Case {
-        exposure: 10.0,
-        diffuse: [3e38; 3],
-        ..Case::default()
+    // A colour past MAX_COLOR, before the exposure, for every kind.
+    let too_large = |case: Case, field: &str| {
+        let app = case.run();
+        let errs = errors(&app);
+        assert!(
+            matches!(errs.as_slice(), [LightingError::TooLarge { field: f, limit, .. }]
+                if f.contains(field) && *limit == lantern::error::MAX_COLOR),
+            "{field}: {errs:?}"
+        );
+        assert!(packed(&app).lights.is_empty());
+        assert_eq!(app.world().resource::<LightingStats>().lights_invalid, 1);
     };
-    overflow(bright, "exposure");
-    for kind in [0, 2] {
+    for kind in [0, 1, 2] {
+        // Exposure × colour: 1e11 × 100, past the limit only after the exposure.
         let bright = Case {
-            exposure: 10.0,
+            exposure: 100.0,
+            diffuse: [1e11; 3],
+            light_kind: kind,
+            ..Case::default()
+        };
+        too_large(bright, "exposure");
+        let brighter = Case {
             diffuse: [3e38; 3],
             light_kind: kind,
             ..Case::default()
         };
-        overflow(bright, "exposure");
+        too_large(brighter, "diffuse");
+        // Just under the limit, after the exposure, is accepted.
+        let bright = Case {
+            exposure: 10.0,
+            diffuse: [0.99e11; 3],
+            light_kind: kind,
+            ..Case::default()
+        };
+        let app = bright.run();
+        assert!(errors(&app).is_empty(), "kind {kind}: {:?}", errors(&app));
     }
     // 1 / range: the smallest subnormal range.
     let tiny = Case {
@@ -268,16 +289,12 @@ fn a_drawable_whose_model_matrix_overflows_is_left_out() {
     );
 }
 
-/// A known gap, not a property that holds: every value here is finite and
-/// valid, but a light of 1e30 on a material of 1e30 overflows f32 in the
-/// shader (1e60), and the pixel is +Inf. Lantern validates that the GPU
-/// records are finite, not that their products stay within f32; closing this
-/// needs a magnitude limit in the contract (for example colours after
-/// exposure and material coefficients ≤ 1e12, camera-relative positions
-/// ≤ 1e18). Run with `--ignored` to see it fail.
+/// This was a gap: every value here is finite, but a light of 1e30 on a
+/// material of 1e30 overflowed f32 in the shader (1e60) and the pixel was
+/// +Inf. The magnitude limits (`MAX_COLOR`, `MAX_DISTANCE`) now reject the
+/// light and the material with `TooLarge`, and the frame has no Inf pixel.
 #[test]
-#[ignore = "known gap: finite light × material products past f32::MAX overflow in the shader"]
-fn known_gap_finite_products_can_overflow_a_pixel() {
+fn finite_products_that_would_overflow_a_pixel_are_rejected() {
     let Some(ctx) = gpu() else { return };
     let mut e = Encoder::default();
     e.byte(1 | 1 << 3);
@@ -292,5 +309,12 @@ fn known_gap_finite_products_can_overflow_a_pixel() {
         .f32s(&[0.1, 0.5])
         .f32s(&[0.0, 0.0, 1.0]);
     e.byte(0).f32s(&[1e30; 9]).f32s(&[1.0]).f32s(&[0.0, 0.0, 0.0]);
-    fuzz::lights_frame(&e.0, Some(&ctx));
+    // The frame itself asserts no NaN or Inf pixel.
+    let app = fuzz::run_lights_frame(&e.0, Some(&ctx));
+    let errs = errors(&app);
+    let too_large = errs
+        .iter()
+        .filter(|e| matches!(e, LightingError::TooLarge { .. }))
+        .count();
+    assert!(too_large >= 2, "the light and the material are rejected: {errs:?}");
 }
