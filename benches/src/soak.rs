@@ -52,6 +52,8 @@ pub struct SoakConfig {
     pub readback_every: u32,
     /// The glTF scene loaded and unloaded every period.
     pub gltf: PathBuf,
+    /// Where to save the last frame read back, as PNG (none by default).
+    pub last_frame_png: Option<PathBuf>,
 }
 
 impl SoakConfig {
@@ -67,6 +69,7 @@ impl SoakConfig {
             warmup: 1_000,
             readback_every: 50,
             gltf: PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/assets/spot-gallery.gltf")),
+            last_frame_png: None,
         }
     }
 
@@ -397,6 +400,9 @@ pub fn run(ctx: &GpuContext, cfg: &SoakConfig, mut progress: impl FnMut(u32)) ->
             report.non_finite_pixels += image.non_finite_count();
             if !image.color.iter().any(|c| c[3] > 0.0 && c[0] + c[1] + c[2] > 0.0) {
                 report.dark_readbacks += 1;
+            }
+            if let Some(path) = cfg.last_frame_png.as_ref().filter(|_| frame + cfg.readback_every > cfg.frames) {
+                image.save_png(path).map_err(|e| format!("{}: {e}", path.display()))?;
             }
         }
         let gpu = renderer.memory();

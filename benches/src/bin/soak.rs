@@ -4,7 +4,7 @@
 //! and unloaded. Prints RSS and GPU memory at the warm-up frame and at the
 //! last, and every consistency check that failed; exits 1 if any did.
 //!
-//! `cargo run --release -p lantern-benches --bin soak -- [--frames 20000] [--short]`
+//! `cargo run --release -p lantern-benches --bin soak -- [--frames 20000] [--short] [--png last.png]`
 
 use indicatif::{ProgressBar, ProgressStyle};
 use lantern::GpuContext;
@@ -21,8 +21,9 @@ fn main() {
         match a.as_str() {
             "--frames" => cfg.frames = args.next().and_then(|v| v.parse().ok()).expect("--frames N"),
             "--short" => cfg = SoakConfig::short(),
+            "--png" => cfg.last_frame_png = Some(args.next().expect("--png FILE").into()),
             other => {
-                eprintln!("unknown argument {other}; usage: soak [--frames N] [--short]");
+                eprintln!("unknown argument {other}; usage: soak [--frames N] [--short] [--png FILE]");
                 std::process::exit(2);
             }
         }
