@@ -1,4 +1,4 @@
-//! Per-frame CPU cost of Lantern's light pipeline (Prepare + Cull + Assign +
+//! Per-frame CPU cost of Lantern's light pipeline (Cull + Rank + Assign +
 //! Pack, no renderer) with every light moving every frame.
 //!
 //! `cargo bench -p lantern-benches --bench frame`

@@ -68,7 +68,10 @@ impl SoakConfig {
             period: 250,
             warmup: 1_000,
             readback_every: 50,
-            gltf: PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/assets/spot-gallery.gltf")),
+            gltf: PathBuf::from(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../tests/assets/spot-gallery.gltf"
+            )),
             last_frame_png: None,
         }
     }
@@ -174,7 +177,10 @@ impl SoakReport {
             self.gpu_max_warmup, self.gpu_max_after_warmup
         );
         println!("| lights churned | {} |", self.lights_churned);
-        println!("| frames over budget | {} of {} |", self.frames_over_budget, self.frames);
+        println!(
+            "| frames over budget | {} of {} |",
+            self.frames_over_budget, self.frames
+        );
         println!(
             "| resizes / glTF loads / mesh+texture churn | {} / {} / {} |",
             self.resizes, self.gltf_loads, self.assets_churned
@@ -254,7 +260,11 @@ fn build(ctx: &GpuContext, cfg: &SoakConfig, rng: &mut Lcg) -> (App, Vec<Entity>
     let world = app.world_mut();
     let floor = world.resource_mut::<Meshes>().add(Mesh::plane(60.0, 32));
     let ball = world.resource_mut::<Meshes>().add(Mesh::uv_sphere(1.0, 16, 8));
-    world.spawn((floor, Transform::IDENTITY, PhongMaterial::glossy(Vec3::splat(0.7), 0.2, 16.0)));
+    world.spawn((
+        floor,
+        Transform::IDENTITY,
+        PhongMaterial::glossy(Vec3::splat(0.7), 0.2, 16.0),
+    ));
     for i in 0..16 {
         let (x, z) = ((i % 4) as f32 * 12.0 - 18.0, (i / 4) as f32 * 12.0 - 18.0);
         world.spawn((
@@ -279,15 +289,22 @@ fn load(world: &mut World, cfg: &SoakConfig, rng: &mut Lcg) -> Result<Loaded, St
     // Two tessellations in turn, in step with the two target sizes, so equal
     // phases of the cycle hold equal GPU memory.
     let fine = world.resource::<ViewportSize>().width != cfg.width;
-    let mesh = world
-        .resource_mut::<Meshes>()
-        .add(if fine { Mesh::uv_sphere(0.8, 32, 16) } else { Mesh::uv_sphere(0.8, 12, 8) });
+    let mesh = world.resource_mut::<Meshes>().add(if fine {
+        Mesh::uv_sphere(0.8, 32, 16)
+    } else {
+        Mesh::uv_sphere(0.8, 12, 8)
+    });
     let texels: Vec<u8> = (0..32 * 32 * 4).map(|_| (rng.f() * 255.0) as u8).collect();
     let texture = Texture::new(32, 32, texels, TextureSampler::default()).map_err(|e| e.to_string())?;
     let texture = world.resource_mut::<Textures>().add(texture);
     let material = PhongMaterial::glossy(Vec3::new(rng.f(), rng.f(), rng.f()), 0.3, 8.0 + rng.f() * 64.0);
     let drawable = world
-        .spawn((mesh, material, BaseColorTexture(texture), Transform::from_xyz(0.0, 3.0, 0.0)))
+        .spawn((
+            mesh,
+            material,
+            BaseColorTexture(texture),
+            Transform::from_xyz(0.0, 3.0, 0.0),
+        ))
         .id();
     let scene = gltf::load(&cfg.gltf).map_err(|e| format!("{}: {e}", cfg.gltf.display()))?;
     let options = SpawnOptions {
@@ -395,13 +412,19 @@ pub fn run(ctx: &GpuContext, cfg: &SoakConfig, mut progress: impl FnMut(u32)) ->
         }
         let renderer = &world.resource::<LanternRenderer>().renderer;
         if frame % cfg.readback_every == 0 {
-            let image = renderer.read_back().map_err(|e| format!("frame {frame}: read-back: {e}"))?;
+            let image = renderer
+                .read_back()
+                .map_err(|e| format!("frame {frame}: read-back: {e}"))?;
             report.readbacks += 1;
             report.non_finite_pixels += image.non_finite_count();
             if !image.color.iter().any(|c| c[3] > 0.0 && c[0] + c[1] + c[2] > 0.0) {
                 report.dark_readbacks += 1;
             }
-            if let Some(path) = cfg.last_frame_png.as_ref().filter(|_| frame + cfg.readback_every > cfg.frames) {
+            if let Some(path) = cfg
+                .last_frame_png
+                .as_ref()
+                .filter(|_| frame + cfg.readback_every > cfg.frames)
+            {
                 image.save_png(path).map_err(|e| format!("{}: {e}", path.display()))?;
             }
         }

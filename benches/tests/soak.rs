@@ -19,7 +19,10 @@ fn two_thousand_frames_leak_nothing_and_stay_consistent() {
     assert_eq!(report.inconsistent_frames, 0, "{:?}", report.first_problem);
     assert_eq!(report.non_finite_pixels, 0);
     assert_eq!(report.dark_readbacks, 0);
-    assert_eq!(report.frames_over_budget, cfg.frames, "the budget is exceeded every frame");
+    assert_eq!(
+        report.frames_over_budget, cfg.frames,
+        "the budget is exceeded every frame"
+    );
     assert_eq!(report.lights_churned, cfg.frames as u64 * cfg.churn as u64);
     assert_eq!(report.gltf_loads, cfg.frames / cfg.period);
     // Same phase of the cycle (same size, the period's scene loaded): same GPU memory.

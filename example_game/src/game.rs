@@ -279,8 +279,8 @@ impl Plugin for GamePlugin {
                 PostUpdate,
                 (
                     lights::count_visible_path_lights
-                        .after(LanternSystems::Prepare)
-                        .before(LanternSystems::Cull),
+                        .after(LanternSystems::Cull)
+                        .before(LanternSystems::Rank),
                     (lights::count_kept_path_lights, player::judge)
                         .chain()
                         .after(LanternSystems::Pack)

@@ -22,7 +22,7 @@ use crate::level::{self, SAFE_LEVEL, verify};
 use bevy_ecs::prelude::*;
 use glam::{IVec2, Vec3};
 use lantern::prelude::*;
-use lantern::{DirectionalLight, PackedLights};
+use lantern::{DirectionalLight, PackedLights, VisibleLights};
 
 /// Lowest a firefly flies.
 pub const FIREFLY_MIN_HEIGHT: f32 = 0.45;
@@ -172,17 +172,13 @@ pub fn moon_light(level: f32) -> DirectionalLight {
     DirectionalLight::new(color).with_specular(Vec3::ZERO)
 }
 
-/// After Prepare: how many path lights are in view (before the budget).
+/// After Cull: how many path lights are in view (before the budget).
 pub fn count_visible_path_lights(
-    packed: Res<PackedLights>,
+    visible: Res<VisibleLights>,
     path: Query<(), With<PathLight>>,
     mut report: ResMut<PathLightReport>,
 ) {
-    report.visible = packed
-        .candidates
-        .iter()
-        .filter(|(_, _, c)| path.contains(c.entity))
-        .count();
+    report.visible = visible.candidates.iter().filter(|c| path.contains(c.entity)).count();
 }
 
 /// After Pack: how many of them were kept.

@@ -61,11 +61,12 @@ impl Timings {
     /// Median and p99 of each stage, of the four light stages together, and of the frame.
     pub fn summary(&self) -> Vec<Row> {
         type Pick = (&'static str, fn(&FrameSample) -> Duration);
-        let pick: [Pick; 7] = [
-            ("prepare", |s| s.stages.prepare),
+        let pick: [Pick; 8] = [
             ("cull", |s| s.stages.cull),
+            ("rank", |s| s.stages.rank),
             ("assign", |s| s.stages.assign),
             ("pack", |s| s.stages.pack),
+            ("objects", |s| s.stages.objects),
             ("render (CPU)", |s| s.stages.render),
             ("lights (4 stages)", |s| s.stages.lights()),
             ("frame", |s| s.frame),
@@ -113,18 +114,19 @@ mod tests {
         for ms in [1u64, 2, 3] {
             let d = Duration::from_millis(ms);
             let stages = StageTimings {
-                prepare: d,
                 cull: d,
+                rank: d,
                 assign: d,
                 pack: d,
+                objects: d,
                 render: d,
             };
             t.push(stages, d * 10, [ms as usize; 3]);
         }
         let rows = t.summary();
-        assert_eq!(rows.len(), 7);
-        assert_eq!(rows[6].median_ms, 20.0);
-        assert_eq!(rows[5].p99_ms, 12.0);
+        assert_eq!(rows.len(), 8);
+        assert_eq!(rows[7].median_ms, 20.0);
+        assert_eq!(rows[6].p99_ms, 12.0);
         assert_eq!(t.median_lights(), [2, 2, 2]);
     }
 }

@@ -239,11 +239,12 @@ first update {t_first:.2} ms (incl. pipeline builds and uploads), second update 
     let t = stats.timings;
     let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
     println!(
-        "stages (second update, CPU): prepare {:.3} ms, cull {:.3} ms, assign {:.3} ms, pack {:.3} ms, render {:.3} ms",
-        ms(t.prepare),
+        "stages (second update, CPU): cull {:.3} ms, rank {:.3} ms, assign {:.3} ms, pack {:.3} ms, objects {:.3} ms, render {:.3} ms",
         ms(t.cull),
+        ms(t.rank),
         ms(t.assign),
         ms(t.pack),
+        ms(t.objects),
         ms(t.render)
     );
     let covered: Vec<f32> = frame

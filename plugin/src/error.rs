@@ -2,7 +2,7 @@
 //!
 //! Implements the "Invalid input" rules of `docs/LIGHTING.md`. The one
 //! setting that can be out of range, [`LightingSettings::exposure`](crate::LightingSettings::exposure),
-//! is not an entity's: `Prepare` checks it where it is used, shades with 1.0
+//! is not an entity's: `Cull` checks it where it is used, shades with 1.0
 //! instead of a bad value and logs that once. A rejected
 //! light or material is left out of the frame, counted in
 //! [`LightingStats`](crate::LightingStats), recorded in [`LightingErrors`] and
@@ -405,7 +405,12 @@ pub fn validate_gpu_light(entity: Entity, l: &GpuLight) -> Result<(), LightingEr
     } else if !all_finite(&[l.inv_range, l.cos_outer, l.inv_cone_span]) || !all_finite(&l.direction) {
         "range (1 / range)"
     } else {
-        at_most(entity, EXPOSED, max_abs(&l.diffuse).max(max_abs(&l.specular)), MAX_COLOR)?;
+        at_most(
+            entity,
+            EXPOSED,
+            max_abs(&l.diffuse).max(max_abs(&l.specular)),
+            MAX_COLOR,
+        )?;
         return at_most(entity, POSITION, max_abs(&l.position), MAX_DISTANCE);
     };
     Err(LightingError::Overflow { entity, field })

@@ -21,9 +21,9 @@
 //! # }
 //! ```
 
+use crate::render::LanternRenderer;
 use crate::render::{OutputView, RenderError};
 use crate::settings::LightingSettings;
-use crate::systems::LanternRenderer;
 use bevy_ecs::prelude::*;
 
 /// Where the Render stage writes this frame, if anywhere. See the module docs.

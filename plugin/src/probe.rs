@@ -47,11 +47,11 @@
 //! # Which frame
 //! `PackedLights` is rebuilt by the [`LanternSystems`](crate::LanternSystems)
 //! sets in `PostUpdate`. A system that runs
-//! - **before `LanternSystems::Prepare`** (for example anywhere in `Update`)
+//! - **before `LanternSystems::Cull`** (for example anywhere in `Update`)
 //!   sees the lights as they were packed and drawn last frame;
 //! - **after `LanternSystems::Pack`** (`.after(LanternSystems::Pack)` in
 //!   `PostUpdate`) sees this frame's lights, the ones about to be drawn;
-//! - between `Prepare` and `Pack` sees a half-rebuilt resource (new view and
+//! - between `Cull` and `Pack` sees a half-rebuilt resource (new view and
 //!   lists, old lights): its answers are unspecified there (never a panic).
 //!
 //! # Without a camera

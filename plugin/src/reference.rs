@@ -87,6 +87,9 @@
 //! each pixel was shaded with (read back from the AOVs) and hold the result to
 //! the contract's target: max abs error ≤ 1e-3 · max(1, |reference|).
 
+use crate::light::{DirectionalLight, PointLight, SpotLight};
+use crate::material::PhongMaterial;
+use crate::transform::{Camera, GlobalTransform};
 use glam::DVec3;
 
 // The contract's values, exact in f64. The GPU uses the nearest f32 of each
@@ -155,8 +158,8 @@ pub struct RefMaterial {
     pub shininess: f64,
 }
 
-impl From<&crate::PhongMaterial> for RefMaterial {
-    fn from(m: &crate::PhongMaterial) -> Self {
+impl From<&PhongMaterial> for RefMaterial {
+    fn from(m: &PhongMaterial) -> Self {
         Self {
             k_a: m.k_a.as_dvec3(),
             k_d: m.k_d.as_dvec3(),
@@ -168,7 +171,7 @@ impl From<&crate::PhongMaterial> for RefMaterial {
 
 impl RefLight {
     /// From a directional light component and its transform.
-    pub fn directional(l: &crate::DirectionalLight, t: &crate::GlobalTransform) -> Self {
+    pub fn directional(l: &DirectionalLight, t: &GlobalTransform) -> Self {
         Self {
             kind: RefLightKind::Directional {
                 direction: crate::transform::forward(t).as_dvec3().normalize(),
@@ -179,7 +182,7 @@ impl RefLight {
     }
 
     /// From a point light component and its transform.
-    pub fn point(l: &crate::PointLight, t: &crate::GlobalTransform) -> Self {
+    pub fn point(l: &PointLight, t: &GlobalTransform) -> Self {
         Self {
             kind: RefLightKind::Point {
                 position: t.translation().as_dvec3(),
@@ -191,7 +194,7 @@ impl RefLight {
     }
 
     /// From a spot light component and its transform.
-    pub fn spot(l: &crate::SpotLight, t: &crate::GlobalTransform) -> Self {
+    pub fn spot(l: &SpotLight, t: &GlobalTransform) -> Self {
         Self {
             kind: RefLightKind::Spot {
                 position: t.translation().as_dvec3(),
@@ -274,7 +277,7 @@ impl RefView {
     /// `origin` (pass the camera's position for camera-relative points, or
     /// `DVec3::ZERO` for world-space ones). The direction is computed in f64
     /// from the transform's rotation.
-    pub fn from_camera(cam: &crate::Camera, t: &crate::GlobalTransform, origin: DVec3) -> Self {
+    pub fn from_camera(cam: &Camera, t: &GlobalTransform, origin: DVec3) -> Self {
         let (_, rotation, translation) = t.to_scale_rotation_translation();
         if cam.is_orthographic() {
             Self::Orthographic {

@@ -292,21 +292,23 @@ pub struct SurfaceStats {
 /// Wall time of each of Lantern's stages in one frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StageTimings {
-    /// Validation, view-space bounds and the frustum test.
-    pub prepare: std::time::Duration,
-    /// Ranking under the budget.
+    /// `Cull`: validation, view-space bounds and the frustum test.
     pub cull: std::time::Duration,
-    /// Cluster assignment.
+    /// `Rank`: ranking under the budget.
+    pub rank: std::time::Duration,
+    /// `Assign`: cluster assignment.
     pub assign: std::time::Duration,
-    /// Packing.
+    /// `Pack`: the light array and the frame constants.
     pub pack: std::time::Duration,
-    /// Uploads and draw encoding (CPU side; the GPU runs asynchronously).
+    /// `Objects`: material validation and per-object constants.
+    pub objects: std::time::Duration,
+    /// `Render`: uploads and draw encoding (CPU side; the GPU runs asynchronously).
     pub render: std::time::Duration,
 }
 
 impl StageTimings {
-    /// Prepare + Cull + Assign + Pack: the per-frame CPU cost of the lights.
+    /// Cull + Rank + Assign + Pack: the per-frame CPU cost of the lights.
     pub fn lights(&self) -> std::time::Duration {
-        self.prepare + self.cull + self.assign + self.pack
+        self.cull + self.rank + self.assign + self.pack
     }
 }

@@ -208,6 +208,7 @@ mod tests {
         assert_eq!(s.remove(a), None, "a second removal finds nothing");
         let c = s.add(3);
         assert_eq!(c.index(), a.index(), "the freed slot is reused");
+        assert_eq!(c.generation(), a.generation() + 1);
         assert_eq!(s.get(a), None, "the old handle misses the new value");
         assert_eq!((s.get(b), s.get(c)), (Some(&2), Some(&3)));
         assert_eq!(s.iter().map(|(_, v)| *v).collect::<Vec<_>>(), vec![3, 2]);

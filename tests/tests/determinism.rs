@@ -42,7 +42,11 @@ fn scene(ctx: &lantern::GpuContext, threads: usize) -> App {
     );
     for i in 0..3000 {
         let f = i as f32;
-        let rest = Vec3::new((f * 0.37).sin() * 7.0, 0.3 + (f * 0.11).cos().abs() * 2.0, (f * 0.23).cos() * 7.0);
+        let rest = Vec3::new(
+            (f * 0.37).sin() * 7.0,
+            0.3 + (f * 0.11).cos().abs() * 2.0,
+            (f * 0.23).cos() * 7.0,
+        );
         let c = Vec3::new(0.2 + (f * 0.7).sin().abs(), 0.2 + (f * 0.3).cos().abs(), 0.4) * 0.3;
         app.world_mut().spawn((
             PointLight::new(c).with_range(1.5),
@@ -84,7 +88,11 @@ fn images_are_bit_identical_across_apps_threads_and_processes() {
         return;
     }
     let reference = frames(&mut scene(&ctx, 1), 4);
-    let lit = reference[0].iter().step_by(4).filter(|&&b| f32::from_bits(b) > 0.0).count();
+    let lit = reference[0]
+        .iter()
+        .step_by(4)
+        .filter(|&&b| f32::from_bits(b) > 0.0)
+        .count();
     assert!(lit > 1000, "the frame is lit ({lit} channels)");
     for threads in [1, 2, 4] {
         let again = frames(&mut scene(&ctx, threads), 4);
@@ -95,15 +103,27 @@ fn images_are_bit_identical_across_apps_threads_and_processes() {
     }
     let exe = std::env::current_exe().expect("test binary");
     let out = std::process::Command::new(exe)
-        .args(["--exact", "images_are_bit_identical_across_apps_threads_and_processes", "--nocapture"])
+        .args([
+            "--exact",
+            "images_are_bit_identical_across_apps_threads_and_processes",
+            "--nocapture",
+        ])
         .env(CHILD, "1")
         .output()
         .expect("run the child");
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "child failed: {stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "child failed: {stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let child = stdout
         .lines()
         .find_map(|l| l.strip_prefix("frames-hash "))
         .unwrap_or_else(|| panic!("no hash from the child: {stdout}"));
-    assert_eq!(child, format!("{:016x}", hash(&reference)), "another process rendered other bits");
+    assert_eq!(
+        child,
+        format!("{:016x}", hash(&reference)),
+        "another process rendered other bits"
+    );
 }

@@ -10,9 +10,9 @@ use bevy_ecs::prelude::*;
 use glam::Vec3;
 use lantern::prelude::*;
 use lantern::window::{LanternWindowPlugin, WindowError, WindowOutcome, WindowSettings};
+use lantern::{GpuContext, RenderError};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU32, Ordering};
-use lantern::{GpuContext, RenderError};
 
 fn scene(app: &mut App) {
     lantern_tests::showcase(app, Vec3::ZERO);
@@ -63,7 +63,12 @@ fn a_destroyed_device_gives_a_typed_error_and_the_lighting_keeps_running() {
     let mut app = app_on(&ctx);
     app.update();
     assert_eq!(last_error(&app), None);
-    let before = app.world().resource::<LanternRenderer>().renderer.read_back().expect("read back");
+    let before = app
+        .world()
+        .resource::<LanternRenderer>()
+        .renderer
+        .read_back()
+        .expect("read back");
     assert!(before.color.iter().any(|c| c[3] > 0.0));
 
     ctx.device.destroy();

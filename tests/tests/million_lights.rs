@@ -69,11 +69,17 @@ fn a_million_lights_over_a_budget_of_1024_keep_working_in_bounded_memory() {
         let stats = app.world().resource::<LightingStats>();
         assert_eq!(stats.lights_seen, LIGHTS);
         assert_eq!(stats.lights_valid, LIGHTS);
-        assert_eq!(stats.lights_visible, IN_VIEW, "frame {frame}: every light in view, none behind");
+        assert_eq!(
+            stats.lights_visible, IN_VIEW,
+            "frame {frame}: every light in view, none behind"
+        );
         assert_eq!(stats.lights_kept, budget);
         assert_eq!(stats.lights_dropped, IN_VIEW - budget);
         assert_eq!(image.non_finite_count(), 0);
-        assert!(image.color.iter().any(|c| c[3] > 0.0 && c[0] + c[1] + c[2] > 0.1), "the floor is lit");
+        assert!(
+            image.color.iter().any(|c| c[3] > 0.0 && c[0] + c[1] + c[2] > 0.1),
+            "the floor is lit"
+        );
     }
     let gpu = app.world().resource::<LanternRenderer>().renderer.memory();
     let ecs = after_spawn.saturating_sub(before_spawn);

@@ -23,7 +23,8 @@ fn removing_a_mesh_or_texture_frees_it_and_a_stale_handle_draws_nothing() {
         Camera::default(),
         Transform::from_xyz(0.0, 0.0, 4.0).looking_at(Vec3::ZERO, Vec3::Y),
     );
-    app.world_mut().spawn((PointLight::new(Vec3::splat(5.0)), Transform::from_xyz(1.0, 1.0, 3.0)));
+    app.world_mut()
+        .spawn((PointLight::new(Vec3::splat(5.0)), Transform::from_xyz(1.0, 1.0, 3.0)));
     let (empty, _, _) = frame(&mut app);
     assert_eq!(empty.meshes, 0);
 
@@ -32,7 +33,12 @@ fn removing_a_mesh_or_texture_frees_it_and_a_stale_handle_draws_nothing() {
     let texture = Texture::solid([200, 100, 50, 255]);
     let tex = world.resource_mut::<Textures>().add(texture);
     let drawn = world
-        .spawn((sphere, Transform::IDENTITY, PhongMaterial::matte(Vec3::ONE), BaseColorTexture(tex)))
+        .spawn((
+            sphere,
+            Transform::IDENTITY,
+            PhongMaterial::matte(Vec3::ONE),
+            BaseColorTexture(tex),
+        ))
         .id();
     let (with, image, draws) = frame(&mut app);
     assert_eq!(draws, 1);
@@ -45,7 +51,11 @@ fn removing_a_mesh_or_texture_frees_it_and_a_stale_handle_draws_nothing() {
     assert!(world.resource_mut::<Meshes>().remove(sphere).is_some());
     assert!(world.resource_mut::<Textures>().remove(tex).is_some());
     let (freed, image, draws) = frame(&mut app);
-    assert_eq!((freed.meshes, freed.textures), (empty.meshes, empty.textures), "GPU memory freed");
+    assert_eq!(
+        (freed.meshes, freed.textures),
+        (empty.meshes, empty.textures),
+        "GPU memory freed"
+    );
     assert_eq!(draws, 0);
     assert!(image.color.iter().all(|c| c[3] == 0.0), "a stale handle draws nothing");
 
@@ -58,7 +68,10 @@ fn removing_a_mesh_or_texture_frees_it_and_a_stale_handle_draws_nothing() {
     app.world_mut().entity_mut(drawn).insert(cube);
     let (reused, image, draws) = frame(&mut app);
     assert_eq!(draws, 1);
-    assert!(reused.meshes > 0 && reused.meshes < with.meshes, "the cube is smaller than the sphere");
+    assert!(
+        reused.meshes > 0 && reused.meshes < with.meshes,
+        "the cube is smaller than the sphere"
+    );
     let untextured = image.color.iter().filter(|c| c[3] > 0.0).count();
     assert!(untextured > 100, "the cube draws, untextured (its texture is gone)");
     assert_eq!(image.non_finite_count(), 0);

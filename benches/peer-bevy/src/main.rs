@@ -10,7 +10,7 @@
 //! Per frame, each side's `app.update()` is timed whole; inside it, Bevy's
 //! `AssignLightsToClusters` set (its one system, `assign_objects_to_clusters`)
 //! is timed by a system right before and one right after it, and Lantern's
-//! `StageTimings::lights()` (Prepare + Cull + Assign + Pack) is read from
+//! `StageTimings::lights()` (Cull + Rank + Assign + Pack) is read from
 //! `LightingStats`. The two apps alternate (A B, then B A) every frame; every
 //! light moves every frame on both sides with the same motion.
 
@@ -331,7 +331,7 @@ fn main() {
         std::thread::available_parallelism().map_or(0, |n| n.get())
     );
     println!(
-        "# stage = Bevy: AssignLightsToClusters set (assign_objects_to_clusters); Lantern: StageTimings::lights() (Prepare+Cull+Assign+Pack)"
+        "# stage = Bevy: AssignLightsToClusters set (assign_objects_to_clusters); Lantern: StageTimings::lights() (Cull+Rank+Assign+Pack)"
     );
     println!(
         "# upd = one whole app.update(); times in ms; visible = Bevy: lights with ViewVisibility, Lantern: LightingStats::lights_visible"

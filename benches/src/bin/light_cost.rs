@@ -52,8 +52,8 @@ fn main() {
         "lights",
         "visible",
         "pairs",
-        "prepare",
         "cull",
+        "rank",
         "assign",
         "pack",
         "total",
@@ -78,10 +78,7 @@ fn main() {
                 }
                 let t = a.world().resource::<LightingStats>().timings;
                 if i >= 10 {
-                    for (k, d) in [t.prepare, t.cull, t.assign, t.pack, t.lights()]
-                        .into_iter()
-                        .enumerate()
-                    {
+                    for (k, d) in [t.cull, t.rank, t.assign, t.pack, t.lights()].into_iter().enumerate() {
                         per[k].push(d);
                     }
                 }

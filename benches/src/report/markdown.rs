@@ -537,7 +537,7 @@ pub fn markdown(points: &[Point], info: &RunInfo) -> String {
          other point, so the gap between the two shows how much the timings wander. Error is against the exact image: the f64 reference \
          (`lantern::reference`) at the positions and normals the GPU shaded, with every light and no cutoff. \
          Columns: point and spot lights kept of those visible; mean lights evaluated per covered pixel; the CPU \
-         time of Lantern's light stages (Prepare, Cull, Assign, Pack) and of its Render stage (uploads, draw \
+         time of Lantern's light stages (Cull, Rank, Assign, Pack) and of its Render stage (uploads, draw \
          encoding); the frame (`app.update()` plus waiting for lavapipe), timed without AOVs (the CSV also has the fastest \
          frame, `frame_min_ms`); max abs error and \
          RMSE over every channel of every covered pixel; PSNR with peak 1; FLIP (NVIDIA's, `nv-flip`) mean and \

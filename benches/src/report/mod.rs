@@ -117,7 +117,7 @@ pub struct Measurement {
     pub visible: usize,
     /// Point and spot lights kept.
     pub kept: usize,
-    /// Median CPU time of Prepare + Cull + Assign + Pack.
+    /// Median CPU time of Cull + Rank + Assign + Pack.
     pub cpu_lights: Duration,
     /// Median CPU time of the Render stage (uploads, draw encoding).
     pub cpu_render: Duration,
@@ -461,7 +461,7 @@ fn median(v: &[Duration]) -> Duration {
 pub struct Timing {
     /// Whole frames: `app.update()` plus the GPU wait.
     pub frames: Vec<Duration>,
-    /// Prepare + Cull + Assign + Pack of each frame.
+    /// Cull + Rank + Assign + Pack of each frame.
     pub cpu_lights: Vec<Duration>,
     /// The Render stage of each frame.
     pub cpu_render: Vec<Duration>,

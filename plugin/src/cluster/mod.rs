@@ -31,7 +31,7 @@
 //! from view-space extents instead of slopes, and depths are padded by an
 //! absolute `1e-4 · (far + half-width + half-height)` (the near plane may be 0).
 //! Culling tests a sphere against the box, and the budget ranks by intensity
-//! (the `Cull` system replaces [`contribution_estimate`]: distance to an
+//! (the `Rank` system replaces [`contribution_estimate`]: distance to an
 //! orthographic camera changes neither how large nor how bright a light
 //! appears). The shader picks linear slices when `GpuFrame::orthographic` is set.
 //!
@@ -48,7 +48,7 @@
 //!    cluster's bounding sphere). Pairs are counted, prefix-summed and filled
 //!    into flat arrays; batches of lights run on scoped threads.
 //!
-//! Steps 1 and 2 run in one pass over the lights (the `Prepare` set), so the
+//! Steps 1 and 2 run in one pass over the lights (the `Cull` set), so the
 //! bounds of lights outside the view are never stored: with 100k lights of
 //! which 7k are visible, that pass is the frame's largest cost.
 
@@ -142,15 +142,23 @@ pub fn contribution_estimate(intensity: f32, bound: &LightBound, near: f32) -> f
     intensity / (d_min * d_min)
 }
 
+/// What [`rank_lights`] orders by: a score (larger is kept first) and a
+/// tie-break key (smaller first).
+pub trait Ranked {
+    /// The ranking score.
+    fn score(&self) -> f32;
+    /// The tie-break key, unique per candidate (entity bits).
+    fn key(&self) -> u64;
+}
+
 /// Keeps the `budget` candidates with the largest score; ties break by the
-/// smaller key. `candidates` holds `(score, key, payload)`; returns how many
-/// were dropped.
+/// smaller key. Returns how many were dropped.
 ///
-/// Under budget nothing is reordered: the candidates keep Prepare's order
+/// Under budget nothing is reordered: the candidates keep `Cull`'s order
 /// (query order, deterministic for a given world). Over budget, the selection
 /// runs on 16-byte keys and the kept N are ordered by (score descending, key
 /// ascending), so the kept set and its order are the same on every run.
-pub fn rank_lights<T: Copy>(candidates: &mut Vec<(f32, u64, T)>, budget: usize) -> usize {
+pub fn rank_lights<T: Ranked + Copy>(candidates: &mut Vec<T>, budget: usize) -> usize {
     let dropped = candidates.len().saturating_sub(budget);
     if dropped == 0 {
         return 0;
@@ -163,12 +171,12 @@ pub fn rank_lights<T: Copy>(candidates: &mut Vec<(f32, u64, T)>, budget: usize) 
     let mut keys: Vec<(f32, u64, u32)> = candidates
         .iter()
         .enumerate()
-        .map(|(i, c)| (c.0, c.1, i as u32))
+        .map(|(i, c)| (c.score(), c.key(), i as u32))
         .collect();
     keys.select_nth_unstable_by(budget - 1, order);
     keys.truncate(budget);
     keys.sort_unstable_by(order);
-    let kept: Vec<(f32, u64, T)> = keys.iter().map(|&(_, _, i)| candidates[i as usize]).collect();
+    let kept: Vec<T> = keys.iter().map(|&(_, _, i)| candidates[i as usize]).collect();
     *candidates = kept;
     dropped
 }
@@ -285,13 +293,24 @@ mod tests {
         ClusterLayout::new(&grid, 1.0, 16.0 / 9.0, 0.1, 100.0)
     }
 
+    #[derive(Clone, Copy)]
+    struct C(f32, u64);
+    impl Ranked for C {
+        fn score(&self) -> f32 {
+            self.0
+        }
+        fn key(&self) -> u64 {
+            self.1
+        }
+    }
+
     #[test]
     fn rank_is_top_n_with_entity_ties() {
-        let mut c: Vec<(f32, u64, ())> = vec![(1.0, 5, ()), (3.0, 9, ()), (3.0, 2, ()), (0.5, 1, ()), (2.0, 7, ())];
+        let mut c = vec![C(1.0, 5), C(3.0, 9), C(3.0, 2), C(0.5, 1), C(2.0, 7)];
         let dropped = rank_lights(&mut c, 3);
         assert_eq!(dropped, 2);
         assert_eq!(c.iter().map(|x| x.1).collect::<Vec<_>>(), vec![2, 9, 7]);
-        let mut none: Vec<(f32, u64, ())> = vec![(1.0, 1, ())];
+        let mut none = vec![C(1.0, 1)];
         assert_eq!(rank_lights(&mut none, 0), 1);
         assert!(none.is_empty());
     }

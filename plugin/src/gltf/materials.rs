@@ -5,7 +5,8 @@
 use super::import::Importer;
 use super::*;
 use crate::gltf::data;
-use crate::material::{AddressMode, FilterMode, MAX_SHININESS, PhongMaterial, Texture, TextureSampler};
+use crate::material::{MAX_SHININESS, PhongMaterial};
+use crate::texture::{AddressMode, FilterMode, Texture, TextureSampler};
 use ::gltf::json;
 use glam::Vec3;
 use json::validation::Checked;

@@ -116,8 +116,9 @@ pub use options::{
 pub use spawn::{GltfLight, GltfNode, SpawnOptions, Spawned, despawn_scene, spawn_scene};
 
 use crate::light::{DirectionalLight, PointLight, SpotLight};
-use crate::material::{PhongMaterial, Texture};
+use crate::material::PhongMaterial;
 use crate::mesh::Mesh;
+use crate::texture::Texture;
 use crate::transform::{Camera, Transform};
 use ::gltf::json;
 use glam::Vec3;

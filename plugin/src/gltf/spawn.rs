@@ -1,9 +1,9 @@
 //! Turning a [`GltfScene`] into Lantern entities.
 
 use super::{BLENDER_EV100, GltfScene, LightKind};
-use crate::material::{BaseColorTexture, TextureHandle, Textures};
 use crate::mesh::{MeshHandle, Meshes};
 use crate::settings::{LightingSettings, exposure_from_ev100};
+use crate::texture::{BaseColorTexture, TextureHandle, Textures};
 use crate::transform::Transform;
 use bevy_ecs::prelude::*;
 use std::collections::HashMap;

@@ -1,6 +1,7 @@
 //! Frames read back from the GPU, and writing them as PNG and OpenEXR.
 
 use super::RenderError;
+use crate::color::srgb_encode;
 use std::path::Path;
 
 /// One frame read back: the HDR colour, and when AOVs are on, the
@@ -21,15 +22,6 @@ pub struct FrameImage {
     /// The linear base colour sampled from the draw's texture (`rgb`), which
     /// multiplied `k_a` and `k_d` there; exactly 1 for untextured draws. Empty without AOVs.
     pub albedo: Vec<[f32; 4]>,
-}
-
-/// sRGB transfer function for a linear value in [0, 1].
-pub fn srgb_encode(x: f32) -> f32 {
-    if x <= 0.003_130_8 {
-        12.92 * x
-    } else {
-        1.055 * x.powf(1.0 / 2.4) - 0.055
-    }
 }
 
 impl FrameImage {

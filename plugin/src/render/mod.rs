@@ -39,15 +39,16 @@ mod image;
 pub mod output;
 mod resources;
 
+pub use crate::color::srgb_encode;
 pub use context::{DeviceLoss, GpuContext};
-pub use image::{FrameImage, srgb_encode};
+pub use image::FrameImage;
 pub use output::{OutputEncoding, OutputImage, OutputLoad, OutputPass, OutputView};
 use resources::{Mirror, SyncedBuffer, Targets, texture_bind_group_layout, upload_mesh, upload_texture};
 
 use crate::gpu::{GpuCluster, GpuFrame, GpuLight, GpuObject, GpuVertex, overrides};
-use crate::material::{Texture, TextureHandle, Textures};
 use crate::mesh::{MeshHandle, Meshes};
 use crate::settings::ShadingMode;
+use crate::texture::{Texture, TextureHandle, Textures};
 use std::collections::HashMap;
 
 /// The one WGSL source, from `shaders/`.
@@ -125,6 +126,26 @@ pub enum RenderError {
         /// The driver's message (may be empty).
         message: String,
     },
+}
+
+/// The renderer, when a GPU is available: the ECS resource the `Render`
+/// set draws with.
+#[derive(bevy_ecs::resource::Resource)]
+pub struct LanternRenderer {
+    /// The renderer.
+    pub renderer: Renderer,
+    /// The render-stage error of the last frame, if it was not drawn; logged once.
+    pub last_error: Option<RenderError>,
+}
+
+impl LanternRenderer {
+    /// Records a render-stage error, logging it only when it is new.
+    pub(crate) fn report(&mut self, e: RenderError) {
+        if self.last_error.as_ref() != Some(&e) {
+            log::warn!("lantern: {e}");
+            self.last_error = Some(e);
+        }
+    }
 }
 
 /// Which light kinds a frame holds (the shader skips the others).
@@ -384,8 +405,10 @@ impl Renderer {
         let indices = SyncedBuffer::new(device, "lantern light indices", st, 4096 * 4);
         let objects = SyncedBuffer::new(device, "lantern objects", st, 64 * size_of::<GpuObject>() as u64);
         let targets = Targets::new(device, width, height, aov);
-        let white = upload_texture(&ctx, &texture_layout, &Texture::solid([255; 4]))
-            .map(|(group, bytes)| GpuTexture { group, bytes: bytes as u64 });
+        let white = upload_texture(&ctx, &texture_layout, &Texture::solid([255; 4])).map(|(group, bytes)| GpuTexture {
+            group,
+            bytes: bytes as u64,
+        });
         Ok(Self {
             ctx,
             aov,

@@ -2,9 +2,9 @@
 
 use super::{DEPTH_FORMAT, GpuContext, GpuMesh, HDR_FORMAT};
 use crate::gpu::GpuVertex;
-use crate::material::{AddressMode, FilterMode, Texture};
 use crate::mesh::Mesh;
 use crate::store::{Store, StoreHandle};
+use crate::texture::{AddressMode, FilterMode, Texture};
 
 /// The GPU side of a [`Store`], slot by slot: `G` is what one value became on
 /// the GPU. Dropping a `G` frees its GPU memory.
@@ -102,8 +102,16 @@ pub(super) fn upload_mesh(ctx: &GpuContext, mesh: &Mesh) -> GpuMesh {
         buffer
     };
     GpuMesh {
-        vertices: make("lantern vertices", bytemuck::cast_slice(&verts), wgpu::BufferUsages::VERTEX),
-        indices: make("lantern indices", bytemuck::cast_slice(&mesh.indices), wgpu::BufferUsages::INDEX),
+        vertices: make(
+            "lantern vertices",
+            bytemuck::cast_slice(&verts),
+            wgpu::BufferUsages::VERTEX,
+        ),
+        indices: make(
+            "lantern indices",
+            bytemuck::cast_slice(&mesh.indices),
+            wgpu::BufferUsages::INDEX,
+        ),
         index_count: mesh.indices.len() as u32,
     }
 }

@@ -48,8 +48,9 @@ pub mod surface;
 pub use input::{Input, Key, KeyInput, MouseButton, MouseMotion};
 pub use surface::SurfaceOutcome;
 
+use crate::plugin::LanternPlugin;
 use crate::render::{GpuContext, OutputEncoding, OutputImage, RenderError};
-use crate::{LanternPlugin, ViewportSize};
+use crate::systems::ViewportSize;
 use bevy_app::{App, AppExit, Plugin};
 use bevy_ecs::prelude::*;
 use glam::Vec2;
@@ -232,7 +233,10 @@ impl WindowOutcome {
     /// The error that ended the app, if one did (a lost device, a window that
     /// could not be created); `None` after a normal close.
     pub fn error(&self) -> Option<WindowError> {
-        self.0.lock().map(|e| e.clone()).unwrap_or_else(|p| p.into_inner().clone())
+        self.0
+            .lock()
+            .map(|e| e.clone())
+            .unwrap_or_else(|p| p.into_inner().clone())
     }
 
     pub(crate) fn set(&self, e: WindowError) {

@@ -14,9 +14,9 @@ use super::input::{Input, KeyInput, MouseMotion, button_from_winit, key_from_win
 use super::surface::{Acquired, WindowSurface};
 use super::{CapturedFrame, WindowControl, WindowError, WindowInfo, WindowInput, WindowOutcome, WindowSettings};
 use crate::output::{OutputStatus, OutputTarget};
-use crate::render::{GpuContext, OutputLoad, OutputView, output};
+use crate::render::{GpuContext, LanternRenderer, OutputLoad, OutputView, output};
 use crate::settings::{LightingSettings, LightingStats, SurfaceStats};
-use crate::systems::{LanternRenderer, ViewportSize};
+use crate::systems::ViewportSize;
 use bevy_app::{App, AppExit, PluginsState};
 use glam::Vec2;
 use std::sync::Arc;

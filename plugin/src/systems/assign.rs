@@ -1,0 +1,52 @@
+//! `LanternSystems::Assign`: the per-cluster light lists of the kept lights
+//! ([`cluster::assign_lights_threaded`]). Input: the ranked
+//! [`VisibleLights`] and the view's cluster grid; output: [`PackedLights::lists`].
+
+use super::{PackedLights, VisibleLights};
+use crate::cluster::{self, ClusterLists, LightBound};
+use crate::settings::{LightingSettings, LightingStats};
+use bevy_ecs::prelude::*;
+use std::time::Instant;
+
+/// Scratch buffers for [`assign_clusters`], kept between frames.
+#[derive(Default)]
+pub struct AssignScratch {
+    bounds: Vec<LightBound>,
+    pairs: Vec<Vec<(u32, u32)>>,
+}
+
+/// `Assign`: build the per-cluster light lists for the kept lights. Light
+/// `i` of the kept set is written as index `directional count + i`, its
+/// place in the packed array.
+pub fn assign_clusters(
+    settings: Res<LightingSettings>,
+    mut stats: ResMut<LightingStats>,
+    mut packed: ResMut<PackedLights>,
+    visible: Res<VisibleLights>,
+    mut scratch: Local<AssignScratch>,
+) {
+    let start = Instant::now();
+    let packed = &mut *packed;
+    let Some(view) = &packed.view else {
+        packed.lists = ClusterLists::default();
+        return;
+    };
+    let scratch = &mut *scratch;
+    scratch.bounds.clear();
+    scratch.bounds.extend(visible.candidates.iter().map(|c| c.bound));
+    let base = visible.directional.len() as u32;
+    cluster::assign_lights_threaded(
+        &view.layout,
+        &scratch.bounds,
+        base,
+        settings.threads,
+        &mut scratch.pairs,
+        &mut packed.lists,
+    );
+    let n = view.layout.cluster_count();
+    stats.clusters = n;
+    stats.cluster_light_pairs = packed.lists.indices.len();
+    stats.max_lights_per_cluster = packed.lists.max_count();
+    stats.mean_lights_per_cluster = packed.lists.indices.len() as f32 / n as f32;
+    stats.timings.assign = start.elapsed();
+}

@@ -1,0 +1,194 @@
+//! The per-frame systems: one file per [`LanternSystems`](crate::LanternSystems)
+//! set, in the order they run in `PostUpdate`, and the small resources they
+//! hand each other. A frame, traced through them:
+//!
+//! 1. [`cull`] (`Cull`): the camera's [`ViewState`] goes into
+//!    [`PackedLights::view`]; one pass over the lights validates each, bounds
+//!    it in view space and frustum-tests the bound (fused on purpose: one
+//!    pass), and every visible light lands in [`VisibleLights`] as a
+//!    [`Candidate`] with its GPU record and score;
+//! 2. [`rank`] (`Rank`): over the budget N, [`VisibleLights::candidates`] is
+//!    cut to the best N, in a deterministic order;
+//! 3. [`assign`] (`Assign`): the per-cluster lists of the kept lights, into
+//!    [`PackedLights::lists`];
+//! 4. [`pack`] (`Pack`): the light array (directional first) and the frame
+//!    constants, into the rest of [`PackedLights`];
+//! 5. [`objects`] (`Objects`): each drawable's material is validated and its
+//!    per-object constants built, into [`DrawList`];
+//! 6. [`render`](mod@render) (`Render`): uploads and draws [`PackedLights`] and
+//!    [`DrawList`], then the output pass writes the game's view.
+//!
+//! The maths (bounds, ranking, assignment) lives in [`crate::cluster`] and the
+//! checks in [`crate::error`]; these systems move data between the ECS and them.
+
+pub mod assign;
+pub mod cull;
+pub mod objects;
+pub mod pack;
+pub mod rank;
+pub mod render;
+
+/// The renderer resource, defined with the renderer.
+pub use crate::render::LanternRenderer;
+pub use assign::{AssignScratch, assign_clusters};
+pub use cull::cull_lights;
+pub use objects::{collect_draws, gpu_object};
+pub use pack::pack_lights;
+pub use rank::rank_visible_lights;
+pub use render::render_frame;
+
+use crate::cluster::{self, ClusterLayout, ClusterLists, LightBound};
+use crate::gpu::{GpuFrame, GpuLight, GpuObject};
+use crate::mesh::MeshHandle;
+use crate::render::{FrameImage, LightKinds};
+use crate::texture::TextureHandle;
+use bevy_ecs::prelude::*;
+use glam::{DVec3, Mat3, Mat4, Vec3};
+
+/// Size of the render target in pixels; the renderer follows it.
+#[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ViewportSize {
+    /// Width.
+    pub width: u32,
+    /// Height.
+    pub height: u32,
+}
+
+/// The camera as the lighting systems see it this frame.
+#[derive(Clone, Debug)]
+pub struct ViewState {
+    /// Camera position (the origin of camera-relative space), f64.
+    pub origin: DVec3,
+    /// Camera-relative world to view space.
+    pub view_rotation: Mat3,
+    /// Unit forward (−Z) in world axes.
+    pub forward: Vec3,
+    /// Camera-relative view-projection, reversed Z.
+    pub view_proj: Mat4,
+    /// The cluster grid fitted to this view.
+    pub layout: ClusterLayout,
+}
+
+/// A visible point or spot light: valid, inside the frustum, with its GPU record.
+#[derive(Clone, Copy, Debug)]
+pub struct Candidate {
+    /// Its ranking score: the estimated contribution (larger is kept first).
+    pub score: f32,
+    /// The tie-break key under the budget: the entity's bits (smaller first).
+    pub key: u64,
+    /// Its entity.
+    pub entity: Entity,
+    /// The packed light (camera-relative).
+    pub gpu: GpuLight,
+    /// Its influence volume in view space.
+    pub bound: LightBound,
+    /// Largest channel of `i_d` and `i_s`.
+    pub intensity: f32,
+}
+
+impl cluster::Ranked for Candidate {
+    fn score(&self) -> f32 {
+        self.score
+    }
+    fn key(&self) -> u64 {
+        self.key
+    }
+}
+
+/// The lights in view this frame: written by `Cull`, ranked in place by
+/// `Rank`, read by `Assign` and `Pack`.
+#[derive(Resource, Default, Debug)]
+pub struct VisibleLights {
+    /// Valid directional lights (always in view).
+    pub directional: Vec<GpuLight>,
+    /// Entities of `directional`, in the same order.
+    pub directional_entities: Vec<Entity>,
+    /// Visible point and spot lights: in query order after `Cull`, the kept
+    /// ones in ranked order after `Rank`.
+    pub candidates: Vec<Candidate>,
+}
+
+impl VisibleLights {
+    fn clear(&mut self) {
+        self.directional.clear();
+        self.directional_entities.clear();
+        self.candidates.clear();
+    }
+}
+
+/// The frame as the GPU gets it: the view (`Cull`), the per-cluster lists
+/// (`Assign`), the light array and the frame constants (`Pack`). The render
+/// stage uploads it; the light probe reads it.
+#[derive(Resource, Default, Debug)]
+pub struct PackedLights {
+    /// The view, if a valid camera exists.
+    pub view: Option<ViewState>,
+    /// Per-cluster lists; indices point into `lights`.
+    pub lists: ClusterLists,
+    /// Directional lights, then the kept clustered lights.
+    pub lights: Vec<GpuLight>,
+    /// Entities of `lights`, in the same order (directional first, then the
+    /// kept clustered lights): `entities[i]` is the light of `lights[i]`.
+    pub entities: Vec<Entity>,
+    /// Per-frame constants.
+    pub frame: GpuFrame,
+    /// Light kinds present in `lights`.
+    pub kinds: LightKinds,
+}
+
+impl PackedLights {
+    /// The number of lights the fragment shader evaluates at pixel `(x, y)`
+    /// (pixel centre) for a camera-relative surface point `p`: the directional
+    /// lights plus the list of the cluster the shader looks up.
+    pub fn lights_evaluated_at(&self, x: u32, y: u32, p: Vec3, width: u32, height: u32) -> usize {
+        let Some(view) = &self.view else { return 0 };
+        let l = &view.layout;
+        let [gx, gy, _] = l.dims;
+        let tx = (((x as f32 + 0.5) / width as f32 * gx as f32) as u32).min(gx - 1);
+        let ty = (((y as f32 + 0.5) / height as f32 * gy as f32) as u32).min(gy - 1);
+        let cluster = l.index(tx, ty, l.slice_of(p.dot(view.forward)));
+        self.frame.directional_count as usize + self.lists.lights(cluster).len()
+    }
+
+    /// Mean lights evaluated per covered pixel of a frame rendered with AOVs
+    /// (the per-fragment light count); `None` without AOVs or coverage.
+    pub fn mean_lights_per_fragment(&self, image: &FrameImage) -> Option<f64> {
+        if image.position.is_empty() {
+            return None;
+        }
+        let (mut sum, mut n) = (0usize, 0usize);
+        for (i, pos) in image.position.iter().enumerate() {
+            if pos[3] < 0.5 {
+                continue;
+            }
+            let (x, y) = (i as u32 % image.width, i as u32 / image.width);
+            sum += self.lights_evaluated_at(x, y, Vec3::new(pos[0], pos[1], pos[2]), image.width, image.height);
+            n += 1;
+        }
+        (n > 0).then(|| sum as f64 / n as f64)
+    }
+}
+
+/// The objects to draw this frame (`Objects`): `objects[i]` has
+/// `object_id == i` (the position AOV stores `i + 1`), drawn with
+/// `meshes[i]` and `textures[i]`; `entities[i]` is its entity.
+#[derive(Resource, Default, Debug)]
+pub struct DrawList {
+    /// Per-object constants.
+    pub objects: Vec<GpuObject>,
+    /// Their meshes.
+    pub meshes: Vec<MeshHandle>,
+    /// Their entities.
+    pub entities: Vec<Entity>,
+    /// Their base-colour textures, if any.
+    pub textures: Vec<Option<TextureHandle>>,
+}
+
+impl DrawList {
+    fn clear(&mut self) {
+        self.objects.clear();
+        self.meshes.clear();
+        self.entities.clear();
+        self.textures.clear();
+    }
+}

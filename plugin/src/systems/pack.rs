@@ -1,0 +1,75 @@
+//! `LanternSystems::Pack`: the light array the shader reads (directional
+//! lights first, then the kept point and spot lights in ranked order) and the
+//! per-frame constants. Input: [`VisibleLights`] and the view; output:
+//! [`PackedLights::lights`], `entities`, `kinds` and `frame`.
+
+use super::{PackedLights, ViewportSize, VisibleLights};
+use crate::error;
+use crate::gpu::{GpuFrame, LIGHT_POINT, LIGHT_SPOT};
+use crate::light::AmbientLight;
+use crate::render::LightKinds;
+use crate::settings::LightingStats;
+use bevy_ecs::prelude::*;
+use glam::Vec3;
+use std::time::Instant;
+
+/// `Pack`: concatenate the light array and fill the frame constants.
+pub fn pack_lights(
+    ambient: Res<AmbientLight>,
+    size: Res<ViewportSize>,
+    mut stats: ResMut<LightingStats>,
+    mut packed: ResMut<PackedLights>,
+    visible: Res<VisibleLights>,
+    mut bad_ambient: Local<Option<[u32; 3]>>,
+) {
+    let start = Instant::now();
+    let packed = &mut *packed;
+    packed.lights.clear();
+    packed.entities.clear();
+    let Some(view) = &packed.view else {
+        packed.kinds = LightKinds::default();
+        return;
+    };
+    packed.lights.extend_from_slice(&visible.directional);
+    packed.lights.extend(visible.candidates.iter().map(|c| c.gpu));
+    packed.entities.extend_from_slice(&visible.directional_entities);
+    packed.entities.extend(visible.candidates.iter().map(|c| c.entity));
+    packed.kinds = LightKinds {
+        directional: !visible.directional.is_empty(),
+        point: visible.candidates.iter().any(|c| c.gpu.kind == LIGHT_POINT),
+        spot: visible.candidates.iter().any(|c| c.gpu.kind == LIGHT_SPOT),
+    };
+    stats.lights_kept = packed.lights.len();
+    let l = &view.layout;
+    packed.frame = GpuFrame {
+        view_proj: view.view_proj.to_cols_array_2d(),
+        camera_forward: view.forward.to_array(),
+        directional_count: visible.directional.len() as u32,
+        ambient: checked_ambient(ambient.color, &mut bad_ambient).to_array(),
+        light_count: packed.lights.len() as u32,
+        grid: l.dims,
+        first_slice_depth: l.first_slice_depth,
+        viewport: [size.width as f32, size.height as f32],
+        slice_scale: l.slice_scale,
+        cluster_count: l.cluster_count() as u32,
+        orthographic: u32::from(l.orthographic),
+        ..Default::default()
+    };
+    stats.timings.pack = start.elapsed();
+}
+
+/// The ambient colour to shade with: `color` if it is finite, ≥ 0 and at most
+/// [`MAX_COLOR`](error::MAX_COLOR), else black. A bad value is logged when it
+/// first appears (`last_bad` holds its bits), not every frame.
+fn checked_ambient(color: Vec3, last_bad: &mut Option<[u32; 3]>) -> Vec3 {
+    if color.is_finite() && color.min_element() >= 0.0 && color.max_element() <= error::MAX_COLOR {
+        *last_bad = None;
+        return color;
+    }
+    let bits = color.to_array().map(f32::to_bits);
+    if *last_bad != Some(bits) {
+        log::warn!("lantern: AmbientLight::color {color} is not finite, >= 0 and <= MAX_COLOR; using black");
+        *last_bad = Some(bits);
+    }
+    Vec3::ZERO
+}

@@ -1,0 +1,50 @@
+//! `LanternSystems::Rank`: when more visible point and spot lights remain
+//! than the budget N ([`LightingSettings::max_lights`]), keep the N with the
+//! largest estimated contribution ([`cluster::rank_lights`]). Input and
+//! output: [`VisibleLights::candidates`], ranked in place.
+
+use super::{PackedLights, VisibleLights};
+use crate::cluster;
+use crate::settings::{LightingSettings, LightingStats};
+use bevy_ecs::prelude::*;
+use std::time::Instant;
+
+/// `Rank`: keep the best N visible lights, in a deterministic order. The
+/// score is [`cluster::contribution_estimate`], or the intensity for an
+/// orthographic view. The first frame that drops lights (and the first after
+/// it stops) is logged; every frame's count is in
+/// [`LightingStats::lights_dropped`].
+pub fn rank_visible_lights(
+    settings: Res<LightingSettings>,
+    mut stats: ResMut<LightingStats>,
+    packed: Res<PackedLights>,
+    mut visible: ResMut<VisibleLights>,
+    mut was_over: Local<bool>,
+) {
+    let start = Instant::now();
+    let count = visible.candidates.len();
+    let orthographic = packed.view.as_ref().is_some_and(|v| v.layout.orthographic);
+    if orthographic && count > settings.max_lights {
+        // Distance to an orthographic camera changes neither how large nor how
+        // bright a light appears: rank by intensity (the irradiance at unit distance).
+        for c in &mut visible.candidates {
+            c.score = c.intensity;
+        }
+    }
+    stats.lights_dropped = cluster::rank_lights(&mut visible.candidates, settings.max_lights);
+    let over = stats.lights_dropped > 0;
+    if over != *was_over {
+        if over {
+            log::warn!(
+                "lantern: {count} point/spot lights are visible but the budget is {}; dropping the {} with the \
+                 smallest estimated contribution (see LightingStats::lights_dropped)",
+                settings.max_lights,
+                stats.lights_dropped
+            );
+        } else {
+            log::info!("lantern: visible lights are within the budget again");
+        }
+        *was_over = over;
+    }
+    stats.timings.rank = start.elapsed();
+}
