@@ -196,16 +196,6 @@ impl SoakReport {
     }
 }
 
-/// The resident set size of this process, bytes (0 where `/proc` is missing).
-pub fn rss_bytes() -> u64 {
-    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    status
-        .lines()
-        .find_map(|l| l.strip_prefix("VmRSS:"))
-        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
-        .map_or(0, |kb| kb * 1024)
-}
-
 /// Marks the soak's moving lights.
 #[derive(Component)]
 struct Drift {
@@ -435,14 +425,14 @@ pub fn run(ctx: &GpuContext, cfg: &SoakConfig, mut progress: impl FnMut(u32)) ->
             report.gpu_max_after_warmup = report.gpu_max_after_warmup.max(gpu.total());
         }
         if frame == cfg.warmup {
-            report.rss_warm = rss_bytes();
+            report.rss_warm = lantern_tests::rss_bytes();
             report.gpu_warm = gpu;
         }
         if frame > cfg.warmup && frame % cfg.readback_every == 0 {
-            report.rss_max_after_warmup = report.rss_max_after_warmup.max(rss_bytes());
+            report.rss_max_after_warmup = report.rss_max_after_warmup.max(lantern_tests::rss_bytes());
         }
         if frame == cfg.frames {
-            report.rss_last = rss_bytes();
+            report.rss_last = lantern_tests::rss_bytes();
             report.gpu_last = gpu;
         }
         progress(frame);

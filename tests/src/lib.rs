@@ -15,6 +15,16 @@ pub mod hard_cases;
 pub mod validation;
 pub mod xvfb;
 
+/// The resident set size of this process, bytes (0 where `/proc` is missing).
+pub fn rss_bytes() -> u64 {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+        .map_or(0, |kb| kb * 1024)
+}
+
 /// Whether a missing adapter must fail the test (`CI` or `LANTERN_REQUIRE_GPU=1`).
 pub fn gpu_required() -> bool {
     std::env::var_os("CI").is_some_and(|v| !v.is_empty() && v != "0" && v != "false")

@@ -24,7 +24,12 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
 /// The top-level module a file belongs to (`render/output.rs` → `render`).
 fn module_of(path: &Path) -> String {
     let rel = path.strip_prefix(src()).expect("under src");
-    let first = rel.components().next().expect("a component").as_os_str().to_string_lossy();
+    let first = rel
+        .components()
+        .next()
+        .expect("a component")
+        .as_os_str()
+        .to_string_lossy();
     first.trim_end_matches(".rs").to_string()
 }
 
@@ -50,7 +55,10 @@ fn graph() -> BTreeMap<String, BTreeSet<String>> {
         for line in code_lines(&text) {
             for (i, _) in line.match_indices("crate::") {
                 let rest = &line[i + "crate::".len()..];
-                let name: String = rest.chars().take_while(|c| c.is_ascii_alphanumeric() || *c == '_').collect();
+                let name: String = rest
+                    .chars()
+                    .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+                    .collect();
                 if name.is_empty() || name == m {
                     continue;
                 }
@@ -102,7 +110,11 @@ fn find_cycle(g: &BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>> {
 fn modules_import_each_other_without_a_circle() {
     let g = graph();
     assert!(g.len() > 15, "found {} modules: {:?}", g.len(), g.keys());
-    assert!(g["systems"].contains("cluster"), "the scan sees imports: {:?}", g["systems"]);
+    assert!(
+        g["systems"].contains("cluster"),
+        "the scan sees imports: {:?}",
+        g["systems"]
+    );
     if let Some(cycle) = find_cycle(&g) {
         panic!("module imports form a circle: {}", cycle.join(" -> "));
     }
@@ -136,10 +148,12 @@ fn lib_rs_only_declares_and_re_exports() {
             in_prelude = true;
             continue;
         }
-        let declaration = t.starts_with("pub mod ") && t.ends_with(';')
-            || t.starts_with("#[")
-            || t == "pub struct ReadmeDoctests;";
-        assert!(declaration, "lib.rs should only declare modules and re-export, found: {t}");
+        let declaration =
+            t.starts_with("pub mod ") && t.ends_with(';') || t.starts_with("#[") || t == "pub struct ReadmeDoctests;";
+        assert!(
+            declaration,
+            "lib.rs should only declare modules and re-export, found: {t}"
+        );
         items += 1;
     }
     assert!(items > 20, "the scan saw {items} items");

@@ -7,6 +7,7 @@
 
 use glam::Vec3;
 use lantern::prelude::*;
+use lantern_tests::rss_bytes as rss;
 
 const LIGHTS: usize = 1_000_000;
 /// Lights placed well inside the view frustum; the rest sit behind the camera.
@@ -15,15 +16,6 @@ const IN_VIEW: usize = 200_000;
 const BYTES_PER_LIGHT: u64 = 64;
 /// The GPU buffers may grow to this, whatever the light count (the budget bounds them).
 const GPU_BUFFER_BOUND: u64 = 8 << 20;
-
-fn rss() -> u64 {
-    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    status
-        .lines()
-        .find_map(|l| l.strip_prefix("VmRSS:"))
-        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
-        .map_or(0, |kb| kb * 1024)
-}
 
 #[test]
 fn a_million_lights_over_a_budget_of_1024_keep_working_in_bounded_memory() {
