@@ -18,22 +18,11 @@ use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use glam::Vec3;
 use lantern::prelude::*;
 use lantern::{PackedLights, Probe};
-use lantern_benches::{Layout, app};
+use lantern_benches::{Layout, Lcg, app, frustum_point};
 use std::hint::black_box;
 use std::time::Duration;
 
 const POINTS: usize = 1024;
-
-struct Lcg(u64);
-impl Lcg {
-    fn f(&mut self) -> f32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-}
 
 /// Points in the view frustum (as the lights are placed) and random unit normals.
 fn points(fov_y: f32, aspect: f32) -> (Vec<Vec3>, Vec<Vec3>) {
@@ -42,12 +31,10 @@ fn points(fov_y: f32, aspect: f32) -> (Vec<Vec3>, Vec<Vec3>) {
     let mut ps = Vec::with_capacity(POINTS);
     let mut ns = Vec::with_capacity(POINTS);
     while ps.len() < POINTS {
-        let depth = (1.0 + rng.f() * (100f32.powi(3) - 1.0)).cbrt();
-        let x = (rng.f() * 2.0 - 1.0) * 0.99 * depth * tan_y * aspect;
-        let y = (rng.f() * 2.0 - 1.0) * 0.99 * depth * tan_y;
+        let p = frustum_point(&mut rng, tan_y, aspect, 0.99);
         let n = Vec3::new(rng.f(), rng.f(), rng.f()) * 2.0 - 1.0;
         if n.length_squared() > 0.01 {
-            ps.push(Vec3::new(x, y, -depth));
+            ps.push(p);
             ns.push(n.normalize());
         }
     }

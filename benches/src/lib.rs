@@ -55,17 +55,19 @@ pub fn wobble(mut tick: ResMut<Tick>, mut q: Query<(&Wobble, &mut Transform)>) {
     }
 }
 
-/// A small deterministic generator for scene layouts.
-pub(crate) struct Lcg(pub(crate) u64);
-impl Lcg {
-    /// Uniform in `[0, 1)`.
-    pub(crate) fn f(&mut self) -> f32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
+/// The deterministic generator of every bench scene (also the peer-bevy comparison's).
+pub use lantern_tests::rng::Lcg;
+
+/// A point uniform by volume in a view frustum looking down −Z, between depth
+/// 1 and 100 (`tan_y`: tangent of half the vertical field of view; `lateral`
+/// scales the sideways extent, 1 for the whole frustum). Draws three values of `rng`.
+pub fn frustum_point(rng: &mut Lcg, tan_y: f32, aspect: f32, lateral: f32) -> Vec3 {
+    // Uniform by volume: depth ∝ cube root between 1 and 100.
+    let u = rng.f();
+    let depth = (1.0 + u * (100f32.powi(3) - 1.0)).cbrt();
+    let x = (rng.f() * 2.0 - 1.0) * lateral * depth * tan_y * aspect;
+    let y = (rng.f() * 2.0 - 1.0) * lateral * depth * tan_y;
+    Vec3::new(x, y, -depth)
 }
 
 /// A headless app (no renderer) at 1920×1080 with `count` moving point lights.
@@ -87,14 +89,7 @@ pub fn app(layout: Layout, count: usize, grid: ClusterGrid) -> App {
     let tan_y = (cam.fov_y * 0.5).tan();
     for i in 0..count {
         let (rest, range) = match layout {
-            Layout::Frustum => {
-                // Uniform by volume: depth ∝ cube root between 1 and 100.
-                let u = rng.f();
-                let depth = (1.0 + u * (100f32.powi(3) - 1.0)).cbrt();
-                let x = (rng.f() * 2.0 - 1.0) * depth * tan_y * aspect;
-                let y = (rng.f() * 2.0 - 1.0) * depth * tan_y;
-                (Vec3::new(x, y, -depth), 1.0)
-            }
+            Layout::Frustum => (frustum_point(&mut rng, tan_y, aspect, 1.0), 1.0),
             Layout::ManyLights => {
                 // Golden-angle spiral on the sphere, as Bevy's many_lights example does.
                 let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());

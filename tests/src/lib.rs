@@ -12,6 +12,7 @@ use std::sync::OnceLock;
 pub mod fuzz;
 pub mod gltf_gen;
 pub mod hard_cases;
+pub mod rng;
 pub mod validation;
 pub mod xvfb;
 

@@ -13,27 +13,7 @@
 use glam::Vec3;
 use lantern::ClusterGrid;
 use lantern::cluster::{ClusterLayout, ClusterLists, LightBound, assign_lights};
-
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f32 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn range(&mut self, a: f32, b: f32) -> f32 {
-        a + (b - a) * self.next()
-    }
-    fn unit(&mut self) -> Vec3 {
-        loop {
-            let v = Vec3::new(self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0));
-            if v.length_squared() > 1e-4 && v.length_squared() <= 1.0 {
-                return v.normalize();
-            }
-        }
-    }
-}
+use lantern_tests::rng::Rng;
 
 /// The light's true influence volume: inside the sphere, and for spots inside the cone.
 fn influences(light: &Light, p: Vec3) -> bool {
@@ -82,20 +62,20 @@ fn shader_cluster(l: &ClusterLayout, p: Vec3) -> Option<usize> {
 /// A random point inside cluster `(x, y, z)`'s frustum piece.
 fn point_in_cluster(l: &ClusterLayout, x: u32, y: u32, z: u32, rng: &mut Rng) -> Vec3 {
     let (zn, zf) = l.slice_depths(z);
-    let depth = zn * (zf / zn).powf(rng.next());
+    let depth = zn * (zf / zn).powf(rng.f());
     let [gx, gy, _] = l.dims;
-    let nx = -1.0 + 2.0 * (x as f32 + rng.next()) / gx as f32;
-    let ny = 1.0 - 2.0 * (y as f32 + rng.next()) / gy as f32;
+    let nx = -1.0 + 2.0 * (x as f32 + rng.f()) / gx as f32;
+    let ny = 1.0 - 2.0 * (y as f32 + rng.f()) / gy as f32;
     Vec3::new(nx * depth * l.tan_half_x, ny * depth * l.tan_half_y, -depth)
 }
 
 fn random_scene(rng: &mut Rng) -> (ClusterLayout, Vec<Light>) {
-    let near = [1e-3, 0.1, 1.0][(rng.next() * 3.0) as usize % 3];
-    let far = [20.0, 100.0, 1e5][(rng.next() * 3.0) as usize % 3];
+    let near = [1e-3, 0.1, 1.0][(rng.f() * 3.0) as usize % 3];
+    let far = [20.0, 100.0, 1e5][(rng.f() * 3.0) as usize % 3];
     let grid = ClusterGrid {
-        x: 1 + (rng.next() * 8.0) as u32,
-        y: 1 + (rng.next() * 6.0) as u32,
-        z: 1 + (rng.next() * 12.0) as u32,
+        x: 1 + (rng.f() * 8.0) as u32,
+        y: 1 + (rng.f() * 6.0) as u32,
+        z: 1 + (rng.f() * 12.0) as u32,
         first_slice_depth: rng.range(0.5, 8.0),
     };
     let layout = ClusterLayout::new(&grid, rng.range(0.3, 2.2), rng.range(0.5, 2.5), near, far);
@@ -107,7 +87,7 @@ fn random_scene(rng: &mut Rng) -> (ClusterLayout, Vec<Light>) {
             let lateral = depth.abs().max(1.0) * 1.5;
             let position = Vec3::new(rng.range(-lateral, lateral), rng.range(-lateral, lateral), -depth);
             let reach = scale * rng.range(0.002, 0.3);
-            let spot = (rng.next() < 0.5).then(|| (rng.unit(), rng.range(0.0, std::f32::consts::FRAC_PI_2)));
+            let spot = (rng.f() < 0.5).then(|| (rng.unit(), rng.range(0.0, std::f32::consts::FRAC_PI_2)));
             Light { position, reach, spot }
         })
         .collect();
@@ -128,7 +108,7 @@ fn assignment_is_conservative_and_reasonably_tight() {
         for (i, light) in lights.iter().enumerate() {
             for _ in 0..200 {
                 // Uniform in the ball, biased towards the rim where misses hide.
-                let r = light.reach * rng.next().powf(0.2);
+                let r = light.reach * rng.f().powf(0.2);
                 let p = light.position + rng.unit() * r;
                 if !influences(light, p) {
                     continue;

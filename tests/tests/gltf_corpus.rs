@@ -7,6 +7,7 @@
 //! thousands of broken inputs, so CI covers what the fuzz target explores.
 
 use lantern::gltf::{self, GltfError, LoadOptions};
+use lantern_tests::rng::Rng;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 
@@ -107,20 +108,6 @@ fn light_errors_name_the_light_and_field() {
             }
             other => panic!("{file}: {other:?}"),
         }
-    }
-}
-
-/// A tiny deterministic generator (xorshift), so the mutation pass is reproducible.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
     }
 }
 

@@ -10,30 +10,7 @@ use glam::Vec3;
 use lantern::PackedLights;
 use lantern::cluster::{ClusterLayout, ClusterLists, LightBound, assign_lights};
 use lantern::prelude::*;
-
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f32 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn range(&mut self, a: f32, b: f32) -> f32 {
-        a + (b - a) * self.next()
-    }
-    fn pick(&mut self, xs: &[f32]) -> f32 {
-        xs[(self.next() * xs.len() as f32) as usize % xs.len()]
-    }
-    fn unit(&mut self) -> Vec3 {
-        loop {
-            let v = Vec3::new(self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0));
-            if v.length_squared() > 1e-4 && v.length_squared() <= 1.0 {
-                return v.normalize();
-            }
-        }
-    }
-}
+use lantern_tests::rng::Rng;
 
 struct Light {
     position: Vec3,
@@ -78,8 +55,8 @@ fn shader_cluster(l: &ClusterLayout, p: Vec3) -> Option<usize> {
 fn point_in_cluster(l: &ClusterLayout, x: u32, y: u32, z: u32, rng: &mut Rng) -> Vec3 {
     let (zn, zf) = l.slice_depths(z);
     let [gx, gy, _] = l.dims;
-    let nx = -1.0 + 2.0 * (x as f32 + rng.next()) / gx as f32;
-    let ny = 1.0 - 2.0 * (y as f32 + rng.next()) / gy as f32;
+    let nx = -1.0 + 2.0 * (x as f32 + rng.f()) / gx as f32;
+    let ny = 1.0 - 2.0 * (y as f32 + rng.f()) / gy as f32;
     Vec3::new(nx * l.tan_half_x, ny * l.tan_half_y, -rng.range(zn, zf))
 }
 
@@ -89,9 +66,9 @@ fn random_scene(rng: &mut Rng) -> (ClusterLayout, Vec<Light>) {
     let half_h = rng.range(0.5, 1.0) * rng.pick(&[1.0, 10.0, 200.0]);
     let aspect = rng.range(0.5, 2.5);
     let grid = ClusterGrid {
-        x: 1 + (rng.next() * 8.0) as u32,
-        y: 1 + (rng.next() * 6.0) as u32,
-        z: 1 + (rng.next() * 24.0) as u32,
+        x: 1 + (rng.f() * 8.0) as u32,
+        y: 1 + (rng.f() * 6.0) as u32,
+        z: 1 + (rng.f() * 24.0) as u32,
         first_slice_depth: rng.range(0.5, 8.0),
     };
     let layout = ClusterLayout::orthographic(&grid, half_h, aspect, near, far);
@@ -101,13 +78,9 @@ fn random_scene(rng: &mut Rng) -> (ClusterLayout, Vec<Light>) {
             // Behind the camera to beyond the far plane, and beyond the sides.
             let depth = near + rng.range(-0.2, 1.1) * span;
             let position = Vec3::new(rng.range(-1.3, 1.3) * half_w, rng.range(-1.3, 1.3) * half_h, -depth);
-            let scale = if rng.next() < 0.5 {
-                half_h
-            } else {
-                span.min(4.0 * half_h)
-            };
+            let scale = if rng.f() < 0.5 { half_h } else { span.min(4.0 * half_h) };
             let reach = scale * rng.range(0.005, 0.5);
-            let spot = (rng.next() < 0.5).then(|| (rng.unit(), rng.range(0.0, std::f32::consts::FRAC_PI_2)));
+            let spot = (rng.f() < 0.5).then(|| (rng.unit(), rng.range(0.0, std::f32::consts::FRAC_PI_2)));
             Light { position, reach, spot }
         })
         .collect();
@@ -128,7 +101,7 @@ fn orthographic_assignment_is_conservative_and_reasonably_tight() {
             let mut seen_in_view = false;
             for _ in 0..200 {
                 // Biased towards the rim, where misses hide.
-                let p = light.position + rng.unit() * light.reach * rng.next().powf(0.2);
+                let p = light.position + rng.unit() * light.reach * rng.f().powf(0.2);
                 if !light.influences(p) {
                     continue;
                 }

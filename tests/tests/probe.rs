@@ -15,6 +15,7 @@ use lantern::prelude::*;
 use lantern::probe::light_terms;
 use lantern::reference::RefMaterial;
 use lantern::{BaseColorTexture, DrawList, PackedLights, ProbeError, ProbeLookup, Texture, TextureSampler, Textures};
+use lantern_tests::rng::Lcg;
 use lantern_tests::{app, reference_lights, render, require_gpu, set_camera, showcase, spawn_mesh, terminator_jump};
 
 const W: u32 = 320;
@@ -343,21 +344,12 @@ fn lights_dropped_by_the_budget_or_invalid_are_not_counted() {
 
 // ---- CPU only ----
 
-struct Lcg(u64);
-impl Lcg {
-    fn f(&mut self) -> f32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn unit(&mut self) -> Vec3 {
-        loop {
-            let v = Vec3::new(self.f(), self.f(), self.f()) * 2.0 - 1.0;
-            if (0.01..=1.0).contains(&v.length_squared()) {
-                return v.normalize();
-            }
+/// A random unit vector, by rejection from the cube.
+fn unit(rng: &mut Lcg) -> Vec3 {
+    loop {
+        let v = Vec3::new(rng.f(), rng.f(), rng.f()) * 2.0 - 1.0;
+        if (0.01..=1.0).contains(&v.length_squared()) {
+            return v.normalize();
         }
     }
 }
@@ -386,7 +378,7 @@ fn cpu_app() -> (App, Camera) {
         if i % 3 == 0 {
             w.spawn((
                 SpotLight::new(c).with_angles(0.3, 0.7).with_range(range),
-                Transform::from_translation(p).looking_to(rng.unit(), Vec3::Y),
+                Transform::from_translation(p).looking_to(unit(&mut rng), Vec3::Y),
             ));
         } else {
             w.spawn((PointLight::new(c).with_range(range), Transform::from_translation(p)));
@@ -412,7 +404,7 @@ fn in_view_cluster_lookup_agrees_with_every_kept_light() {
         let depth = 0.5 + rng.f() * 60.0;
         let s = Vec2::new(rng.f() - 0.5, rng.f() - 0.5) * 1.98;
         let p = Vec3::new(s.x * tan_x * depth, s.y * tan_y * depth, -depth);
-        let n = rng.unit();
+        let n = unit(&mut rng);
         let lookup = probe.lookup(p);
         assert!(matches!(lookup, ProbeLookup::Cluster(_)), "{p} is in view");
         listed += probe.light_indices(lookup).count();
@@ -478,7 +470,7 @@ fn points_out_of_view_use_every_kept_light_and_the_view_edge_is_seamless() {
         let (inside, outside) = (at(1.0 - 1e-5), at(1.0 + 1e-5));
         assert!(matches!(probe.lookup(inside), ProbeLookup::Cluster(_)));
         assert_eq!(probe.lookup(outside), ProbeLookup::AllKept);
-        let n = rng.unit();
+        let n = unit(&mut rng);
         let (a, b) = (
             probe.color(inside, n, &m).unwrap(),
             probe.color(outside, n, &m).unwrap(),
