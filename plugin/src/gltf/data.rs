@@ -263,34 +263,19 @@ pub(super) fn accessor<'a>(
     let acc = root.accessors.get(index).ok_or_else(|| GltfError::IndexOutOfRange {
         path: format!("accessors[{index}] ({what})"),
     })?;
-    let (json::validation::Checked::Valid(component), json::validation::Checked::Valid(ty)) =
-        (acc.component_type.as_ref(), acc.type_.as_ref())
-    else {
-        return Err(bad("invalid componentType or type".into()));
-    };
-    let component = component.0;
-    if !accept(component, *ty, acc.normalized) {
-        return Err(bad(format!(
-            "{ty:?} of {component:?}{} is not allowed here",
-            if acc.normalized { " (normalized)" } else { "" }
-        )));
-    }
-    if acc.sparse.is_some() {
-        return Err(bad("sparse accessors are not supported".into()));
-    }
+    let (component, ty) = accepted_type(acc, accept).map_err(bad)?;
     let Some(view_index) = acc.buffer_view else {
         return Err(bad("no bufferView (all-zero accessors are not supported)".into()));
     };
     let view_index = view_index.value();
     let bytes = view_bytes(root, buffers, view_index)?;
-    let elem = component_size(component) * component_count(*ty);
+    let elem = component_size(component) * component_count(ty);
     let stride = match root.buffer_views[view_index].byte_stride {
         Some(s) if s.0 < elem => return Err(bad(format!("byteStride {} is below the element size {elem}", s.0))),
         Some(s) => s.0,
         None => elem,
     };
     let count = acc.count.0;
-    let offset = acc.byte_offset.map_or(0, |o| o.0);
     let buffer_len = buffers[root.buffer_views[view_index].buffer.value()].len() as u64;
     // More elements than the whole buffer could hold even tightly packed: a bogus count.
     if count.checked_mul(elem as u64).is_none_or(|n| n > buffer_len) {
@@ -300,31 +285,62 @@ pub(super) fn accessor<'a>(
             buffer_bytes: buffer_len,
         });
     }
+    let offset = acc.byte_offset.map_or(0, |o| o.0);
+    Ok(Elements {
+        data: element_bytes(index, bytes, count, stride, offset, elem)?,
+        stride,
+        count: count as usize,
+        component,
+        components: component_count(ty),
+        normalized: acc.normalized,
+    })
+}
+
+/// The accessor's component and element types, when valid, allowed by
+/// `accept` and not sparse; else why not.
+fn accepted_type(
+    acc: &json::Accessor,
+    accept: &dyn Fn(ComponentType, Type, bool) -> bool,
+) -> Result<(ComponentType, Type), String> {
+    let (json::validation::Checked::Valid(component), json::validation::Checked::Valid(ty)) =
+        (acc.component_type.as_ref(), acc.type_.as_ref())
+    else {
+        return Err("invalid componentType or type".into());
+    };
+    let component = component.0;
+    if !accept(component, *ty, acc.normalized) {
+        return Err(format!(
+            "{ty:?} of {component:?}{} is not allowed here",
+            if acc.normalized { " (normalized)" } else { "" }
+        ));
+    }
+    if acc.sparse.is_some() {
+        return Err("sparse accessors are not supported".into());
+    }
+    Ok((component, *ty))
+}
+
+/// The bytes from `offset` to the end of the last of `count` elements of
+/// `elem` bytes, `stride` apart, in a buffer view's `bytes` (none for no elements).
+fn element_bytes(
+    accessor: usize,
+    bytes: &[u8],
+    count: u64,
+    stride: usize,
+    offset: u64,
+    elem: usize,
+) -> Result<&[u8], GltfError> {
     if count == 0 {
-        return Ok(Elements {
-            data: &[],
-            stride,
-            count: 0,
-            component,
-            components: component_count(*ty),
-            normalized: acc.normalized,
-        });
+        return Ok(&[]);
     }
     let needed = (count - 1)
         .checked_mul(stride as u64)
         .and_then(|n| n.checked_add(offset))
         .and_then(|n| n.checked_add(elem as u64));
     match needed {
-        Some(n) if n <= bytes.len() as u64 => Ok(Elements {
-            data: &bytes[offset as usize..n as usize],
-            stride,
-            count: count as usize,
-            component,
-            components: component_count(*ty),
-            normalized: acc.normalized,
-        }),
+        Some(n) if n <= bytes.len() as u64 => Ok(&bytes[offset as usize..n as usize]),
         _ => Err(GltfError::AccessorOverrun {
-            accessor: index,
+            accessor,
             needed: needed.unwrap_or(u64::MAX),
             available: bytes.len() as u64,
         }),

@@ -104,6 +104,7 @@ mod data;
 mod import;
 mod materials;
 mod options;
+mod primitive;
 mod spawn;
 
 use import::{Importer, validation_error};
