@@ -37,12 +37,15 @@
 mod context;
 mod image;
 pub mod output;
+mod readback;
 mod resources;
 
 pub use context::{DeviceLoss, GpuContext};
 pub use image::{FrameImage, srgb_encode};
 pub use output::{OutputEncoding, OutputImage, OutputLoad, OutputPass, OutputView};
-use resources::{Mirror, SyncedBuffer, Targets, texture_bind_group_layout, upload_mesh, upload_texture};
+use resources::{
+    Mirror, SyncedBuffer, Targets, frame_bind_group_layout, texture_bind_group_layout, upload_mesh, upload_texture,
+};
 
 use crate::gpu::{GpuCluster, GpuFrame, GpuLight, GpuObject, GpuVertex, overrides};
 use crate::material::{Texture, TextureHandle, Textures};
@@ -334,38 +337,7 @@ impl Renderer {
             label: Some("phong.wgsl"),
             source: wgpu::ShaderSource::Wgsl(PHONG_WGSL.into()),
         });
-        let vis = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
-        // Each storage array must hold at least one element: wgpu checks the
-        // bound buffers against this when the bind group is made, not per draw.
-        let storage = |binding, element: usize| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: vis,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Storage { read_only: true },
-                has_dynamic_offset: false,
-                min_binding_size: wgpu::BufferSize::new(element as u64),
-            },
-            count: None,
-        };
-        let bind_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("lantern frame"),
-            entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: vis,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: wgpu::BufferSize::new(size_of::<GpuFrame>() as u64),
-                    },
-                    count: None,
-                },
-                storage(1, size_of::<GpuLight>()),
-                storage(2, size_of::<GpuCluster>()),
-                storage(3, size_of::<u32>()),
-                storage(4, size_of::<GpuObject>()),
-            ],
-        });
+        let bind_group_layout = frame_bind_group_layout(device);
         let texture_layout = texture_bind_group_layout(device);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("lantern"),
@@ -384,8 +356,10 @@ impl Renderer {
         let indices = SyncedBuffer::new(device, "lantern light indices", st, 4096 * 4);
         let objects = SyncedBuffer::new(device, "lantern objects", st, 64 * size_of::<GpuObject>() as u64);
         let targets = Targets::new(device, width, height, aov);
-        let white = upload_texture(&ctx, &texture_layout, &Texture::solid([255; 4]))
-            .map(|(group, bytes)| GpuTexture { group, bytes: bytes as u64 });
+        let white = upload_texture(&ctx, &texture_layout, &Texture::solid([255; 4])).map(|(group, bytes)| GpuTexture {
+            group,
+            bytes: bytes as u64,
+        });
         Ok(Self {
             ctx,
             aov,
@@ -613,6 +587,19 @@ impl Renderer {
     /// [`Renderer::max_buffer_bytes`]) is never truncated: the frame is not
     /// drawn and [`RenderError::BufferLimit`] says which array and by how much.
     pub fn render(&mut self, data: &FrameData<'_>) -> Result<RenderReport, RenderError> {
+        self.check_buffer_limits(data)?;
+        let bytes_uploaded = self.upload(data);
+        let order = self.draw_order(data);
+        let mut encoder = self.ctx.device.create_command_encoder(&Default::default());
+        let draws = self.forward_pass(&mut encoder, &order, data);
+        self.ctx.queue.submit([encoder.finish()]);
+        self.order = order;
+        self.frames_rendered += 1;
+        Ok(RenderReport { bytes_uploaded, draws })
+    }
+
+    /// [`RenderError::BufferLimit`] for the first packed array over the limit.
+    fn check_buffer_limits(&self, data: &FrameData<'_>) -> Result<(), RenderError> {
         let limit = self.max_buffer_bytes;
         for (buffer, bytes) in [
             ("lights", size_of_val(data.lights)),
@@ -628,8 +615,14 @@ impl Renderer {
                 });
             }
         }
-        let mut report = RenderReport::default();
-        let (device, queue) = (&self.ctx.device, &self.ctx.queue);
+        Ok(())
+    }
+
+    /// Writes the frame's arrays into their buffers (only what changed) and
+    /// remakes the group-0 bind group when a buffer was replaced. Returns the bytes written.
+    fn upload(&mut self, data: &FrameData<'_>) -> usize {
+        let (device, queue, limit) = (&self.ctx.device, &self.ctx.queue, self.max_buffer_bytes);
+        let mut uploaded = 0;
         let mut rebind = self.bind_group.is_none();
         for (buf, bytes) in [
             (&mut self.frame, bytemuck::bytes_of(&data.frame)),
@@ -639,7 +632,7 @@ impl Renderer {
             (&mut self.objects, bytemuck::cast_slice(data.objects)),
         ] {
             let (n, grown) = buf.sync(device, queue, bytes, limit);
-            report.bytes_uploaded += n;
+            uploaded += n;
             rebind |= grown;
         }
         if rebind {
@@ -661,8 +654,24 @@ impl Renderer {
                 ],
             }));
         }
-        // Group draws by pipeline variant (specular on/off, textured or not) and
-        // texture; build only the variants used. Slot 0 is the untextured default.
+        uploaded
+    }
+
+    /// The pipeline of a draw in this frame: its specular and texture variant.
+    fn pipeline_key(&self, data: &FrameData<'_>, specular: bool, textured: bool) -> PipelineKey {
+        self.forced.apply(PipelineKey {
+            mode: data.mode,
+            aov: self.aov,
+            kinds: data.kinds,
+            specular,
+            textured,
+        })
+    }
+
+    /// The draws as `(specular, texture slot, object)`, grouped by pipeline
+    /// variant and texture (slot 0 is the untextured default), with the
+    /// variants used built.
+    fn draw_order(&mut self, data: &FrameData<'_>) -> Vec<(bool, u32, u32)> {
         let mut order = std::mem::take(&mut self.order);
         order.clear();
         for (i, o) in data.objects.iter().enumerate() {
@@ -670,23 +679,24 @@ impl Renderer {
             order.push((o.k_s.iter().any(|&k| k > 0.0), slot, i as u32));
         }
         order.sort_unstable();
-        let (mode, aov, kinds, forced) = (data.mode, self.aov, data.kinds, self.forced);
-        let key = |specular, slot: u32| {
-            forced.apply(PipelineKey {
-                mode,
-                aov,
-                kinds,
-                specular,
-                textured: slot != 0,
-            })
-        };
         for specular in [false, true] {
             for textured in [false, true] {
                 if order.iter().any(|&(s, t, _)| s == specular && (t != 0) == textured) {
-                    self.pipeline(key(specular, textured as u32));
+                    self.pipeline(self.pipeline_key(data, specular, textured));
                 }
             }
         }
+        order
+    }
+
+    /// Records the forward pass into the HDR target (and the AOVs), clearing
+    /// them first. Returns the draw calls.
+    fn forward_pass(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        order: &[(bool, u32, u32)],
+        data: &FrameData<'_>,
+    ) -> usize {
         let views: Vec<wgpu::TextureView> = std::iter::once(&self.targets.color)
             .chain(self.targets.aovs.iter().flatten())
             .map(|t| t.create_view(&Default::default()))
@@ -704,136 +714,55 @@ impl Renderer {
             })
         };
         let color_attachments: Vec<_> = views.iter().map(attachment).collect();
-        let mut encoder = self.ctx.device.create_command_encoder(&Default::default());
-        {
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("lantern forward"),
-                color_attachments: &color_attachments,
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &depth_view,
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(0.0),
-                        store: wgpu::StoreOp::Store,
-                    }),
-                    stencil_ops: None,
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("lantern forward"),
+            color_attachments: &color_attachments,
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &depth_view,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(0.0),
+                    store: wgpu::StoreOp::Store,
                 }),
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            pass.set_bind_group(0, self.bind_group.as_ref(), &[]);
-            let mut current = None;
-            let mut bound_slot = None;
-            for &(specular, slot, i) in &order {
-                let Some(mesh) = self.meshes.get(data.meshes[i as usize]) else {
-                    continue;
-                };
-                if mesh.index_count == 0 {
-                    continue;
-                }
-                let Some(group) = self.texture_group(slot) else {
-                    continue;
-                };
-                let variant = (specular, slot != 0);
-                if current != Some(variant) {
-                    pass.set_pipeline(&self.pipelines[&key(specular, slot)]);
-                    current = Some(variant);
-                }
-                if bound_slot != Some(slot) {
-                    pass.set_bind_group(1, group, &[]);
-                    bound_slot = Some(slot);
-                }
-                pass.set_vertex_buffer(0, mesh.vertices.slice(..));
-                pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-                pass.draw_indexed(0..mesh.index_count, 0, i..i + 1);
-                report.draws += 1;
-            }
-        }
-        self.ctx.queue.submit([encoder.finish()]);
-        self.order = order;
-        self.frames_rendered += 1;
-        Ok(report)
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_bind_group(0, self.bind_group.as_ref(), &[]);
+        self.draw_objects(&mut pass, order, data)
     }
 
-    /// Copies the targets back to the CPU and waits for them.
-    pub fn read_back(&self) -> Result<FrameImage, RenderError> {
-        self.ctx.check_device()?;
-        let (w, h) = self.size();
-        let row = w as u64 * 16;
-        let padded = row.next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as u64);
-        let device = &self.ctx.device;
-        let mut textures = vec![&self.targets.color];
-        textures.extend(self.targets.aovs.iter().flatten());
-        // A device lost behind Lantern's back (nobody reported it) makes these
-        // calls invalid: catch that as an error instead of wgpu's panic.
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let mut encoder = device.create_command_encoder(&Default::default());
-        let staging: Vec<wgpu::Buffer> = textures
-            .iter()
-            .map(|tex| {
-                let buf = device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some("lantern readback"),
-                    size: padded * h as u64,
-                    usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-                    mapped_at_creation: false,
-                });
-                encoder.copy_texture_to_buffer(
-                    tex.as_image_copy(),
-                    wgpu::TexelCopyBufferInfo {
-                        buffer: &buf,
-                        layout: wgpu::TexelCopyBufferLayout {
-                            offset: 0,
-                            bytes_per_row: Some(padded as u32),
-                            rows_per_image: None,
-                        },
-                    },
-                    wgpu::Extent3d {
-                        width: w,
-                        height: h,
-                        depth_or_array_layers: 1,
-                    },
-                );
-                buf
-            })
-            .collect();
-        self.ctx.queue.submit([encoder.finish()]);
-        for buf in &staging {
-            buf.map_async(wgpu::MapMode::Read, .., |_| {});
-        }
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            self.ctx.check_device()?;
-            return Err(RenderError::Readback(e.to_string()));
-        }
-        device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| RenderError::Readback(e.to_string()))?;
-        let mut planes = Vec::new();
-        for buf in &staging {
-            let view = buf
-                .get_mapped_range(..)
-                .map_err(|e| RenderError::Readback(format!("{e:?}")))?;
-            let mut pixels = Vec::with_capacity((w * h) as usize);
-            for y in 0..h as u64 {
-                let start = (y * padded) as usize;
-                let bytes = &view[start..start + row as usize];
-                pixels.extend(bytes.chunks_exact(16).map(|px| {
-                    let v: [f32; 4] = bytemuck::pod_read_unaligned(px);
-                    v
-                }));
+    /// Draws `order` in `pass`, switching pipeline and texture only where they
+    /// change; objects whose mesh or texture is missing or empty are skipped.
+    fn draw_objects(&self, pass: &mut wgpu::RenderPass<'_>, order: &[(bool, u32, u32)], data: &FrameData<'_>) -> usize {
+        let mut draws = 0;
+        let mut current = None;
+        let mut bound_slot = None;
+        for &(specular, slot, i) in order {
+            let Some(mesh) = self.meshes.get(data.meshes[i as usize]) else {
+                continue;
+            };
+            if mesh.index_count == 0 {
+                continue;
             }
-            drop(view);
-            buf.unmap();
-            planes.push(pixels);
+            let Some(group) = self.texture_group(slot) else {
+                continue;
+            };
+            let variant = (specular, slot != 0);
+            if current != Some(variant) {
+                pass.set_pipeline(&self.pipelines[&self.pipeline_key(data, specular, slot != 0)]);
+                current = Some(variant);
+            }
+            if bound_slot != Some(slot) {
+                pass.set_bind_group(1, group, &[]);
+                bound_slot = Some(slot);
+            }
+            pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+            pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..mesh.index_count, 0, i..i + 1);
+            draws += 1;
         }
-        let mut planes = planes.into_iter();
-        let color = planes.next().unwrap_or_default();
-        Ok(FrameImage {
-            width: w,
-            height: h,
-            color,
-            position: planes.next().unwrap_or_default(),
-            normal: planes.next().unwrap_or_default(),
-            albedo: planes.next().unwrap_or_default(),
-        })
+        draws
     }
 }

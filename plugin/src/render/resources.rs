@@ -1,8 +1,8 @@
 //! GPU resources the renderer owns: synced storage buffers, render targets, textures.
 
 use super::{DEPTH_FORMAT, GpuContext, GpuMesh, HDR_FORMAT};
-use crate::gpu::GpuVertex;
-use crate::material::{AddressMode, FilterMode, Texture};
+use crate::gpu::{GpuCluster, GpuFrame, GpuLight, GpuObject, GpuVertex};
+use crate::material::{AddressMode, FilterMode, Texture, TextureSampler};
 use crate::mesh::Mesh;
 use crate::store::{Store, StoreHandle};
 
@@ -102,8 +102,16 @@ pub(super) fn upload_mesh(ctx: &GpuContext, mesh: &Mesh) -> GpuMesh {
         buffer
     };
     GpuMesh {
-        vertices: make("lantern vertices", bytemuck::cast_slice(&verts), wgpu::BufferUsages::VERTEX),
-        indices: make("lantern indices", bytemuck::cast_slice(&mesh.indices), wgpu::BufferUsages::INDEX),
+        vertices: make(
+            "lantern vertices",
+            bytemuck::cast_slice(&verts),
+            wgpu::BufferUsages::VERTEX,
+        ),
+        indices: make(
+            "lantern indices",
+            bytemuck::cast_slice(&mesh.indices),
+            wgpu::BufferUsages::INDEX,
+        ),
         index_count: mesh.indices.len() as u32,
     }
 }
@@ -215,6 +223,43 @@ impl Targets {
     }
 }
 
+/// The group-0 bind group layout: the frame uniform and the light, cluster,
+/// index and object arrays.
+pub(super) fn frame_bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    let vis = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
+    // Each storage array must hold at least one element: wgpu checks the
+    // bound buffers against this when the bind group is made, not per draw.
+    let storage = |binding, element: usize| wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: vis,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only: true },
+            has_dynamic_offset: false,
+            min_binding_size: wgpu::BufferSize::new(element as u64),
+        },
+        count: None,
+    };
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("lantern frame"),
+        entries: &[
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: vis,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: wgpu::BufferSize::new(size_of::<GpuFrame>() as u64),
+                },
+                count: None,
+            },
+            storage(1, size_of::<GpuLight>()),
+            storage(2, size_of::<GpuCluster>()),
+            storage(3, size_of::<u32>()),
+            storage(4, size_of::<GpuObject>()),
+        ],
+    })
+}
+
 /// The group-1 bind group layout: base-colour texture and sampler.
 pub(super) fn texture_bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
     let vis = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
@@ -272,6 +317,28 @@ pub(super) fn upload_texture(
         );
         return None;
     }
+    let (texture, bytes) = write_mip_chain(ctx, t);
+    let sampler = create_sampler(ctx, &t.sampler());
+    let view = texture.create_view(&Default::default());
+    let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("lantern base colour"),
+        layout,
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&view),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::Sampler(&sampler),
+            },
+        ],
+    });
+    Some((group, bytes))
+}
+
+/// An `Rgba8UnormSrgb` texture holding every mip level of `t`, and the bytes written.
+fn write_mip_chain(ctx: &GpuContext, t: &Texture) -> (wgpu::Texture, usize) {
     let texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
         label: Some("lantern base colour"),
         size: wgpu::Extent3d {
@@ -310,8 +377,12 @@ pub(super) fn upload_texture(
         );
         bytes += data.len();
     }
-    let s = t.sampler();
-    let sampler = ctx.device.create_sampler(&wgpu::SamplerDescriptor {
+    (texture, bytes)
+}
+
+/// The wgpu sampler of a texture's sampling parameters.
+fn create_sampler(ctx: &GpuContext, s: &TextureSampler) -> wgpu::Sampler {
+    ctx.device.create_sampler(&wgpu::SamplerDescriptor {
         label: Some("lantern base colour"),
         address_mode_u: address(s.wrap_u),
         address_mode_v: address(s.wrap_v),
@@ -322,21 +393,5 @@ pub(super) fn upload_texture(
             _ => wgpu::MipmapFilterMode::Nearest,
         },
         ..Default::default()
-    });
-    let view = texture.create_view(&Default::default());
-    let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("lantern base colour"),
-        layout,
-        entries: &[
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::TextureView(&view),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: wgpu::BindingResource::Sampler(&sampler),
-            },
-        ],
-    });
-    Some((group, bytes))
+    })
 }
