@@ -7,7 +7,7 @@
 
 use bevy_ecs::prelude::*;
 use glam::{Quat, Vec3};
-use lantern_benches::Layout;
+use lantern_benches::{Layout, Lcg, frustum_point};
 
 /// Render target width in pixels (both sides).
 pub const WIDTH: u32 = 1920;
@@ -128,36 +128,17 @@ impl SceneId {
     }
 }
 
-/// The same linear congruential generator as `lantern_benches`.
-struct Lcg(u64);
+/// Uniform by volume in the view frustum between depth 1 and 100 (as `Layout::Frustum`).
+fn in_frustum(rng: &mut Lcg) -> Vec3 {
+    frustum_point(rng, (FOV_Y * 0.5).tan(), WIDTH as f32 / HEIGHT as f32, 1.0)
+}
 
-impl Lcg {
-    fn f(&mut self) -> f32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-
-    /// Uniform by volume in the view frustum between depth 1 and 100 (as `Layout::Frustum`).
-    fn in_frustum(&mut self) -> Vec3 {
-        let aspect = WIDTH as f32 / HEIGHT as f32;
-        let tan_y = (FOV_Y * 0.5).tan();
-        let u = self.f();
-        let depth = (1.0 + u * (100f32.powi(3) - 1.0)).cbrt();
-        let x = (self.f() * 2.0 - 1.0) * depth * tan_y * aspect;
-        let y = (self.f() * 2.0 - 1.0) * depth * tan_y;
-        Vec3::new(x, y, -depth)
-    }
-
-    /// A uniformly distributed unit vector.
-    fn direction(&mut self) -> Vec3 {
-        let z = self.f() * 2.0 - 1.0;
-        let phi = self.f() * std::f32::consts::TAU;
-        let r = (1.0 - z * z).max(0.0).sqrt();
-        Vec3::new(r * phi.cos(), r * phi.sin(), z)
-    }
+/// A uniformly distributed unit vector.
+fn direction(rng: &mut Lcg) -> Vec3 {
+    let z = rng.f() * 2.0 - 1.0;
+    let phi = rng.f() * std::f32::consts::TAU;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    Vec3::new(r * phi.cos(), r * phi.sin(), z)
 }
 
 /// The light set of a scene generated here (scenes 3 and 4). `None` for the
@@ -170,7 +151,7 @@ pub fn generated_lights(scene: SceneId) -> Option<Vec<LightSpec>> {
             Some(
                 (0..1_000)
                     .map(|i| LightSpec {
-                        rest: rng.in_frustum(),
+                        rest: in_frustum(&mut rng),
                         rotation: Quat::IDENTITY,
                         range: 10.0,
                         kind: LightKind::Point,
@@ -183,7 +164,7 @@ pub fn generated_lights(scene: SceneId) -> Option<Vec<LightSpec>> {
             let mut rng = Lcg(11);
             let mut lights = Vec::with_capacity(5_500);
             for i in 0..5_500 {
-                let rest = rng.in_frustum();
+                let rest = in_frustum(&mut rng);
                 let light = if i % 11 == 10 {
                     LightSpec {
                         rest,
@@ -195,7 +176,7 @@ pub fn generated_lights(scene: SceneId) -> Option<Vec<LightSpec>> {
                 } else {
                     LightSpec {
                         rest,
-                        rotation: Quat::from_rotation_arc(Vec3::NEG_Z, rng.direction()),
+                        rotation: Quat::from_rotation_arc(Vec3::NEG_Z, direction(&mut rng)),
                         range: 5.0,
                         kind: LightKind::Spot {
                             inner: std::f32::consts::PI / 8.0,
