@@ -61,11 +61,8 @@ pub fn run_case(
     let mut app = lantern_tests::app(ctx, width, height);
     (case.build)(&mut app);
     app.update();
-    let r = app.world().resource::<lantern::LanternRenderer>();
-    if let Some(e) = &r.last_error {
-        return Err(format!("{}: {e}", case.name));
-    }
-    let image = r.renderer.read_back().map_err(|e| e.to_string())?;
+    let renderer = crate::frame_renderer(&app).map_err(|e| format!("{}: {e}", case.name))?;
+    let image = renderer.read_back().map_err(|e| e.to_string())?;
     let lights: Vec<_> = exact::world_lights(&mut app).into_iter().map(|(_, l)| l).collect();
     let exact = exact::exact_image(&app, &image, &lights);
     let errors = exact::errors(&image, &exact);

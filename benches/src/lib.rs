@@ -15,8 +15,8 @@ pub mod soak;
 use bevy_app::{App, Update};
 use bevy_ecs::prelude::*;
 use glam::Vec3;
-use lantern::GpuContext;
 use lantern::prelude::*;
+use lantern::{FrameImage, GpuContext, Renderer};
 
 /// Where the lights are.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -176,15 +176,35 @@ pub fn floor_scene(
     app
 }
 
+/// `app`'s renderer, or the error its last frame ended with. Needs the app's renderer.
+pub fn frame_renderer(app: &App) -> Result<&Renderer, String> {
+    let r = app.world().resource::<LanternRenderer>();
+    match &r.last_error {
+        Some(e) => Err(e.to_string()),
+        None => Ok(&r.renderer),
+    }
+}
+
+/// Blocks until the GPU has finished everything submitted on `renderer`'s device.
+pub fn wait_for_gpu(renderer: &Renderer) -> Result<(), String> {
+    renderer
+        .context()
+        .device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map(drop)
+        .map_err(|e| e.to_string())
+}
+
+/// The frame `app` drew last, read back; the error its last frame ended with
+/// instead, if any. Needs the app's renderer.
+pub fn read_frame(app: &App) -> Result<FrameImage, String> {
+    frame_renderer(app)?.read_back().map_err(|e| e.to_string())
+}
+
 /// Median wall time of `frames` frames (each `app.update()` plus waiting for
 /// the GPU to finish), after one warm-up frame. Needs the app's renderer.
 pub fn median_frame_time(app: &mut App, frames: usize) -> std::time::Duration {
-    let wait = |app: &App| {
-        let ctx = app.world().resource::<LanternRenderer>().renderer.context().clone();
-        ctx.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .expect("device poll");
-    };
+    let wait = |app: &App| wait_for_gpu(&app.world().resource::<LanternRenderer>().renderer).expect("device poll");
     app.update();
     wait(app);
     let mut times: Vec<_> = (0..frames.max(1))

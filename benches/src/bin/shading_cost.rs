@@ -12,7 +12,7 @@ use glam::{DVec3, Vec3};
 use lantern::prelude::*;
 use lantern::reference::{self, RefLight};
 use lantern::{GpuContext, PackedLights};
-use lantern_benches::{floor_scene, median_frame_time};
+use lantern_benches::{floor_scene, median_frame_time, read_frame};
 use std::time::Duration;
 
 const W: u32 = 1280;
@@ -22,12 +22,7 @@ const H: u32 = 720;
 /// and mean lights that truly reach it (att · cone > 0), over every 7th pixel.
 fn per_pixel_counts(app: &mut App) -> (f64, f64) {
     app.update();
-    let frame = app
-        .world()
-        .resource::<LanternRenderer>()
-        .renderer
-        .read_back()
-        .expect("readback");
+    let frame = read_frame(app).expect("readback");
     let world = app.world_mut();
     let cam_t = world
         .query_filtered::<&GlobalTransform, bevy_ecs::query::With<Camera>>()

@@ -42,6 +42,7 @@ use plan::specializable;
 
 use crate::exact::{self, Errors, ExactCache};
 use crate::scenes::{self, POSE_TIME, ReportScene};
+use crate::{frame_renderer, read_frame, wait_for_gpu};
 use bevy_app::App;
 use bevy_ecs::prelude::*;
 use lantern::prelude::*;
@@ -329,15 +330,7 @@ impl SceneBench {
     fn frame(&mut self) -> Result<Duration, String> {
         let start = Instant::now();
         self.app.update();
-        let r = self.app.world().resource::<LanternRenderer>();
-        if let Some(e) = &r.last_error {
-            return Err(e.to_string());
-        }
-        r.renderer
-            .context()
-            .device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| e.to_string())?;
+        wait_for_gpu(frame_renderer(&self.app)?)?;
         Ok(start.elapsed())
     }
 
@@ -389,13 +382,7 @@ impl SceneBench {
         scenes::pose(&mut self.app, POSE_TIME);
         self.swap_renderer();
         let compared = self.frame();
-        let image = self
-            .app
-            .world()
-            .resource::<LanternRenderer>()
-            .renderer
-            .read_back()
-            .map_err(|e| e.to_string());
+        let image = read_frame(&self.app);
         self.swap_renderer();
         compared?;
         let image = image?;
