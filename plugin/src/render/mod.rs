@@ -37,17 +37,19 @@
 mod context;
 mod image;
 pub mod output;
+mod pipeline;
 mod readback;
 mod resources;
 
 pub use context::{DeviceLoss, GpuContext};
 pub use image::{FrameImage, srgb_encode};
 pub use output::{OutputEncoding, OutputImage, OutputLoad, OutputPass, OutputView};
+pub use pipeline::{ForcedFeatures, LightKinds, PipelineKey};
 use resources::{
     Mirror, SyncedBuffer, Targets, frame_bind_group_layout, texture_bind_group_layout, upload_mesh, upload_texture,
 };
 
-use crate::gpu::{GpuCluster, GpuFrame, GpuLight, GpuObject, GpuVertex, overrides};
+use crate::gpu::{GpuCluster, GpuFrame, GpuLight, GpuObject, GpuVertex};
 use crate::material::{Texture, TextureHandle, Textures};
 use crate::mesh::{MeshHandle, Meshes};
 use crate::settings::ShadingMode;
@@ -128,90 +130,6 @@ pub enum RenderError {
         /// The driver's message (may be empty).
         message: String,
     },
-}
-
-/// Which light kinds a frame holds (the shader skips the others).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub struct LightKinds {
-    /// Any directional light.
-    pub directional: bool,
-    /// Any point light.
-    pub point: bool,
-    /// Any spot light.
-    pub spot: bool,
-}
-
-/// A pipeline variant.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct PipelineKey {
-    /// Per-pixel or per-vertex.
-    pub mode: ShadingMode,
-    /// Whether the position, normal and albedo AOVs are written.
-    pub aov: bool,
-    /// Light kinds compiled in.
-    pub kinds: LightKinds,
-    /// Whether the specular term is compiled in.
-    pub specular: bool,
-    /// Whether the base-colour texture modulates `k_a` and `k_d`.
-    pub textured: bool,
-}
-
-/// Pipeline features compiled in even where a frame does not need them.
-///
-/// For measurement only: the `speed_vs_error` report renders with
-/// [`ForcedFeatures::ALL`] (the generic pipeline) and with one feature
-/// specialized at a time, to show what specialization buys. The default,
-/// nothing forced, is what Lantern always does: every pipeline compiles in
-/// only the light kinds the frame holds, the specular term only for materials
-/// with `k_s > 0`, and the texture only for textured draws. Forcing a feature
-/// on does not change the image beyond f32 rounding: a light kind that is
-/// absent is never met in the light loop, `k_s = 0` adds zero, and an
-/// untextured draw samples the 1×1 white texture.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub struct ForcedFeatures {
-    /// `HAS_DIRECTIONAL` in every pipeline.
-    pub directional: bool,
-    /// `HAS_POINT` in every pipeline.
-    pub point: bool,
-    /// `HAS_SPOT` in every pipeline.
-    pub spot: bool,
-    /// `HAS_SPECULAR` in every pipeline.
-    pub specular: bool,
-    /// `HAS_TEXTURE` in every pipeline.
-    pub texture: bool,
-}
-
-impl ForcedFeatures {
-    /// Nothing forced: fully specialized pipelines (Lantern's behaviour).
-    pub const NONE: Self = Self {
-        directional: false,
-        point: false,
-        spot: false,
-        specular: false,
-        texture: false,
-    };
-    /// Everything forced: the generic pipeline.
-    pub const ALL: Self = Self {
-        directional: true,
-        point: true,
-        spot: true,
-        specular: true,
-        texture: true,
-    };
-
-    /// `key` with the forced features added.
-    fn apply(self, key: PipelineKey) -> PipelineKey {
-        PipelineKey {
-            kinds: LightKinds {
-                directional: key.kinds.directional || self.directional,
-                point: key.kinds.point || self.point,
-                spot: key.kinds.spot || self.spot,
-            },
-            specular: key.specular || self.specular,
-            textured: key.textured || self.texture,
-            ..key
-        }
-    }
 }
 
 /// Everything one frame needs, already packed.
@@ -511,74 +429,6 @@ impl Renderer {
                 .sum(),
             targets,
         }
-    }
-
-    fn pipeline(&mut self, key: PipelineKey) -> &wgpu::RenderPipeline {
-        let (shader, layout, device) = (&self.shader, &self.pipeline_layout, &self.ctx.device);
-        self.pipelines.entry(key).or_insert_with(|| {
-            let flag = |b: bool| if b { 1.0 } else { 0.0 };
-            let constants = [
-                (overrides::HAS_DIRECTIONAL, flag(key.kinds.directional)),
-                (overrides::HAS_POINT, flag(key.kinds.point)),
-                (overrides::HAS_SPOT, flag(key.kinds.spot)),
-                (overrides::HAS_SPECULAR, flag(key.specular)),
-                (overrides::HAS_TEXTURE, flag(key.textured)),
-            ];
-            let options = wgpu::PipelineCompilationOptions {
-                constants: &constants,
-                ..Default::default()
-            };
-            let (vs, fs) = match (key.mode, key.aov) {
-                (ShadingMode::PerPixel, false) => ("vs_pixel", "fs_pixel"),
-                (ShadingMode::PerPixel, true) => ("vs_pixel", "fs_pixel_aov"),
-                (ShadingMode::PerVertex, false) => ("vs_vertex", "fs_vertex"),
-                (ShadingMode::PerVertex, true) => ("vs_vertex", "fs_vertex_aov"),
-            };
-            let target = Some(wgpu::ColorTargetState {
-                format: HDR_FORMAT,
-                blend: None,
-                write_mask: wgpu::ColorWrites::ALL,
-            });
-            let targets: &[Option<wgpu::ColorTargetState>] = if key.aov {
-                &[target.clone(), target.clone(), target.clone(), target]
-            } else {
-                &[target]
-            };
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("lantern phong"),
-                layout: Some(layout),
-                vertex: wgpu::VertexState {
-                    module: shader,
-                    entry_point: Some(vs),
-                    compilation_options: options.clone(),
-                    buffers: &[Some(wgpu::VertexBufferLayout {
-                        array_stride: size_of::<GpuVertex>() as u64,
-                        step_mode: wgpu::VertexStepMode::Vertex,
-                        attributes: &VERTEX_ATTRIBUTES,
-                    })],
-                },
-                primitive: wgpu::PrimitiveState {
-                    cull_mode: None,
-                    ..Default::default()
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Greater),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: shader,
-                    entry_point: Some(fs),
-                    compilation_options: options,
-                    targets,
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        })
     }
 
     /// Uploads what changed and draws one frame into the HDR target.
