@@ -6,9 +6,9 @@
 //! Slice by slice the sphere is then cut to that slice's slab, whose
 //! cross-section can cover fewer tiles, and each remaining cluster is tested:
 //! its AABB against the sphere and, for spots, its bounding sphere against the
-//! cone. Every step is `#[inline(always)]` with the projection a const
-//! parameter, so each projection compiles to one loop nest without branches
-//! on the other.
+//! cone. The walk is one `#[inline(always)]` function with the projection a
+//! const parameter, so each projection compiles to one loop nest without
+//! branches on the other.
 
 use super::{ClusterLayout, INFLATE};
 use crate::cluster::{LightBound, cone_touches_sphere};
@@ -69,9 +69,10 @@ impl ClusterLayout {
         self.walk::<true>(bound, f);
     }
 
-    /// The walk of [`Self::for_each_cluster`]: the slices the sphere's depth
-    /// range covers, the tiles of the whole sphere, then per slice the tiles
-    /// of its cross-section there, each tested against its clusters.
+    // One function on purpose: split into helpers (each `#[inline(always)]`),
+    // the walk measured 4-7% slower inside `assign_lights` (LLVM lays the
+    // inlined loops out differently), so it stays whole; the steps are the
+    // module docs' list.
     #[inline(always)]
     fn walk<const ORTHO: bool>(&self, bound: &LightBound, mut f: impl FnMut(usize)) {
         let (c, r) = (bound.center, bound.radius);
@@ -83,21 +84,9 @@ impl ClusterLayout {
         }
         let (s_lo, s_hi) = self.pad::<ORTHO>(d_lo, d_hi);
         let (z0, z1) = (self.slice_search(s_lo), self.slice_search(s_hi));
-        let Some(sphere) = self.sphere_tiles::<ORTHO>(c, r, d_lo, d_hi) else {
-            return;
-        };
-        for z in z0..=z1 {
-            if let Some(tiles) = self.slab_tiles::<ORTHO>(c, r, (d_lo, d_hi), z, z0 == z1, sphere) {
-                self.visit_tiles(bound, z, tiles, &mut f);
-            }
-        }
-    }
-
-    /// The columns and rows the sphere `(c, r)`, between depths `d_lo` and
-    /// `d_hi`, can touch, exactly against their boundary planes: the slope
-    /// range of the whole sphere, then trimmed at both ends. `None` if empty.
-    #[inline(always)]
-    fn sphere_tiles<const ORTHO: bool>(&self, c: Vec3, r: f32, d_lo: f32, d_hi: f32) -> Option<Tiles> {
+        let r2 = r * r;
+        // Columns and rows the sphere can touch, exactly against their boundary planes:
+        // the slope range of the whole sphere, then trimmed at both ends.
         let [gx, gy, _] = self.dims;
         let (inv_lo, inv_hi) = Self::inv::<ORTHO>(d_lo, d_hi);
         // The offsets are read only for an orthographic view.
@@ -119,99 +108,64 @@ impl ClusterLayout {
             }
             (a, b)
         };
-        let x = trim(
+        let (px0, px1) = trim(
             Self::tile_range(c.x - r, c.x + r, inv_lo, inv_hi, self.tiles_per_slope[0], gx, false),
             &self.col_planes,
             &self.col_offsets,
         );
-        let y = trim(
+        let (py0, py1) = trim(
             Self::tile_range(c.y - r, c.y + r, inv_lo, inv_hi, self.tiles_per_slope[1], gy, true),
             &self.row_planes,
             &self.row_offsets,
         );
-        Tiles { x, y }.non_empty()
-    }
-
-    /// The tiles of slice `z` that the sphere `(c, r)` (depth range `d`) can
-    /// touch, within `sphere`, its tiles in every slice. `None` if empty.
-    #[inline(always)]
-    fn slab_tiles<const ORTHO: bool>(
-        &self,
-        c: Vec3,
-        r: f32,
-        (d_lo, d_hi): (f32, f32),
-        z: u32,
-        one_slice: bool,
-        sphere: Tiles,
-    ) -> Option<Tiles> {
-        let (zn, zf) = self.slice_depths(z);
-        let (zn, zf) = self.pad::<ORTHO>(zn, zf);
-        let (lo, hi) = (d_lo.max(zn), d_hi.min(zf));
-        if lo > hi {
-            return None;
+        if px0 > px1 || py0 > py1 {
+            return;
         }
-        if one_slice {
-            return Some(sphere);
-        }
-        // Radius of the sphere's cross-section nearest its centre within the slab.
-        let depth = -c.z;
-        let dz = if depth < zn {
-            zn - depth
-        } else if depth > zf {
-            depth - zf
-        } else {
-            0.0
-        };
-        let rs = (r * r - dz * dz).max(0.0).sqrt();
-        // With several slices, the cross-section in this slab can cover fewer tiles.
-        let [gx, gy, _] = self.dims;
-        let (inv_lo, inv_hi) = Self::inv::<ORTHO>(lo, hi);
-        let (x0, x1) = Self::tile_range(c.x - rs, c.x + rs, inv_lo, inv_hi, self.tiles_per_slope[0], gx, false);
-        let (y0, y1) = Self::tile_range(c.y - rs, c.y + rs, inv_lo, inv_hi, self.tiles_per_slope[1], gy, true);
-        Tiles {
-            x: (x0.max(sphere.x.0), x1.min(sphere.x.1)),
-            y: (y0.max(sphere.y.0), y1.min(sphere.y.1)),
-        }
-        .non_empty()
-    }
-
-    /// Calls `f` for each cluster of `tiles` in slice `z` that the bound
-    /// touches: its AABB against the sphere and, for a spot, its bounding
-    /// sphere against the cone.
-    #[inline(always)]
-    fn visit_tiles(&self, bound: &LightBound, z: u32, tiles: Tiles, f: &mut impl FnMut(usize)) {
-        let (c, r2) = (bound.center, bound.radius * bound.radius);
-        for y in tiles.y.0..=tiles.y.1 {
-            let row = self.index(0, y, z);
-            for x in tiles.x.0..=tiles.x.1 {
-                let i = row + x as usize;
-                let (lo, hi) = self.aabbs[i];
-                if c.clamp(lo, hi).distance_squared(c) > r2 {
-                    continue;
-                }
-                if let Some(cone) = &bound.cone {
-                    let (sc, sr) = self.spheres[i];
-                    if !cone_touches_sphere(cone, sc, sr) {
+        for z in z0..=z1 {
+            let (zn, zf) = self.slice_depths(z);
+            let (zn, zf) = self.pad::<ORTHO>(zn, zf);
+            let (lo, hi) = (d_lo.max(zn), d_hi.min(zf));
+            if lo > hi {
+                continue;
+            }
+            // Radius of the sphere's cross-section nearest its centre within the slab.
+            let dz = if depth < zn {
+                zn - depth
+            } else if depth > zf {
+                depth - zf
+            } else {
+                0.0
+            };
+            let rs = (r2 - dz * dz).max(0.0).sqrt();
+            // With several slices, the cross-section in this slab can cover fewer tiles.
+            let (x0, x1, y0, y1) = if z0 == z1 {
+                (px0, px1, py0, py1)
+            } else {
+                let (inv_lo, inv_hi) = Self::inv::<ORTHO>(lo, hi);
+                let (x0, x1) = Self::tile_range(c.x - rs, c.x + rs, inv_lo, inv_hi, self.tiles_per_slope[0], gx, false);
+                let (y0, y1) = Self::tile_range(c.y - rs, c.y + rs, inv_lo, inv_hi, self.tiles_per_slope[1], gy, true);
+                (x0.max(px0), x1.min(px1), y0.max(py0), y1.min(py1))
+            };
+            if x0 > x1 || y0 > y1 {
+                continue;
+            }
+            for y in y0..=y1 {
+                let row = self.index(0, y, z);
+                for x in x0..=x1 {
+                    let i = row + x as usize;
+                    let (lo, hi) = self.aabbs[i];
+                    if c.clamp(lo, hi).distance_squared(c) > r2 {
                         continue;
                     }
+                    if let Some(cone) = &bound.cone {
+                        let (sc, sr) = self.spheres[i];
+                        if !cone_touches_sphere(cone, sc, sr) {
+                            continue;
+                        }
+                    }
+                    f(i);
                 }
-                f(i);
             }
         }
-    }
-}
-
-/// A rectangle of tiles: columns `x.0..=x.1`, rows `y.0..=y.1`.
-#[derive(Clone, Copy)]
-struct Tiles {
-    x: (u32, u32),
-    y: (u32, u32),
-}
-
-impl Tiles {
-    /// `self`, unless it holds no tile.
-    #[inline(always)]
-    fn non_empty(self) -> Option<Self> {
-        (self.x.0 <= self.x.1 && self.y.0 <= self.y.1).then_some(self)
     }
 }
