@@ -15,8 +15,8 @@ pub mod soak;
 use bevy_app::{App, Update};
 use bevy_ecs::prelude::*;
 use glam::Vec3;
-use lantern::GpuContext;
 use lantern::prelude::*;
+use lantern::{FrameImage, GpuContext, Renderer};
 
 /// Where the lights are.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -55,17 +55,19 @@ pub fn wobble(mut tick: ResMut<Tick>, mut q: Query<(&Wobble, &mut Transform)>) {
     }
 }
 
-/// A small deterministic generator for scene layouts.
-pub(crate) struct Lcg(pub(crate) u64);
-impl Lcg {
-    /// Uniform in `[0, 1)`.
-    pub(crate) fn f(&mut self) -> f32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
+/// The deterministic generator of every bench scene (also the peer-bevy comparison's).
+pub use lantern_tests::rng::Lcg;
+
+/// A point uniform by volume in a view frustum looking down −Z, between depth
+/// 1 and 100 (`tan_y`: tangent of half the vertical field of view; `lateral`
+/// scales the sideways extent, 1 for the whole frustum). Draws three values of `rng`.
+pub fn frustum_point(rng: &mut Lcg, tan_y: f32, aspect: f32, lateral: f32) -> Vec3 {
+    // Uniform by volume: depth ∝ cube root between 1 and 100.
+    let u = rng.f();
+    let depth = (1.0 + u * (100f32.powi(3) - 1.0)).cbrt();
+    let x = (rng.f() * 2.0 - 1.0) * lateral * depth * tan_y * aspect;
+    let y = (rng.f() * 2.0 - 1.0) * lateral * depth * tan_y;
+    Vec3::new(x, y, -depth)
 }
 
 /// A headless app (no renderer) at 1920×1080 with `count` moving point lights.
@@ -87,14 +89,7 @@ pub fn app(layout: Layout, count: usize, grid: ClusterGrid) -> App {
     let tan_y = (cam.fov_y * 0.5).tan();
     for i in 0..count {
         let (rest, range) = match layout {
-            Layout::Frustum => {
-                // Uniform by volume: depth ∝ cube root between 1 and 100.
-                let u = rng.f();
-                let depth = (1.0 + u * (100f32.powi(3) - 1.0)).cbrt();
-                let x = (rng.f() * 2.0 - 1.0) * depth * tan_y * aspect;
-                let y = (rng.f() * 2.0 - 1.0) * depth * tan_y;
-                (Vec3::new(x, y, -depth), 1.0)
-            }
+            Layout::Frustum => (frustum_point(&mut rng, tan_y, aspect, 1.0), 1.0),
             Layout::ManyLights => {
                 // Golden-angle spiral on the sphere, as Bevy's many_lights example does.
                 let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
@@ -181,15 +176,35 @@ pub fn floor_scene(
     app
 }
 
+/// `app`'s renderer, or the error its last frame ended with. Needs the app's renderer.
+pub fn frame_renderer(app: &App) -> Result<&Renderer, String> {
+    let r = app.world().resource::<LanternRenderer>();
+    match &r.last_error {
+        Some(e) => Err(e.to_string()),
+        None => Ok(&r.renderer),
+    }
+}
+
+/// Blocks until the GPU has finished everything submitted on `renderer`'s device.
+pub fn wait_for_gpu(renderer: &Renderer) -> Result<(), String> {
+    renderer
+        .context()
+        .device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map(drop)
+        .map_err(|e| e.to_string())
+}
+
+/// The frame `app` drew last, read back; the error its last frame ended with
+/// instead, if any. Needs the app's renderer.
+pub fn read_frame(app: &App) -> Result<FrameImage, String> {
+    frame_renderer(app)?.read_back().map_err(|e| e.to_string())
+}
+
 /// Median wall time of `frames` frames (each `app.update()` plus waiting for
 /// the GPU to finish), after one warm-up frame. Needs the app's renderer.
 pub fn median_frame_time(app: &mut App, frames: usize) -> std::time::Duration {
-    let wait = |app: &App| {
-        let ctx = app.world().resource::<LanternRenderer>().renderer.context().clone();
-        ctx.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .expect("device poll");
-    };
+    let wait = |app: &App| wait_for_gpu(&app.world().resource::<LanternRenderer>().renderer).expect("device poll");
     app.update();
     wait(app);
     let mut times: Vec<_> = (0..frames.max(1))
