@@ -12,9 +12,11 @@
 //! 1. **Cull**: find the camera; validate every light ([`LightingError`]
 //!    for bad input), compute its view-space bound and test it against the
 //!    view frustum in the same pass (fused on purpose: one pass over the
-//!    lights), and build the GPU record of each visible one;
+//!    lights), and build the GPU record of each visible one; while few lights
+//!    change, the same result comes from a change-driven [`LightStore`] and a
+//!    world-space index instead ([`CullPath`]);
 //! 2. **Rank**: when more than N lights are visible, keep the best N
-//!    ([`LightingSettings::max_lights`]);
+//!    ([`LightingSettings::max_lights`]), in an order both paths share;
 //! 3. **Assign**: build the per-cluster light lists ([`cluster`]);
 //! 4. **Pack**: concatenate the directional and the kept lights into the
 //!    [`gpu`] light array, and fill the per-frame constants;
@@ -92,9 +94,9 @@ pub use probe::{LightProbe, LightReach, Probe, ProbeError, ProbeLookup};
 pub use render::{DeviceLoss, FrameImage, GpuContext, GpuMemory, LanternRenderer, RenderError, Renderer};
 pub use render::{OutputLoad, OutputView};
 pub use settings::{ClusterGrid, LightingSettings, LightingStats, ShadingMode, StageTimings, exposure_from_ev100};
-pub use settings::{SurfaceStats, ToneMapping};
+pub use settings::{CullPath, SurfaceStats, ToneMapping};
 pub use store::{Store, StoreHandle};
-pub use systems::{DrawList, PackedLights, ViewportSize, VisibleLights};
+pub use systems::{DrawList, LightStore, PackedLights, ViewportSize, VisibleLights};
 pub use texture::{
     AddressMode, BaseColorTexture, FilterMode, Texture, TextureError, TextureHandle, TextureSampler, Textures,
 };

@@ -8,7 +8,7 @@ use crate::mesh::Meshes;
 use crate::output::{self, OutputTarget};
 use crate::render::{GpuContext, LanternRenderer, Renderer};
 use crate::settings::{LightingSettings, LightingStats};
-use crate::systems::{self, DrawList, PackedLights, ViewportSize, VisibleLights};
+use crate::systems::{self, DrawList, LightStore, PackedLights, ViewportSize, VisibleLights};
 use bevy_app::{App, Plugin, PostStartup, PostUpdate};
 use bevy_ecs::prelude::*;
 use bevy_transform::{TransformPlugin, TransformSystems};
@@ -19,7 +19,8 @@ use bevy_transform::{TransformPlugin, TransformSystems};
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum LanternSystems {
     /// Find the camera; validate every light, bound it in view space and
-    /// frustum-test it (one fused pass); the visible ones, with their GPU records.
+    /// frustum-test it (one fused pass, or the change-driven indexed path
+    /// while few lights change); the visible ones, with their GPU records.
     Cull,
     /// Keep the best N visible lights under the budget.
     Rank,
@@ -89,6 +90,7 @@ impl Plugin for LanternPlugin {
             .init_resource::<Meshes>()
             .init_resource::<PackedLights>()
             .init_resource::<VisibleLights>()
+            .init_resource::<LightStore>()
             .init_resource::<DrawList>()
             .init_resource::<OutputTarget>()
             .insert_resource(ViewportSize {

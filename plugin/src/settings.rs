@@ -60,6 +60,21 @@ impl ClusterGrid {
     }
 }
 
+/// Which path `Cull` takes to find the visible lights. Both give identical
+/// results; they differ in what their cost follows (see
+/// [`systems::cull`](crate::systems::cull)).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum CullPath {
+    /// The indexed path while few lights change, the fused pass otherwise
+    /// (chosen per frame from the fraction of lights that changed). The default.
+    #[default]
+    Auto,
+    /// Always the fused pass over every light.
+    Fused,
+    /// Always the indexed path (change-driven store, world-space index).
+    Indexed,
+}
+
 /// Lighting configuration, one per world.
 #[derive(Resource, Clone, Copy, Debug, PartialEq)]
 pub struct LightingSettings {
@@ -95,6 +110,8 @@ pub struct LightingSettings {
     /// gain (`light_cost --threads N`; numbers in `benches/README.md`,
     /// "Defaults and why"). Raise it on machines with real cores.
     pub threads: usize,
+    /// How `Cull` finds the visible lights. Default [`CullPath::Auto`].
+    pub cull_path: CullPath,
     /// The display transform applied when a frame is written to an output
     /// view (a window, a game's texture, a PNG). Only the output pass applies
     /// it: the HDR target and the AOVs keep the exact linear values. Default
@@ -211,6 +228,7 @@ impl Default for LightingSettings {
             shading: ShadingMode::PerPixel,
             exposure: 1.0,
             threads: 1,
+            cull_path: CullPath::Auto,
             tone_mapping: ToneMapping::None,
         }
     }
@@ -235,6 +253,11 @@ pub struct LightingStats {
     pub lights_kept: usize,
     /// Visible lights left out because of the budget N.
     pub lights_dropped: usize,
+    /// Point and spot lights whose component or `GlobalTransform` changed (or
+    /// which were added) since the last frame; counted on a frame with a valid camera.
+    pub lights_changed: usize,
+    /// `Cull` took the indexed path this frame (see [`CullPath`]).
+    pub indexed: bool,
     /// Drawable entities rejected because their material is invalid.
     pub materials_invalid: usize,
     /// Drawable entities rejected because their transform is not finite, or
@@ -292,7 +315,8 @@ pub struct SurfaceStats {
 /// Wall time of each of Lantern's stages in one frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StageTimings {
-    /// `Cull`: validation, view-space bounds and the frustum test.
+    /// `Cull`: validation, view-space bounds and the frustum test (on the
+    /// indexed path: the store update, the index query and the exact test).
     pub cull: std::time::Duration,
     /// `Rank`: ranking under the budget.
     pub rank: std::time::Duration,

@@ -41,7 +41,7 @@
 //! 2. [`ClusterLayout::sphere_visible`]: sphere against the six frustum planes.
 //! 3. [`rank_lights`]: when more than N survive, keep the N with the largest
 //!    [`contribution_estimate`] (the intensity for an orthographic view),
-//!    ties broken by entity bits.
+//!    ties broken by entity bits; otherwise keep all of them, in entity order.
 //! 4. [`assign_lights_threaded`]: for each light, slice by slice, the
 //!    candidate tiles of the sphere's cross-section, each tested tightly
 //!    (sphere against the cluster's AABB; for spots also the cone against the
@@ -50,10 +50,16 @@
 //!
 //! Steps 1 and 2 run in one pass over the lights (the `Cull` set), so the
 //! bounds of lights outside the view are never stored: with 100k lights of
-//! which 7k are visible, that pass is the frame's largest cost.
+//! which 7k are visible, that pass is the frame's largest cost. While few
+//! lights change, `Cull` instead keeps every light's record between frames
+//! and narrows step 2 with a world-space [`LightIndex`] (a loose hierarchical
+//! grid of the lights' world bounds, updated only for lights that changed),
+//! so the frame costs what changed plus what is near the view.
 
+mod index;
 mod layout;
 
+pub use index::{BASE_CELL, LEVELS, LightIndex};
 pub use layout::ClusterLayout;
 
 use crate::gpu::GpuCluster;
@@ -142,33 +148,38 @@ pub fn contribution_estimate(intensity: f32, bound: &LightBound, near: f32) -> f
     intensity / (d_min * d_min)
 }
 
-/// What [`rank_lights`] orders by: a score (larger is kept first) and a
-/// tie-break key (smaller first).
+/// What [`rank_lights`] orders by: a score (larger is kept first) and an
+/// order key (smaller first).
 pub trait Ranked {
     /// The ranking score.
     fn score(&self) -> f32;
-    /// The tie-break key, unique per candidate (entity bits).
-    fn key(&self) -> u64;
+    /// The order key, unique per candidate: entity bits, then the light kind
+    /// (an entity may carry a point and a spot light).
+    fn key(&self) -> (u64, u32);
 }
 
-/// Keeps the `budget` candidates with the largest score; ties break by the
-/// smaller key. Returns how many were dropped.
+/// Keeps the `budget` candidates with the largest score and puts them in an
+/// order that depends only on the candidates, not on the order they came in
+/// (so the fused and the indexed `Cull` paths, which find the visible lights
+/// in different orders, give the same kept array). Returns how many were dropped.
 ///
-/// Under budget nothing is reordered: the candidates keep `Cull`'s order
-/// (query order, deterministic for a given world). Over budget, the selection
-/// runs on 16-byte keys and the kept N are ordered by (score descending, key
-/// ascending), so the kept set and its order are the same on every run.
+/// Under budget, every candidate is kept, ordered by key: the input is checked
+/// first (one pass), since lights found in ECS query order usually already are.
+/// Over budget, the selection runs on small keys and the kept N are ordered by
+/// (score descending, key ascending).
 pub fn rank_lights<T: Ranked + Copy>(candidates: &mut Vec<T>, budget: usize) -> usize {
     let dropped = candidates.len().saturating_sub(budget);
     if dropped == 0 {
+        sort_by_key(candidates);
         return 0;
     }
     if budget == 0 {
         candidates.clear();
         return dropped;
     }
-    let order = |a: &(f32, u64, u32), b: &(f32, u64, u32)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
-    let mut keys: Vec<(f32, u64, u32)> = candidates
+    type Key = (f32, (u64, u32), u32);
+    let order = |a: &Key, b: &Key| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
+    let mut keys: Vec<Key> = candidates
         .iter()
         .enumerate()
         .map(|(i, c)| (c.score(), c.key(), i as u32))
@@ -179,6 +190,17 @@ pub fn rank_lights<T: Ranked + Copy>(candidates: &mut Vec<T>, budget: usize) -> 
     let kept: Vec<T> = keys.iter().map(|&(_, _, i)| candidates[i as usize]).collect();
     *candidates = kept;
     dropped
+}
+
+/// Orders `items` by [`Ranked::key`], after a one-pass check that they are not already in order.
+fn sort_by_key<T: Ranked + Copy>(items: &mut Vec<T>) {
+    if items.windows(2).all(|w| w[0].key() < w[1].key()) {
+        return;
+    }
+    let mut keys: Vec<((u64, u32), u32)> = (0u32..).zip(items.iter()).map(|(i, c)| (c.key(), i)).collect();
+    keys.sort_unstable();
+    let sorted: Vec<T> = keys.iter().map(|&(_, i)| items[i as usize]).collect();
+    *items = sorted;
 }
 
 /// Flat per-cluster light lists.
@@ -299,8 +321,8 @@ mod tests {
         fn score(&self) -> f32 {
             self.0
         }
-        fn key(&self) -> u64 {
-            self.1
+        fn key(&self) -> (u64, u32) {
+            (self.1, 0)
         }
     }
 
@@ -310,6 +332,13 @@ mod tests {
         let dropped = rank_lights(&mut c, 3);
         assert_eq!(dropped, 2);
         assert_eq!(c.iter().map(|x| x.1).collect::<Vec<_>>(), vec![2, 9, 7]);
+        let mut under = vec![C(1.0, 5), C(3.0, 9), C(3.0, 2)];
+        assert_eq!(rank_lights(&mut under, 3), 0);
+        assert_eq!(
+            under.iter().map(|x| x.1).collect::<Vec<_>>(),
+            vec![2, 5, 9],
+            "under budget: key order"
+        );
         let mut none = vec![C(1.0, 1)];
         assert_eq!(rank_lights(&mut none, 0), 1);
         assert!(none.is_empty());

@@ -26,6 +26,11 @@ pub fn assign_clusters(
     mut scratch: Local<AssignScratch>,
 ) {
     let start = Instant::now();
+    if visible.reused {
+        // The kept lights and the view are last frame's: so are the lists.
+        stats.timings.assign = start.elapsed();
+        return;
+    }
     let packed = &mut *packed;
     let Some(view) = &packed.view else {
         packed.lists = ClusterLists::default();

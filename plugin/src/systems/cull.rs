@@ -1,20 +1,76 @@
-//! `LanternSystems::Cull`: find and validate the camera, then one pass over
-//! the lights that validates each ([`crate::error`]), computes its
-//! view-space bound, tests the bound against the view frustum and, for a
-//! visible light, builds its GPU record. The validation and the frustum test
-//! are fused on purpose: one pass over the lights was measured faster than
-//! two. Output: [`PackedLights::view`] and [`VisibleLights`].
+//! `LanternSystems::Cull`: find and validate the camera, then find the
+//! visible lights, by one of two paths that give identical results:
+//!
+//! - **The fused pass** (here): one pass over the lights that validates each
+//!   ([`crate::error`]), computes its view-space bound, tests the bound
+//!   against the view frustum and, for a visible light, builds its GPU
+//!   record. The validation and the frustum test are fused on purpose: one
+//!   pass over the lights was measured faster than two. Its cost follows the
+//!   light count; it is the path for frames in which many lights move.
+//! - **The indexed path** ([`super::cull_indexed`]): a [`LightStore`] of
+//!   records updated only for the lights that changed, a world-space index
+//!   queried with the frustum, and last frame's result reused when nothing
+//!   changed. Its cost follows what changed and what is near the view.
+//!
+//! [`CullPath::Auto`] picks per frame from the fraction of point and spot
+//! lights that changed (component or `GlobalTransform`, read from the change
+//! ticks the fused pass visits anyway): the indexed path after
+//! [`QUIET_FRAMES`] frames at or under [`ENTER_INDEXED_BELOW`], the fused pass
+//! again after a frame over [`LEAVE_INDEXED_ABOVE`]. Both thresholds come from
+//! the `light_cost` bench (`benches/README.md`). Both paths hand `Rank` the same
+//! candidates, in orders that differ; `Rank` orders them by keys they share.
+//! Output: [`PackedLights::view`] and [`VisibleLights`].
+//!
+//! [`LightStore`]: super::light_store::LightStore
 
+use super::cull_indexed::{FrameInputs, IndexedLights, PointQuery, SpotQuery};
+use super::light_store::{point_gpu, reach, spot_gpu};
 use super::{Candidate, PackedLights, ViewState, ViewportSize, VisibleLights};
 use crate::cluster::{self, ClusterLayout, LightBound};
 use crate::error::{self, LightingError, LightingErrors};
-use crate::gpu::{GpuLight, LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, MIN_CONE_SPAN};
-use crate::light::{DirectionalLight, PointLight, SpotLight, peak_intensity};
-use crate::settings::{LightingSettings, LightingStats};
+use crate::gpu::{GpuLight, LIGHT_DIRECTIONAL};
+use crate::light::{DirectionalLight, peak_intensity};
+use crate::settings::{CullPath, LightingSettings, LightingStats};
 use crate::transform::{Camera, GlobalTransform};
 use bevy_ecs::prelude::*;
 use glam::{DVec3, Mat4, Vec3};
 use std::time::Instant;
+
+/// The auto choice enters the indexed path when at most this fraction of the
+/// point and spot lights changed, [`QUIET_FRAMES`] frames in a row.
+pub const ENTER_INDEXED_BELOW: f32 = 0.05;
+/// The auto choice returns to the fused pass after a frame in which more than
+/// this fraction of the point and spot lights changed.
+pub const LEAVE_INDEXED_ABOVE: f32 = 0.15;
+/// Quiet frames before the auto choice enters the indexed path.
+pub const QUIET_FRAMES: u32 = 2;
+
+/// The directional lights as `Cull` reads them.
+pub type DirectionalQuery<'w, 's> = Query<'w, 's, (Entity, &'static DirectionalLight, &'static GlobalTransform)>;
+
+/// [`CullPath::Auto`]'s state: which path runs next frame.
+#[derive(Default, Debug)]
+pub struct PathChoice {
+    indexed: bool,
+    quiet: u32,
+}
+
+impl PathChoice {
+    /// Takes in one frame's count of changed lights out of `lights`.
+    fn observe(&mut self, changed: usize, lights: usize) {
+        let fraction = changed as f32 / lights.max(1) as f32;
+        if self.indexed {
+            if fraction > LEAVE_INDEXED_ABOVE {
+                *self = Self::default();
+            }
+        } else if fraction <= ENTER_INDEXED_BELOW {
+            self.quiet += 1;
+            self.indexed = self.quiet >= QUIET_FRAMES;
+        } else {
+            self.quiet = 0;
+        }
+    }
+}
 
 /// `Cull`: the camera's view, and every valid light whose bound touches the
 /// frustum, with its GPU record. An invalid camera is reported and gives no
@@ -28,41 +84,150 @@ pub fn cull_lights(
     mut packed: ResMut<PackedLights>,
     mut visible: ResMut<VisibleLights>,
     cameras: Query<(Entity, &Camera, &GlobalTransform)>,
-    directional: Query<(Entity, &DirectionalLight, &GlobalTransform)>,
-    points: Query<(Entity, Ref<PointLight>, &GlobalTransform)>,
-    spots: Query<(Entity, &SpotLight, &GlobalTransform)>,
+    directional: DirectionalQuery,
+    points: PointQuery,
+    spots: SpotQuery,
+    mut indexed: IndexedLights,
     mut bad_exposure: Local<Option<u32>>,
+    mut choice: Local<PathChoice>,
 ) {
     let start = Instant::now();
+    let previous_stats = *stats;
     *stats = LightingStats {
         surface: stats.surface,
         ..LightingStats::default()
     };
     errors.end_frame();
-    visible.clear();
     let previous = packed.view.take();
-    packed.view = cameras
-        .iter()
-        .next()
-        .and_then(|(e, c, t)| checked_view(e, c, t, &settings, *size, previous, &mut errors));
-    stats.lights_seen = directional.iter().len() + points.iter().len() + spots.iter().len();
-    let Some(view) = &packed.view else { return };
+    let camera = cameras.iter().next();
+    packed.view = camera.and_then(|(e, c, t)| checked_view(e, c, t, &settings, *size, previous, &mut errors));
+    let point_spot_count = points.iter().len() + spots.iter().len();
+    stats.lights_seen = directional.iter().len() + point_spot_count;
+    let (Some(view), Some((cam, c, t))) = (&packed.view, camera) else {
+        visible.clear();
+        indexed.stand_down();
+        *choice = PathChoice::default();
+        return;
+    };
+    let exposure = checked_exposure(settings.exposure, &mut bad_exposure).0;
+    let use_index = match settings.cull_path {
+        CullPath::Auto => choice.indexed,
+        CullPath::Fused => false,
+        CullPath::Indexed => true,
+    };
+    let changed = if use_index {
+        let inputs = FrameInputs {
+            view,
+            exposure,
+            settings: &settings,
+            size: *size,
+            camera: (cam, *c, *t),
+            previous: &previous_stats,
+        };
+        indexed.cull(
+            &inputs,
+            &directional,
+            &points,
+            &spots,
+            &mut visible,
+            &mut errors,
+            &mut stats,
+        )
+    } else {
+        indexed.stand_down();
+        fused_pass(
+            view,
+            exposure,
+            &settings,
+            &directional,
+            &points,
+            &spots,
+            &mut visible,
+            &mut errors,
+            &mut stats,
+        )
+    };
+    choice.observe(changed, point_spot_count);
+    stats.lights_changed = changed;
+    stats.indexed = use_index;
+    stats.timings.cull = start.elapsed();
+}
+
+/// The fused pass (see the module docs); returns how many point and spot lights changed since the last run.
+#[allow(clippy::too_many_arguments)]
+fn fused_pass(
+    view: &ViewState,
+    exposure: f32,
+    settings: &LightingSettings,
+    directional: &DirectionalQuery,
+    points: &PointQuery,
+    spots: &SpotQuery,
+    visible: &mut VisibleLights,
+    errors: &mut LightingErrors,
+    stats: &mut LightingStats,
+) -> usize {
+    visible.clear();
+    visible.reused = false;
+    let VisibleLights {
+        directional: dir_lights,
+        directional_entities,
+        ..
+    } = visible;
+    let dir_invalid = directional_lights(directional, exposure, errors, dir_lights, directional_entities);
     let mut pass = LightPass {
         view,
-        exposure: checked_exposure(settings.exposure, &mut bad_exposure).0,
+        exposure,
         e_min: settings.min_irradiance,
-        visible: &mut visible,
-        errors: &mut errors,
-        invalid: 0,
+        visible,
+        errors,
+        invalid: dir_invalid,
+        changed: 0,
     };
-    pass.directional(&directional);
-    pass.points(&points);
-    pass.spots(&spots);
-    let invalid = pass.invalid;
+    pass.points(points);
+    pass.spots(spots);
+    let (invalid, changed) = (pass.invalid, pass.changed);
     stats.lights_invalid = invalid;
     stats.lights_valid = stats.lights_seen - invalid;
     stats.lights_visible = visible.directional.len() + visible.candidates.len();
-    stats.timings.cull = start.elapsed();
+    changed
+}
+
+/// Validates the directional lights (always visible) into `out` and
+/// `entities`; reports and counts the invalid ones.
+pub(super) fn directional_lights(
+    lights: &DirectionalQuery,
+    exposure: f32,
+    errors: &mut LightingErrors,
+    out: &mut Vec<GpuLight>,
+    entities: &mut Vec<Entity>,
+) -> usize {
+    out.clear();
+    entities.clear();
+    let mut invalid = 0;
+    for (entity, l, t) in lights {
+        let checked = error::validate_directional(entity, l, t).and_then(|dir| {
+            let l = l.exposed(exposure);
+            let gpu = GpuLight {
+                kind: LIGHT_DIRECTIONAL,
+                direction: dir.to_array(),
+                diffuse: l.diffuse.to_array(),
+                specular: l.specular.to_array(),
+                ..Default::default()
+            };
+            error::validate_gpu_light(entity, &gpu).map(|()| gpu)
+        });
+        match checked {
+            Ok(gpu) => {
+                out.push(gpu);
+                entities.push(entity);
+            }
+            Err(e) => {
+                invalid += 1;
+                errors.report(e);
+            }
+        }
+    }
+    invalid
 }
 
 /// One frame's pass over the lights: what every light is tested against,
@@ -74,6 +239,8 @@ struct LightPass<'a> {
     visible: &'a mut VisibleLights,
     errors: &'a mut LightingErrors,
     invalid: usize,
+    /// Lights whose component or transform changed since the last run.
+    changed: usize,
 }
 
 impl LightPass<'_> {
@@ -82,38 +249,15 @@ impl LightPass<'_> {
         self.errors.report(e);
     }
 
-    /// Directional lights are always visible: validate and pack.
-    fn directional(&mut self, lights: &Query<(Entity, &DirectionalLight, &GlobalTransform)>) {
-        for (entity, l, t) in lights {
-            let checked = error::validate_directional(entity, l, t).and_then(|dir| {
-                let l = l.exposed(self.exposure);
-                let gpu = GpuLight {
-                    kind: LIGHT_DIRECTIONAL,
-                    direction: dir.to_array(),
-                    diffuse: l.diffuse.to_array(),
-                    specular: l.specular.to_array(),
-                    ..Default::default()
-                };
-                error::validate_gpu_light(entity, &gpu).map(|()| gpu)
-            });
-            match checked {
-                Ok(gpu) => {
-                    self.visible.directional.push(gpu);
-                    self.visible.directional_entities.push(entity);
-                }
-                Err(e) => self.reject(e),
-            }
-        }
-    }
-
-    fn points(&mut self, lights: &Query<(Entity, Ref<PointLight>, &GlobalTransform)>) {
+    fn points(&mut self, lights: &PointQuery) {
         let (view, exposure) = (self.view, self.exposure);
         for (entity, light, t) in lights {
+            self.changed += usize::from(light.is_changed() | t.is_changed());
             // A light whose component is unchanged and was valid only needs its position checked.
             let check = if light.is_changed() || (!self.errors.is_empty() && self.errors.get(entity).is_some()) {
-                error::validate_point(entity, &light, t)
+                error::validate_point(entity, &light, &t)
             } else {
-                error::validate_position(entity, t)
+                error::validate_position(entity, &t)
             };
             if let Err(e) = check {
                 self.reject(e);
@@ -126,27 +270,18 @@ impl LightPass<'_> {
             }
             let pos = relative(t.translation(), view.origin);
             let bound = LightBound::point(view.view_rotation * pos, reach(light.range, intensity, self.e_min));
-            let considered = self.consider(entity, bound, intensity, || {
-                let l = light.exposed(exposure);
-                GpuLight {
-                    position: pos.to_array(),
-                    kind: LIGHT_POINT,
-                    inv_range: l.range.map_or(0.0, |r| 1.0 / r),
-                    diffuse: l.diffuse.to_array(),
-                    specular: l.specular.to_array(),
-                    ..Default::default()
-                }
-            });
+            let considered = self.consider(entity, bound, intensity, || point_gpu(&light.exposed(exposure), pos));
             if let Err(e) = considered {
                 self.reject(e);
             }
         }
     }
 
-    fn spots(&mut self, lights: &Query<(Entity, &SpotLight, &GlobalTransform)>) {
+    fn spots(&mut self, lights: &SpotQuery) {
         let view = self.view;
         for (entity, l, t) in lights {
-            let axis = match error::validate_spot(entity, l, t) {
+            self.changed += usize::from(l.is_changed() | t.is_changed());
+            let axis = match error::validate_spot(entity, &l, &t) {
                 Ok(axis) => axis,
                 Err(e) => {
                     self.reject(e);
@@ -162,19 +297,7 @@ impl LightPass<'_> {
             let pos = relative(t.translation(), view.origin);
             let r = reach(l.range, intensity, self.e_min);
             let bound = LightBound::spot(view.view_rotation * pos, view.view_rotation * axis, r, l.outer_angle);
-            let considered = self.consider(entity, bound, intensity, || {
-                let (cos_in, cos_out) = (l.inner_angle.cos(), l.outer_angle.cos());
-                GpuLight {
-                    position: pos.to_array(),
-                    kind: LIGHT_SPOT,
-                    direction: axis.to_array(),
-                    inv_range: l.range.map_or(0.0, |r| 1.0 / r),
-                    diffuse: l.diffuse.to_array(),
-                    cos_outer: cos_out,
-                    specular: l.specular.to_array(),
-                    inv_cone_span: 1.0 / (cos_in - cos_out).max(MIN_CONE_SPAN),
-                }
-            });
+            let considered = self.consider(entity, bound, intensity, || spot_gpu(l, axis, pos));
             if let Err(e) = considered {
                 self.reject(e);
             }
@@ -262,12 +385,9 @@ fn checked_view(
 /// `p − origin`, rounded once to f32. The origin is the camera's f32
 /// translation, so a single f32 subtraction gives exactly the correctly rounded
 /// difference that f64 would.
-fn relative(p: Vec3, origin: DVec3) -> Vec3 {
+#[inline]
+pub(super) fn relative(p: Vec3, origin: DVec3) -> Vec3 {
     p - origin.as_vec3()
-}
-
-fn reach(range: Option<f32>, intensity: f32, e_min: f32) -> f32 {
-    range.unwrap_or_else(|| (intensity / e_min.max(f32::MIN_POSITIVE)).sqrt())
 }
 
 /// The exposure to shade with: `exposure` if it is finite and ≥ 0, else 1.0.

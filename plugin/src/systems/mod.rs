@@ -6,9 +6,12 @@
 //!    [`PackedLights::view`]; one pass over the lights validates each, bounds
 //!    it in view space and frustum-tests the bound (fused on purpose: one
 //!    pass), and every visible light lands in [`VisibleLights`] as a
-//!    [`Candidate`] with its GPU record and score;
+//!    [`Candidate`] with its GPU record and score. While few lights change,
+//!    the indexed path ([`cull_indexed`]) finds the same candidates from a
+//!    [`LightStore`] kept up to date with the changes and a world-space
+//!    index, and reuses the whole frame when nothing changed;
 //! 2. [`rank`] (`Rank`): over the budget N, [`VisibleLights::candidates`] is
-//!    cut to the best N, in a deterministic order;
+//!    cut to the best N; the kept ones are put in an order both paths share;
 //! 3. [`assign`] (`Assign`): the per-cluster lists of the kept lights, into
 //!    [`PackedLights::lists`];
 //! 4. [`pack`] (`Pack`): the light array (directional first) and the frame
@@ -23,6 +26,8 @@
 
 pub mod assign;
 pub mod cull;
+pub mod cull_indexed;
+pub mod light_store;
 pub mod objects;
 pub mod pack;
 pub mod rank;
@@ -32,6 +37,7 @@ pub mod render;
 pub use crate::render::LanternRenderer;
 pub use assign::{AssignScratch, assign_clusters};
 pub use cull::cull_lights;
+pub use light_store::LightStore;
 pub use objects::{collect_draws, gpu_object};
 pub use pack::pack_lights;
 pub use rank::rank_visible_lights;
@@ -74,7 +80,7 @@ pub struct ViewState {
 pub struct Candidate {
     /// Its ranking score: the estimated contribution (larger is kept first).
     pub score: f32,
-    /// The tie-break key under the budget: the entity's bits (smaller first).
+    /// The order key: the entity's bits (smaller first), then the kind.
     pub key: u64,
     /// Its entity.
     pub entity: Entity,
@@ -90,8 +96,8 @@ impl cluster::Ranked for Candidate {
     fn score(&self) -> f32 {
         self.score
     }
-    fn key(&self) -> u64 {
-        self.key
+    fn key(&self) -> (u64, u32) {
+        (self.key, self.gpu.kind)
     }
 }
 
@@ -103,9 +109,13 @@ pub struct VisibleLights {
     pub directional: Vec<GpuLight>,
     /// Entities of `directional`, in the same order.
     pub directional_entities: Vec<Entity>,
-    /// Visible point and spot lights: in query order after `Cull`, the kept
-    /// ones in ranked order after `Rank`.
+    /// Visible point and spot lights: in the order `Cull` found them, the
+    /// kept ones in ranked order after `Rank`.
     pub candidates: Vec<Candidate>,
+    /// Set by `Cull` when nothing it reads changed since last frame: these are
+    /// last frame's kept lights, and `Rank`, `Assign` and `Pack` keep last
+    /// frame's results.
+    pub reused: bool,
 }
 
 impl VisibleLights {
@@ -113,6 +123,7 @@ impl VisibleLights {
         self.directional.clear();
         self.directional_entities.clear();
         self.candidates.clear();
+        self.reused = false;
     }
 }
 

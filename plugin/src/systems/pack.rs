@@ -23,6 +23,11 @@ pub fn pack_lights(
     mut bad_ambient: Local<Option<[u32; 3]>>,
 ) {
     let start = Instant::now();
+    if visible.reused {
+        // The same lights, view, viewport and ambient term as last frame.
+        stats.timings.pack = start.elapsed();
+        return;
+    }
     let packed = &mut *packed;
     packed.lights.clear();
     packed.entities.clear();

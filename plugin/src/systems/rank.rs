@@ -1,7 +1,9 @@
 //! `LanternSystems::Rank`: when more visible point and spot lights remain
 //! than the budget N ([`LightingSettings::max_lights`]), keep the N with the
-//! largest estimated contribution ([`cluster::rank_lights`]). Input and
-//! output: [`VisibleLights::candidates`], ranked in place.
+//! largest estimated contribution ([`cluster::rank_lights`]); under it,
+//! keep all of them in entity order. Either order depends only on the
+//! candidates, not on which `Cull` path found them. Input and output:
+//! [`VisibleLights::candidates`], ranked in place.
 
 use super::{PackedLights, VisibleLights};
 use crate::cluster;
@@ -22,6 +24,11 @@ pub fn rank_visible_lights(
     mut was_over: Local<bool>,
 ) {
     let start = Instant::now();
+    if visible.reused {
+        // Last frame's kept lights, already ranked (`Cull` restored the counts).
+        stats.timings.rank = start.elapsed();
+        return;
+    }
     let count = visible.candidates.len();
     let orthographic = packed.view.as_ref().is_some_and(|v| v.layout.orthographic);
     if orthographic && count > settings.max_lights {

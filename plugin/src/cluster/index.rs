@@ -1,0 +1,361 @@
+//! [`LightIndex`]: a world-space index of light bounds for frustum culling, so
+//! that finding the lights a view can see costs time in proportion to what is
+//! near the view, not to every light in the world.
+//!
+//! # A loose, hierarchical hash grid
+//! Level `k` is a grid of cubic cells `BASE_CELL · 2^k` wide, stored sparsely
+//! (a hash map from cell coordinates to the ids in it). A bound of radius `r`
+//! goes to the finest level whose cell is at least `2r` wide, into the cell that
+//! holds its centre, so every bound lies inside its cell grown by half a cell
+//! on each side (the "loose" cell). Bounds too large for the coarsest level, or
+//! not finite, go to one list that every query visits.
+//!
+//! A query walks, level by level, the cells that can hold the centre of a
+//! bound the view keeps (a world-space box around the view volume grown by the
+//! level's largest radius; when that box covers more cells than the level
+//! holds, the occupied cells themselves) and asks a caller-given test whether
+//! each loose cell's bounding sphere touches the view; the ids of every cell
+//! that passes come out, in no particular order. The test is conservative
+//! (a superset of the lights the exact per-light test keeps), so the caller
+//! runs the exact test on the ids and gets the same set as a linear scan.
+//!
+//! Moving a bound updates its entry in place: nothing moves unless it crosses
+//! into another cell or level (a swap-remove there and a push here).
+//!
+//! Why not a BVH: with many static lights and a few moving ones, a grid's
+//! update is O(1) per moved light and needs no refit or rebalancing, and its
+//! query over a bounded view depth is a few hundred cell lookups.
+
+use glam::Vec3;
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// Width of a level-0 cell in world units.
+pub const BASE_CELL: f32 = 8.0;
+/// Number of grid levels; level `LEVELS − 1` has cells `BASE_CELL · 2^(LEVELS − 1)` wide.
+pub const LEVELS: usize = 20;
+/// A level whose cell cube holds this many times more cells than are occupied is walked by its occupied cells.
+const WALK_OCCUPIED_RATIO: u64 = 1;
+/// `level` of an entry in the list of bounds too large (or not finite) for any level.
+const HUGE: u8 = u8::MAX;
+/// `level` of an id that is not in the index.
+const ABSENT: u8 = u8::MAX - 1;
+/// Cell coordinates must stay below this in magnitude to fit a key's 21-bit field.
+const KEY_LIMIT: i32 = 1 << 20;
+
+/// A fast hasher for cell coordinates (a multiply-xorshift; keys are not adversarial).
+#[derive(Default, Clone, Copy)]
+pub struct CellHasher(u64);
+
+impl Hasher for CellHasher {
+    fn finish(&self) -> u64 {
+        let h = self.0.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        h ^ (h >> 29)
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 ^ b as u64).wrapping_mul(0x100_0000_01B3);
+        }
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0 ^ v).wrapping_mul(0xFF51_AFD7_ED55_8CCD);
+    }
+}
+
+type Cells = HashMap<u64, Vec<u32>, BuildHasherDefault<CellHasher>>;
+
+/// Where an id sits: its level, its cell's key and its position in that cell.
+#[derive(Clone, Copy, Debug)]
+struct Loc {
+    level: u8,
+    key: u64,
+    at: u32,
+}
+
+const NOWHERE: Loc = Loc {
+    level: ABSENT,
+    key: 0,
+    at: 0,
+};
+
+#[derive(Default, Debug, Clone)]
+struct Level {
+    cells: Cells,
+    /// Inclusive bounds of the cell coordinates ever used (grown on insert, reset on clear).
+    lo: [i32; 3],
+    hi: [i32; 3],
+}
+
+/// The index of light bounds; ids are small integers chosen by the caller
+/// (stable slot numbers), each in the index at most once.
+#[derive(Debug, Clone)]
+pub struct LightIndex {
+    levels: Vec<Level>,
+    huge: Vec<u32>,
+    locs: Vec<Loc>,
+}
+
+impl Default for LightIndex {
+    fn default() -> Self {
+        Self {
+            levels: vec![Level::default(); LEVELS],
+            huge: Vec::new(),
+            locs: Vec::new(),
+        }
+    }
+}
+
+fn pack(c: [i32; 3]) -> u64 {
+    // 21 bits per axis: cells within ±2^20 of the origin (4 000 km at level 0; see `KEY_LIMIT`).
+    let m = |v: i32| (v as u64) & 0x1F_FFFF;
+    m(c[0]) | (m(c[1]) << 21) | (m(c[2]) << 42)
+}
+
+fn cell_size(level: usize) -> f32 {
+    BASE_CELL * (1u32 << level) as f32
+}
+
+fn coords(p: Vec3, size: f32) -> [i32; 3] {
+    // Floor by truncation and a correction: `f32::floor` is a libm call on baseline x86-64.
+    let floor = |v: f32| {
+        let t = v as i32;
+        t - i32::from(v < t as f32)
+    };
+    let c = p / size;
+    [floor(c.x), floor(c.y), floor(c.z)]
+}
+
+/// The level for a bound of `radius`: the finest whose cells are at least `2 · radius` wide.
+fn level_for(center: Vec3, radius: f32) -> Option<usize> {
+    if !(center.is_finite() && radius.is_finite()) {
+        return None;
+    }
+    (0..LEVELS).find(|&k| 2.0 * radius <= cell_size(k))
+}
+
+impl LightIndex {
+    /// Number of ids in the index.
+    pub fn len(&self) -> usize {
+        self.huge.len()
+            + self
+                .levels
+                .iter()
+                .map(|l| l.cells.values().map(Vec::len).sum::<usize>())
+                .sum::<usize>()
+    }
+
+    /// Whether the index holds no id.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Forgets every id.
+    pub fn clear(&mut self) {
+        for l in &mut self.levels {
+            *l = Level::default();
+        }
+        self.huge.clear();
+        self.locs.clear();
+    }
+
+    /// Puts `id` with the bound (`center`, `radius`) in the index, or moves it there.
+    pub fn set(&mut self, id: u32, center: Vec3, radius: f32) {
+        let i = id as usize;
+        if self.locs.len() <= i {
+            self.locs.resize(i + 1, NOWHERE);
+        }
+        // Cells beyond the 21-bit key range (thousands of km out) go to the list every query visits.
+        let (level, key, c) = match level_for(center, radius).map(|k| (k, coords(center, cell_size(k)))) {
+            Some((k, c)) if c.iter().all(|v| v.abs() < KEY_LIMIT) => (k as u8, pack(c), c),
+            _ => (HUGE, 0, [0; 3]),
+        };
+        let old = self.locs[i];
+        if old.level == level && old.key == key {
+            return;
+        }
+        self.remove(id);
+        let at = if level == HUGE {
+            self.huge.push(id);
+            self.huge.len() - 1
+        } else {
+            let l = &mut self.levels[level as usize];
+            if l.cells.is_empty() {
+                (l.lo, l.hi) = (c, c);
+            }
+            for a in 0..3 {
+                l.lo[a] = l.lo[a].min(c[a]);
+                l.hi[a] = l.hi[a].max(c[a]);
+            }
+            let cell = l.cells.entry(key).or_default();
+            cell.push(id);
+            cell.len() - 1
+        };
+        self.locs[i] = Loc {
+            level,
+            key,
+            at: at as u32,
+        };
+    }
+
+    /// Takes `id` out of the index (nothing if it is not in it).
+    pub fn remove(&mut self, id: u32) {
+        let Some(&loc) = self.locs.get(id as usize) else { return };
+        let list = match loc.level {
+            ABSENT => return,
+            HUGE => &mut self.huge,
+            k => self.levels[k as usize]
+                .cells
+                .get_mut(&loc.key)
+                .expect("an indexed cell"),
+        };
+        list.swap_remove(loc.at as usize);
+        if let Some(&moved) = list.get(loc.at as usize) {
+            self.locs[moved as usize].at = loc.at;
+        }
+        if list.is_empty() && loc.level != HUGE {
+            self.levels[loc.level as usize].cells.remove(&loc.key);
+        }
+        self.locs[id as usize] = NOWHERE;
+    }
+
+    /// Appends to `out` the ids of every loose cell whose centre cell overlaps
+    /// `region(r)` and for which `touches(centre, radius)` holds of the loose
+    /// cell's bounding sphere, then every id too large for the grid.
+    /// `region(r)` must be a box holding every centre of a bound of radius `r`
+    /// that the caller's exact test could keep, and `touches` must be
+    /// conservative, for the caller's exact test to see every light it would keep.
+    pub fn query(
+        &self,
+        region: impl Fn(f32) -> (Vec3, Vec3),
+        mut touches: impl FnMut(Vec3, f32) -> bool,
+        out: &mut Vec<u32>,
+    ) {
+        for (k, level) in self.levels.iter().enumerate() {
+            if level.cells.is_empty() {
+                continue;
+            }
+            let size = cell_size(k);
+            // The loose cell's sphere: the cube's half-diagonal plus the largest radius it holds (half a cell).
+            let radius = size * (0.5 * 3f32.sqrt() + 0.5);
+            let (lo, hi) = region(size * 0.5);
+            let (a, b) = (coords(lo, size), coords(hi, size));
+            let (a, b) = (
+                [0, 1, 2].map(|i| a[i].max(level.lo[i])),
+                [0, 1, 2].map(|i| b[i].min(level.hi[i])),
+            );
+            if (0..3).any(|i| a[i] > b[i]) {
+                continue;
+            }
+            let span: u64 = (0..3).map(|i| (b[i] - a[i]) as u64 + 1).product();
+            let centre = |c: [i32; 3]| (Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) + 0.5) * size;
+            if span > level.cells.len() as u64 * WALK_OCCUPIED_RATIO {
+                for (&key, ids) in &level.cells {
+                    let c = coords_of(key);
+                    if (0..3).all(|i| a[i] <= c[i] && c[i] <= b[i]) && touches(centre(c), radius) {
+                        out.extend_from_slice(ids);
+                    }
+                }
+                continue;
+            }
+            for z in a[2]..=b[2] {
+                for y in a[1]..=b[1] {
+                    for x in a[0]..=b[0] {
+                        let c = [x, y, z];
+                        if let Some(ids) = level.cells.get(&pack(c))
+                            && touches(centre(c), radius)
+                        {
+                            out.extend_from_slice(ids);
+                        }
+                    }
+                }
+            }
+        }
+        out.extend_from_slice(&self.huge);
+    }
+
+    /// Heap bytes held (capacity, not length), for memory reports.
+    pub fn heap_bytes(&self) -> usize {
+        let per_cell = size_of::<u64>() + size_of::<Vec<u32>>() + 1;
+        self.locs.capacity() * size_of::<Loc>()
+            + self.huge.capacity() * 4
+            + self
+                .levels
+                .iter()
+                .map(|l| l.cells.capacity() * per_cell + l.cells.values().map(|v| v.capacity() * 4).sum::<usize>())
+                .sum::<usize>()
+    }
+}
+
+/// Unpacks a cell key (sign-extending each 21-bit field).
+fn coords_of(key: u64) -> [i32; 3] {
+    let f = |s: u32| (((key >> s) & 0x1F_FFFF) as i32) << 11 >> 11;
+    [f(0), f(21), f(42)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Rng(u64);
+    impl Rng {
+        fn f(&mut self) -> f32 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 40) as f32 / (1u64 << 24) as f32
+        }
+    }
+
+    #[test]
+    fn keys_round_trip() {
+        for c in [[0, 0, 0], [-1, 5, -7], [1 << 19, -(1 << 19), 3]] {
+            assert_eq!(coords_of(pack(c)), c);
+        }
+    }
+
+    /// A query with a sphere test returns a superset of the bounds that touch the sphere,
+    /// through inserts, moves and removals.
+    #[test]
+    fn queries_find_every_touching_bound() {
+        let mut rng = Rng(3);
+        let mut index = LightIndex::default();
+        let mut bounds: Vec<Option<(Vec3, f32)>> = vec![None; 2000];
+        for step in 0..20_000 {
+            let id = (rng.f() * 2000.0) as usize;
+            if rng.f() < 0.2 {
+                index.remove(id as u32);
+                bounds[id] = None;
+            } else {
+                let c = (Vec3::new(rng.f(), rng.f(), rng.f()) - 0.5) * 400.0;
+                let r = if rng.f() < 0.01 {
+                    f32::INFINITY
+                } else {
+                    rng.f().powi(3) * 60.0
+                };
+                index.set(id as u32, c, r);
+                bounds[id] = Some((c, r));
+            }
+            if step % 500 == 0 {
+                let q = (Vec3::new(rng.f(), rng.f(), rng.f()) - 0.5) * 400.0;
+                let qr = rng.f() * 50.0;
+                let touches = |c: Vec3, r: f32| c.distance(q) <= r + qr;
+                let mut out = Vec::new();
+                index.query(|r| (q - qr - r, q + qr + r), touches, &mut out);
+                let mut sorted = out.clone();
+                sorted.sort();
+                sorted.dedup();
+                assert_eq!(sorted.len(), out.len(), "no id twice");
+                for (i, b) in bounds.iter().enumerate() {
+                    if let Some((c, r)) = *b
+                        && c.distance(q) <= r + qr
+                    {
+                        assert!(out.contains(&(i as u32)), "step {step}: bound {i} missed");
+                    }
+                }
+                let live = bounds.iter().flatten().count();
+                assert_eq!(index.len(), live);
+            }
+        }
+    }
+}

@@ -1,0 +1,315 @@
+//! The indexed path of `Cull`, for frames in which few lights changed (the
+//! choice is made in [`super::cull`]). Its cost follows what changed and what
+//! is near the view, not the light count:
+//!
+//! 1. **Changes only.** A point or spot light is validated and its record
+//!    and world-space bound rebuilt only when its light component or its
+//!    `GlobalTransform` changed (ECS change detection) or it was added; a
+//!    removed light (component, transform or entity gone) leaves the
+//!    [`LightStore`]. A stale store (the fused path ran last frame) or a new
+//!    exposure or `E_min` rebuilds every record once.
+//! 2. **Nothing changed, nothing to do.** When the store, the directional
+//!    lights, the camera, the viewport, the settings and the ambient term are
+//!    as last frame, last frame's visible set, cluster lists and packed array
+//!    stand ([`VisibleLights::reused`]): `Rank`, `Assign` and `Pack` skip, and
+//!    the renderer finds every array unchanged (0 bytes uploaded).
+//! 3. **The coarse query.** The store's world-space
+//!    [`LightIndex`](crate::cluster::LightIndex) returns the lights in grid
+//!    cells that can touch the view frustum (a conservative test of each
+//!    loose cell's bounding sphere). When that is more than a quarter of all
+//!    lights, a pass over the records in slot order replaces it.
+//! 4. **The exact test**, the fused pass's own: each candidate's view-space
+//!    bound against the frustum ([`ClusterLayout::sphere_visible`]), its
+//!    camera-relative GPU record checked, with the same arithmetic, so a light
+//!    comes out bit-identical whichever path found it. `Rank` then orders the
+//!    visible lights by keys both paths share.
+
+use super::light_store::{LightStore, StoredKind, point_record, spot_record};
+use super::{Candidate, ViewState, ViewportSize, VisibleLights};
+use crate::cluster::{self, ClusterLayout};
+use crate::error::{self, LightingError, LightingErrors};
+use crate::gpu::{GpuLight, LIGHT_SPOT};
+use crate::light::{AmbientLight, PointLight, SpotLight};
+use crate::settings::{LightingSettings, LightingStats};
+use crate::transform::{Camera, GlobalTransform};
+use bevy_ecs::prelude::*;
+use bevy_ecs::system::SystemParam;
+use glam::Vec3;
+
+type LightChanged<L> = Or<(Changed<L>, Changed<GlobalTransform>)>;
+/// The point lights as `Cull` reads them (the change ticks count changes on the fused path too).
+pub type PointQuery<'w, 's> = Query<'w, 's, (Entity, Ref<'static, PointLight>, Ref<'static, GlobalTransform>)>;
+/// The spot lights as `Cull` reads them.
+pub type SpotQuery<'w, 's> = Query<'w, 's, (Entity, Ref<'static, SpotLight>, Ref<'static, GlobalTransform>)>;
+
+/// What the indexed path reads besides the light queries: the store, the
+/// lights that changed (or were added) since `Cull` last ran, the removals,
+/// and the ambient term (for the reuse test).
+#[derive(SystemParam)]
+pub struct IndexedLights<'w, 's> {
+    store: ResMut<'w, LightStore>,
+    ambient: Res<'w, AmbientLight>,
+    changed_points: Query<'w, 's, (Entity, &'static PointLight, &'static GlobalTransform), LightChanged<PointLight>>,
+    changed_spots: Query<'w, 's, (Entity, &'static SpotLight, &'static GlobalTransform), LightChanged<SpotLight>>,
+    removed_points: RemovedComponents<'w, 's, PointLight>,
+    removed_spots: RemovedComponents<'w, 's, SpotLight>,
+    removed_transforms: RemovedComponents<'w, 's, GlobalTransform>,
+    state: Local<'s, IndexedState>,
+}
+
+/// What a frame's result depends on besides the store: the camera, the
+/// viewport, the settings, the ambient term (bits) and the store's generation.
+type ReuseKey = (
+    Entity,
+    Camera,
+    GlobalTransform,
+    ViewportSize,
+    LightingSettings,
+    [u32; 3],
+    u64,
+);
+
+/// The indexed path's memory between frames.
+#[derive(Default)]
+pub struct IndexedState {
+    /// The inputs of the last frame the indexed path computed (`None` after a fused frame).
+    last: Option<ReuseKey>,
+    /// The camera-relative record errors of visible lights last frame, points then spots.
+    gpu_errors: [Vec<LightingError>; 2],
+    slots: Vec<u32>,
+    directional: Vec<GpuLight>,
+    directional_entities: Vec<Entity>,
+}
+
+/// One frame's inputs to the indexed path.
+pub struct FrameInputs<'a> {
+    /// The valid view.
+    pub view: &'a ViewState,
+    /// The exposure to shade with (already checked).
+    pub exposure: f32,
+    /// The settings.
+    pub settings: &'a LightingSettings,
+    /// The viewport.
+    pub size: ViewportSize,
+    /// The camera entity and its components.
+    pub camera: (Entity, Camera, GlobalTransform),
+    /// Last frame's stats (a reused frame keeps its counts).
+    pub previous: &'a LightingStats,
+}
+
+impl IndexedLights<'_, '_> {
+    /// The fused path runs instead this frame: consume the removals and mark the store stale.
+    pub(super) fn stand_down(&mut self) {
+        self.removed_points.clear();
+        self.removed_spots.clear();
+        self.removed_transforms.clear();
+        self.store.invalidate();
+        self.state.last = None;
+    }
+
+    /// The indexed `Cull` (see the module docs). Returns how many point and
+    /// spot lights changed since the last run.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn cull(
+        &mut self,
+        f: &FrameInputs,
+        directional: &super::cull::DirectionalQuery,
+        points: &PointQuery,
+        spots: &SpotQuery,
+        visible: &mut VisibleLights,
+        errors: &mut LightingErrors,
+        stats: &mut LightingStats,
+    ) -> usize {
+        let changed = self.update_store(f, points, spots);
+        let state = &mut *self.state;
+        let dir_invalid = super::cull::directional_lights(
+            directional,
+            f.exposure,
+            errors,
+            &mut state.directional,
+            &mut state.directional_entities,
+        );
+        let (cam, camera, transform) = f.camera;
+        let ambient = self.ambient.color.to_array().map(f32::to_bits);
+        let key = (
+            cam,
+            camera,
+            transform,
+            f.size,
+            *f.settings,
+            ambient,
+            self.store.generation(),
+        );
+        let same = state.last == Some(key)
+            && state.directional == visible.directional
+            && state.directional_entities == visible.directional_entities;
+        if !same {
+            visible.clear();
+            std::mem::swap(&mut visible.directional, &mut state.directional);
+            std::mem::swap(&mut visible.directional_entities, &mut state.directional_entities);
+            state.gpu_errors.iter_mut().for_each(Vec::clear);
+            coarse_candidates(&self.store, f.view, &mut state.slots);
+            exact_test(&self.store, f.view, &state.slots, visible, &mut state.gpu_errors);
+            state.last = Some(key);
+        }
+        visible.reused = same;
+        // The fused pass's order: directional, then point lights, then spot lights.
+        let [point_errors, spot_errors] = &state.gpu_errors;
+        point_errors.iter().for_each(|e| errors.report(e.clone()));
+        self.store.report_errors(errors);
+        spot_errors.iter().for_each(|e| errors.report(e.clone()));
+        stats.lights_invalid = dir_invalid + self.store.invalid_len() + point_errors.len() + spot_errors.len();
+        stats.lights_valid = stats.lights_seen - stats.lights_invalid;
+        if same {
+            let p = f.previous;
+            stats.lights_visible = p.lights_visible;
+            stats.lights_kept = p.lights_kept;
+            stats.lights_dropped = p.lights_dropped;
+            stats.clusters = p.clusters;
+            stats.cluster_light_pairs = p.cluster_light_pairs;
+            stats.max_lights_per_cluster = p.max_lights_per_cluster;
+            stats.mean_lights_per_cluster = p.mean_lights_per_cluster;
+        } else {
+            stats.lights_visible = visible.directional.len() + visible.candidates.len();
+        }
+        changed
+    }
+
+    /// Brings the store up to date; returns how many lights changed since the last run.
+    fn update_store(&mut self, f: &FrameInputs, points: &PointQuery, spots: &SpotQuery) -> usize {
+        let (exposure, e_min) = (f.exposure, f.settings.min_irradiance);
+        let key = Some((exposure.to_bits(), e_min.to_bits()));
+        let store = &mut *self.store;
+        if store.build_key != key {
+            // Stale, or built with another exposure or E_min: every record again.
+            self.removed_points.clear();
+            self.removed_spots.clear();
+            self.removed_transforms.clear();
+            store.clear();
+            store.build_key = key;
+            let mut changed = 0;
+            for (e, l, t) in points {
+                changed += usize::from(l.is_changed() || t.is_changed());
+                store.set(StoredKind::Point, e, point_record(e, &l, &t, exposure, e_min));
+            }
+            for (e, l, t) in spots {
+                changed += usize::from(l.is_changed() || t.is_changed());
+                store.set(StoredKind::Spot, e, spot_record(e, &l, &t, exposure, e_min));
+            }
+            return changed;
+        }
+        for e in self.removed_points.read() {
+            if !points.contains(e) {
+                store.remove(StoredKind::Point, e);
+            }
+        }
+        for e in self.removed_spots.read() {
+            if !spots.contains(e) {
+                store.remove(StoredKind::Spot, e);
+            }
+        }
+        for e in self.removed_transforms.read() {
+            if !points.contains(e) {
+                store.remove(StoredKind::Point, e);
+            }
+            if !spots.contains(e) {
+                store.remove(StoredKind::Spot, e);
+            }
+        }
+        let mut changed = 0;
+        for (e, l, t) in &self.changed_points {
+            store.set(StoredKind::Point, e, point_record(e, l, t, exposure, e_min));
+            changed += 1;
+        }
+        for (e, l, t) in &self.changed_spots {
+            store.set(StoredKind::Spot, e, spot_record(e, l, t, exposure, e_min));
+            changed += 1;
+        }
+        changed
+    }
+}
+
+/// A world-space box holding the centre of every sphere of radius `r` that
+/// [`ClusterLayout::sphere_visible`] accepts: the view volume with each of its
+/// planes pushed out by `r` (the test takes the planes one at a time), padded for rounding.
+fn view_box(view: &ViewState, r: f32) -> (Vec3, Vec3) {
+    let l: &ClusterLayout = &view.layout;
+    let to_world = view.view_rotation.transpose();
+    let origin = view.origin.as_vec3();
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    let (sec_x, sec_y) = ((1.0 + l.tan_half_x.powi(2)).sqrt(), (1.0 + l.tan_half_y.powi(2)).sqrt());
+    for d in [l.near - r, l.far + r] {
+        let (x, y) = if l.orthographic {
+            (l.tan_half_x + r, l.tan_half_y + r)
+        } else {
+            (
+                (l.tan_half_x * d + r * sec_x).max(0.0),
+                (l.tan_half_y * d + r * sec_y).max(0.0),
+            )
+        };
+        for (sx, sy) in [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)] {
+            let p = origin + to_world * Vec3::new(sx * x, sy * y, -d);
+            (lo, hi) = (lo.min(p), hi.max(p));
+        }
+    }
+    let pad = 1e-3 * (hi - lo).max_element() + 1e-5 * origin.abs().max_element() + 1e-3;
+    (lo - pad, hi + pad)
+}
+
+/// The stored slots whose bounds may touch the view: the index's coarse
+/// query, or every slot when that query returns over a quarter of them.
+fn coarse_candidates(store: &LightStore, view: &ViewState, out: &mut Vec<u32>) {
+    out.clear();
+    let origin = view.origin.as_vec3();
+    let grow = 1e-5 * origin.abs().max_element() + 1e-3;
+    let touches = |c: Vec3, r: f32| {
+        let rel = c - origin;
+        let pad = r * 1e-3 + 1e-5 * (c.abs().max_element() + rel.length()) + grow;
+        view.layout.sphere_visible(view.view_rotation * rel, r + pad)
+    };
+    store.index().query(|r| view_box(view, r), touches, out);
+    if out.len() > store.len() / 4 {
+        // The view sees much of the world: a pass over the records in memory
+        // order is cheaper than visiting a large share of them in cell order.
+        out.clear();
+        out.extend(store.live_slots());
+    }
+}
+
+/// The fused pass's exact test on the coarse candidates, into
+/// `visible.candidates`; a visible light whose camera-relative record is out
+/// of range goes to `gpu_errors` (points, spots) instead.
+fn exact_test(
+    store: &LightStore,
+    view: &ViewState,
+    slots: &[u32],
+    visible: &mut VisibleLights,
+    gpu_errors: &mut [Vec<LightingError>; 2],
+) {
+    let layout = &view.layout;
+    let rot = view.view_rotation;
+    for &slot in slots {
+        let r = store.get(slot).expect("an indexed slot");
+        let pos = super::cull::relative(r.position(), view.origin);
+        let bound = r.bound(rot * pos, |v| rot * v);
+        if !layout.sphere_visible(bound.center, bound.radius) {
+            continue;
+        }
+        let gpu = GpuLight {
+            position: pos.to_array(),
+            ..r.gpu
+        };
+        if let Err(e) = error::validate_gpu_light(r.entity, &gpu) {
+            gpu_errors[usize::from(gpu.kind == LIGHT_SPOT)].push(e);
+            continue;
+        }
+        visible.candidates.push(Candidate {
+            score: cluster::contribution_estimate(r.intensity, &bound, layout.near),
+            key: r.entity.to_bits(),
+            entity: r.entity,
+            gpu,
+            bound,
+            intensity: r.intensity,
+        });
+    }
+}

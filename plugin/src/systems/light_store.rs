@@ -1,0 +1,359 @@
+//! [`LightStore`]: every valid point and spot light's GPU record and
+//! world-space bound, kept between frames by the indexed `Cull` path
+//! ([`super::cull_indexed`]) and changed only where the world changed, plus
+//! the world-space [`LightIndex`] of those bounds.
+//!
+//! # Layout
+//! Records live in one packed array indexed by a stable slot number (freed
+//! slots are reused), so the index and the slot map hold plain `u32`s and a
+//! record never moves. The slot map is an array indexed by the entity's index
+//! (8 bytes per entity index up to the largest with a light; the record's
+//! entity confirms the generation), so the lookups of a frame's changed lights
+//! run in the ECS's table order instead of hashing. A record is what a
+//! visible light needs each frame: the [`GpuLight`] with its world position
+//! (made camera-relative per frame), the exposed peak intensity, the reach
+//! and, for a spot, the outer angle. Invalid lights are kept apart with their
+//! error, so they are reported every frame without being validated again.
+//!
+//! A record is built by [`point_record`] / [`spot_record`], which validate
+//! exactly as the fused pass does ([`super::cull`]) and build the GPU record
+//! with the same helpers ([`point_gpu`], [`spot_gpu`]), so both paths produce
+//! bit-identical lights. The exposure and `E_min` enter the records (colours,
+//! intensity, reach of an infinite-range light); the store remembers the
+//! values they were built with, and a change rebuilds every record.
+
+use crate::cluster::{LightBound, LightIndex};
+use crate::error::{self, LightingError, LightingErrors};
+use crate::gpu::{GpuLight, LIGHT_POINT, LIGHT_SPOT, MIN_CONE_SPAN};
+use crate::light::{PointLight, SpotLight, peak_intensity};
+use crate::transform::GlobalTransform;
+use bevy_ecs::entity::EntityHashMap;
+use bevy_ecs::prelude::*;
+use glam::Vec3;
+
+/// No slot: an entity index without a stored light of that kind.
+const NO_SLOT: u32 = u32::MAX;
+
+/// Point or spot: the two kinds a store holds (an entity may carry both).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum StoredKind {
+    /// A [`PointLight`].
+    Point,
+    /// A [`SpotLight`].
+    Spot,
+}
+
+/// One valid light, as the visible-set stages need it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightRecord {
+    /// Its entity.
+    pub entity: Entity,
+    /// The packed light, with `position` in world space (not yet camera-relative).
+    pub gpu: GpuLight,
+    /// Largest channel of the exposed `i_d` and `i_s`.
+    pub intensity: f32,
+    /// Bound radius: the range, or `r_cull` from `E_min`.
+    pub reach: f32,
+    /// Spot outer half-angle φ (0 for a point light).
+    pub outer: f32,
+}
+
+impl LightRecord {
+    /// The light's kind.
+    pub fn kind(&self) -> StoredKind {
+        if self.gpu.kind == LIGHT_SPOT {
+            StoredKind::Spot
+        } else {
+            StoredKind::Point
+        }
+    }
+
+    /// World position.
+    pub fn position(&self) -> Vec3 {
+        Vec3::from_array(self.gpu.position)
+    }
+
+    /// The bound at `position` with the axis turned by `rotate`, as
+    /// [`LightBound::point`] / [`LightBound::spot`] define it.
+    #[inline]
+    pub fn bound(&self, position: Vec3, rotate: impl Fn(Vec3) -> Vec3) -> LightBound {
+        match self.kind() {
+            StoredKind::Point => LightBound::point(position, self.reach),
+            StoredKind::Spot => LightBound::spot(
+                position,
+                rotate(Vec3::from_array(self.gpu.direction)),
+                self.reach,
+                self.outer,
+            ),
+        }
+    }
+
+    /// The world-space bounding sphere.
+    pub fn world_sphere(&self) -> (Vec3, f32) {
+        let b = self.bound(self.position(), |v| v);
+        (b.center, b.radius)
+    }
+}
+
+/// The radius of a light's bound: its range, or the distance past which it adds less than `E_min`.
+#[inline]
+pub fn reach(range: Option<f32>, intensity: f32, e_min: f32) -> f32 {
+    range.unwrap_or_else(|| (intensity / e_min.max(f32::MIN_POSITIVE)).sqrt())
+}
+
+/// The GPU record of a point light whose colours are already exposed, at `position`.
+#[inline]
+pub fn point_gpu(l: &PointLight, position: Vec3) -> GpuLight {
+    GpuLight {
+        position: position.to_array(),
+        kind: LIGHT_POINT,
+        inv_range: l.range.map_or(0.0, |r| 1.0 / r),
+        diffuse: l.diffuse.to_array(),
+        specular: l.specular.to_array(),
+        ..Default::default()
+    }
+}
+
+/// The GPU record of a spot light whose colours are already exposed, at `position`, shining along `axis`.
+#[inline]
+pub fn spot_gpu(l: &SpotLight, axis: Vec3, position: Vec3) -> GpuLight {
+    let (cos_in, cos_out) = (l.inner_angle.cos(), l.outer_angle.cos());
+    GpuLight {
+        position: position.to_array(),
+        kind: LIGHT_SPOT,
+        direction: axis.to_array(),
+        inv_range: l.range.map_or(0.0, |r| 1.0 / r),
+        diffuse: l.diffuse.to_array(),
+        cos_outer: cos_out,
+        specular: l.specular.to_array(),
+        inv_cone_span: 1.0 / (cos_in - cos_out).max(MIN_CONE_SPAN),
+    }
+}
+
+/// Validates a point light as the fused pass does and builds its record.
+pub fn point_record(
+    entity: Entity,
+    light: &PointLight,
+    t: &GlobalTransform,
+    exposure: f32,
+    e_min: f32,
+) -> Result<LightRecord, LightingError> {
+    error::validate_point(entity, light, t)?;
+    let intensity = peak_intensity(light.diffuse, light.specular) * exposure;
+    if !error::exposed_ok(intensity) {
+        return Err(error::exposed_too_large(entity, intensity));
+    }
+    Ok(LightRecord {
+        entity,
+        gpu: point_gpu(&light.exposed(exposure), t.translation()),
+        intensity,
+        reach: reach(light.range, intensity, e_min),
+        outer: 0.0,
+    })
+}
+
+/// Validates a spot light as the fused pass does and builds its record.
+pub fn spot_record(
+    entity: Entity,
+    light: &SpotLight,
+    t: &GlobalTransform,
+    exposure: f32,
+    e_min: f32,
+) -> Result<LightRecord, LightingError> {
+    let axis = error::validate_spot(entity, light, t)?;
+    let l = &light.exposed(exposure);
+    let intensity = peak_intensity(l.diffuse, l.specular);
+    if !error::exposed_ok(intensity) {
+        return Err(error::exposed_too_large(entity, intensity));
+    }
+    Ok(LightRecord {
+        entity,
+        gpu: spot_gpu(l, axis, t.translation()),
+        intensity,
+        reach: reach(l.range, intensity, e_min),
+        outer: l.outer_angle,
+    })
+}
+
+/// The valid point and spot lights' records and their world-space index, and
+/// the standing errors of the invalid ones. Kept by the indexed `Cull` path;
+/// stale (and rebuilt on its next use) while the fused path runs.
+#[derive(Resource, Default, Debug)]
+pub struct LightStore {
+    records: Vec<LightRecord>,
+    live: Vec<bool>,
+    free: Vec<u32>,
+    /// Per entity index: the slot of its point light and of its spot light (`NO_SLOT`: none).
+    slot_of: Vec<[u32; 2]>,
+    stored: usize,
+    invalid: EntityHashMap<[Option<LightingError>; 2]>,
+    invalid_count: usize,
+    index: LightIndex,
+    /// Bumped by every change to the records: an unchanged value means the
+    /// store holds exactly what it held last frame.
+    generation: u64,
+    /// The `(exposure, E_min)` bits the records were built with; `None`: the
+    /// store is stale (the fused path ran) and must be rebuilt before use.
+    pub(super) build_key: Option<(u32, u32)>,
+}
+
+impl LightStore {
+    fn slot(&self, kind: StoredKind, entity: Entity) -> Option<u32> {
+        let s = self.slot_of.get(entity.index_u32() as usize)?[kind as usize];
+        (s != NO_SLOT && self.records[s as usize].entity == entity).then_some(s)
+    }
+
+    /// Number of valid stored lights.
+    pub fn len(&self) -> usize {
+        self.stored
+    }
+
+    /// Whether no valid light is stored.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Number of invalid lights.
+    pub fn invalid_len(&self) -> usize {
+        self.invalid_count
+    }
+
+    /// Reports the standing errors of the invalid lights, a point light's before a
+    /// spot light's of the same entity (the fused pass's order, which decides
+    /// which error an entity with two bad lights keeps).
+    pub(super) fn report_errors(&self, errors: &mut LightingErrors) {
+        for e in self.invalid.values().flatten().flatten() {
+            errors.report(e.clone());
+        }
+    }
+
+    /// The record in `slot`, if that slot holds a light.
+    pub fn get(&self, slot: u32) -> Option<&LightRecord> {
+        let i = slot as usize;
+        self.live.get(i).copied().unwrap_or(false).then(|| &self.records[i])
+    }
+
+    /// The slots that hold a light, ascending.
+    pub fn live_slots(&self) -> impl Iterator<Item = u32> + '_ {
+        (0..).zip(&self.live).filter_map(|(s, &l)| l.then_some(s))
+    }
+
+    /// The world-space index of the records' bounds (ids are slots).
+    pub fn index(&self) -> &LightIndex {
+        &self.index
+    }
+
+    /// Whether the store is up to date for the indexed path (it goes stale while the fused path runs).
+    pub fn is_current(&self) -> bool {
+        self.build_key.is_some()
+    }
+
+    /// Forgets everything (records, index, errors) and marks the store stale.
+    pub fn clear(&mut self) {
+        let generation = self.generation;
+        *self = Self {
+            generation: generation + 1,
+            ..Self::default()
+        };
+    }
+
+    /// Marks the store stale without freeing it: the next indexed frame rebuilds it.
+    pub(super) fn invalidate(&mut self) {
+        self.build_key = None;
+    }
+
+    /// A counter that changes whenever the stored lights change.
+    pub fn generation(&self) -> u64 {
+        self.generation
+    }
+
+    /// Applies a light's new state: stores a valid record (in place when the
+    /// light was already stored) or its error.
+    pub fn set(&mut self, kind: StoredKind, entity: Entity, state: Result<LightRecord, LightingError>) {
+        self.generation += 1;
+        match state {
+            Ok(record) => {
+                self.clear_error(kind, entity);
+                let slot = match self.slot(kind, entity) {
+                    Some(s) => s,
+                    None => self.allocate(kind, entity),
+                };
+                let (center, radius) = record.world_sphere();
+                self.records[slot as usize] = record;
+                self.index.set(slot, center, radius);
+            }
+            Err(e) => {
+                self.remove_record(kind, entity);
+                let errors = self.invalid.entry(entity).or_default();
+                if errors[kind as usize].is_none() {
+                    self.invalid_count += 1;
+                }
+                errors[kind as usize] = Some(e);
+            }
+        }
+    }
+
+    /// Forgets a light of `kind` on `entity` (removed or despawned).
+    pub fn remove(&mut self, kind: StoredKind, entity: Entity) {
+        self.generation += 1;
+        self.remove_record(kind, entity);
+        self.clear_error(kind, entity);
+    }
+
+    fn allocate(&mut self, kind: StoredKind, entity: Entity) -> u32 {
+        let slot = self.free.pop().unwrap_or_else(|| {
+            self.records.push(LightRecord {
+                entity,
+                gpu: GpuLight::default(),
+                intensity: 0.0,
+                reach: 0.0,
+                outer: 0.0,
+            });
+            self.live.push(false);
+            (self.records.len() - 1) as u32
+        });
+        self.live[slot as usize] = true;
+        self.records[slot as usize].entity = entity;
+        let i = entity.index_u32() as usize;
+        if self.slot_of.len() <= i {
+            self.slot_of.resize(i + 1, [NO_SLOT; 2]);
+        }
+        self.slot_of[i][kind as usize] = slot;
+        self.stored += 1;
+        slot
+    }
+
+    fn remove_record(&mut self, kind: StoredKind, entity: Entity) {
+        if let Some(slot) = self.slot(kind, entity) {
+            self.slot_of[entity.index_u32() as usize][kind as usize] = NO_SLOT;
+            self.stored -= 1;
+            self.live[slot as usize] = false;
+            self.index.remove(slot);
+            self.free.push(slot);
+        }
+    }
+
+    fn clear_error(&mut self, kind: StoredKind, entity: Entity) {
+        if self.invalid_count == 0 {
+            return;
+        }
+        if let Some(errors) = self.invalid.get_mut(&entity)
+            && errors[kind as usize].take().is_some()
+        {
+            self.invalid_count -= 1;
+            if errors.iter().all(Option::is_none) {
+                self.invalid.remove(&entity);
+            }
+        }
+    }
+
+    /// Heap bytes held by the store and its index (capacities), for memory reports.
+    pub fn heap_bytes(&self) -> usize {
+        self.records.capacity() * size_of::<LightRecord>()
+            + self.live.capacity()
+            + self.free.capacity() * 4
+            + self.slot_of.capacity() * size_of::<[u32; 2]>()
+            + self.invalid.capacity() * (size_of::<(Entity, [Option<LightingError>; 2])>() + 1)
+            + self.index.heap_bytes()
+    }
+}
