@@ -121,7 +121,9 @@ fn coords(p: Vec3, size: f32) -> [i32; 3] {
         let t = v as i32;
         t - i32::from(v < t as f32)
     };
-    let c = p / size;
+    // Clamped first: far outside the key range (then too far for any level), and no i32 overflow.
+    let limit = Vec3::splat(2.0 * KEY_LIMIT as f32);
+    let c = (p / size).clamp(-limit, limit);
     [floor(c.x), floor(c.y), floor(c.z)]
 }
 

@@ -1,0 +1,334 @@
+//! The two `Cull` paths against each other and against a from-scratch
+//! rebuild. Three apps run the same seeded random sequence of spawns,
+//! despawns, moves and component edits (lights made invalid and valid again,
+//! ranges changed, exposure and `E_min` changed, components removed, a second
+//! light kind added to an entity, the camera moved and switched between
+//! perspective and orthographic), with quiet stretches and bursts in which
+//! most lights move:
+//!
+//! - `scan` takes [`CullPath::Fused`]: every light revalidated and tested
+//!   every frame, the from-scratch rebuild (three assignment threads);
+//! - `auto` takes [`CullPath::Auto`] (one thread) and so switches between the
+//!   fused pass and the indexed path as the bursts come and go;
+//! - `indexed` takes [`CullPath::Indexed`] (two threads): the change-driven
+//!   store and the world-space index on every frame, bursts included.
+//!
+//! Every frame the packed lights, their entities, the cluster lists, the frame
+//! constants, the counters and the standing errors must be identical in all
+//! three. CPU only: the plugin runs without a renderer (the images follow
+//! from the packed arrays; `static_frames.rs` checks them on the GPU).
+
+use bevy_app::App;
+use bevy_ecs::prelude::*;
+use glam::Vec3;
+use lantern::prelude::*;
+use lantern::{CullPath, PackedLights};
+
+struct Rng(u64);
+impl Rng {
+    fn f(&mut self) -> f32 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+    fn below(&mut self, n: usize) -> usize {
+        ((self.f() * n as f32) as usize).min(n - 1)
+    }
+    fn around(&mut self, c: Vec3, r: f32) -> Vec3 {
+        c + (Vec3::new(self.f(), self.f(), self.f()) - 0.5) * 2.0 * r
+    }
+}
+
+fn app(path: CullPath, threads: usize) -> App {
+    let mut app = App::new();
+    app.add_plugins(LanternPlugin::headless(640, 360).without_renderer());
+    {
+        let mut s = app.world_mut().resource_mut::<LightingSettings>();
+        s.max_lights = 60;
+        s.threads = threads;
+        s.cull_path = path;
+    }
+    app.world_mut()
+        .spawn((Camera::perspective(1.0, 0.1, 80.0), Transform::from_xyz(0.0, 2.0, 0.0)));
+    app
+}
+
+fn random_light(rng: &mut Rng, e: &mut EntityWorldMut) {
+    let color = Vec3::new(rng.f(), rng.f(), rng.f()) * 3.0;
+    let range = if rng.f() < 0.1 { None } else { Some(0.3 + rng.f() * 6.0) };
+    if rng.f() < 0.3 {
+        let outer = rng.f() * 1.5;
+        e.insert(SpotLight {
+            range,
+            ..SpotLight::new(color).with_angles(outer * rng.f(), outer)
+        });
+    } else {
+        e.insert(PointLight {
+            range,
+            ..PointLight::new(color)
+        });
+    }
+}
+
+/// Anywhere on a 600 m × 600 m level, or (half the time) near the camera's path.
+fn random_position(rng: &mut Rng) -> Vec3 {
+    if rng.f() < 0.5 {
+        rng.around(Vec3::new(0.0, 2.0, -20.0), 30.0)
+    } else {
+        rng.around(Vec3::new(0.0, 0.0, -30.0), 1.0) * Vec3::new(300.0, 10.0, 300.0)
+    }
+}
+
+/// One random change to the world.
+fn step(world: &mut World, rng: &mut Rng, lights: &mut Vec<Entity>) {
+    let pick = |rng: &mut Rng, lights: &[Entity]| lights[rng.below(lights.len())];
+    match rng.below(14) {
+        0 | 1 => spawn(world, rng, lights),
+        2 if !lights.is_empty() => {
+            let e = lights.swap_remove(rng.below(lights.len()));
+            world.despawn(e);
+        }
+        3 | 4 if !lights.is_empty() => {
+            let e = pick(rng, lights);
+            world.get_mut::<Transform>(e).unwrap().translation = random_position(rng);
+        }
+        5 if !lights.is_empty() => {
+            // Invalid, then (at a later step) valid again through the same edit.
+            let e = pick(rng, lights);
+            if let Some(mut l) = world.get_mut::<PointLight>(e) {
+                l.diffuse.x = if l.diffuse.x.is_finite() { f32::NAN } else { 1.0 };
+            } else if let Some(mut s) = world.get_mut::<SpotLight>(e) {
+                let s = &mut *s;
+                std::mem::swap(&mut s.inner_angle, &mut s.outer_angle);
+            }
+        }
+        6 if !lights.is_empty() => {
+            let e = pick(rng, lights);
+            let range = if rng.f() < 0.2 {
+                None
+            } else {
+                Some(0.1 + rng.f() * 10.0)
+            };
+            if let Some(mut l) = world.get_mut::<PointLight>(e) {
+                l.range = range;
+            } else if let Some(mut s) = world.get_mut::<SpotLight>(e) {
+                s.range = range;
+            }
+        }
+        7 if !lights.is_empty() => {
+            // Take the light component away, or give the entity a second light of the other kind.
+            let e = pick(rng, lights);
+            let mut ent = world.entity_mut(e);
+            if rng.f() < 0.5 {
+                ent.remove::<PointLight>();
+                ent.remove::<SpotLight>();
+            }
+            random_light(rng, &mut ent);
+        }
+        8 if rng.f() < 0.3 => {
+            let mut s = world.resource_mut::<LightingSettings>();
+            match rng.below(3) {
+                0 => s.exposure = [1.0, 0.5, 2.0, f32::NAN][rng.below(4)],
+                1 => s.min_irradiance = [1e-3, 1e-2, 1e-4][rng.below(3)],
+                _ => s.max_lights = [60, 200, 5000][rng.below(3)],
+            }
+        }
+        9 if rng.f() < 0.3 => {
+            let mut cam = world.query::<&mut Camera>().single_mut(world).unwrap();
+            *cam = if rng.f() < 0.3 {
+                Camera::orthographic(5.0 + rng.f() * 20.0, 0.0, 80.0)
+            } else {
+                Camera::perspective(0.6 + rng.f(), 0.1, 40.0 + rng.f() * 60.0)
+            };
+        }
+        10 if !lights.is_empty() => {
+            // A light far outside any view, and one past what the GPU record can hold once camera-relative.
+            let e = pick(rng, lights);
+            let far = if rng.f() < 0.5 { 1e5 } else { 1e37 };
+            world.get_mut::<Transform>(e).unwrap().translation = Vec3::new(far, 0.0, -far);
+        }
+        _ => {}
+    }
+}
+
+/// A new light somewhere around the camera's path.
+fn spawn(world: &mut World, rng: &mut Rng, lights: &mut Vec<Entity>) {
+    let t = Transform::from_translation(random_position(rng))
+        .looking_to(rng.around(Vec3::ZERO, 1.0) + Vec3::NEG_Y * 0.1, Vec3::Y);
+    let mut e = world.spawn(t);
+    random_light(rng, &mut e);
+    lights.push(e.id());
+}
+
+/// A burst: most lights move this frame (the auto choice must leave the indexed path).
+fn burst(world: &mut World, rng: &mut Rng, lights: &[Entity]) {
+    for &e in lights {
+        if rng.f() < 0.6 {
+            world.get_mut::<Transform>(e).unwrap().translation = random_position(rng);
+        }
+    }
+}
+
+fn move_camera(world: &mut World, frame: usize) {
+    let a = frame as f32 * 0.07;
+    let mut t = world
+        .query_filtered::<&mut Transform, With<Camera>>()
+        .single_mut(world)
+        .unwrap();
+    *t = Transform::from_xyz(a.sin() * 20.0, 2.0 + a.cos(), -20.0 + a.cos() * 15.0)
+        .looking_to(Vec3::new(a.cos(), -0.1, -a.sin().abs() - 0.2), Vec3::Y);
+}
+
+/// Everything the frame handed the renderer, the counters and the standing errors, as comparable values.
+struct Snapshot {
+    lights: Vec<u8>,
+    entities: Vec<Entity>,
+    lists: lantern::cluster::ClusterLists,
+    frame: Vec<u8>,
+    counts: [usize; 11],
+    errors: Vec<String>,
+}
+
+fn snapshot(app: &App) -> Snapshot {
+    let p = app.world().resource::<PackedLights>();
+    let s = app.world().resource::<LightingStats>();
+    let mut errors: Vec<String> = app
+        .world()
+        .resource::<LightingErrors>()
+        .iter()
+        .map(|e| format!("{e:?}"))
+        .collect();
+    errors.sort();
+    Snapshot {
+        lights: bytemuck::cast_slice(&p.lights).to_vec(),
+        entities: p.entities.clone(),
+        lists: p.lists.clone(),
+        frame: bytemuck::bytes_of(&p.frame).to_vec(),
+        counts: [
+            s.lights_seen,
+            s.lights_valid,
+            s.lights_invalid,
+            s.lights_visible,
+            s.lights_kept,
+            s.lights_dropped,
+            s.lights_changed,
+            s.clusters,
+            s.cluster_light_pairs,
+            s.max_lights_per_cluster,
+            s.mean_lights_per_cluster.to_bits() as usize,
+        ],
+        errors,
+    }
+}
+
+/// Asserts two snapshots equal, naming the first part that differs (the arrays are too long to print).
+fn same(want: &Snapshot, got: &Snapshot, who: &str) {
+    assert_eq!(want.counts, got.counts, "{who}: counters differ from the rebuild");
+    assert_eq!(
+        want.errors, got.errors,
+        "{who}: standing errors differ from the rebuild"
+    );
+    assert!(
+        want.entities == got.entities,
+        "{who}: kept entities differ from the rebuild"
+    );
+    assert!(want.lights == got.lights, "{who}: light arrays differ from the rebuild");
+    assert!(want.lists == got.lists, "{who}: cluster lists differ from the rebuild");
+    assert!(
+        want.frame == got.frame,
+        "{who}: frame constants differ from the rebuild"
+    );
+}
+
+/// What the auto app did over the run.
+#[derive(Default, Debug)]
+struct Seen {
+    over_budget: usize,
+    under_budget: usize,
+    ortho: usize,
+    invalid: usize,
+    auto_indexed: usize,
+    auto_fused: usize,
+    switches: usize,
+}
+
+#[test]
+fn both_paths_equal_a_rebuild_every_frame() {
+    let mut apps = [
+        app(CullPath::Fused, 3),
+        app(CullPath::Auto, 1),
+        app(CullPath::Indexed, 2),
+    ];
+    let mut rngs = [Rng(0x5eed), Rng(0x5eed), Rng(0x5eed)];
+    let mut lights: [Vec<Entity>; 3] = Default::default();
+    let mut seen = Seen::default();
+    let mut was_indexed = false;
+    for frame in 0..500 {
+        // Spawns first, then a few random changes per frame; every tenth frame
+        // nothing changes; in frames 60..63 of every 100, most lights move.
+        let changes = if frame % 10 == 0 { 0 } else { 1 + frame * 7 % 5 };
+        for i in 0..3 {
+            let world = apps[i].world_mut();
+            if frame < 4 {
+                (0..250).for_each(|_| spawn(world, &mut rngs[i], &mut lights[i]));
+            }
+            for _ in 0..changes {
+                step(world, &mut rngs[i], &mut lights[i]);
+            }
+            if (60..63).contains(&(frame % 100)) {
+                burst(world, &mut rngs[i], &lights[i]);
+            }
+            if frame % 10 != 0 {
+                move_camera(world, frame);
+            }
+        }
+        assert!(
+            lights[0] == lights[1] && lights[1] == lights[2],
+            "the worlds hold the same entities"
+        );
+        let snaps: Vec<Snapshot> = apps
+            .iter_mut()
+            .map(|a| {
+                a.update();
+                snapshot(a)
+            })
+            .collect();
+        same(&snaps[0], &snaps[1], &format!("frame {frame}: the auto app"));
+        same(&snaps[0], &snaps[2], &format!("frame {frame}: the indexed app"));
+        let s = *apps[1].world().resource::<LightingStats>();
+        assert!(!apps[0].world().resource::<LightingStats>().indexed);
+        assert!(apps[2].world().resource::<LightingStats>().indexed || s.lights_seen == 0);
+        seen.switches += usize::from(s.indexed != was_indexed);
+        was_indexed = s.indexed;
+        seen.auto_indexed += usize::from(s.indexed);
+        seen.auto_fused += usize::from(!s.indexed);
+        seen.over_budget += usize::from(s.lights_dropped > 0);
+        seen.under_budget += usize::from(s.lights_dropped == 0 && s.lights_kept > 20);
+        seen.invalid += usize::from(s.lights_invalid > 0);
+        seen.ortho += usize::from(apps[1].world().resource::<PackedLights>().frame.orthographic != 0);
+        if frame % 50 == 0 {
+            println!(
+                "frame {frame}: {} lights, visible {}, kept {}, dropped {}, invalid {}, changed {}, indexed {}",
+                s.lights_seen,
+                s.lights_visible,
+                s.lights_kept,
+                s.lights_dropped,
+                s.lights_invalid,
+                s.lights_changed,
+                s.indexed
+            );
+        }
+    }
+    println!("{seen:?}");
+    // The sequence exercised what it is meant to: both paths in the auto app, and switches both ways.
+    assert!(
+        seen.over_budget > 20 && seen.under_budget > 20 && seen.ortho > 20 && seen.invalid > 100,
+        "{seen:?}"
+    );
+    assert!(
+        seen.auto_indexed > 100 && seen.auto_fused > 20 && seen.switches >= 8,
+        "{seen:?}"
+    );
+}
