@@ -1,4 +1,5 @@
 //! Scenes for Lantern's benchmarks: headless apps with many moving lights,
+//! the level scenes of `light_cost` ([`level_app`]: a large static level, a few moving lights),
 //! and the speed-against-error report ([`report`]) with its scenes
 //! ([`scenes`]), its exact images ([`exact`]) and its plot ([`plot`]); the
 //! hard-case gallery ([`gallery`]) renders the scenes of
@@ -202,4 +203,91 @@ pub fn median_frame_time(app: &mut App, frames: usize) -> std::time::Duration {
         .collect();
     times.sort();
     times[times.len() / 2]
+}
+/// The level scenes' parameters (`light_cost` scenes 5 to 7).
+#[derive(Clone, Copy, Debug)]
+pub struct Level {
+    /// Static lights, range 0.3 to 3, spread over a square level.
+    pub static_lights: usize,
+    /// Moving lights: within 50 m of the camera's path (scene 5), or this many
+    /// of the static positions set wobbling (`wobble_in_place`).
+    pub moving_lights: usize,
+    /// Side of the square level in metres.
+    pub side: f32,
+    /// Camera speed in m/s (60 frames a second); 0 keeps it still.
+    pub camera_speed: f32,
+    /// The moving lights wobble where they are, spread over the level, instead of near the camera.
+    pub wobble_in_place: bool,
+    /// Light budget N.
+    pub budget: usize,
+    /// Whether the lights move at all.
+    pub lights_move: bool,
+}
+
+/// The camera of a level scene, 2 m above the ground, walking along −Z.
+#[derive(Component)]
+pub struct Walker {
+    speed: f32,
+}
+
+/// Moves the walker camera `speed / 60` m along −Z per frame.
+pub fn walk(mut q: Query<(&Walker, &mut Transform)>) {
+    for (w, mut t) in &mut q {
+        t.translation.z -= w.speed / 60.0;
+    }
+}
+
+/// A headless app (no renderer, 1920×1080) with a level scene: a perspective
+/// camera 2 m above the ground (fov 1 rad, far 100 m) looking along −Z.
+/// With `lights_move` the moving lights get [`Wobble`] motion (5 cm around
+/// their rest positions, which for scene 5 lie within 50 m of the camera's path).
+pub fn level_app(level: Level, with_lantern: bool) -> App {
+    let mut app = App::new();
+    if with_lantern {
+        app.add_plugins(LanternPlugin::headless(1920, 1080).without_renderer());
+        let mut s = app.world_mut().resource_mut::<LightingSettings>();
+        s.max_lights = level.budget;
+    } else {
+        app.add_plugins(bevy_transform::TransformPlugin);
+    }
+    app.init_resource::<Tick>().add_systems(Update, (wobble, walk));
+    app.world_mut().spawn((
+        Camera::perspective(1.0, 0.1, 100.0),
+        Transform::from_xyz(0.0, 2.0, 0.0),
+        Walker {
+            speed: level.camera_speed,
+        },
+    ));
+    let mut rng = Lcg(7);
+    let half = level.side * 0.5;
+    let every = if level.wobble_in_place && level.moving_lights > 0 {
+        level.static_lights / level.moving_lights
+    } else {
+        usize::MAX
+    };
+    let world = app.world_mut();
+    for i in 0..level.static_lights {
+        let rest = Vec3::new(
+            (rng.f() - 0.5) * 2.0 * half,
+            0.2 + rng.f() * 2.8,
+            (rng.f() - 0.5) * 2.0 * half,
+        );
+        let light = PointLight::new(Vec3::splat(0.5 + rng.f())).with_range(0.3 + rng.f() * 2.7);
+        let mut e = world.spawn((light, Transform::from_translation(rest)));
+        if level.lights_move && i % every == 0 {
+            e.insert(Wobble { rest, phase: i as f32 });
+        }
+    }
+    if !level.wobble_in_place {
+        // Within 50 m of the camera's start and along its walk (−Z, ahead and behind).
+        for i in 0..level.moving_lights {
+            let rest = Vec3::new((rng.f() - 0.5) * 100.0, 0.2 + rng.f() * 2.8, (rng.f() - 0.5) * 100.0);
+            let light = PointLight::new(Vec3::splat(0.5 + rng.f())).with_range(0.3 + rng.f() * 2.7);
+            let mut e = world.spawn((light, Transform::from_translation(rest)));
+            if level.lights_move {
+                e.insert(Wobble { rest, phase: i as f32 });
+            }
+        }
+    }
+    app
 }

@@ -254,8 +254,10 @@ pub struct LightingStats {
     /// Visible lights left out because of the budget N.
     pub lights_dropped: usize,
     /// Point and spot lights whose component or `GlobalTransform` changed (or
-    /// which were added) since the last frame; counted on a frame with a valid camera.
-    pub lights_changed: usize,
+    /// which were added) since the last frame, on frames that count them: every
+    /// indexed frame, and under [`CullPath::Auto`] the fused frames that decide
+    /// the path (see [`systems::cull`](crate::systems::cull)); `None` on others.
+    pub lights_changed: Option<usize>,
     /// `Cull` took the indexed path this frame (see [`CullPath`]).
     pub indexed: bool,
     /// Drawable entities rejected because their material is invalid.

@@ -187,7 +187,7 @@ struct Snapshot {
     entities: Vec<Entity>,
     lists: lantern::cluster::ClusterLists,
     frame: Vec<u8>,
-    counts: [usize; 11],
+    counts: [usize; 10],
     errors: Vec<String>,
 }
 
@@ -213,7 +213,6 @@ fn snapshot(app: &App) -> Snapshot {
             s.lights_visible,
             s.lights_kept,
             s.lights_dropped,
-            s.lights_changed,
             s.clusters,
             s.cluster_light_pairs,
             s.max_lights_per_cluster,
@@ -252,6 +251,7 @@ struct Seen {
     auto_indexed: usize,
     auto_fused: usize,
     switches: usize,
+    counted: usize,
 }
 
 #[test]
@@ -298,6 +298,18 @@ fn both_paths_equal_a_rebuild_every_frame() {
         same(&snaps[0], &snaps[1], &format!("frame {frame}: the auto app"));
         same(&snaps[0], &snaps[2], &format!("frame {frame}: the indexed app"));
         let s = *apps[1].world().resource::<LightingStats>();
+        let changed = apps[2].world().resource::<LightingStats>().lights_changed;
+        assert!(
+            changed.is_some() || s.lights_seen == 0,
+            "the indexed path counts every frame"
+        );
+        if s.lights_changed.is_some() {
+            assert_eq!(
+                s.lights_changed, changed,
+                "frame {frame}: both paths count the same changes"
+            );
+            seen.counted += 1;
+        }
         assert!(!apps[0].world().resource::<LightingStats>().indexed);
         assert!(apps[2].world().resource::<LightingStats>().indexed || s.lights_seen == 0);
         seen.switches += usize::from(s.indexed != was_indexed);
@@ -310,14 +322,8 @@ fn both_paths_equal_a_rebuild_every_frame() {
         seen.ortho += usize::from(apps[1].world().resource::<PackedLights>().frame.orthographic != 0);
         if frame % 50 == 0 {
             println!(
-                "frame {frame}: {} lights, visible {}, kept {}, dropped {}, invalid {}, changed {}, indexed {}",
-                s.lights_seen,
-                s.lights_visible,
-                s.lights_kept,
-                s.lights_dropped,
-                s.lights_invalid,
-                s.lights_changed,
-                s.indexed
+                "frame {frame}: {} lights, visible {}, kept {}, dropped {}, invalid {}, changed {changed:?}, indexed {}",
+                s.lights_seen, s.lights_visible, s.lights_kept, s.lights_dropped, s.lights_invalid, s.indexed
             );
         }
     }
@@ -328,7 +334,7 @@ fn both_paths_equal_a_rebuild_every_frame() {
         "{seen:?}"
     );
     assert!(
-        seen.auto_indexed > 100 && seen.auto_fused > 20 && seen.switches >= 8,
+        seen.auto_indexed > 100 && seen.auto_fused > 20 && seen.switches >= 8 && seen.counted > 100,
         "{seen:?}"
     );
 }

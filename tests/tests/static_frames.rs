@@ -59,13 +59,14 @@ fn move_first_point_light(a: &mut bevy_app::App) {
 fn a_static_frame_uploads_nothing_and_both_paths_draw_the_same() {
     let ctx = require_gpu!();
     let (mut auto, mut fused) = (scene(&ctx, CullPath::Auto), scene(&ctx, CullPath::Fused));
-    // The spawn frame changes everything; then the world stands still.
-    for i in 0..4 {
+    // The spawn frame changes everything; then the world stands still (the
+    // fused pass counts changes on one frame in `COUNT_EVERY` while many change).
+    for i in 0..lantern::systems::cull::COUNT_EVERY + 3 {
         frame(&mut auto, &mut fused, &format!("start {i}"));
     }
     let s = stats(&auto);
     assert!(s.indexed, "after still frames the auto app takes the indexed path");
-    assert_eq!(s.lights_changed, 0);
+    assert_eq!(s.lights_changed, Some(0));
     assert_eq!(s.bytes_uploaded, 0, "a static frame uploads nothing: {s:?}");
     assert!(s.lights_kept > 50, "{s:?}");
     assert_eq!(
@@ -84,7 +85,7 @@ fn a_static_frame_uploads_nothing_and_both_paths_draw_the_same() {
     move_first_point_light(&mut fused);
     frame(&mut auto, &mut fused, "a light moved");
     let s = stats(&auto);
-    assert!(s.indexed && s.lights_changed == 1, "{s:?}");
+    assert!(s.indexed && s.lights_changed == Some(1), "{s:?}");
     assert!(s.bytes_uploaded > 0, "the moved light is uploaded");
     frame(&mut auto, &mut fused, "still after the move");
     assert_eq!(stats(&auto).bytes_uploaded, 0);

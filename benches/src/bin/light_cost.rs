@@ -4,15 +4,163 @@
 //! translation and range. `update` is the whole `App::update()`: the bench's
 //! own motion system, transform propagation and Lantern's stages.
 //!
-//! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--grid 16x9x24]`
+//! The level scenes follow (5: a static level of 100k lights with 1k moving
+//! near a walking camera; 6: the same with nothing moving; 7: a million
+//! lights, 1% moving, budget 1024), with the visible and kept counts, the
+//! lights that changed per frame, the share of frames `Cull` took its indexed
+//! path, the bytes a renderer would upload (the arrays that changed since the
+//! last frame, as `Renderer::render` decides), the memory of Lantern's light
+//! store per light, and `added`: the whole update minus the same app without
+//! Lantern (same motion, same propagation), run interleaved frame by frame.
+//!
+//! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--grid 16x9x24] [--levels-only] [--no-levels]`
 
 use lantern::prelude::*;
-use lantern_benches::{Layout, app};
+use lantern::{LightStore, PackedLights};
+use lantern_benches::{Layout, Level, app, level_app};
 use std::time::Duration;
+
+/// The arrays a renderer uploads, as last frame left them.
+type Arrays = (
+    lantern::gpu::GpuFrame,
+    Vec<lantern::gpu::GpuLight>,
+    lantern::cluster::ClusterLists,
+);
+
+fn arrays(a: &bevy_app::App) -> Arrays {
+    let p = a.world().resource::<PackedLights>();
+    (p.frame, p.lights.clone(), p.lists.clone())
+}
+
+/// Bytes of the arrays in `now` that differ from `last` (all of them on the first frame).
+fn changed_bytes(now: &Arrays, last: Option<&Arrays>) -> usize {
+    let sizes = [
+        size_of_val(&now.0),
+        size_of_val(now.1.as_slice()),
+        size_of_val(now.2.ranges.as_slice()),
+        size_of_val(now.2.indices.as_slice()),
+    ];
+    let Some(l) = last else { return sizes.iter().sum() };
+    let same = [
+        now.0 == l.0,
+        now.1 == l.1,
+        now.2.ranges == l.2.ranges,
+        now.2.indices == l.2.indices,
+    ];
+    sizes.iter().zip(same).filter(|(_, s)| !s).map(|(n, _)| n).sum()
+}
 
 fn median(mut v: Vec<Duration>) -> Duration {
     v.sort();
     v[v.len() / 2]
+}
+
+/// Runs one level scene and prints its row.
+fn run_level(name: &str, level: Level, frames: usize, threads: Option<usize>) {
+    let mut a = level_app(level, true);
+    if let Some(t) = threads {
+        a.world_mut().resource_mut::<LightingSettings>().threads = t;
+    }
+    let mut bare = level_app(level, false);
+    let mut per = [(); 5].map(|_| Vec::new());
+    let (mut updates, mut bare_updates, mut changed, mut bytes) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut last, mut indexed) = (None, 0);
+    for i in 0..frames + 3 {
+        // Interleaved: the app without Lantern runs the same frame right after.
+        let t0 = std::time::Instant::now();
+        a.update();
+        let d = t0.elapsed();
+        let t1 = std::time::Instant::now();
+        bare.update();
+        let bare_d = t1.elapsed();
+        let now = arrays(&a);
+        let uploaded = changed_bytes(&now, last.as_ref());
+        last = Some(now);
+        if i < 3 {
+            continue;
+        }
+        let s = a.world().resource::<LightingStats>();
+        let t = s.timings;
+        for (k, d) in [t.cull, t.rank, t.assign, t.pack, t.lights()].into_iter().enumerate() {
+            per[k].push(d);
+        }
+        indexed += usize::from(s.indexed);
+        changed.push(s.lights_changed);
+        updates.push(d);
+        bare_updates.push(bare_d);
+        bytes.push(uploaded);
+    }
+    let s = *a.world().resource::<LightingStats>();
+    let m: Vec<Duration> = per.into_iter().map(median).collect();
+    let us = |d: Duration| format!("{:.1}us", d.as_secs_f64() * 1e6);
+    let (update, bare_update) = (median(updates), median(bare_updates));
+    changed.sort();
+    bytes.sort();
+    let store = a.world().resource::<LightStore>().heap_bytes();
+    println!(
+        "{:<16} {:>8} {:>8} {:>6} {:>8} {:>8} {:>7.0}% {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>10} {:>7.0}",
+        name,
+        s.lights_seen,
+        s.lights_visible,
+        s.lights_kept,
+        s.lights_dropped,
+        changed[changed.len() / 2],
+        100.0 * indexed as f64 / frames as f64,
+        bytes[bytes.len() / 2],
+        us(m[0]),
+        us(m[1]),
+        us(m[2]),
+        us(m[3]),
+        us(m[4]),
+        us(update),
+        us(update.saturating_sub(bare_update)),
+        store as f64 / s.lights_seen.max(1) as f64,
+    );
+}
+
+fn levels(frames: usize, threads: Option<usize>) {
+    println!(
+        "\n{:<16} {:>8} {:>8} {:>6} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>7}",
+        "scene",
+        "lights",
+        "visible",
+        "kept",
+        "dropped",
+        "changed",
+        "indexed",
+        "bytes",
+        "cull",
+        "rank",
+        "assign",
+        "pack",
+        "total",
+        "update",
+        "added",
+        "B/light"
+    );
+    let level = Level {
+        static_lights: 100_000,
+        moving_lights: 1_000,
+        side: 1000.0,
+        camera_speed: 5.0,
+        wobble_in_place: false,
+        budget: 1024,
+        lights_move: true,
+    };
+    run_level("5-static_level", level, frames, threads);
+    let still = Level {
+        camera_speed: 0.0,
+        lights_move: false,
+        ..level
+    };
+    run_level("6-nothing_moves", still, frames, threads);
+    let million = Level {
+        static_lights: 1_000_000,
+        moving_lights: 10_000,
+        wobble_in_place: true,
+        ..level
+    };
+    run_level("7-a_million", million, (frames / 5).max(10), threads);
 }
 
 fn main() {
@@ -24,6 +172,7 @@ fn main() {
     let mut frames = 200usize;
     let mut threads = None;
     let mut grid = ClusterGrid::default();
+    let (mut with_levels, mut with_layouts) = (true, true);
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -43,8 +192,14 @@ fn main() {
                     ..ClusterGrid::default()
                 };
             }
+            "--levels-only" => with_layouts = false,
+            "--no-levels" => with_levels = false,
             other => panic!("unknown argument {other}"),
         }
+    }
+    if !with_layouts {
+        levels(frames, threads);
+        return;
     }
     println!(
         "{:<14} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>10}",
@@ -116,5 +271,8 @@ fn main() {
                 us(median(updates))
             );
         }
+    }
+    if with_levels {
+        levels(frames, threads);
     }
 }

@@ -41,7 +41,8 @@
 //! 2. [`ClusterLayout::sphere_visible`]: sphere against the six frustum planes.
 //! 3. [`rank_lights`]: when more than N survive, keep the N with the largest
 //!    [`contribution_estimate`] (the intensity for an orthographic view),
-//!    ties broken by entity bits; otherwise keep all of them, in entity order.
+//!    ties broken by entity bits; otherwise keep all of them, in descending
+//!    entity-bits order.
 //! 4. [`assign_lights_threaded`]: for each light, slice by slice, the
 //!    candidate tiles of the sphere's cross-section, each tested tightly
 //!    (sphere against the cluster's AABB; for spots also the cone against the
@@ -163,14 +164,18 @@ pub trait Ranked {
 /// (so the fused and the indexed `Cull` paths, which find the visible lights
 /// in different orders, give the same kept array). Returns how many were dropped.
 ///
-/// Under budget, every candidate is kept, ordered by key: the input is checked
-/// first (one pass), since lights found in ECS query order usually already are.
-/// Over budget, the selection runs on small keys and the kept N are ordered by
-/// (score descending, key ascending).
-pub fn rank_lights<T: Ranked + Copy>(candidates: &mut Vec<T>, budget: usize) -> usize {
+/// Under budget, every candidate is kept, in descending key order: the order
+/// ECS queries already return lights in a world that spawned them in order
+/// (bevy's entity bits decrease with spawn order), so the input is checked
+/// first (one pass, skipped when the caller knows: `descending`) and only
+/// sorted when it is not. Over budget, the selection
+/// runs on small keys and the kept N are ordered by (score descending, key ascending).
+pub fn rank_lights<T: Ranked + Copy>(candidates: &mut Vec<T>, budget: usize, descending: bool) -> usize {
     let dropped = candidates.len().saturating_sub(budget);
     if dropped == 0 {
-        sort_by_key(candidates);
+        if !descending {
+            sort_by_key(candidates);
+        }
         return 0;
     }
     if budget == 0 {
@@ -192,12 +197,15 @@ pub fn rank_lights<T: Ranked + Copy>(candidates: &mut Vec<T>, budget: usize) -> 
     dropped
 }
 
-/// Orders `items` by [`Ranked::key`], after a one-pass check that they are not already in order.
+/// Orders `items` by descending [`Ranked::key`], after a one-pass check that they are not already in order.
 fn sort_by_key<T: Ranked + Copy>(items: &mut Vec<T>) {
-    if items.windows(2).all(|w| w[0].key() < w[1].key()) {
+    if items.windows(2).all(|w| w[0].key() > w[1].key()) {
         return;
     }
-    let mut keys: Vec<((u64, u32), u32)> = (0u32..).zip(items.iter()).map(|(i, c)| (c.key(), i)).collect();
+    let mut keys: Vec<(std::cmp::Reverse<(u64, u32)>, u32)> = (0u32..)
+        .zip(items.iter())
+        .map(|(i, c)| (std::cmp::Reverse(c.key()), i))
+        .collect();
     keys.sort_unstable();
     let sorted: Vec<T> = keys.iter().map(|&(_, i)| items[i as usize]).collect();
     *items = sorted;
@@ -329,18 +337,18 @@ mod tests {
     #[test]
     fn rank_is_top_n_with_entity_ties() {
         let mut c = vec![C(1.0, 5), C(3.0, 9), C(3.0, 2), C(0.5, 1), C(2.0, 7)];
-        let dropped = rank_lights(&mut c, 3);
+        let dropped = rank_lights(&mut c, 3, false);
         assert_eq!(dropped, 2);
         assert_eq!(c.iter().map(|x| x.1).collect::<Vec<_>>(), vec![2, 9, 7]);
         let mut under = vec![C(1.0, 5), C(3.0, 9), C(3.0, 2)];
-        assert_eq!(rank_lights(&mut under, 3), 0);
+        assert_eq!(rank_lights(&mut under, 3, false), 0);
         assert_eq!(
             under.iter().map(|x| x.1).collect::<Vec<_>>(),
-            vec![2, 5, 9],
-            "under budget: key order"
+            vec![9, 5, 2],
+            "under budget: descending key order"
         );
         let mut none = vec![C(1.0, 1)];
-        assert_eq!(rank_lights(&mut none, 0), 1);
+        assert_eq!(rank_lights(&mut none, 0, false), 1);
         assert!(none.is_empty());
     }
 

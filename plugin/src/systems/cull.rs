@@ -16,7 +16,10 @@
 //! lights that changed (component or `GlobalTransform`, read from the change
 //! ticks the fused pass visits anyway): the indexed path after
 //! [`QUIET_FRAMES`] frames at or under [`ENTER_INDEXED_BELOW`], the fused pass
-//! again after a frame over [`LEAVE_INDEXED_ABOVE`]. Both thresholds come from
+//! again after a frame over [`LEAVE_INDEXED_ABOVE`]. While many lights
+//! change, the fused pass counts only every [`COUNT_EVERY`]th frame (reading
+//! every light's transform ticks measured 8% of the pass on a scene that is
+//! mostly out of view). Both thresholds come from
 //! the `light_cost` bench (`benches/README.md`). Both paths hand `Rank` the same
 //! candidates, in orders that differ; `Rank` orders them by keys they share.
 //! Output: [`PackedLights::view`] and [`VisibleLights`].
@@ -44,6 +47,8 @@ pub const ENTER_INDEXED_BELOW: f32 = 0.05;
 pub const LEAVE_INDEXED_ABOVE: f32 = 0.15;
 /// Quiet frames before the auto choice enters the indexed path.
 pub const QUIET_FRAMES: u32 = 2;
+/// While many lights change, the fused pass counts the changes on one frame in this many.
+pub const COUNT_EVERY: u32 = 8;
 
 /// The directional lights as `Cull` reads them.
 pub type DirectionalQuery<'w, 's> = Query<'w, 's, (Entity, &'static DirectionalLight, &'static GlobalTransform)>;
@@ -53,11 +58,24 @@ pub type DirectionalQuery<'w, 's> = Query<'w, 's, (Entity, &'static DirectionalL
 pub struct PathChoice {
     indexed: bool,
     quiet: u32,
+    /// Fused frames since the last one that counted.
+    uncounted: u32,
 }
 
 impl PathChoice {
-    /// Takes in one frame's count of changed lights out of `lights`.
-    fn observe(&mut self, changed: usize, lights: usize) {
+    /// Whether this fused frame counts its changes: while quiet frames are
+    /// being confirmed, else one frame in [`COUNT_EVERY`].
+    fn counts(&self) -> bool {
+        self.quiet > 0 || self.uncounted + 1 >= COUNT_EVERY
+    }
+
+    /// Takes in one frame's count of changed lights out of `lights` (`None`: not counted).
+    fn observe(&mut self, changed: Option<usize>, lights: usize) {
+        let Some(changed) = changed else {
+            self.uncounted += 1;
+            return;
+        };
+        self.uncounted = 0;
         let fraction = changed as f32 / lights.max(1) as f32;
         if self.indexed {
             if fraction > LEAVE_INDEXED_ABOVE {
@@ -124,47 +142,34 @@ pub fn cull_lights(
             camera: (cam, *c, *t),
             previous: &previous_stats,
         };
-        indexed.cull(
-            &inputs,
-            &directional,
-            &points,
-            &spots,
-            &mut visible,
-            &mut errors,
-            &mut stats,
-        )
+        let lights = (&directional, &points, &spots);
+        Some(indexed.cull(&inputs, lights, &mut visible, &mut errors, &mut stats))
     } else {
         indexed.stand_down();
-        fused_pass(
-            view,
-            exposure,
-            &settings,
-            &directional,
-            &points,
-            &spots,
-            &mut visible,
-            &mut errors,
-            &mut stats,
-        )
+        let pass = (view, exposure, &*settings, &directional);
+        let out = (&mut *visible, &mut *errors, &mut *stats);
+        if settings.cull_path == CullPath::Auto && choice.counts() {
+            Some(fused_pass::<true>(pass, &points, &spots, out))
+        } else {
+            fused_pass::<false>(pass, &points, &spots, out);
+            None
+        }
     };
-    choice.observe(changed, point_spot_count);
+    if settings.cull_path == CullPath::Auto {
+        choice.observe(changed, point_spot_count);
+    }
     stats.lights_changed = changed;
     stats.indexed = use_index;
     stats.timings.cull = start.elapsed();
 }
 
-/// The fused pass (see the module docs); returns how many point and spot lights changed since the last run.
-#[allow(clippy::too_many_arguments)]
-fn fused_pass(
-    view: &ViewState,
-    exposure: f32,
-    settings: &LightingSettings,
-    directional: &DirectionalQuery,
+/// The fused pass (see the module docs); with `COUNT`, returns how many
+/// point and spot lights changed since the last run (else 0).
+fn fused_pass<const COUNT: bool>(
+    (view, exposure, settings, directional): (&ViewState, f32, &LightingSettings, &DirectionalQuery),
     points: &PointQuery,
     spots: &SpotQuery,
-    visible: &mut VisibleLights,
-    errors: &mut LightingErrors,
-    stats: &mut LightingStats,
+    (visible, errors, stats): (&mut VisibleLights, &mut LightingErrors, &mut LightingStats),
 ) -> usize {
     visible.clear();
     visible.reused = false;
@@ -182,10 +187,13 @@ fn fused_pass(
         errors,
         invalid: dir_invalid,
         changed: 0,
+        descending: true,
+        last_key: None,
     };
-    pass.points(points);
-    pass.spots(spots);
-    let (invalid, changed) = (pass.invalid, pass.changed);
+    pass.points::<COUNT>(points);
+    pass.spots::<COUNT>(spots);
+    let (invalid, changed, descending) = (pass.invalid, pass.changed, pass.descending);
+    visible.descending = descending;
     stats.lights_invalid = invalid;
     stats.lights_valid = stats.lights_seen - invalid;
     stats.lights_visible = visible.directional.len() + visible.candidates.len();
@@ -239,8 +247,11 @@ struct LightPass<'a> {
     visible: &'a mut VisibleLights,
     errors: &'a mut LightingErrors,
     invalid: usize,
-    /// Lights whose component or transform changed since the last run.
+    /// Lights whose component or transform changed since the last run (when counted).
     changed: usize,
+    /// Whether the candidates so far are in descending key order (`Rank` then needs no sort).
+    descending: bool,
+    last_key: Option<(u64, u32)>,
 }
 
 impl LightPass<'_> {
@@ -249,10 +260,12 @@ impl LightPass<'_> {
         self.errors.report(e);
     }
 
-    fn points(&mut self, lights: &PointQuery) {
+    fn points<const COUNT: bool>(&mut self, lights: &PointQuery) {
         let (view, exposure) = (self.view, self.exposure);
         for (entity, light, t) in lights {
-            self.changed += usize::from(light.is_changed() | t.is_changed());
+            if COUNT {
+                self.changed += usize::from(light.is_changed() | t.is_changed());
+            }
             // A light whose component is unchanged and was valid only needs its position checked.
             let check = if light.is_changed() || (!self.errors.is_empty() && self.errors.get(entity).is_some()) {
                 error::validate_point(entity, &light, &t)
@@ -277,10 +290,12 @@ impl LightPass<'_> {
         }
     }
 
-    fn spots(&mut self, lights: &SpotQuery) {
+    fn spots<const COUNT: bool>(&mut self, lights: &SpotQuery) {
         let view = self.view;
         for (entity, l, t) in lights {
-            self.changed += usize::from(l.is_changed() | t.is_changed());
+            if COUNT {
+                self.changed += usize::from(l.is_changed() | t.is_changed());
+            }
             let axis = match error::validate_spot(entity, &l, &t) {
                 Ok(axis) => axis,
                 Err(e) => {
@@ -318,6 +333,9 @@ impl LightPass<'_> {
         if layout.sphere_visible(bound.center, bound.radius) {
             let gpu = gpu();
             error::validate_gpu_light(entity, &gpu)?;
+            let key = (entity.to_bits(), gpu.kind);
+            self.descending &= self.last_key.is_none_or(|last| last > key);
+            self.last_key = Some(key);
             self.visible.candidates.push(Candidate {
                 score: cluster::contribution_estimate(intensity, &bound, layout.near),
                 key: entity.to_bits(),

@@ -109,13 +109,10 @@ impl IndexedLights<'_, '_> {
 
     /// The indexed `Cull` (see the module docs). Returns how many point and
     /// spot lights changed since the last run.
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn cull(
         &mut self,
         f: &FrameInputs,
-        directional: &super::cull::DirectionalQuery,
-        points: &PointQuery,
-        spots: &SpotQuery,
+        (directional, points, spots): (&super::cull::DirectionalQuery, &PointQuery, &SpotQuery),
         visible: &mut VisibleLights,
         errors: &mut LightingErrors,
         stats: &mut LightingStats,
@@ -288,6 +285,8 @@ fn exact_test(
 ) {
     let layout = &view.layout;
     let rot = view.view_rotation;
+    let mut last_key = None;
+    visible.descending = true;
     for &slot in slots {
         let r = store.get(slot).expect("an indexed slot");
         let pos = super::cull::relative(r.position(), view.origin);
@@ -303,6 +302,9 @@ fn exact_test(
             gpu_errors[usize::from(gpu.kind == LIGHT_SPOT)].push(e);
             continue;
         }
+        let key = (r.entity.to_bits(), gpu.kind);
+        visible.descending &= last_key.is_none_or(|last| last > key);
+        last_key = Some(key);
         visible.candidates.push(Candidate {
             score: cluster::contribution_estimate(r.intensity, &bound, layout.near),
             key: r.entity.to_bits(),

@@ -80,7 +80,7 @@ pub struct ViewState {
 pub struct Candidate {
     /// Its ranking score: the estimated contribution (larger is kept first).
     pub score: f32,
-    /// The order key: the entity's bits (smaller first), then the kind.
+    /// The order key: the entity's bits (with the kind: ascending tie-break over the budget, descending under it).
     pub key: u64,
     /// Its entity.
     pub entity: Entity,
@@ -116,6 +116,9 @@ pub struct VisibleLights {
     /// last frame's kept lights, and `Rank`, `Assign` and `Pack` keep last
     /// frame's results.
     pub reused: bool,
+    /// Set by `Cull` when `candidates` are known to be in descending key
+    /// order, so `Rank` need not check (it checks when this is `false`).
+    pub descending: bool,
 }
 
 impl VisibleLights {
@@ -124,6 +127,7 @@ impl VisibleLights {
         self.directional_entities.clear();
         self.candidates.clear();
         self.reused = false;
+        self.descending = false;
     }
 }
 

@@ -1,7 +1,8 @@
 //! `LanternSystems::Rank`: when more visible point and spot lights remain
 //! than the budget N ([`LightingSettings::max_lights`]), keep the N with the
 //! largest estimated contribution ([`cluster::rank_lights`]); under it,
-//! keep all of them in entity order. Either order depends only on the
+//! keep all of them in descending entity-bits order (the ECS's own
+//! order for lights spawned in order, so usually no sort). Either order depends only on the
 //! candidates, not on which `Cull` path found them. Input and output:
 //! [`VisibleLights::candidates`], ranked in place.
 
@@ -38,7 +39,8 @@ pub fn rank_visible_lights(
             c.score = c.intensity;
         }
     }
-    stats.lights_dropped = cluster::rank_lights(&mut visible.candidates, settings.max_lights);
+    let descending = visible.descending;
+    stats.lights_dropped = cluster::rank_lights(&mut visible.candidates, settings.max_lights, descending);
     let over = stats.lights_dropped > 0;
     if over != *was_over {
         if over {
