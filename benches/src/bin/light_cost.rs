@@ -13,10 +13,14 @@
 //! store per light, and `added`: the whole update minus the same app without
 //! Lantern (same motion, same propagation), run interleaved frame by frame.
 //!
-//! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--grid 16x9x24] [--levels-only] [--no-levels]`
+//! `--crossover` instead prints the light-stage time of each `Cull` path,
+//! forced, on a 100k-light level with a given share of its lights moving:
+//! the measurement behind the auto choice's thresholds.
+//!
+//! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--grid 16x9x24] [--levels-only] [--no-levels] [--crossover]`
 
 use lantern::prelude::*;
-use lantern::{LightStore, PackedLights};
+use lantern::{CullPath, LightStore, PackedLights};
 use lantern_benches::{Layout, Level, app, level_app};
 use std::time::Duration;
 
@@ -85,7 +89,7 @@ fn run_level(name: &str, level: Level, frames: usize, threads: Option<usize>) {
             per[k].push(d);
         }
         indexed += usize::from(s.indexed);
-        changed.push(s.lights_changed);
+        changed.extend(s.lights_changed);
         updates.push(d);
         bare_updates.push(bare_d);
         bytes.push(uploaded);
@@ -104,7 +108,9 @@ fn run_level(name: &str, level: Level, frames: usize, threads: Option<usize>) {
         s.lights_visible,
         s.lights_kept,
         s.lights_dropped,
-        changed[changed.len() / 2],
+        changed
+            .get(changed.len() / 2)
+            .map_or("-".to_string(), |c| c.to_string()),
         100.0 * indexed as f64 / frames as f64,
         bytes[bytes.len() / 2],
         us(m[0]),
@@ -163,6 +169,46 @@ fn levels(frames: usize, threads: Option<usize>) {
     run_level("7-a_million", million, (frames / 5).max(10), threads);
 }
 
+/// Median light-stage time of `frames` frames of a level app forced onto one `Cull` path.
+fn level_lights_time(level: Level, path: CullPath, frames: usize) -> Duration {
+    let mut a = level_app(level, true);
+    a.world_mut().resource_mut::<LightingSettings>().cull_path = path;
+    let mut times = Vec::new();
+    for i in 0..frames + 3 {
+        a.update();
+        if i >= 3 {
+            times.push(a.world().resource::<LightingStats>().timings.lights());
+        }
+    }
+    median(times)
+}
+
+/// Where the indexed path stops paying: a 100k-light level in which a given
+/// share of the lights move every frame, each `Cull` path forced in turn.
+fn crossover(frames: usize) {
+    println!("\n{:<10} {:>10} {:>10} {:>8}", "moving", "fused", "indexed", "ratio");
+    for percent in [0.5f32, 1.0, 2.0, 5.0, 10.0, 15.0, 20.0, 30.0, 50.0] {
+        let level = Level {
+            static_lights: 100_000,
+            moving_lights: (1000.0 * percent) as usize,
+            side: 1000.0,
+            camera_speed: 5.0,
+            wobble_in_place: true,
+            budget: 1024,
+            lights_move: true,
+        };
+        let fused = level_lights_time(level, CullPath::Fused, frames);
+        let indexed = level_lights_time(level, CullPath::Indexed, frames);
+        println!(
+            "{:<10} {:>10} {:>10} {:>8.2}",
+            format!("{percent}%"),
+            format!("{:.1}us", fused.as_secs_f64() * 1e6),
+            format!("{:.1}us", indexed.as_secs_f64() * 1e6),
+            indexed.as_secs_f64() / fused.as_secs_f64()
+        );
+    }
+}
+
 fn main() {
     // First, before any thread starts: a private XDG_RUNTIME_DIR when none is set
     // (see lantern::runtime_dir), so the Vulkan driver's display probe stays quiet.
@@ -194,6 +240,10 @@ fn main() {
             }
             "--levels-only" => with_layouts = false,
             "--no-levels" => with_levels = false,
+            "--crossover" => {
+                crossover(frames);
+                return;
+            }
             other => panic!("unknown argument {other}"),
         }
     }

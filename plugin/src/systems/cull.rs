@@ -41,10 +41,10 @@ use std::time::Instant;
 
 /// The auto choice enters the indexed path when at most this fraction of the
 /// point and spot lights changed, [`QUIET_FRAMES`] frames in a row.
-pub const ENTER_INDEXED_BELOW: f32 = 0.05;
+pub const ENTER_INDEXED_BELOW: f32 = 0.10;
 /// The auto choice returns to the fused pass after a frame in which more than
 /// this fraction of the point and spot lights changed.
-pub const LEAVE_INDEXED_ABOVE: f32 = 0.15;
+pub const LEAVE_INDEXED_ABOVE: f32 = 0.25;
 /// Quiet frames before the auto choice enters the indexed path.
 pub const QUIET_FRAMES: u32 = 2;
 /// While many lights change, the fused pass counts the changes on one frame in this many.
