@@ -10,7 +10,8 @@
 //! lights that changed per frame, the share of frames `Cull` took its indexed
 //! path, the bytes a renderer would upload (the arrays that changed since the
 //! last frame, as `Renderer::render` decides), the memory of Lantern's light
-//! store per light, and `added`: the whole update minus the same app without
+//! store per light, the slowest frame's light stages (`worst`: on the indexed
+//! path, the frame that built the store), and `added`: the whole update minus the same app without
 //! Lantern (same motion, same propagation), run interleaved frame by frame.
 //!
 //! `--crossover` instead prints the light-stage time of each `Cull` path,
@@ -95,6 +96,7 @@ fn run_level(name: &str, level: Level, frames: usize, threads: Option<usize>) {
         bytes.push(uploaded);
     }
     let s = *a.world().resource::<LightingStats>();
+    let worst = per[4].iter().max().copied().unwrap_or_default();
     let m: Vec<Duration> = per.into_iter().map(median).collect();
     let us = |d: Duration| format!("{:.1}us", d.as_secs_f64() * 1e6);
     let (update, bare_update) = (median(updates), median(bare_updates));
@@ -102,7 +104,7 @@ fn run_level(name: &str, level: Level, frames: usize, threads: Option<usize>) {
     bytes.sort();
     let store = a.world().resource::<LightStore>().heap_bytes();
     println!(
-        "{:<16} {:>8} {:>8} {:>6} {:>8} {:>8} {:>7.0}% {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>10} {:>7.0}",
+        "{:<16} {:>8} {:>8} {:>6} {:>8} {:>8} {:>7.0}% {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>10} {:>7.0} {:>10}",
         name,
         s.lights_seen,
         s.lights_visible,
@@ -121,12 +123,13 @@ fn run_level(name: &str, level: Level, frames: usize, threads: Option<usize>) {
         us(update),
         us(update.saturating_sub(bare_update)),
         store as f64 / s.lights_seen.max(1) as f64,
+        us(worst),
     );
 }
 
 fn levels(frames: usize, threads: Option<usize>) {
     println!(
-        "\n{:<16} {:>8} {:>8} {:>6} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>7}",
+        "\n{:<16} {:>8} {:>8} {:>6} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>7} {:>10}",
         "scene",
         "lights",
         "visible",
@@ -142,7 +145,8 @@ fn levels(frames: usize, threads: Option<usize>) {
         "total",
         "update",
         "added",
-        "B/light"
+        "B/light",
+        "worst"
     );
     let level = Level {
         static_lights: 100_000,

@@ -151,10 +151,17 @@ impl LightIndex {
         self.len() == 0
     }
 
+    /// Makes room for ids below `ids` and about `cells` occupied level-0 cells.
+    pub fn reserve(&mut self, ids: usize, cells: usize) {
+        self.locs.reserve(ids.saturating_sub(self.locs.len()));
+        self.levels[0].cells.reserve(cells);
+    }
+
     /// Forgets every id.
     pub fn clear(&mut self) {
         for l in &mut self.levels {
-            *l = Level::default();
+            l.cells.clear();
+            (l.lo, l.hi) = ([0; 3], [0; 3]);
         }
         self.huge.clear();
         self.locs.clear();
@@ -184,10 +191,8 @@ impl LightIndex {
             if l.cells.is_empty() {
                 (l.lo, l.hi) = (c, c);
             }
-            for a in 0..3 {
-                l.lo[a] = l.lo[a].min(c[a]);
-                l.hi[a] = l.hi[a].max(c[a]);
-            }
+            l.lo = [0, 1, 2].map(|a| l.lo[a].min(c[a]));
+            l.hi = [0, 1, 2].map(|a| l.hi[a].max(c[a]));
             let cell = l.cells.entry(key).or_default();
             cell.push(id);
             cell.len() - 1

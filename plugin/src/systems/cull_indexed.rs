@@ -184,6 +184,7 @@ impl IndexedLights<'_, '_> {
             self.removed_transforms.clear();
             store.clear();
             store.build_key = key;
+            store.reserve(points.iter().len() + spots.iter().len());
             let mut changed = 0;
             for (e, l, t) in points {
                 changed += usize::from(l.is_changed() || t.is_changed());

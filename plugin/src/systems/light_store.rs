@@ -248,13 +248,26 @@ impl LightStore {
         self.build_key.is_some()
     }
 
-    /// Forgets everything (records, index, errors) and marks the store stale.
+    /// Forgets everything (records, index, errors) and marks the store stale,
+    /// keeping the allocations for the next build.
     pub fn clear(&mut self) {
-        let generation = self.generation;
-        *self = Self {
-            generation: generation + 1,
-            ..Self::default()
-        };
+        self.records.clear();
+        self.live.clear();
+        self.free.clear();
+        self.slot_of.clear();
+        self.stored = 0;
+        self.invalid.clear();
+        self.invalid_count = 0;
+        self.index.clear();
+        self.generation += 1;
+        self.build_key = None;
+    }
+
+    /// Makes room for `lights` records (a rebuild knows the count up front).
+    pub(super) fn reserve(&mut self, lights: usize) {
+        self.records.reserve(lights);
+        self.live.reserve(lights);
+        self.index.reserve(lights, lights / 4);
     }
 
     /// Marks the store stale without freeing it: the next indexed frame rebuilds it.
