@@ -1,7 +1,10 @@
 //! `LanternSystems::Rank`: when more visible point and spot lights remain
 //! than the budget N ([`LightingSettings::max_lights`]), keep the N with the
-//! largest estimated contribution ([`cluster::rank_lights`]). Input and
-//! output: [`VisibleLights::candidates`], ranked in place.
+//! largest estimated contribution ([`cluster::rank_lights`]); under it,
+//! keep all of them in descending entity-bits order (the ECS's own
+//! order for lights spawned in order, so usually no sort). Either order depends only on the
+//! candidates, not on which `Cull` path found them. Input and output:
+//! [`VisibleLights::candidates`], ranked in place.
 
 use super::{PackedLights, VisibleLights};
 use crate::cluster;
@@ -22,6 +25,11 @@ pub fn rank_visible_lights(
     mut was_over: Local<bool>,
 ) {
     let start = Instant::now();
+    if visible.reused {
+        // Last frame's kept lights, already ranked (`Cull` restored the counts).
+        stats.timings.rank = start.elapsed();
+        return;
+    }
     let count = visible.candidates.len();
     let orthographic = packed.view.as_ref().is_some_and(|v| v.layout.orthographic);
     if orthographic && count > settings.max_lights {
@@ -31,7 +39,8 @@ pub fn rank_visible_lights(
             c.score = c.intensity;
         }
     }
-    stats.lights_dropped = cluster::rank_lights(&mut visible.candidates, settings.max_lights);
+    let descending = visible.descending;
+    stats.lights_dropped = cluster::rank_lights(&mut visible.candidates, settings.max_lights, descending);
     let over = stats.lights_dropped > 0;
     if over != *was_over {
         if over {
