@@ -95,6 +95,11 @@ pub struct LightingSettings {
     /// gain (`light_cost --threads N`; numbers in `benches/README.md`,
     /// "Defaults and why"). Raise it on machines with real cores.
     pub threads: usize,
+    /// Leave out drawables whose bounding sphere is outside the view frustum
+    /// (`Objects` set), so their vertices are never shaded. The image is the
+    /// same either way (`tests/tests/object_culling.rs`); off is for
+    /// measuring what it saves. Default on.
+    pub cull_objects: bool,
     /// The display transform applied when a frame is written to an output
     /// view (a window, a game's texture, a PNG). Only the output pass applies
     /// it: the HDR target and the AOVs keep the exact linear values. Default
@@ -211,6 +216,7 @@ impl Default for LightingSettings {
             shading: ShadingMode::PerPixel,
             exposure: 1.0,
             threads: 1,
+            cull_objects: true,
             tone_mapping: ToneMapping::None,
         }
     }
@@ -240,6 +246,9 @@ pub struct LightingStats {
     /// Drawable entities rejected because their transform is not finite, or
     /// overflows once made relative to the camera.
     pub objects_invalid: usize,
+    /// Drawables left out because their bounding sphere is outside the view
+    /// frustum (they would not cover a pixel).
+    pub objects_culled: usize,
     /// Clusters in the grid.
     pub clusters: usize,
     /// Entries in the cluster index list.

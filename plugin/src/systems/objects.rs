@@ -1,24 +1,65 @@
 //! `LanternSystems::Objects`: the drawables of the frame. Each entity with a
 //! [`MeshHandle`] and a [`PhongMaterial`] has its material validated and its
-//! per-object constants built, camera-relative ([`gpu_object`]). Input: the
-//! view's origin; output: [`DrawList`].
+//! per-object constants built, camera-relative ([`gpu_object`]). A drawable
+//! whose bounding sphere (the mesh's bounds, transformed, cached per mesh)
+//! lies outside the view frustum is left out, so its vertices never reach
+//! the vertex stage; that matters most for per-vertex shading, where every
+//! vertex runs the lighting. Input: the view; output: [`DrawList`].
 
-use super::{DrawList, PackedLights};
+use super::{DrawList, PackedLights, ViewState};
 use crate::error::{self, LightingErrors};
 use crate::gpu::GpuObject;
 use crate::material::PhongMaterial;
-use crate::mesh::MeshHandle;
-use crate::settings::LightingStats;
+use crate::mesh::{MeshHandle, Meshes};
+use crate::settings::{LightingSettings, LightingStats};
 use crate::texture::BaseColorTexture;
 use crate::transform::{self, GlobalTransform};
 use bevy_ecs::prelude::*;
-use glam::{DMat3, DVec3};
+use glam::{DMat3, DVec3, Mat4, Vec3};
+use std::collections::HashMap;
 use std::time::Instant;
+
+/// Bounding spheres of the meshes drawn so far, in object space (`None`: an
+/// empty mesh or a handle not in the store). Cleared when the store changes.
+#[derive(Default)]
+pub struct MeshBounds {
+    revision: Option<(u64, u64)>,
+    spheres: HashMap<MeshHandle, Option<(Vec3, f32)>>,
+}
+
+impl MeshBounds {
+    fn sphere(&mut self, meshes: &Meshes, handle: MeshHandle) -> Option<(Vec3, f32)> {
+        if self.revision != Some(meshes.revision()) {
+            self.revision = Some(meshes.revision());
+            self.spheres.clear();
+        }
+        *self.spheres.entry(handle).or_insert_with(|| {
+            let mesh = meshes.get(handle)?;
+            let (lo, hi) = mesh.bounds()?;
+            let center = (lo + hi) * 0.5;
+            let radius = mesh.positions.iter().fold(0.0f32, |r, p| r.max(p.distance(center)));
+            Some((center, radius))
+        })
+    }
+}
+
+/// Whether an object-space sphere, drawn with the camera-relative `model`
+/// matrix, can cover a pixel of `view`. Conservative: the radius grows by
+/// the largest axis scale and a relative margin for rounding.
+fn in_view(view: &ViewState, model: &Mat4, (center, radius): (Vec3, f32)) -> bool {
+    let c = model.transform_point3(center);
+    let scale = model.x_axis.truncate().length().max(model.y_axis.truncate().length()).max(model.z_axis.truncate().length());
+    let r = radius * scale * (1.0 + 1e-4) + 1e-6 * (1.0 + c.abs().max_element());
+    view.layout.sphere_visible(view.view_rotation * c, r)
+}
 
 /// `Objects`: validate every drawable's material and transform and build
 /// its [`GpuObject`]; a rejected one is reported and left out of the frame.
+#[allow(clippy::too_many_arguments)]
 pub fn collect_draws(
+    settings: Res<LightingSettings>,
     packed: Res<PackedLights>,
+    meshes: Res<Meshes>,
     mut stats: ResMut<LightingStats>,
     mut errors: ResMut<LightingErrors>,
     drawables: Query<(
@@ -29,6 +70,7 @@ pub fn collect_draws(
         Option<&BaseColorTexture>,
     )>,
     mut draws: ResMut<DrawList>,
+    mut bounds: Local<MeshBounds>,
 ) {
     let start = Instant::now();
     draws.clear();
@@ -43,6 +85,11 @@ pub fn collect_draws(
         if let Err(e) = error::validate_gpu_object(entity, t, &object) {
             stats.objects_invalid += 1;
             errors.report(e);
+            continue;
+        }
+        let model = Mat4::from_cols_array_2d(&object.model);
+        if settings.cull_objects && bounds.sphere(&meshes, *mesh).is_some_and(|s| !in_view(view, &model, s)) {
+            stats.objects_culled += 1;
             continue;
         }
         draws.objects.push(object);
