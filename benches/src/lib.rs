@@ -128,6 +128,38 @@ pub fn floor_scene(
     aov: bool,
     range: Option<Option<f32>>,
 ) -> App {
+    floor_scene_tessellated(ctx, width, height, lights, grid, aov, range, Tessellation::default())
+}
+
+/// How finely [`floor_scene_tessellated`] builds its meshes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Tessellation {
+    /// Quads along each side of the floor.
+    pub floor: u32,
+    /// Sectors around each sphere (stacks are half as many).
+    pub sphere: u32,
+}
+
+impl Default for Tessellation {
+    /// [`floor_scene`]'s own: a 64 × 64 floor and 32-sector spheres.
+    fn default() -> Self {
+        Self { floor: 64, sphere: 32 }
+    }
+}
+
+/// [`floor_scene`] with its meshes tessellated as `tess` says (for the
+/// per-vertex measurements, which depend on the vertex count).
+#[allow(clippy::too_many_arguments)]
+pub fn floor_scene_tessellated(
+    ctx: &GpuContext,
+    width: u32,
+    height: u32,
+    lights: usize,
+    grid: ClusterGrid,
+    aov: bool,
+    range: Option<Option<f32>>,
+    tess: Tessellation,
+) -> App {
     let mut app = App::new();
     app.insert_resource(ctx.clone());
     let plugin = LanternPlugin::headless(width, height);
@@ -141,8 +173,10 @@ pub fn floor_scene(
         color: Vec3::splat(0.02),
     });
     let world = app.world_mut();
-    let floor = world.resource_mut::<Meshes>().add(Mesh::plane(60.0, 64));
-    let ball = world.resource_mut::<Meshes>().add(Mesh::uv_sphere(1.0, 32, 16));
+    let floor = world.resource_mut::<Meshes>().add(Mesh::plane(60.0, tess.floor));
+    let ball = world
+        .resource_mut::<Meshes>()
+        .add(Mesh::uv_sphere(1.0, tess.sphere, tess.sphere / 2));
     world.spawn((
         floor,
         Transform::IDENTITY,
