@@ -48,7 +48,12 @@ fn entities(app: &App, image: &FrameImage) -> Vec<Option<Entity>> {
 
 fn bits(v: &[[f32; 4]], xyz_only: bool) -> Vec<u32> {
     v.iter()
-        .flat_map(|c| c[..if xyz_only { 3 } else { 4 }].iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+        .flat_map(|c| {
+            c[..if xyz_only { 3 } else { 4 }]
+                .iter()
+                .map(|x| x.to_bits())
+                .collect::<Vec<_>>()
+        })
         .collect()
 }
 
@@ -68,14 +73,40 @@ fn culled_drawables_change_no_pixel() {
         let s = app.world().resource::<LightingStats>();
         assert_eq!(s.objects_culled, 0);
         println!("{mode:?}: {n_culled} of {} drawables culled, {drawn} drawn", s.draws);
-        assert!(n_culled > 150, "{mode:?}: most cubes are out of view ({n_culled} culled)");
+        assert!(
+            n_culled > 150,
+            "{mode:?}: most cubes are out of view ({n_culled} culled)"
+        );
         assert_eq!(drawn + n_culled, s.draws, "every drawable is drawn or culled");
-        assert!(drawn > 20, "{mode:?}: the showcase and the cubes in view are drawn ({drawn})");
-        assert_eq!(bits(&culled.color, false), bits(&all.color, false), "{mode:?}: colour differs");
-        assert_eq!(bits(&culled.normal, true), bits(&all.normal, true), "{mode:?}: normals differ");
-        assert_eq!(bits(&culled.albedo, true), bits(&all.albedo, true), "{mode:?}: albedo differs");
-        assert_eq!(bits(&culled.position, true), bits(&all.position, true), "{mode:?}: positions differ");
-        assert_eq!(who_culled, entities(&app, &all), "{mode:?}: another entity at some pixel");
+        assert!(
+            drawn > 20,
+            "{mode:?}: the showcase and the cubes in view are drawn ({drawn})"
+        );
+        assert_eq!(
+            bits(&culled.color, false),
+            bits(&all.color, false),
+            "{mode:?}: colour differs"
+        );
+        assert_eq!(
+            bits(&culled.normal, true),
+            bits(&all.normal, true),
+            "{mode:?}: normals differ"
+        );
+        assert_eq!(
+            bits(&culled.albedo, true),
+            bits(&all.albedo, true),
+            "{mode:?}: albedo differs"
+        );
+        assert_eq!(
+            bits(&culled.position, true),
+            bits(&all.position, true),
+            "{mode:?}: positions differ"
+        );
+        assert_eq!(
+            who_culled,
+            entities(&app, &all),
+            "{mode:?}: another entity at some pixel"
+        );
         assert_eq!(culled.non_finite_count(), 0);
     }
 }

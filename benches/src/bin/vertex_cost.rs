@@ -9,8 +9,8 @@
 
 use bevy_app::App;
 use glam::Vec3;
-use lantern::prelude::*;
 use lantern::GpuContext;
+use lantern::prelude::*;
 use lantern_benches::{Tessellation, floor_scene_tessellated, median_frame_time};
 use std::time::Duration;
 
@@ -30,7 +30,11 @@ fn args() -> Args {
     };
     let mut it = std::env::args().skip(1);
     while let Some(k) = it.next() {
-        let mut v = || it.next().and_then(|v| v.parse::<usize>().ok()).unwrap_or_else(|| panic!("{k} N"));
+        let mut v = || {
+            it.next()
+                .and_then(|v| v.parse::<usize>().ok())
+                .unwrap_or_else(|| panic!("{k} N"))
+        };
         match k.as_str() {
             "--frames" => a.frames = v(),
             "--lights" => a.lights = v(),
@@ -53,7 +57,11 @@ fn vertices(app: &mut App) -> usize {
     let world = app.world_mut();
     let handles: Vec<MeshHandle> = world.query::<&MeshHandle>().iter(world).copied().collect();
     let meshes = world.resource::<Meshes>();
-    handles.iter().filter_map(|h| meshes.get(*h)).map(|m| m.positions.len()).sum()
+    handles
+        .iter()
+        .filter_map(|h| meshes.get(*h))
+        .map(|m| m.positions.len())
+        .sum()
 }
 
 fn ms(d: Duration) -> f64 {
@@ -64,7 +72,12 @@ fn ms(d: Duration) -> f64 {
 fn error(ctx: &GpuContext, a: &Args, tess: Tessellation, mode: ShadingMode) -> (usize, lantern_tests::ErrorReport) {
     let mut app = scene(ctx, a, a.lights, tess, mode, true);
     app.update();
-    let image = app.world().resource::<LanternRenderer>().renderer.read_back().expect("read back");
+    let image = app
+        .world()
+        .resource::<LanternRenderer>()
+        .renderer
+        .read_back()
+        .expect("read back");
     let covered = image.position.iter().filter(|p| p[3] >= 0.5).count();
     (covered, lantern_tests::compare_with_reference(&mut app, &image))
 }
@@ -75,15 +88,33 @@ fn main() {
     }
     let a = args();
     let ctx = GpuContext::new_headless().expect("a GPU adapter");
-    println!("vertex_cost on {}, {}x{}, {} point lights, median of {} frames (update + GPU wait)", ctx.describe(), a.width, a.height, a.lights, a.frames);
-    println!("| tessellation | vertices | covered px | px / vertex | fixed (0 lights) | per-pixel | per-vertex | per-pixel ÷ per-vertex | RMSE per-pixel | RMSE per-vertex | max abs per-vertex |");
+    println!(
+        "vertex_cost on {}, {}x{}, {} point lights, median of {} frames (update + GPU wait)",
+        ctx.describe(),
+        a.width,
+        a.height,
+        a.lights,
+        a.frames
+    );
+    println!(
+        "| tessellation | vertices | covered px | px / vertex | fixed (0 lights) | per-pixel | per-vertex | per-pixel ÷ per-vertex | RMSE per-pixel | RMSE per-vertex | max abs per-vertex |"
+    );
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
     let fine = Tessellation { floor: 256, sphere: 64 };
-    for (name, tess) in [("floor 64, spheres 32", Tessellation::default()), ("floor 256, spheres 64", fine)] {
+    for (name, tess) in [
+        ("floor 64, spheres 32", Tessellation::default()),
+        ("floor 256, spheres 64", fine),
+    ] {
         let verts = vertices(&mut scene(&ctx, &a, 0, tess, ShadingMode::PerPixel, false));
         let fixed = median_frame_time(&mut scene(&ctx, &a, 0, tess, ShadingMode::PerPixel, false), a.frames);
-        let pixel = median_frame_time(&mut scene(&ctx, &a, a.lights, tess, ShadingMode::PerPixel, false), a.frames);
-        let vertex = median_frame_time(&mut scene(&ctx, &a, a.lights, tess, ShadingMode::PerVertex, false), a.frames);
+        let pixel = median_frame_time(
+            &mut scene(&ctx, &a, a.lights, tess, ShadingMode::PerPixel, false),
+            a.frames,
+        );
+        let vertex = median_frame_time(
+            &mut scene(&ctx, &a, a.lights, tess, ShadingMode::PerVertex, false),
+            a.frames,
+        );
         let (covered, e_pixel) = error(&ctx, &a, tess, ShadingMode::PerPixel);
         let (_, e_vertex) = error(&ctx, &a, tess, ShadingMode::PerVertex);
         println!(
@@ -104,13 +135,23 @@ fn main() {
     println!("|---|---|---|");
     for cull in [false, true] {
         let mut app = scene(&ctx, &a, a.lights, fine, ShadingMode::PerVertex, false);
-        let ball = app.world_mut().resource_mut::<Meshes>().add(Mesh::uv_sphere(1.0, 64, 32));
+        let ball = app
+            .world_mut()
+            .resource_mut::<Meshes>()
+            .add(Mesh::uv_sphere(1.0, 64, 32));
         for i in 0..2000 {
             let f = i as f32;
             let angle = f * 2.399;
-            let p = Vec3::new(angle.cos() * 40.0, 1.0 + (f * 0.1).fract() * 10.0, 40.0 + angle.sin() * 30.0 + 30.0);
-            app.world_mut()
-                .spawn((ball, Transform::from_translation(p), PhongMaterial::matte(Vec3::splat(0.5))));
+            let p = Vec3::new(
+                angle.cos() * 40.0,
+                1.0 + (f * 0.1).fract() * 10.0,
+                40.0 + angle.sin() * 30.0 + 30.0,
+            );
+            app.world_mut().spawn((
+                ball,
+                Transform::from_translation(p),
+                PhongMaterial::matte(Vec3::splat(0.5)),
+            ));
         }
         app.world_mut().resource_mut::<LightingSettings>().cull_objects = cull;
         let t = median_frame_time(&mut app, a.frames);

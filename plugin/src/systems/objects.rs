@@ -48,7 +48,12 @@ impl MeshBounds {
 /// the largest axis scale and a relative margin for rounding.
 fn in_view(view: &ViewState, model: &Mat4, (center, radius): (Vec3, f32)) -> bool {
     let c = model.transform_point3(center);
-    let scale = model.x_axis.truncate().length().max(model.y_axis.truncate().length()).max(model.z_axis.truncate().length());
+    let scale = model
+        .x_axis
+        .truncate()
+        .length()
+        .max(model.y_axis.truncate().length())
+        .max(model.z_axis.truncate().length());
     let r = radius * scale * (1.0 + 1e-4) + 1e-6 * (1.0 + c.abs().max_element());
     view.layout.sphere_visible(view.view_rotation * c, r)
 }
