@@ -264,6 +264,43 @@ impl Importer<'_> {
                 path: format!("extensions.KHR_lights_punctual.lights[{index}]"),
             })?
             .clone();
+        let color = self.light_color(index, &l)?;
+        let ty = match &l.type_ {
+            Checked::Valid(t) => *t,
+            Checked::Invalid => return Err(bad("type", "is not directional, point or spot".into())),
+        };
+        Ok(match ty {
+            Type::Directional => LightKind::Directional(DirectionalLight::new(color)),
+            Type::Point => LightKind::Point(PointLight {
+                range: l.range,
+                ..PointLight::new(color)
+            }),
+            Type::Spot => {
+                let spot = l
+                    .spot
+                    .as_ref()
+                    .ok_or_else(|| bad("spot", "is missing for a spot light".into()))?;
+                let (inner, outer) = spot_angles(index, spot)?;
+                LightKind::Spot(SpotLight {
+                    range: l.range,
+                    ..SpotLight::new(color).with_angles(inner, outer)
+                })
+            }
+        })
+    }
+
+    /// The light's colour times its intensity, after checking both (and the
+    /// range); a colour above 1 is a warning, not an error.
+    fn light_color(
+        &mut self,
+        index: usize,
+        l: &json::extensions::scene::khr_lights_punctual::Light,
+    ) -> Result<Vec3, GltfError> {
+        let bad = |field: &'static str, reason: String| GltfError::InvalidLight {
+            light: index,
+            field,
+            reason,
+        };
         if !l.color.iter().all(|c| c.is_finite() && *c >= 0.0) {
             return Err(bad("color", format!("{:?} is not finite and >= 0", l.color)));
         }
@@ -288,46 +325,7 @@ impl Importer<'_> {
                 format!("{} × color {:?} overflows f32", l.intensity, l.color),
             ));
         }
-        let ty = match &l.type_ {
-            Checked::Valid(t) => *t,
-            Checked::Invalid => return Err(bad("type", "is not directional, point or spot".into())),
-        };
-        Ok(match ty {
-            Type::Directional => LightKind::Directional(DirectionalLight::new(color)),
-            Type::Point => LightKind::Point(PointLight {
-                range: l.range,
-                ..PointLight::new(color)
-            }),
-            Type::Spot => {
-                let spot = l
-                    .spot
-                    .as_ref()
-                    .ok_or_else(|| bad("spot", "is missing for a spot light".into()))?;
-                let (inner, outer) = (spot.inner_cone_angle, spot.outer_cone_angle);
-                if !(inner.is_finite() && inner >= 0.0) {
-                    return Err(bad(
-                        "spot.innerConeAngle",
-                        format!("{inner} is not in [0, outerConeAngle]"),
-                    ));
-                }
-                if !(outer.is_finite() && outer <= FRAC_PI_2) {
-                    return Err(bad(
-                        "spot.outerConeAngle",
-                        format!("{outer} is not in [innerConeAngle, π/2]"),
-                    ));
-                }
-                if inner > outer {
-                    return Err(bad(
-                        "spot.innerConeAngle",
-                        format!("{inner} is greater than outerConeAngle {outer}"),
-                    ));
-                }
-                LightKind::Spot(SpotLight {
-                    range: l.range,
-                    ..SpotLight::new(color).with_angles(inner, outer)
-                })
-            }
-        })
+        Ok(color)
     }
 
     fn camera(&mut self, node: usize, index: usize, transform: Transform) -> Result<(), GltfError> {
@@ -434,4 +432,36 @@ fn orthographic_camera(o: &json::camera::Orthographic) -> Result<(Camera, Option
         return Err(format!("xmag / ymag = {aspect} is not a usable aspect ratio"));
     }
     Ok((Camera::orthographic(o.ymag, o.znear, o.zfar), Some(aspect)))
+}
+
+/// A spot light's cone angles, checked: `0 ≤ inner ≤ outer ≤ π/2`.
+fn spot_angles(
+    index: usize,
+    spot: &json::extensions::scene::khr_lights_punctual::Spot,
+) -> Result<(f32, f32), GltfError> {
+    let bad = |field: &'static str, reason: String| GltfError::InvalidLight {
+        light: index,
+        field,
+        reason,
+    };
+    let (inner, outer) = (spot.inner_cone_angle, spot.outer_cone_angle);
+    if !(inner.is_finite() && inner >= 0.0) {
+        return Err(bad(
+            "spot.innerConeAngle",
+            format!("{inner} is not in [0, outerConeAngle]"),
+        ));
+    }
+    if !(outer.is_finite() && outer <= FRAC_PI_2) {
+        return Err(bad(
+            "spot.outerConeAngle",
+            format!("{outer} is not in [innerConeAngle, π/2]"),
+        ));
+    }
+    if inner > outer {
+        return Err(bad(
+            "spot.innerConeAngle",
+            format!("{inner} is greater than outerConeAngle {outer}"),
+        ));
+    }
+    Ok((inner, outer))
 }
