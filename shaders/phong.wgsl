@@ -40,8 +40,9 @@ struct GpuFrame {
     cluster_count: u32,
     // 1: orthographic camera (linear slices, V = -camera_forward everywhere).
     orthographic: u32,
-    _pad0: u32,
-    _pad1: u32,
+    // The kept point and spot lights that reach outside the view (in light_indices).
+    outside_offset: u32,
+    outside_count: u32,
     _pad2: u32,
 }
 
@@ -187,13 +188,15 @@ fn shade_clustered(frag_xy: vec2<f32>, p: vec3<f32>, n: vec3<f32>, obj: GpuObjec
     return c;
 }
 
-// Every kept light: for vertices outside the view, where no cluster applies.
-fn shade_all(p: vec3<f32>, n: vec3<f32>, obj: GpuObject) -> vec3<f32> {
+// For vertices outside the view, where no cluster applies: the outside list,
+// every kept light whose bound reaches outside the view (the others add
+// nothing there).
+fn shade_outside(p: vec3<f32>, n: vec3<f32>, obj: GpuObject) -> vec3<f32> {
     let v = view_vector(p, n);
     var c = obj.k_a * frame.ambient + directional_lights(p, n, v, obj);
     if (HAS_POINT || HAS_SPOT) {
-        for (var i = frame.directional_count; i < frame.light_count; i = i + 1u) {
-            c = c + light_contribution(lights[i], p, n, v, obj);
+        for (var j = 0u; j < frame.outside_count; j = j + 1u) {
+            c = c + light_contribution(lights[light_indices[frame.outside_offset + j]], p, n, v, obj);
         }
     }
     return c;
@@ -210,7 +213,7 @@ fn add_split(acc: SplitColor, light: GpuLight, p: vec3<f32>, n: vec3<f32>, v: ve
     return SplitColor(acc.diffuse + t.factor * t.diffuse, acc.specular + t.factor * t.specular);
 }
 
-// As shade_clustered (inside the view) or shade_all (outside), with the two parts apart.
+// As shade_clustered (inside the view) or shade_outside (outside), with the two parts apart.
 fn shade_split(frag_xy: vec2<f32>, inside: bool, p: vec3<f32>, n: vec3<f32>, obj: GpuObject) -> SplitColor {
     let v = view_vector(p, n);
     var acc = SplitColor(obj.k_a * frame.ambient, vec3<f32>(0.0));
@@ -226,8 +229,8 @@ fn shade_split(frag_xy: vec2<f32>, inside: bool, p: vec3<f32>, n: vec3<f32>, obj
                 acc = add_split(acc, lights[light_indices[cluster.offset + j]], p, n, v, obj);
             }
         } else {
-            for (var i = frame.directional_count; i < frame.light_count; i = i + 1u) {
-                acc = add_split(acc, lights[i], p, n, v, obj);
+            for (var j = 0u; j < frame.outside_count; j = j + 1u) {
+                acc = add_split(acc, lights[light_indices[frame.outside_offset + j]], p, n, v, obj);
             }
         }
     }
@@ -321,7 +324,7 @@ fn vs_vertex(in: VertexIn) -> VertexVarying {
     out.clip = frame.view_proj * vec4<f32>(world, 1.0);
     // A vertex inside the view uses its cluster's list, exactly as a fragment
     // there would; one outside the view (still needed for interpolation) gets
-    // every kept light.
+    // the outside list: the kept lights that reach outside the view.
     let ndc = out.clip.xyz / out.clip.w;
     let inside = out.clip.w > 0.0 && all(abs(ndc.xy) <= vec2<f32>(1.0)) && ndc.z >= 0.0 && ndc.z <= 1.0;
     let frag_xy = vec2<f32>(ndc.x + 1.0, 1.0 - ndc.y) * 0.5 * frame.viewport;
@@ -334,7 +337,7 @@ fn vs_vertex(in: VertexIn) -> VertexVarying {
         if (inside) {
             out.color = shade_clustered(frag_xy, world, n, obj);
         } else {
-            out.color = shade_all(world, n, obj);
+            out.color = shade_outside(world, n, obj);
         }
     }
     out.world = world;

@@ -12,7 +12,8 @@ pub enum ShadingMode {
     /// At each vertex, with the colour interpolated (Gouraud): cheaper, and it
     /// misses highlights and light pools that fall between vertices. A vertex
     /// inside the view uses its cluster's light list; one outside the view
-    /// (still needed for interpolation) loops over every kept light.
+    /// (still needed for interpolation) loops over the outside list: the kept
+    /// lights whose bound reaches outside the view.
     PerVertex,
 }
 

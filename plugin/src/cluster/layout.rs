@@ -344,6 +344,19 @@ impl ClusterLayout {
         self.aabbs[self.index(x, y, z)]
     }
 
+    /// Whether a sphere lies entirely inside the view frustum (a box for an
+    /// orthographic view), with a margin: a light whose bound is inside can
+    /// reach no point outside the view. Conservative: `false` when unsure.
+    pub fn sphere_inside(&self, center: Vec3, radius: f32) -> bool {
+        // Padded well past f32 rounding here and in the shader's clip-space
+        // test, so a light called inside reaches no vertex the shader calls outside.
+        let r = radius + 1e-3 * (1.0 + radius + center.abs().max_element());
+        let depth = -center.z;
+        depth - r >= self.near
+            && depth + r <= self.far
+            && (0..4).all(|i| self.side_planes[i].dot(center) + self.side_offsets[i] <= -r)
+    }
+
     /// Whether a sphere touches the view frustum (a box for an orthographic
     /// view). Conservative: exact for the near, far and side planes taken one at a time.
     #[inline(always)]
@@ -363,6 +376,61 @@ mod tests {
 
     fn layout(grid: ClusterGrid) -> ClusterLayout {
         ClusterLayout::new(&grid, 1.0, 16.0 / 9.0, 0.1, 100.0)
+    }
+
+    /// The shader's per-vertex test, in f32: inside the view in clip space.
+    fn shader_inside(proj: &glam::Mat4, p: Vec3) -> bool {
+        let clip = *proj * p.extend(1.0);
+        let ndc = clip.truncate() / clip.w;
+        clip.w > 0.0 && ndc.x.abs() <= 1.0 && ndc.y.abs() <= 1.0 && ndc.z >= 0.0 && ndc.z <= 1.0
+    }
+
+    #[test]
+    fn a_sphere_called_inside_reaches_no_point_the_shader_calls_outside() {
+        use crate::transform::Camera;
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut f = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let (mut inside, mut outside, mut samples) = (0, 0, 0);
+        for case in 0..400 {
+            let aspect = 0.5 + 2.0 * f();
+            let cam = if case % 2 == 0 {
+                Camera::perspective(0.2 + 2.6 * f(), 0.01 + f(), 20.0 + 200.0 * f())
+            } else {
+                Camera::orthographic(1.0 + 30.0 * f(), 0.1 * f(), 20.0 + 200.0 * f())
+            };
+            let l = ClusterLayout::for_camera(&ClusterGrid::default(), &cam, aspect);
+            let proj = cam.projection(aspect);
+            for _ in 0..50 {
+                let depth = cam.near + (cam.far - cam.near) * f();
+                let half_h = cam.ortho_half_height.unwrap_or(depth * (cam.fov_y * 0.5).tan());
+                let c = Vec3::new(
+                    (2.0 * f() - 1.0) * half_h * aspect,
+                    (2.0 * f() - 1.0) * half_h,
+                    -depth,
+                );
+                let r = 0.01 + f() * half_h * 0.5;
+                if !l.sphere_inside(c, r) {
+                    outside += 1;
+                    continue;
+                }
+                inside += 1;
+                assert!(l.sphere_visible(c, r), "inside implies visible");
+                for k in 0..64 {
+                    // Points on the sphere's surface and within it.
+                    let d = Vec3::new(2.0 * f() - 1.0, 2.0 * f() - 1.0, 2.0 * f() - 1.0).normalize_or(Vec3::X);
+                    let p = c + d * r * if k % 2 == 0 { 1.0 } else { f() };
+                    samples += 1;
+                    assert!(shader_inside(&proj, p), "case {case}: sphere {c} r {r} reaches {p}, outside the view");
+                }
+            }
+        }
+        assert!(inside > 2000 && outside > 2000, "both kinds are tested: {inside} inside, {outside} not");
+        println!("{inside} spheres inside, {outside} not, {samples} points checked");
     }
 
     #[test]

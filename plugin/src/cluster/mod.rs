@@ -216,14 +216,29 @@ fn sort_by_key<T: Ranked + Copy>(items: &mut Vec<T>) {
 pub struct ClusterLists {
     /// `(offset, count)` into `indices`, one per cluster.
     pub ranges: Vec<GpuCluster>,
-    /// Light indices, cluster by cluster.
+    /// Light indices, cluster by cluster, then the outside list.
     pub indices: Vec<u32>,
+    /// `(offset, count)` of the outside list in `indices`: the kept point and
+    /// spot lights whose bound reaches outside the view, which a per-vertex
+    /// vertex outside the view evaluates (`Assign` appends it).
+    pub outside: GpuCluster,
 }
 
 impl ClusterLists {
     /// The lights listed by one cluster.
     pub fn lights(&self, cluster: usize) -> &[u32] {
         let r = self.ranges[cluster];
+        &self.indices[r.offset as usize..(r.offset + r.count) as usize]
+    }
+
+    /// Entries of the per-cluster lists (the outside list not counted).
+    pub fn pair_count(&self) -> usize {
+        self.indices.len() - self.outside.count as usize
+    }
+
+    /// The outside list.
+    pub fn outside_lights(&self) -> &[u32] {
+        let r = self.outside;
         &self.indices[r.offset as usize..(r.offset + r.count) as usize]
     }
 
@@ -288,6 +303,7 @@ pub fn assign_lights_threaded(
     let n = layout.cluster_count();
     out.ranges.clear();
     out.ranges.resize(n, GpuCluster::default());
+    out.outside = GpuCluster::default();
     for &(c, _) in scratch.iter().flatten() {
         out.ranges[c as usize].count += 1;
     }
@@ -307,6 +323,23 @@ pub fn assign_lights_threaded(
         out.indices[(r.offset + r.count) as usize] = light;
         r.count += 1;
     }
+}
+
+/// Appends the outside list to `lists`: every kept light whose bound is not
+/// entirely inside the view, so it may reach a point outside it (light `i`
+/// written as `base + i`, as in the cluster lists). Only per-vertex shading
+/// reads it (for vertices outside the view), so `Assign` builds it only then.
+pub fn append_outside_list(layout: &ClusterLayout, bounds: &[LightBound], base: u32, lists: &mut ClusterLists) {
+    let offset = lists.indices.len() as u32;
+    for (i, b) in bounds.iter().enumerate() {
+        if !layout.sphere_inside(b.center, b.radius) {
+            lists.indices.push(base + i as u32);
+        }
+    }
+    lists.outside = GpuCluster {
+        offset,
+        count: lists.indices.len() as u32 - offset,
+    };
 }
 
 /// World (camera-relative) to view space for a camera rotation.

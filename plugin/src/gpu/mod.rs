@@ -116,11 +116,13 @@ pub struct GpuFrame {
     pub cluster_count: u32,
     /// 1 for an orthographic camera (linear slices, `V = −camera_forward`), 0 for a perspective one.
     pub orthographic: u32,
+    /// Where the outside list starts in the light index array: the kept
+    /// point and spot lights that can reach a point outside the view, which
+    /// is all a per-vertex vertex outside the view evaluates.
+    pub outside_offset: u32,
+    /// Length of the outside list.
+    pub outside_count: u32,
     /// Unused; keeps the struct a multiple of 16 bytes (checked against WGSL).
-    pub _pad0: u32,
-    /// Unused.
-    pub _pad1: u32,
-    /// Unused.
     pub _pad2: u32,
 }
 const _: () = assert!(size_of::<GpuFrame>() == 144);
@@ -206,8 +208,8 @@ pub const SHARED_LAYOUTS: &[StructLayout] = &[
             ("slice_scale", offset_of!(GpuFrame, slice_scale)),
             ("cluster_count", offset_of!(GpuFrame, cluster_count)),
             ("orthographic", offset_of!(GpuFrame, orthographic)),
-            ("_pad0", offset_of!(GpuFrame, _pad0)),
-            ("_pad1", offset_of!(GpuFrame, _pad1)),
+            ("outside_offset", offset_of!(GpuFrame, outside_offset)),
+            ("outside_count", offset_of!(GpuFrame, outside_count)),
             ("_pad2", offset_of!(GpuFrame, _pad2)),
         ],
     ),

@@ -1,10 +1,11 @@
 //! `LanternSystems::Assign`: the per-cluster light lists of the kept lights
-//! ([`cluster::assign_lights_threaded`]). Input: the ranked
+//! ([`cluster::assign_lights_threaded`]) and, for per-vertex shading, the
+//! outside list ([`cluster::append_outside_list`]). Input: the ranked
 //! [`VisibleLights`] and the view's cluster grid; output: [`PackedLights::lists`].
 
 use super::{PackedLights, VisibleLights};
 use crate::cluster::{self, ClusterLists, LightBound};
-use crate::settings::{LightingSettings, LightingStats};
+use crate::settings::{LightingSettings, LightingStats, ShadingMode};
 use bevy_ecs::prelude::*;
 use std::time::Instant;
 
@@ -48,10 +49,13 @@ pub fn assign_clusters(
         &mut scratch.pairs,
         &mut packed.lists,
     );
+    if settings.shading == ShadingMode::PerVertex {
+        cluster::append_outside_list(&view.layout, &scratch.bounds, base, &mut packed.lists);
+    }
     let n = view.layout.cluster_count();
     stats.clusters = n;
-    stats.cluster_light_pairs = packed.lists.indices.len();
+    stats.cluster_light_pairs = packed.lists.pair_count();
     stats.max_lights_per_cluster = packed.lists.max_count();
-    stats.mean_lights_per_cluster = packed.lists.indices.len() as f32 / n as f32;
+    stats.mean_lights_per_cluster = packed.lists.pair_count() as f32 / n as f32;
     stats.timings.assign = start.elapsed();
 }

@@ -58,6 +58,8 @@ pub fn pack_lights(
         slice_scale: l.slice_scale,
         cluster_count: l.cluster_count() as u32,
         orthographic: u32::from(l.orthographic),
+        outside_offset: packed.lists.outside.offset,
+        outside_count: packed.lists.outside.count,
         ..Default::default()
     };
     stats.timings.pack = start.elapsed();
