@@ -16,7 +16,9 @@
 //!   plus the list of the cluster holding the point, found as `cluster_index`
 //!   in `shaders/phong.wgsl` and [`PackedLights::lights_evaluated_at`] find it
 //!   (screen tile from the projected point, depth slice from `P · forward`);
-//! - **out of view**: every kept light (the shader's `shade_all`).
+//! - **out of view**: every kept light (a superset of the outside list the
+//!   per-vertex shader's `shade_outside` evaluates there; the lights it leaves
+//!   out add nothing outside the view).
 //!
 //! The lists are conservative, so in view the two agree up to lights that
 //! reach the point with less than `E_min` (only lights without a range have
