@@ -18,7 +18,7 @@
 //!   (screen tile from the projected point, depth slice from `P · forward`);
 //! - **out of view**: every kept light (a superset of the outside list the
 //!   per-vertex shader's `shade_outside` evaluates there; the lights it leaves
-//!   out add nothing outside the view).
+//!   out reach no point outside the view, up to their `E_min` cut-off).
 //!
 //! The lists are conservative, so in view the two agree up to lights that
 //! reach the point with less than `E_min` (only lights without a range have
