@@ -100,10 +100,11 @@ fn main() {
         "| tessellation | vertices | covered px | px / vertex | fixed (0 lights) | per-pixel | per-vertex | per-pixel ÷ per-vertex | RMSE per-pixel | RMSE per-vertex | max abs per-vertex |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
-    let fine = Tessellation { floor: 256, sphere: 64 };
+    // About 1 vertex per 8 covered pixels at 1280×720 (the mesh).
+    let fine = Tessellation { floor: 192, sphere: 48 };
     for (name, tess) in [
         ("floor 64, spheres 32", Tessellation::default()),
-        ("floor 256, spheres 64", fine),
+        ("floor 192, spheres 48", fine),
     ] {
         let verts = vertices(&mut scene(&ctx, &a, 0, tess, ShadingMode::PerPixel, false));
         let fixed = median_frame_time(&mut scene(&ctx, &a, 0, tess, ShadingMode::PerPixel, false), a.frames);
@@ -129,17 +130,17 @@ fn main() {
             e_vertex.max_abs
         );
     }
-    // Culling: the same scene with 2,000 spheres around and behind the camera.
+    // Culling: the same scene with 200 spheres behind the camera.
     println!();
-    println!("| per-vertex, 2,000 extra spheres out of view | culled | frame |");
+    println!("| per-vertex, 200 extra spheres out of view | culled | frame |");
     println!("|---|---|---|");
     for cull in [false, true] {
         let mut app = scene(&ctx, &a, a.lights, fine, ShadingMode::PerVertex, false);
         let ball = app
             .world_mut()
             .resource_mut::<Meshes>()
-            .add(Mesh::uv_sphere(1.0, 64, 32));
-        for i in 0..2000 {
+            .add(Mesh::uv_sphere(1.0, 32, 16));
+        for i in 0..200 {
             let f = i as f32;
             let angle = f * 2.399;
             let p = Vec3::new(

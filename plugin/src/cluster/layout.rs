@@ -408,11 +408,7 @@ mod tests {
             for _ in 0..50 {
                 let depth = cam.near + (cam.far - cam.near) * f();
                 let half_h = cam.ortho_half_height.unwrap_or(depth * (cam.fov_y * 0.5).tan());
-                let c = Vec3::new(
-                    (2.0 * f() - 1.0) * half_h * aspect,
-                    (2.0 * f() - 1.0) * half_h,
-                    -depth,
-                );
+                let c = Vec3::new((2.0 * f() - 1.0) * half_h * aspect, (2.0 * f() - 1.0) * half_h, -depth);
                 let r = 0.01 + f() * half_h * 0.5;
                 if !l.sphere_inside(c, r) {
                     outside += 1;
@@ -425,11 +421,17 @@ mod tests {
                     let d = Vec3::new(2.0 * f() - 1.0, 2.0 * f() - 1.0, 2.0 * f() - 1.0).normalize_or(Vec3::X);
                     let p = c + d * r * if k % 2 == 0 { 1.0 } else { f() };
                     samples += 1;
-                    assert!(shader_inside(&proj, p), "case {case}: sphere {c} r {r} reaches {p}, outside the view");
+                    assert!(
+                        shader_inside(&proj, p),
+                        "case {case}: sphere {c} r {r} reaches {p}, outside the view"
+                    );
                 }
             }
         }
-        assert!(inside > 2000 && outside > 2000, "both kinds are tested: {inside} inside, {outside} not");
+        assert!(
+            inside > 2000 && outside > 2000,
+            "both kinds are tested: {inside} inside, {outside} not"
+        );
         println!("{inside} spheres inside, {outside} not, {samples} points checked");
     }
 
