@@ -260,6 +260,18 @@ pub struct Renderer {
     frames_rendered: u64,
 }
 
+/// Dropping a renderer waits for the GPU work it submitted, so none of it is
+/// still running when the caller goes on (or the process exits: lavapipe, the
+/// CPU Vulkan driver, can crash in its exit handlers while a frame it is
+/// still executing compiles or frees shader code). Skipped on a lost device.
+impl Drop for Renderer {
+    fn drop(&mut self) {
+        if self.ctx.device_loss().is_none() {
+            let _ = self.ctx.device.poll(wgpu::PollType::wait_indefinitely());
+        }
+    }
+}
+
 impl Renderer {
     /// A renderer drawing into a `width × height` HDR target, with position,
     /// normal and albedo AOVs when `aov` is set.
