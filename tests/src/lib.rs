@@ -13,6 +13,7 @@ pub mod fuzz;
 pub mod gltf_gen;
 pub mod hard_cases;
 pub mod rng;
+pub mod test_light;
 pub mod validation;
 pub mod xvfb;
 

@@ -64,6 +64,11 @@ impl Lcg {
             .wrapping_add(1442695040888963407);
         (self.0 >> 40) as f32 / (1u64 << 24) as f32
     }
+
+    /// Uniform in `0..n` (`n` > 0).
+    pub fn below(&mut self, n: usize) -> usize {
+        ((self.f() * n as f32) as usize).min(n - 1)
+    }
 }
 
 #[cfg(test)]

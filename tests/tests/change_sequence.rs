@@ -24,21 +24,11 @@ use glam::Vec3;
 use lantern::prelude::*;
 use lantern::{CullPath, PackedLights};
 
-struct Rng(u64);
-impl Rng {
-    fn f(&mut self) -> f32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn below(&mut self, n: usize) -> usize {
-        ((self.f() * n as f32) as usize).min(n - 1)
-    }
-    fn around(&mut self, c: Vec3, r: f32) -> Vec3 {
-        c + (Vec3::new(self.f(), self.f(), self.f()) - 0.5) * 2.0 * r
-    }
+use lantern_tests::rng::Lcg as Rng;
+
+/// A point within `r` of `c` along each axis.
+fn around(rng: &mut Rng, c: Vec3, r: f32) -> Vec3 {
+    c + (Vec3::new(rng.f(), rng.f(), rng.f()) - 0.5) * 2.0 * r
 }
 
 fn app(path: CullPath, threads: usize) -> App {
@@ -75,9 +65,9 @@ fn random_light(rng: &mut Rng, e: &mut EntityWorldMut) {
 /// Anywhere on a 600 m × 600 m level, or (half the time) near the camera's path.
 fn random_position(rng: &mut Rng) -> Vec3 {
     if rng.f() < 0.5 {
-        rng.around(Vec3::new(0.0, 2.0, -20.0), 30.0)
+        around(rng, Vec3::new(0.0, 2.0, -20.0), 30.0)
     } else {
-        rng.around(Vec3::new(0.0, 0.0, -30.0), 1.0) * Vec3::new(300.0, 10.0, 300.0)
+        around(rng, Vec3::new(0.0, 0.0, -30.0), 1.0) * Vec3::new(300.0, 10.0, 300.0)
     }
 }
 
@@ -156,7 +146,7 @@ fn step(world: &mut World, rng: &mut Rng, lights: &mut Vec<Entity>) {
 /// A new light somewhere around the camera's path.
 fn spawn(world: &mut World, rng: &mut Rng, lights: &mut Vec<Entity>) {
     let t = Transform::from_translation(random_position(rng))
-        .looking_to(rng.around(Vec3::ZERO, 1.0) + Vec3::NEG_Y * 0.1, Vec3::Y);
+        .looking_to(around(rng, Vec3::ZERO, 1.0) + Vec3::NEG_Y * 0.1, Vec3::Y);
     let mut e = world.spawn(t);
     random_light(rng, &mut e);
     lights.push(e.id());

@@ -14,34 +14,7 @@ use glam::Vec3;
 use lantern::ClusterGrid;
 use lantern::cluster::{ClusterLayout, ClusterLists, LightBound, assign_lights};
 use lantern_tests::rng::Rng;
-
-/// The light's true influence volume: inside the sphere, and for spots inside the cone.
-fn influences(light: &Light, p: Vec3) -> bool {
-    let d = p - light.position;
-    if d.length() > light.reach {
-        return false;
-    }
-    match light.spot {
-        None => true,
-        Some((axis, outer)) => d.length() < 1e-9 || d.normalize().dot(axis) >= outer.cos(),
-    }
-}
-
-#[derive(Debug)]
-struct Light {
-    position: Vec3,
-    reach: f32,
-    spot: Option<(Vec3, f32)>,
-}
-
-impl Light {
-    fn bound(&self) -> LightBound {
-        match self.spot {
-            None => LightBound::point(self.position, self.reach),
-            Some((axis, outer)) => LightBound::spot(self.position, axis, self.reach, outer),
-        }
-    }
-}
+use lantern_tests::test_light::TestLight as Light;
 
 /// The cluster the fragment shader picks for a view-space point inside the frustum.
 fn shader_cluster(l: &ClusterLayout, p: Vec3) -> Option<usize> {
@@ -110,7 +83,7 @@ fn assignment_is_conservative_and_reasonably_tight() {
                 // Uniform in the ball, biased towards the rim where misses hide.
                 let r = light.reach * rng.f().powf(0.2);
                 let p = light.position + rng.unit() * r;
-                if !influences(light, p) {
+                if !light.influences(p) {
                     continue;
                 }
                 let Some(c) = shader_cluster(&layout, p) else { continue };
@@ -130,7 +103,7 @@ fn assignment_is_conservative_and_reasonably_tight() {
                         for &light in lists.lights(layout.index(x, y, z)) {
                             pairs += 1;
                             let hit = (0..300).any(|_| {
-                                influences(&lights[light as usize], point_in_cluster(&layout, x, y, z, &mut rng))
+                                lights[light as usize].influences(point_in_cluster(&layout, x, y, z, &mut rng))
                             });
                             false_pos += usize::from(!hit);
                         }

@@ -11,31 +11,7 @@ use lantern::PackedLights;
 use lantern::cluster::{ClusterLayout, ClusterLists, LightBound, assign_lights};
 use lantern::prelude::*;
 use lantern_tests::rng::Rng;
-
-struct Light {
-    position: Vec3,
-    reach: f32,
-    spot: Option<(Vec3, f32)>,
-}
-
-impl Light {
-    fn bound(&self) -> LightBound {
-        match self.spot {
-            None => LightBound::point(self.position, self.reach),
-            Some((axis, outer)) => LightBound::spot(self.position, axis, self.reach, outer),
-        }
-    }
-
-    /// The true influence volume: the ball, and for spots the cone.
-    fn influences(&self, p: Vec3) -> bool {
-        let d = p - self.position;
-        d.length() <= self.reach
-            && match self.spot {
-                None => true,
-                Some((axis, outer)) => d.length() < 1e-9 || d.normalize().dot(axis) >= outer.cos(),
-            }
-    }
-}
+use lantern_tests::test_light::TestLight as Light;
 
 /// The cluster the fragment shader picks for a view-space point inside the
 /// orthographic view box: the screen tile of the pixel, the linear slice.
