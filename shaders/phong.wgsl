@@ -19,6 +19,9 @@ override HAS_POINT: bool = true;
 override HAS_SPOT: bool = true;
 override HAS_SPECULAR: bool = true;
 override HAS_TEXTURE: bool = false;
+// Per-pixel shading reads the depth-aware tile lists (built by cs_tile_lists
+// from a depth pre-pass) instead of the cluster lists.
+override DEPTH_LISTS: bool = false;
 
 const LIGHT_DIRECTIONAL: u32 = 0u;
 const LIGHT_POINT: u32 = 1u;
@@ -43,7 +46,10 @@ struct GpuFrame {
     // The kept point and spot lights that reach outside the view (in light_indices).
     outside_offset: u32,
     outside_count: u32,
-    _pad2: u32,
+    // Depth-aware tile lists: tiles across the viewport (TILE_SIZE pixels each).
+    tile_columns: u32,
+    // view_proj's inverse: positions from the pre-pass depth.
+    inv_view_proj: mat4x4<f32>,
 }
 
 struct GpuLight {
@@ -78,6 +84,10 @@ struct GpuObject {
 @group(0) @binding(2) var<storage, read> clusters: array<GpuCluster>;
 @group(0) @binding(3) var<storage, read> light_indices: array<u32>;
 @group(0) @binding(4) var<storage, read> objects: array<GpuObject>;
+// The depth-aware tile lists (DEPTH_LISTS): one (offset, count) per tile,
+// count TILE_FALLBACK where the tile uses its pixels' cluster lists instead.
+@group(0) @binding(5) var<storage, read> tile_ranges: array<GpuCluster>;
+@group(0) @binding(6) var<storage, read> tile_indices: array<u32>;
 @group(1) @binding(0) var base_color_texture: texture_2d<f32>;
 @group(1) @binding(1) var base_color_sampler: sampler;
 
@@ -159,10 +169,15 @@ fn directional_lights(p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, obj: GpuObject) 
     return c;
 }
 
-fn cluster_index(frag_xy: vec2<f32>, p: vec3<f32>) -> u32 {
+// The cluster column of a pixel centre.
+fn cluster_column(frag_xy: vec2<f32>) -> vec2<u32> {
     let g = frame.grid;
-    let tile = min(vec2<u32>(frag_xy / frame.viewport * vec2<f32>(g.xy)), g.xy - vec2<u32>(1u));
-    let depth = dot(p, frame.camera_forward);
+    return min(vec2<u32>(frag_xy / frame.viewport * vec2<f32>(g.xy)), g.xy - vec2<u32>(1u));
+}
+
+// The depth slice of a view depth (monotone in depth).
+fn cluster_slice(depth: f32) -> u32 {
+    let g = frame.grid;
     var slice = 0u;
     if (frame.orthographic != 0u) {
         // Linear slices from the near plane (first_slice_depth holds near).
@@ -172,14 +187,34 @@ fn cluster_index(frag_xy: vec2<f32>, p: vec3<f32>) -> u32 {
         let k = 1.0 + floor(log(depth / frame.first_slice_depth) * frame.slice_scale);
         slice = min(u32(max(k, 0.0)), g.z - 1u);
     }
+    return slice;
+}
+
+fn cluster_index(frag_xy: vec2<f32>, p: vec3<f32>) -> u32 {
+    let g = frame.grid;
+    let tile = cluster_column(frag_xy);
+    let slice = cluster_slice(dot(p, frame.camera_forward));
     return (slice * g.y + tile.y) * g.x + tile.x;
 }
+
+const TILE_SIZE: u32 = 4u;
+const TILE_FALLBACK: u32 = 0xffffffffu;
 
 // Per-pixel: directional lights, then the cluster's list only.
 fn shade_clustered(frag_xy: vec2<f32>, p: vec3<f32>, n: vec3<f32>, obj: GpuObject) -> vec3<f32> {
     let v = view_vector(p, n);
     var c = obj.k_a * frame.ambient + directional_lights(p, n, v, obj);
     if (HAS_POINT || HAS_SPOT) {
+        if (DEPTH_LISTS) {
+            let t = vec2<u32>(frag_xy) / TILE_SIZE;
+            let tile = tile_ranges[t.y * frame.tile_columns + t.x];
+            if (tile.count != TILE_FALLBACK) {
+                for (var j = 0u; j < tile.count; j = j + 1u) {
+                    c = c + light_contribution(lights[tile_indices[tile.offset + j]], p, n, v, obj);
+                }
+                return c;
+            }
+        }
         let cluster = clusters[cluster_index(frag_xy, p)];
         for (var j = 0u; j < cluster.count; j = j + 1u) {
             c = c + light_contribution(lights[light_indices[cluster.offset + j]], p, n, v, obj);
@@ -238,7 +273,8 @@ fn shade_split(frag_xy: vec2<f32>, inside: bool, p: vec3<f32>, n: vec3<f32>, obj
 }
 
 struct PixelVarying {
-    @builtin(position) clip: vec4<f32>,
+    // Invariant: the depth pre-pass and the shading pass compute the same depth.
+    @builtin(position) @invariant clip: vec4<f32>,
     @location(0) world: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) @interpolate(flat) instance: u32,
@@ -370,4 +406,178 @@ fn fs_vertex_aov(in: VertexVarying) -> AovOut {
         vec4<f32>(normalize(in.normal), 1.0),
         vec4<f32>(albedo, 1.0),
     );
+}
+
+// ---------------------------------------------------------------------------
+// Depth-aware tile lists (LightLists::DepthAware, per-pixel shading only).
+//
+// 1. A depth-only pre-pass through vs_pixel (no fragment stage).
+// 2. cs_tile_lists: one invocation per TILE_SIZE x TILE_SIZE tile rebuilds
+//    the camera-relative position of each covered pixel centre from the
+//    depth (inv_view_proj) and reduces them to a box (world axes), takes the
+//    clusters the tile's pixels can fall in (its columns x the slices between
+//    its nearest and farthest depth), merges their lists (each ascending) and
+//    keeps each light whose bounding sphere touches the box. The result is
+//    ascending in light index, as the cluster lists are, so a pixel sums the
+//    same non-zero terms in the same order as with its cluster list.
+// 3. The shading pass tests depth GreaterEqual without writing it, so only
+//    the visible fragment of each pixel is shaded, with its tile's list.
+//
+// Conservative: a light whose bound contains a visible point is in the list
+// of that point's cluster, whose slice lies between the tile's extremes, and
+// the point lies in the (padded) box, so the light is kept. A tile that
+// spans more than TILE_MERGE clusters, whose merge would take more than
+// TILE_WORK loop iterations, or whose list does not fit the output buffer, is
+// marked TILE_FALLBACK and its pixels use their cluster lists.
+// No barriers: on a CPU rasterizer such as lavapipe, workgroup barriers cost
+// more than the whole list building.
+
+@group(0) @binding(7) var<storage, read> light_bounds: array<vec4<f32>>;
+@group(2) @binding(0) var prepass_depth: texture_depth_2d;
+@group(2) @binding(1) var<storage, read_write> tile_ranges_out: array<GpuCluster>;
+@group(2) @binding(2) var<storage, read_write> tile_indices_out: array<u32>;
+// [0]: entries allocated so far this frame; [1]: the capacity of tile_indices_out.
+@group(2) @binding(3) var<storage, read_write> tile_alloc: array<atomic<u32>, 2>;
+
+const TILE_THREADS: u32 = 64u;
+const TILE_MERGE: u32 = 16u;
+const TILE_WORK: u32 = 32768u;
+const TILE_BIG: f32 = 3.0e38;
+
+// Cluster `q` of the box of clusters from column `c0`, slice `k0`, `span` wide (x fastest).
+fn range_cluster(q: u32, c0: vec2<u32>, k0: u32, span: vec3<u32>) -> u32 {
+    let x = c0.x + q % span.x;
+    let y = c0.y + (q / span.x) % span.y;
+    let z = k0 + q / (span.x * span.y);
+    return (z * frame.grid.y + y) * frame.grid.x + x;
+}
+
+// Whether light `l`'s bounding sphere touches the box [lo, hi].
+fn touches_box(l: u32, lo: vec3<f32>, hi: vec3<f32>) -> bool {
+    let b = light_bounds[l];
+    let d = max(lo - b.xyz, vec3<f32>(0.0)) + max(b.xyz - hi, vec3<f32>(0.0));
+    let r = b.w * (1.0 + 1e-5);
+    return dot(d, d) <= r * r;
+}
+
+@compute @workgroup_size(64, 1, 1)
+fn cs_tile_lists(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let size = textureDimensions(prepass_depth);
+    let rows = (size.y + TILE_SIZE - 1u) / TILE_SIZE;
+    let tile = gid.x;
+    if (tile >= frame.tile_columns * rows) {
+        return;
+    }
+    let origin = vec2<u32>(tile % frame.tile_columns, tile / frame.tile_columns) * TILE_SIZE;
+    let end = min(origin + vec2<u32>(TILE_SIZE), size);
+    var lo = vec4<f32>(TILE_BIG);
+    var hi = vec4<f32>(-TILE_BIG);
+    for (var y = origin.y; y < end.y; y = y + 1u) {
+        for (var x = origin.x; x < end.x; x = x + 1u) {
+            // Reversed Z: 0 is the cleared far plane, where nothing is drawn.
+            let z = textureLoad(prepass_depth, vec2<u32>(x, y), 0);
+            if (z > 0.0) {
+                let ndc = vec2<f32>(
+                    (f32(x) + 0.5) / frame.viewport.x * 2.0 - 1.0,
+                    1.0 - (f32(y) + 0.5) / frame.viewport.y * 2.0,
+                );
+                let h = frame.inv_view_proj * vec4<f32>(ndc, z, 1.0);
+                let p = h.xyz / h.w;
+                let v = vec4<f32>(p, dot(p, frame.camera_forward));
+                lo = min(lo, v);
+                hi = max(hi, v);
+            }
+        }
+    }
+    if (lo.w > hi.w) {
+        // Nothing drawn in this tile.
+        tile_ranges_out[tile] = GpuCluster(0u, 0u);
+        return;
+    }
+    // Pad the box: the shading pass interpolates each position from the
+    // vertices while this pass rebuilds it from a 32-bit depth. Reversed Z
+    // keeps the depth's relative error near 2^-24 (perspective); an
+    // orthographic depth errs by about 2^-24 of the depth range instead.
+    let m = 1e-4 * max(max(abs(lo.xyz), abs(hi.xyz)), vec3<f32>(1e-30));
+    var pad = max(max(m.x, m.y), m.z);
+    if (frame.orthographic != 0u) {
+        pad = pad + 1e-6 * f32(frame.grid.z) / frame.slice_scale;
+    }
+    let lo3 = lo.xyz - vec3<f32>(pad);
+    let hi3 = hi.xyz + vec3<f32>(pad);
+    // The clusters the tile's pixels can fall in: the columns of its first
+    // and last pixel centres, the slices of its (padded) depth extremes.
+    let c0 = cluster_column(vec2<f32>(origin) + vec2<f32>(0.5));
+    let c1 = cluster_column(vec2<f32>(end - vec2<u32>(1u)) + vec2<f32>(0.5));
+    let k0 = cluster_slice(lo.w - pad);
+    let k1 = cluster_slice(hi.w + pad);
+    let span = vec3<u32>(c1.x - c0.x + 1u, c1.y - c0.y + 1u, k1 - k0 + 1u);
+    let merged = span.x * span.y * span.z;
+    if (merged > TILE_MERGE) {
+        tile_ranges_out[tile] = GpuCluster(0u, TILE_FALLBACK);
+        return;
+    }
+    // Reserve room for every listed light (the kept ones are fewer).
+    var offsets: array<u32, 16>;
+    var ends: array<u32, 16>;
+    var room = 0u;
+    for (var q = 0u; q < merged; q = q + 1u) {
+        let r = clusters[range_cluster(q, c0, k0, span)];
+        offsets[q] = r.offset;
+        ends[q] = r.offset + r.count;
+        room = room + r.count;
+    }
+    if (room == 0u) {
+        tile_ranges_out[tile] = GpuCluster(0u, 0u);
+        return;
+    }
+    // Loop iterations the list building takes at most. Past TILE_WORK the
+    // tile falls back: llvmpipe (lavapipe) stops any shader invocation's
+    // loops after 65,535 iterations in all, which would cut a list short.
+    var work = room;
+    if (merged > 1u) {
+        work = room * (1u + 2u * merged);
+    }
+    if (work > TILE_WORK) {
+        tile_ranges_out[tile] = GpuCluster(0u, TILE_FALLBACK);
+        return;
+    }
+    let out = atomicAdd(&tile_alloc[0], room);
+    if (out + room > atomicLoad(&tile_alloc[1])) {
+        tile_ranges_out[tile] = GpuCluster(0u, TILE_FALLBACK);
+        return;
+    }
+    var count = 0u;
+    if (merged == 1u) {
+        for (var i = offsets[0]; i < ends[0]; i = i + 1u) {
+            let l = light_indices[i];
+            if (touches_box(l, lo3, hi3)) {
+                tile_indices_out[out + count] = l;
+                count = count + 1u;
+            }
+        }
+    } else {
+        // Merge the ascending lists, each light once.
+        loop {
+            var next = 0xffffffffu;
+            for (var q = 0u; q < merged; q = q + 1u) {
+                if (offsets[q] < ends[q]) {
+                    next = min(next, light_indices[offsets[q]]);
+                }
+            }
+            if (next == 0xffffffffu) {
+                break;
+            }
+            for (var q = 0u; q < merged; q = q + 1u) {
+                if (offsets[q] < ends[q] && light_indices[offsets[q]] == next) {
+                    offsets[q] = offsets[q] + 1u;
+                }
+            }
+            if (touches_box(next, lo3, hi3)) {
+                tile_indices_out[out + count] = next;
+                count = count + 1u;
+            }
+        }
+    }
+    tile_ranges_out[tile] = GpuCluster(out, count);
 }

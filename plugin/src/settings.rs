@@ -76,6 +76,36 @@ pub enum CullPath {
     Indexed,
 }
 
+/// Which light lists per-pixel shading reads. Both shade exactly the lights
+/// that reach each pixel; they differ in how many others a pixel evaluates
+/// for nothing (see [`Renderer`](crate::Renderer)'s "Depth-aware tile lists").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum LightLists {
+    /// [`DepthAware`](Self::DepthAware) from
+    /// [`LightLists::AUTO_MIN_LIGHTS`] kept point and spot lights up,
+    /// [`Clustered`](Self::Clustered) below: the pre-pass and the list
+    /// building cost a fixed few milliseconds a frame on lavapipe, which
+    /// only pay off once pixels evaluate many lights for nothing. The default.
+    #[default]
+    Auto,
+    /// A depth pre-pass, then a compute pass that keeps, for every 4×4-pixel
+    /// tile, the lights of its clusters whose bound touches the box of the
+    /// points actually drawn there.
+    DepthAware,
+    /// The cluster lists as the CPU built them (one per view-frustum cell,
+    /// bounded by the whole slice). Per-vertex shading always uses these.
+    Clustered,
+}
+
+impl LightLists {
+    /// Where [`LightLists::Auto`] switches to the depth-aware lists. Chosen
+    /// from `shading_cost` at 1280×720 on lavapipe: the depth-aware lists
+    /// were 0.6× as fast at 1 light, 0.96× at 256, 1.25× at 1,000 and 3.2× at
+    /// 10,000 (`benches/README.md`, "Depth-aware tile lists"); the crossover
+    /// lies between 256 and 1,000 and was not measured more finely.
+    pub const AUTO_MIN_LIGHTS: usize = 512;
+}
+
 /// Lighting configuration, one per world.
 #[derive(Resource, Clone, Copy, Debug, PartialEq)]
 pub struct LightingSettings {
@@ -123,6 +153,8 @@ pub struct LightingSettings {
     /// it: the HDR target and the AOVs keep the exact linear values. Default
     /// [`ToneMapping::None`].
     pub tone_mapping: ToneMapping,
+    /// The light lists per-pixel shading reads. Default [`LightLists::Auto`].
+    pub light_lists: LightLists,
 }
 
 /// The display transform from Lantern's linear HDR colour to a displayable
@@ -237,6 +269,7 @@ impl Default for LightingSettings {
             cull_path: CullPath::Auto,
             cull_objects: true,
             tone_mapping: ToneMapping::None,
+            light_lists: LightLists::Auto,
         }
     }
 }

@@ -26,6 +26,21 @@ pub const MIN_CONE_SPAN: f32 = 1e-4;
 /// Below this distance a light has no direction from `P`; `L = N` is used.
 pub const MIN_LIGHT_DIST: f32 = 1e-12;
 
+/// Depth-aware tile lists: tile edge in pixels.
+pub const TILE_SIZE: u32 = 4;
+/// `count` of a tile whose pixels use their cluster lists instead of a tile list.
+pub const TILE_FALLBACK: u32 = u32::MAX;
+/// Invocations of one tile-list workgroup (one tile each).
+pub const TILE_THREADS: u32 = 64;
+/// The most clusters one tile list is merged from; a tile spanning more falls back.
+pub const TILE_MERGE: u32 = 16;
+/// The most loop iterations one tile's list building may take; a tile that
+/// needs more falls back. llvmpipe (lavapipe) ends a shader invocation's
+/// loops after 65,535 iterations in all, which would cut a long list short.
+pub const TILE_WORK: u32 = 32768;
+/// The empty bound of the tile-box reduction.
+pub const TILE_BIG: f32 = 3.0e38;
+
 /// Every `const` of `shaders/phong.wgsl`, with the value Rust uses. A test
 /// evaluates the shader's constants with naga and checks that the two sets
 /// are equal, names and values.
@@ -36,6 +51,12 @@ pub const SHADER_CONSTANTS: &[(&str, f64)] = &[
     ("DEGENERATE_SQ", DEGENERATE_SQ as f64),
     ("MIN_DIST_SQ", MIN_DIST_SQ as f64),
     ("MIN_LIGHT_DIST", MIN_LIGHT_DIST as f64),
+    ("TILE_SIZE", TILE_SIZE as f64),
+    ("TILE_FALLBACK", TILE_FALLBACK as f64),
+    ("TILE_THREADS", TILE_THREADS as f64),
+    ("TILE_MERGE", TILE_MERGE as f64),
+    ("TILE_WORK", TILE_WORK as f64),
+    ("TILE_BIG", TILE_BIG as f64),
 ];
 
 /// The pipeline-specialization `override` constants of `shaders/phong.wgsl`
@@ -51,8 +72,17 @@ pub mod overrides {
     pub const HAS_SPECULAR: &str = "HAS_SPECULAR";
     /// The draw samples a base-colour texture.
     pub const HAS_TEXTURE: &str = "HAS_TEXTURE";
+    /// Per-pixel shading reads the depth-aware tile lists.
+    pub const DEPTH_LISTS: &str = "DEPTH_LISTS";
     /// All of them.
-    pub const ALL: [&str; 5] = [HAS_DIRECTIONAL, HAS_POINT, HAS_SPOT, HAS_SPECULAR, HAS_TEXTURE];
+    pub const ALL: [&str; 6] = [
+        HAS_DIRECTIONAL,
+        HAS_POINT,
+        HAS_SPOT,
+        HAS_SPECULAR,
+        HAS_TEXTURE,
+        DEPTH_LISTS,
+    ];
 }
 
 /// One light, any kind. Directional lights come first in the light array.
@@ -122,10 +152,13 @@ pub struct GpuFrame {
     pub outside_offset: u32,
     /// Length of the outside list.
     pub outside_count: u32,
-    /// Unused; keeps the struct a multiple of 16 bytes (checked against WGSL).
-    pub _pad2: u32,
+    /// Depth-aware tile lists: tiles across the viewport (`TILE_SIZE` pixels each).
+    pub tile_columns: u32,
+    /// The inverse of `view_proj` (computed in f64): the tile-list pass
+    /// rebuilds camera-relative positions from the pre-pass depth with it.
+    pub inv_view_proj: [[f32; 4]; 4],
 }
-const _: () = assert!(size_of::<GpuFrame>() == 144);
+const _: () = assert!(size_of::<GpuFrame>() == 208);
 
 /// Per-object constants, indexed by instance index.
 #[repr(C)]
@@ -210,7 +243,8 @@ pub const SHARED_LAYOUTS: &[StructLayout] = &[
             ("orthographic", offset_of!(GpuFrame, orthographic)),
             ("outside_offset", offset_of!(GpuFrame, outside_offset)),
             ("outside_count", offset_of!(GpuFrame, outside_count)),
-            ("_pad2", offset_of!(GpuFrame, _pad2)),
+            ("tile_columns", offset_of!(GpuFrame, tile_columns)),
+            ("inv_view_proj", offset_of!(GpuFrame, inv_view_proj)),
         ],
     ),
     (

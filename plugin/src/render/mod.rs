@@ -40,6 +40,7 @@ pub mod output;
 mod pipeline;
 mod readback;
 mod resources;
+mod tiles;
 
 pub use crate::color::srgb_encode;
 pub use context::{DeviceLoss, GpuContext};
@@ -49,10 +50,11 @@ pub use pipeline::{ForcedFeatures, LightKinds, PipelineKey};
 use resources::{
     Mirror, SyncedBuffer, Targets, frame_bind_group_layout, texture_bind_group_layout, upload_mesh, upload_texture,
 };
+pub use tiles::{TILE_FALLBACK, TILE_SIZE, TileListImage};
 
 use crate::gpu::{GpuCluster, GpuFrame, GpuLight, GpuObject, GpuVertex};
 use crate::mesh::{MeshHandle, Meshes};
-use crate::settings::ShadingMode;
+use crate::settings::{LightLists, ShadingMode};
 use crate::texture::{Texture, TextureHandle, Textures};
 use std::collections::HashMap;
 
@@ -160,6 +162,11 @@ pub struct FrameData<'a> {
     pub frame: GpuFrame,
     /// Directional lights first, then the clustered lights.
     pub lights: &'a [GpuLight],
+    /// The bounding sphere of each light, parallel to `lights` (camera-relative
+    /// world axes, radius in `w`), as the cluster lists were built with.
+    pub bounds: &'a [[f32; 4]],
+    /// The light lists per-pixel shading reads.
+    pub light_lists: LightLists,
     /// One range per cluster.
     pub clusters: &'a [GpuCluster],
     /// The cluster index list.
@@ -258,6 +265,12 @@ pub struct Renderer {
     output: Option<OutputPass>,
     /// Frames drawn into the HDR target so far.
     frames_rendered: u64,
+    /// The depth-aware tile lists, built on the first frame that uses them.
+    tiles: Option<tiles::TileLists>,
+    /// Whether the frame being drawn uses them.
+    tile_lists_on: bool,
+    /// Bound in place of the tile lists until they exist.
+    empty_storage: wgpu::Buffer,
 }
 
 /// Dropping a renderer waits for the GPU work it submitted, so none of it is
@@ -307,6 +320,12 @@ impl Renderer {
         let indices = SyncedBuffer::new(device, "lantern light indices", st, 4096 * 4);
         let objects = SyncedBuffer::new(device, "lantern objects", st, 64 * size_of::<GpuObject>() as u64);
         let targets = Targets::new(device, width, height, aov);
+        let empty_storage = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("lantern empty storage"),
+            size: 16,
+            usage: st,
+            mapped_at_creation: false,
+        });
         let white = upload_texture(&ctx, &texture_layout, &Texture::solid([255; 4])).map(|(group, bytes)| GpuTexture {
             group,
             bytes: bytes as u64,
@@ -334,6 +353,9 @@ impl Renderer {
             forced: ForcedFeatures::NONE,
             output: None,
             frames_rendered: 0,
+            tiles: None,
+            tile_lists_on: false,
+            empty_storage,
         })
     }
 
@@ -459,7 +481,8 @@ impl Renderer {
             buffers: [&self.frame, &self.lights, &self.clusters, &self.indices, &self.objects]
                 .iter()
                 .map(|b| b.buffer.size())
-                .sum(),
+                .sum::<u64>()
+                + self.tiles.as_ref().map_or(0, tiles::TileLists::bytes),
             targets,
         }
     }
@@ -471,11 +494,18 @@ impl Renderer {
     /// drawn and [`RenderError::BufferLimit`] says which array and by how much.
     pub fn render(&mut self, data: &FrameData<'_>) -> Result<RenderReport, RenderError> {
         self.check_buffer_limits(data)?;
+        self.tile_lists_on = self.uses_tile_lists(data);
         let bytes_uploaded = self.upload(data);
         let order = self.draw_order(data);
         let mut encoder = self.ctx.device.create_command_encoder(&Default::default());
+        if self.tile_lists_on {
+            self.tile_list_passes(&mut encoder, &order, data);
+        }
         let draws = self.forward_pass(&mut encoder, &order, data);
         self.ctx.queue.submit([encoder.finish()]);
+        if self.tile_lists_on {
+            self.after_tile_lists_submit();
+        }
         self.order = order;
         self.frames_rendered += 1;
         Ok(RenderReport { bytes_uploaded, draws })
@@ -486,6 +516,7 @@ impl Renderer {
         let limit = self.max_buffer_bytes;
         for (buffer, bytes) in [
             ("lights", size_of_val(data.lights)),
+            ("light bounds", size_of_val(data.bounds)),
             ("clusters", size_of_val(data.clusters)),
             ("light indices", size_of_val(data.indices)),
             ("objects", size_of_val(data.objects)),
@@ -504,9 +535,12 @@ impl Renderer {
     /// Writes the frame's arrays into their buffers (only what changed) and
     /// remakes the group-0 bind group when a buffer was replaced. Returns the bytes written.
     fn upload(&mut self, data: &FrameData<'_>) -> usize {
+        let (mut uploaded, mut rebind) = match self.tile_lists_on {
+            true => self.prepare_tile_lists(data),
+            false => (0, false),
+        };
         let (device, queue, limit) = (&self.ctx.device, &self.ctx.queue, self.max_buffer_bytes);
-        let mut uploaded = 0;
-        let mut rebind = self.bind_group.is_none();
+        rebind |= self.bind_group.is_none();
         for (buf, bytes) in [
             (&mut self.frame, bytemuck::bytes_of(&data.frame)),
             (&mut self.lights, bytemuck::cast_slice(data.lights)),
@@ -525,6 +559,10 @@ impl Renderer {
                     resource: b.buffer.as_entire_binding(),
                 }
             }
+            let (tile_ranges, tile_indices) = match &self.tiles {
+                Some(t) => (&t.ranges, &t.indices),
+                None => (&self.empty_storage, &self.empty_storage),
+            };
             self.bind_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("lantern frame"),
                 layout: &self.bind_group_layout,
@@ -534,8 +572,19 @@ impl Renderer {
                     entry(2, &self.clusters),
                     entry(3, &self.indices),
                     entry(4, &self.objects),
+                    wgpu::BindGroupEntry {
+                        binding: 5,
+                        resource: tile_ranges.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 6,
+                        resource: tile_indices.as_entire_binding(),
+                    },
                 ],
             }));
+        }
+        if self.tile_lists_on {
+            self.bind_tile_lists(rebind);
         }
         uploaded
     }
@@ -548,6 +597,7 @@ impl Renderer {
             kinds: data.kinds,
             specular,
             textured,
+            depth_lists: self.tile_lists_on,
         })
     }
 
@@ -602,8 +652,12 @@ impl Renderer {
             color_attachments: &color_attachments,
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: &depth_view,
+                // With tile lists, the pre-pass has written the depth already.
                 depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(0.0),
+                    load: match self.tile_lists_on {
+                        true => wgpu::LoadOp::Load,
+                        false => wgpu::LoadOp::Clear(0.0),
+                    },
                     store: wgpu::StoreOp::Store,
                 }),
                 stencil_ops: None,

@@ -31,6 +31,9 @@ pub struct PipelineKey {
     pub specular: bool,
     /// Whether the base-colour texture modulates `k_a` and `k_d`.
     pub textured: bool,
+    /// Whether per-pixel shading reads the depth-aware tile lists (after the
+    /// depth pre-pass: depth tested `GreaterEqual`, not written).
+    pub depth_lists: bool,
 }
 
 /// Pipeline features compiled in even where a frame does not need them.
@@ -102,7 +105,7 @@ impl Renderer {
 }
 
 /// The `override` constants of `key`: 1 for a feature compiled in, 0 for one left out.
-fn override_constants(key: PipelineKey) -> [(&'static str, f64); 5] {
+fn override_constants(key: PipelineKey) -> [(&'static str, f64); 6] {
     let flag = |b: bool| if b { 1.0 } else { 0.0 };
     [
         (overrides::HAS_DIRECTIONAL, flag(key.kinds.directional)),
@@ -110,6 +113,7 @@ fn override_constants(key: PipelineKey) -> [(&'static str, f64); 5] {
         (overrides::HAS_SPOT, flag(key.kinds.spot)),
         (overrides::HAS_SPECULAR, flag(key.specular)),
         (overrides::HAS_TEXTURE, flag(key.textured)),
+        (overrides::DEPTH_LISTS, flag(key.depth_lists)),
     ]
 }
 
@@ -166,8 +170,11 @@ fn create_pipeline(
         },
         depth_stencil: Some(wgpu::DepthStencilState {
             format: DEPTH_FORMAT,
-            depth_write_enabled: Some(true),
-            depth_compare: Some(wgpu::CompareFunction::Greater),
+            depth_write_enabled: Some(!key.depth_lists),
+            depth_compare: Some(match key.depth_lists {
+                true => wgpu::CompareFunction::GreaterEqual,
+                false => wgpu::CompareFunction::Greater,
+            }),
             stencil: Default::default(),
             bias: Default::default(),
         }),

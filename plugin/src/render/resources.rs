@@ -218,7 +218,12 @@ impl Targets {
                     tex("lantern albedo aov", HDR_FORMAT, hdr),
                 ]
             }),
-            depth: tex("lantern depth", DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT),
+            // Sampled by the tile-list pass after the depth pre-pass.
+            depth: tex(
+                "lantern depth",
+                DEPTH_FORMAT,
+                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            ),
         }
     }
 }
@@ -256,6 +261,9 @@ pub(super) fn frame_bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupL
             storage(2, size_of::<GpuCluster>()),
             storage(3, size_of::<u32>()),
             storage(4, size_of::<GpuObject>()),
+            // The depth-aware tile ranges and indices.
+            storage(5, size_of::<GpuCluster>()),
+            storage(6, size_of::<u32>()),
         ],
     })
 }

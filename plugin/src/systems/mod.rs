@@ -142,6 +142,10 @@ pub struct PackedLights {
     pub lists: ClusterLists,
     /// Directional lights, then the kept clustered lights.
     pub lights: Vec<GpuLight>,
+    /// The bounding sphere of each light in `lights` that the cluster lists
+    /// were built with, in camera-relative world axes (`w`: radius); `-1`
+    /// for directional lights. The depth-aware tile lists test these.
+    pub bounds: Vec<[f32; 4]>,
     /// Entities of `lights`, in the same order (directional first, then the
     /// kept clustered lights): `entities[i]` is the light of `lights[i]`.
     pub entities: Vec<Entity>,
@@ -152,17 +156,41 @@ pub struct PackedLights {
 }
 
 impl PackedLights {
-    /// The number of lights the fragment shader evaluates at pixel `(x, y)`
-    /// (pixel centre) for a camera-relative surface point `p`: the directional
-    /// lights plus the list of the cluster the shader looks up.
-    pub fn lights_evaluated_at(&self, x: u32, y: u32, p: Vec3, width: u32, height: u32) -> usize {
-        let Some(view) = &self.view else { return 0 };
+    /// The cluster list the fragment shader looks up at pixel `(x, y)` (pixel
+    /// centre) for a camera-relative surface point `p` (empty without a view).
+    pub fn cluster_lights_at(&self, x: u32, y: u32, p: Vec3, width: u32, height: u32) -> &[u32] {
+        let Some(view) = &self.view else { return &[] };
         let l = &view.layout;
         let [gx, gy, _] = l.dims;
         let tx = (((x as f32 + 0.5) / width as f32 * gx as f32) as u32).min(gx - 1);
         let ty = (((y as f32 + 0.5) / height as f32 * gy as f32) as u32).min(gy - 1);
-        let cluster = l.index(tx, ty, l.slice_of(p.dot(view.forward)));
-        self.frame.directional_count as usize + self.lists.lights(cluster).len()
+        self.lists.lights(l.index(tx, ty, l.slice_of(p.dot(view.forward))))
+    }
+
+    /// The number of lights the fragment shader evaluates at pixel `(x, y)`
+    /// with the cluster lists: the directional lights plus
+    /// [`cluster_lights_at`](Self::cluster_lights_at).
+    pub fn lights_evaluated_at(&self, x: u32, y: u32, p: Vec3, width: u32, height: u32) -> usize {
+        self.frame.directional_count as usize + self.cluster_lights_at(x, y, p, width, height).len()
+    }
+
+    /// As [`lights_evaluated_at`](Self::lights_evaluated_at) for a frame drawn
+    /// with the depth-aware tile lists `tiles` (read back with
+    /// [`Renderer::read_tile_lists`](crate::Renderer::read_tile_lists)): the
+    /// pixel's tile list, or its cluster list where the tile fell back.
+    pub fn lights_evaluated_with_tiles(
+        &self,
+        tiles: &crate::render::TileListImage,
+        x: u32,
+        y: u32,
+        p: Vec3,
+        width: u32,
+        height: u32,
+    ) -> usize {
+        match tiles.lights_at(x, y) {
+            Some(list) => self.frame.directional_count as usize + list.len(),
+            None => self.lights_evaluated_at(x, y, p, width, height),
+        }
     }
 
     /// Mean lights evaluated per covered pixel of a frame rendered with AOVs

@@ -30,6 +30,7 @@ pub fn pack_lights(
     }
     let packed = &mut *packed;
     packed.lights.clear();
+    packed.bounds.clear();
     packed.entities.clear();
     let Some(view) = &packed.view else {
         packed.kinds = LightKinds::default();
@@ -37,6 +38,17 @@ pub fn pack_lights(
     };
     packed.lights.extend_from_slice(&visible.directional);
     packed.lights.extend(visible.candidates.iter().map(|c| c.gpu));
+    packed.bounds.clear();
+    packed.bounds.resize(visible.directional.len(), [0.0, 0.0, 0.0, -1.0]);
+    // In camera-relative world axes: the light's own position (exactly what
+    // the shader uses), plus the spot sphere's offset from its apex rotated
+    // back from view space (the rotation's transpose).
+    let to_world = view.view_rotation.transpose();
+    packed.bounds.extend(visible.candidates.iter().map(|c| {
+        let apex = c.bound.cone.map_or(c.bound.center, |k| k.apex);
+        let w = Vec3::from(c.gpu.position) + to_world * (c.bound.center - apex);
+        [w.x, w.y, w.z, c.bound.radius]
+    }));
     packed.entities.extend_from_slice(&visible.directional_entities);
     packed.entities.extend(visible.candidates.iter().map(|c| c.entity));
     packed.kinds = LightKinds {
@@ -60,7 +72,8 @@ pub fn pack_lights(
         orthographic: u32::from(l.orthographic),
         outside_offset: packed.lists.outside.offset,
         outside_count: packed.lists.outside.count,
-        ..Default::default()
+        tile_columns: size.width.div_ceil(crate::render::TILE_SIZE),
+        inv_view_proj: view.view_proj.as_dmat4().inverse().as_mat4().to_cols_array_2d(),
     };
     stats.timings.pack = start.elapsed();
 }

@@ -50,6 +50,8 @@ pub fn render_frame(
     let result = r.renderer.render(&FrameData {
         frame: packed.frame,
         lights: &packed.lights,
+        bounds: &packed.bounds,
+        light_lists: settings.light_lists,
         clusters: &packed.lists.ranges,
         indices: &packed.lists.indices,
         objects: &draws.objects,
