@@ -205,19 +205,25 @@ fn shade_clustered(frag_xy: vec2<f32>, p: vec3<f32>, n: vec3<f32>, obj: GpuObjec
     let v = view_vector(p, n);
     var c = obj.k_a * frame.ambient + directional_lights(p, n, v, obj);
     if (HAS_POINT || HAS_SPOT) {
+        // One loop over either list (two copies of the light loop cost
+        // lavapipe about 5 ms a 720p frame even where one never runs).
+        var list = GpuCluster(0u, TILE_FALLBACK);
         if (DEPTH_LISTS) {
             let t = vec2<u32>(frag_xy) / TILE_SIZE;
-            let tile = tile_ranges[t.y * frame.tile_columns + t.x];
-            if (tile.count != TILE_FALLBACK) {
-                for (var j = 0u; j < tile.count; j = j + 1u) {
-                    c = c + light_contribution(lights[tile_indices[tile.offset + j]], p, n, v, obj);
-                }
-                return c;
-            }
+            list = tile_ranges[t.y * frame.tile_columns + t.x];
         }
-        let cluster = clusters[cluster_index(frag_xy, p)];
-        for (var j = 0u; j < cluster.count; j = j + 1u) {
-            c = c + light_contribution(lights[light_indices[cluster.offset + j]], p, n, v, obj);
+        let from_tile = list.count != TILE_FALLBACK;
+        if (!from_tile) {
+            list = clusters[cluster_index(frag_xy, p)];
+        }
+        for (var j = 0u; j < list.count; j = j + 1u) {
+            var index = 0u;
+            if (from_tile) {
+                index = tile_indices[list.offset + j];
+            } else {
+                index = light_indices[list.offset + j];
+            }
+            c = c + light_contribution(lights[index], p, n, v, obj);
         }
     }
     return c;
@@ -472,22 +478,30 @@ fn cs_tile_lists(@builtin(global_invocation_id) gid: vec3<u32>) {
     let end = min(origin + vec2<u32>(TILE_SIZE), size);
     var lo = vec4<f32>(TILE_BIG);
     var hi = vec4<f32>(-TILE_BIG);
+    // inv_view_proj * (ndc, z, 1), with the ndc terms stepped pixel by pixel.
+    let inv = frame.inv_view_proj;
+    let step_x = inv[0] * (2.0 / frame.viewport.x);
+    let step_y = inv[1] * (-2.0 / frame.viewport.y);
+    let ndc0 = vec2<f32>(
+        (f32(origin.x) + 0.5) / frame.viewport.x * 2.0 - 1.0,
+        1.0 - (f32(origin.y) + 0.5) / frame.viewport.y * 2.0,
+    );
+    var row = inv[0] * ndc0.x + inv[1] * ndc0.y + inv[3];
     for (var y = origin.y; y < end.y; y = y + 1u) {
+        var h0 = row;
         for (var x = origin.x; x < end.x; x = x + 1u) {
             // Reversed Z: 0 is the cleared far plane, where nothing is drawn.
             let z = textureLoad(prepass_depth, vec2<u32>(x, y), 0);
             if (z > 0.0) {
-                let ndc = vec2<f32>(
-                    (f32(x) + 0.5) / frame.viewport.x * 2.0 - 1.0,
-                    1.0 - (f32(y) + 0.5) / frame.viewport.y * 2.0,
-                );
-                let h = frame.inv_view_proj * vec4<f32>(ndc, z, 1.0);
+                let h = h0 + inv[2] * z;
                 let p = h.xyz / h.w;
                 let v = vec4<f32>(p, dot(p, frame.camera_forward));
                 lo = min(lo, v);
                 hi = max(hi, v);
             }
+            h0 = h0 + step_x;
         }
+        row = row + step_y;
     }
     if (lo.w > hi.w) {
         // Nothing drawn in this tile.
@@ -557,20 +571,24 @@ fn cs_tile_lists(@builtin(global_invocation_id) gid: vec3<u32>) {
             }
         }
     } else {
-        // Merge the ascending lists, each light once.
+        // Merge the ascending lists, each light once; `heads` holds each
+        // list's next light (0xffffffff once it is used up).
+        var heads: array<u32, 16>;
+        for (var q = 0u; q < merged; q = q + 1u) {
+            heads[q] = select(0xffffffffu, light_indices[offsets[q]], offsets[q] < ends[q]);
+        }
         loop {
             var next = 0xffffffffu;
             for (var q = 0u; q < merged; q = q + 1u) {
-                if (offsets[q] < ends[q]) {
-                    next = min(next, light_indices[offsets[q]]);
-                }
+                next = min(next, heads[q]);
             }
             if (next == 0xffffffffu) {
                 break;
             }
             for (var q = 0u; q < merged; q = q + 1u) {
-                if (offsets[q] < ends[q] && light_indices[offsets[q]] == next) {
+                if (heads[q] == next) {
                     offsets[q] = offsets[q] + 1u;
+                    heads[q] = select(0xffffffffu, light_indices[offsets[q]], offsets[q] < ends[q]);
                 }
             }
             if (touches_box(next, lo3, hi3)) {

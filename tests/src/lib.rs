@@ -84,10 +84,23 @@ macro_rules! require_gpu {
 }
 
 /// A headless app on `ctx`, with AOVs, at `width × height`.
+///
+/// `LANTERN_TEST_LIGHT_LISTS=depth-aware` (or `clustered`) forces the light
+/// lists every such app shades with, so the whole suite can be run through
+/// one path (the default, `Auto`, picks the cluster lists for the small
+/// scenes most tests draw).
 pub fn app(ctx: &GpuContext, width: u32, height: u32) -> App {
     let mut app = App::new();
     app.insert_resource(ctx.clone());
     app.add_plugins(LanternPlugin::headless(width, height).with_aov());
+    let forced = match std::env::var("LANTERN_TEST_LIGHT_LISTS").as_deref() {
+        Ok("depth-aware") => Some(lantern::LightLists::DepthAware),
+        Ok("clustered") => Some(lantern::LightLists::Clustered),
+        _ => None,
+    };
+    if let Some(lists) = forced {
+        app.world_mut().resource_mut::<LightingSettings>().light_lists = lists;
+    }
     app
 }
 

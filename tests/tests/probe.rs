@@ -187,6 +187,11 @@ fn point_lights_match_the_gpu() {
     ));
     let r = probe_against_gpu(&mut a, "point", &[]);
     assert!(r.white_pixels > 200);
+    // The probe reads the CPU cluster lists; pixels drawn with the depth-aware
+    // tile lists (built on the GPU) must match it just the same.
+    a.world_mut().resource_mut::<LightingSettings>().light_lists = lantern::LightLists::DepthAware;
+    let r = probe_against_gpu(&mut a, "point, depth-aware tile lists", &[]);
+    assert!(r.white_pixels > 200);
 }
 
 #[test]

@@ -248,3 +248,46 @@ fn tile_lists_hold_with_spot_lights_and_an_orthographic_camera() {
     check_lists(&mut app, "spots, orthographic");
     compare_images(&mut app, "spots, orthographic");
 }
+
+#[test]
+fn gpu_pass_times_name_the_passes_each_path_runs() {
+    let ctx = require_gpu!();
+    let mut app = app(&ctx, 320, 180);
+    showcase(&mut app, Vec3::ZERO);
+    field(&mut app, 100, 0.9);
+    set_camera(
+        &mut app,
+        Camera::default(),
+        Transform::from_xyz(0.0, 6.0, 9.0).looking_at(Vec3::ZERO, Vec3::Y),
+    );
+    let on = app
+        .world_mut()
+        .resource_mut::<LanternRenderer>()
+        .renderer
+        .set_gpu_timing(true);
+    if !on {
+        println!("this device has no timestamp queries; nothing to check");
+        return;
+    }
+    let times = |app: &mut App, lists: LightLists| {
+        app.world_mut().resource_mut::<LightingSettings>().light_lists = lists;
+        render(app);
+        let t = app
+            .world_mut()
+            .resource_mut::<LanternRenderer>()
+            .renderer
+            .read_gpu_timings()
+            .expect("timestamps")
+            .expect("timing is on");
+        println!("{lists:?}: {t:?}");
+        t
+    };
+    let tiles = times(&mut app, LightLists::DepthAware);
+    assert!(tiles.prepass > std::time::Duration::ZERO, "{tiles:?}");
+    assert!(tiles.tile_lists > std::time::Duration::ZERO, "{tiles:?}");
+    assert!(tiles.shading > std::time::Duration::ZERO, "{tiles:?}");
+    let clusters = times(&mut app, LightLists::Clustered);
+    assert_eq!(clusters.prepass, std::time::Duration::ZERO, "{clusters:?}");
+    assert_eq!(clusters.tile_lists, std::time::Duration::ZERO, "{clusters:?}");
+    assert!(clusters.shading > std::time::Duration::ZERO, "{clusters:?}");
+}

@@ -14,7 +14,7 @@ use bevy_app::App;
 use glam::{DVec3, Vec3};
 use lantern::prelude::*;
 use lantern::reference::{self, RefLight};
-use lantern::{GpuContext, LightLists, PackedLights};
+use lantern::{GpuContext, LanternRenderer, LightLists, PackedLights};
 use lantern_benches::{floor_scene, frame_renderer, median_frame_time, read_frame};
 use std::time::Duration;
 
@@ -169,6 +169,36 @@ fn write_heat_map(path: &std::path::Path, counts: &Counts, lights: usize) {
     );
 }
 
+/// GPU pass times (timestamp queries) of `frames` more frames: the medians
+/// of the pre-pass, the tile-list pass and the shading pass. `None` when the
+/// device has no timestamp queries.
+fn pass_times(app: &mut App, frames: usize) -> Option<lantern::render::GpuTimings> {
+    let on = app
+        .world_mut()
+        .resource_mut::<LanternRenderer>()
+        .renderer
+        .set_gpu_timing(true);
+    if !on {
+        return None;
+    }
+    let mut all: Vec<lantern::render::GpuTimings> = (0..frames.max(1))
+        .map(|_| {
+            app.update();
+            let mut r = app.world_mut().resource_mut::<LanternRenderer>();
+            r.renderer.read_gpu_timings().expect("timestamps").expect("timing on")
+        })
+        .collect();
+    let median = |f: fn(&lantern::render::GpuTimings) -> Duration, all: &mut Vec<lantern::render::GpuTimings>| {
+        all.sort_by_key(f);
+        f(&all[all.len() / 2])
+    };
+    Some(lantern::render::GpuTimings {
+        prepass: median(|t| t.prepass, &mut all),
+        tile_lists: median(|t| t.tile_lists, &mut all),
+        shading: median(|t| t.shading, &mut all),
+    })
+}
+
 /// Parses `XxYxZ`.
 fn parse_grid(v: &str) -> ClusterGrid {
     let d: Vec<u32> = v.split('x').map(|d| d.parse().expect("grid dimension")).collect();
@@ -235,17 +265,24 @@ fn main() {
     );
     let ms = |d: Duration| format!("{:.1} ms", d.as_secs_f64() * 1e3);
     let mut last = None;
+    let mut pass_rows = Vec::new();
     for &n in &counts {
-        let timed = |lists: LightLists, grid: ClusterGrid| {
+        let mut passes = Vec::new();
+        let mut timed = |lists: LightLists, grid: ClusterGrid| {
             let mut app = floor_scene(&ctx, W, H, n, grid, false, None);
             app.world_mut().resource_mut::<LightingSettings>().light_lists = lists;
-            median_frame_time(&mut app, frames)
+            let t = median_frame_time(&mut app, frames);
+            if grid != ClusterGrid::BRUTE_FORCE {
+                passes.push((lists, pass_times(&mut app, frames)));
+            }
+            t
         };
         // Interleaved: clustered, depth-aware, clustered, depth-aware; the median of each pair's frames.
         let (c1, d1) = (timed(LightLists::Clustered, grid), timed(LightLists::DepthAware, grid));
         let (c2, d2) = (timed(LightLists::Clustered, grid), timed(LightLists::DepthAware, grid));
         let (clustered, depth) = (c1.min(c2), d1.min(d2));
         let brute = (n <= 1000).then(|| timed(LightLists::Clustered, ClusterGrid::BRUTE_FORCE));
+        pass_rows.push((n, passes));
         let c = per_pixel_counts(&mut floor_scene(&ctx, W, H, n, grid, true, None));
         let (pixels, reaching) = (c.pixels as f64, c.reaching as f64);
         println!(
@@ -270,6 +307,30 @@ fn main() {
             c.fallback_tiles
         );
         last = Some((n, c));
+    }
+    println!("\nGPU pass times (timestamp queries, median of {frames} frames; the second run of each path):");
+    println!(
+        "{:>7} {:>12} | {:>10} {:>11} {:>10} {:>10}",
+        "lights", "lists", "pre-pass", "tile lists", "shading", "total"
+    );
+    for (n, passes) in &pass_rows {
+        for (lists, t) in passes.iter().skip(2) {
+            match t {
+                Some(t) => println!(
+                    "{:>7} {:>12} | {:>10} {:>11} {:>10} {:>10}",
+                    n,
+                    format!("{lists:?}"),
+                    ms(t.prepass),
+                    ms(t.tile_lists),
+                    ms(t.shading),
+                    ms(t.total())
+                ),
+                None => println!(
+                    "{n:>7} {:>12} | no timestamp queries on this device",
+                    format!("{lists:?}")
+                ),
+            }
+        }
     }
     if let (Some(path), Some((n, c))) = (heat_map, last) {
         write_heat_map(&path, &c, n);

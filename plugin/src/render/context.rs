@@ -66,6 +66,8 @@ impl GpuContext {
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("lantern"),
             required_limits: adapter.limits(),
+            // Pass timestamps when offered, for `Renderer::set_gpu_timing`.
+            required_features: adapter.features() & wgpu::Features::TIMESTAMP_QUERY,
             ..Default::default()
         }))
         .map_err(|e| RenderError::RequestDevice(e.to_string()))?;

@@ -41,6 +41,7 @@ mod pipeline;
 mod readback;
 mod resources;
 mod tiles;
+mod timing;
 
 pub use crate::color::srgb_encode;
 pub use context::{DeviceLoss, GpuContext};
@@ -51,6 +52,7 @@ use resources::{
     Mirror, SyncedBuffer, Targets, frame_bind_group_layout, texture_bind_group_layout, upload_mesh, upload_texture,
 };
 pub use tiles::{TILE_FALLBACK, TILE_SIZE, TileListImage};
+pub use timing::GpuTimings;
 
 use crate::gpu::{GpuCluster, GpuFrame, GpuLight, GpuObject, GpuVertex};
 use crate::mesh::{MeshHandle, Meshes};
@@ -271,6 +273,8 @@ pub struct Renderer {
     tile_lists_on: bool,
     /// Bound in place of the tile lists until they exist.
     empty_storage: wgpu::Buffer,
+    /// GPU pass timing, when on ([`Renderer::set_gpu_timing`]).
+    timer: Option<timing::Timer>,
 }
 
 /// Dropping a renderer waits for the GPU work it submitted, so none of it is
@@ -356,6 +360,7 @@ impl Renderer {
             tiles: None,
             tile_lists_on: false,
             empty_storage,
+            timer: None,
         })
     }
 
@@ -502,6 +507,8 @@ impl Renderer {
             self.tile_list_passes(&mut encoder, &order, data);
         }
         let draws = self.forward_pass(&mut encoder, &order, data);
+        self.mark_timed_passes(self.tile_lists_on);
+        self.resolve_timestamps(&mut encoder);
         self.ctx.queue.submit([encoder.finish()]);
         if self.tile_lists_on {
             self.after_tile_lists_submit();
@@ -662,7 +669,7 @@ impl Renderer {
                 }),
                 stencil_ops: None,
             }),
-            timestamp_writes: None,
+            timestamp_writes: self.render_timestamps(timing::TimedPass::Shading),
             occlusion_query_set: None,
             multiview_mask: None,
         });

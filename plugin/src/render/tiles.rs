@@ -15,6 +15,7 @@
 //! would run past lavapipe's loop limit (see `TILE_WORK`), fall back too.
 
 use super::resources::SyncedBuffer;
+use super::timing::TimedPass;
 use super::{DEPTH_FORMAT, RenderError, Renderer, VERTEX_ATTRIBUTES};
 use crate::gpu::{GpuCluster, GpuFrame, GpuVertex};
 use std::sync::Arc;
@@ -393,7 +394,7 @@ impl Renderer {
                     }),
                     stencil_ops: None,
                 }),
-                timestamp_writes: None,
+                timestamp_writes: self.render_timestamps(TimedPass::Prepass),
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
@@ -415,7 +416,7 @@ impl Renderer {
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("lantern tile lists"),
-                timestamp_writes: None,
+                timestamp_writes: self.compute_timestamps(TimedPass::TileLists),
             });
             pass.set_pipeline(&t.compute);
             pass.set_bind_group(0, t.input_group.as_ref(), &[]);
