@@ -110,42 +110,60 @@ struct LightTerms {
     specular: vec3<f32>,
 }
 
-// The contribution of one light at P (unit N, unit V). Camera-relative space.
-fn light_terms(light: GpuLight, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, obj: GpuObject) -> LightTerms {
-    var l = -light.direction;
-    var factor = 1.0;
-    if (light.kind != LIGHT_DIRECTIONAL) {
-        let to_light = light.position - p;
-        let d2 = dot(to_light, to_light);
-        let d = sqrt(d2);
-        l = select(n, to_light / d, d >= MIN_LIGHT_DIST);
-        let x = d * light.inv_range;
-        let x2 = x * x;
-        let window = clamp(1.0 - x2 * x2, 0.0, 1.0);
-        factor = window / max(d2, MIN_DIST_SQ);
-        if (HAS_SPOT && light.kind == LIGHT_SPOT) {
-            let cd = dot(light.direction, -l);
-            let t = clamp((cd - light.cos_outer) * light.inv_cone_span, 0.0, 1.0);
-            factor = factor * t * t;
-        }
-    }
+// The Phong terms of a light from direction L (unit) with colours `diffuse`
+// and `specular`, before `factor` (att * cone).
+fn phong_terms(l: vec3<f32>, factor: f32, diffuse: vec3<f32>, specular: vec3<f32>, n: vec3<f32>, v: vec3<f32>, obj: GpuObject) -> LightTerms {
     let ndl_raw = dot(n, l);
     let ndl = max(ndl_raw, 0.0);
-    let c = obj.k_d * light.diffuse * ndl;
+    let c = obj.k_d * diffuse * ndl;
     var s = vec3<f32>(0.0);
     if (HAS_SPECULAR && ndl_raw > 0.0) {
         // R = reflect(-L, N) = 2 (N.L) N - L. Never the lecture's min(0, R.E).
         let r = 2.0 * ndl_raw * n - l;
         let rv = min(dot(r, v), 1.0);
         if (rv > 0.0) {
-            s = obj.k_s * light.specular * pow(rv, obj.shininess);
+            s = obj.k_s * specular * pow(rv, obj.shininess);
         }
     }
     return LightTerms(factor, c, s);
 }
 
-fn light_contribution(light: GpuLight, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, obj: GpuObject) -> vec3<f32> {
-    let t = light_terms(light, p, n, v, obj);
+// The terms of point or spot light `i` at P (unit N, unit V). Camera-relative
+// space. Reads only the fields it uses, field by field: on a CPU rasterizer
+// every field read is a gather across the SIMD lanes.
+fn local_terms(i: u32, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, obj: GpuObject) -> LightTerms {
+    let to_light = lights[i].position - p;
+    let d2 = dot(to_light, to_light);
+    let d = sqrt(d2);
+    let l = select(n, to_light / d, d >= MIN_LIGHT_DIST);
+    let x = d * lights[i].inv_range;
+    let x2 = x * x;
+    let window = clamp(1.0 - x2 * x2, 0.0, 1.0);
+    var factor = window / max(d2, MIN_DIST_SQ);
+    if (HAS_SPOT && lights[i].kind == LIGHT_SPOT) {
+        let cd = dot(lights[i].direction, -l);
+        let t = clamp((cd - lights[i].cos_outer) * lights[i].inv_cone_span, 0.0, 1.0);
+        factor = factor * t * t;
+    }
+    return phong_terms(l, factor, lights[i].diffuse, lights[i].specular, n, v, obj);
+}
+
+// The terms of light `i`, any kind.
+fn light_terms(i: u32, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, obj: GpuObject) -> LightTerms {
+    if (lights[i].kind == LIGHT_DIRECTIONAL) {
+        return phong_terms(-lights[i].direction, 1.0, lights[i].diffuse, lights[i].specular, n, v, obj);
+    }
+    return local_terms(i, p, n, v, obj);
+}
+
+fn light_contribution(i: u32, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, obj: GpuObject) -> vec3<f32> {
+    let t = light_terms(i, p, n, v, obj);
+    return t.factor * (t.diffuse + t.specular);
+}
+
+// A point or spot light's contribution (the cluster and tile lists hold no directional lights).
+fn local_contribution(i: u32, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, obj: GpuObject) -> vec3<f32> {
+    let t = local_terms(i, p, n, v, obj);
     return t.factor * (t.diffuse + t.specular);
 }
 
@@ -163,7 +181,7 @@ fn directional_lights(p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, obj: GpuObject) 
     var c = vec3<f32>(0.0);
     if (HAS_DIRECTIONAL) {
         for (var i = 0u; i < frame.directional_count; i = i + 1u) {
-            c = c + light_contribution(lights[i], p, n, v, obj);
+            c = c + light_contribution(i, p, n, v, obj);
         }
     }
     return c;
@@ -223,7 +241,7 @@ fn shade_clustered(frag_xy: vec2<f32>, p: vec3<f32>, n: vec3<f32>, obj: GpuObjec
             } else {
                 index = light_indices[list.offset + j];
             }
-            c = c + light_contribution(lights[index], p, n, v, obj);
+            c = c + local_contribution(index, p, n, v, obj);
         }
     }
     return c;
@@ -237,7 +255,7 @@ fn shade_outside(p: vec3<f32>, n: vec3<f32>, obj: GpuObject) -> vec3<f32> {
     var c = obj.k_a * frame.ambient + directional_lights(p, n, v, obj);
     if (HAS_POINT || HAS_SPOT) {
         for (var j = 0u; j < frame.outside_count; j = j + 1u) {
-            c = c + light_contribution(lights[light_indices[frame.outside_offset + j]], p, n, v, obj);
+            c = c + local_contribution(light_indices[frame.outside_offset + j], p, n, v, obj);
         }
     }
     return c;
@@ -249,8 +267,8 @@ struct SplitColor {
     specular: vec3<f32>,
 }
 
-fn add_split(acc: SplitColor, light: GpuLight, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, obj: GpuObject) -> SplitColor {
-    let t = light_terms(light, p, n, v, obj);
+fn add_split(acc: SplitColor, i: u32, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, obj: GpuObject) -> SplitColor {
+    let t = light_terms(i, p, n, v, obj);
     return SplitColor(acc.diffuse + t.factor * t.diffuse, acc.specular + t.factor * t.specular);
 }
 
@@ -260,18 +278,18 @@ fn shade_split(frag_xy: vec2<f32>, inside: bool, p: vec3<f32>, n: vec3<f32>, obj
     var acc = SplitColor(obj.k_a * frame.ambient, vec3<f32>(0.0));
     if (HAS_DIRECTIONAL) {
         for (var i = 0u; i < frame.directional_count; i = i + 1u) {
-            acc = add_split(acc, lights[i], p, n, v, obj);
+            acc = add_split(acc, i, p, n, v, obj);
         }
     }
     if (HAS_POINT || HAS_SPOT) {
         if (inside) {
             let cluster = clusters[cluster_index(frag_xy, p)];
             for (var j = 0u; j < cluster.count; j = j + 1u) {
-                acc = add_split(acc, lights[light_indices[cluster.offset + j]], p, n, v, obj);
+                acc = add_split(acc, light_indices[cluster.offset + j], p, n, v, obj);
             }
         } else {
             for (var j = 0u; j < frame.outside_count; j = j + 1u) {
-                acc = add_split(acc, lights[light_indices[frame.outside_offset + j]], p, n, v, obj);
+                acc = add_split(acc, light_indices[frame.outside_offset + j], p, n, v, obj);
             }
         }
     }

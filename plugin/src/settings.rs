@@ -82,7 +82,7 @@ pub enum CullPath {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum LightLists {
     /// [`DepthAware`](Self::DepthAware) from
-    /// [`LightLists::AUTO_MIN_LIGHTS`] (256) kept point and spot lights up,
+    /// [`LightLists::AUTO_MIN_LIGHTS`] (512) kept point and spot lights up,
     /// [`Clustered`](Self::Clustered) below: the pre-pass and the list
     /// building cost a fixed few milliseconds a frame on lavapipe, which
     /// only pay off once pixels evaluate many lights for nothing. The default.
@@ -100,10 +100,10 @@ pub enum LightLists {
 impl LightLists {
     /// Where [`LightLists::Auto`] switches to the depth-aware lists. Chosen
     /// from `shading_cost` at 1280×720 on lavapipe: the depth-aware lists
-    /// were 0.70× as fast at 1 light, 1.13× at 256, 1.39× at 1,000 and 3.77×
-    /// at 10,000 (`benches/README.md`, "Full frames on lavapipe"); the
-    /// crossover lies between 1 and 256 lights and was not measured more finely.
-    pub const AUTO_MIN_LIGHTS: usize = 256;
+    /// were 0.64× as fast at 1 light, 0.95× at 256, 1.01× at 400, 1.11× at
+    /// 600, 1.21× at 1,000 and 2.97× at 10,000 (`benches/README.md`, "Full
+    /// frames on lavapipe"); the crossover is near 400.
+    pub const AUTO_MIN_LIGHTS: usize = 512;
 }
 
 /// Lighting configuration, one per world.
