@@ -291,3 +291,43 @@ fn gpu_pass_times_name_the_passes_each_path_runs() {
     assert_eq!(clusters.tile_lists, std::time::Duration::ZERO, "{clusters:?}");
     assert!(clusters.shading > std::time::Duration::ZERO, "{clusters:?}");
 }
+
+#[test]
+fn tile_lists_follow_a_resize_and_survive_a_zero_size() {
+    let ctx = require_gpu!();
+    let mut app = app(&ctx, 320, 180);
+    showcase(&mut app, Vec3::ZERO);
+    field(&mut app, 400, 0.9);
+    set_camera(
+        &mut app,
+        Camera::default(),
+        Transform::from_xyz(0.0, 6.0, 9.0).looking_at(Vec3::ZERO, Vec3::Y),
+    );
+    check_lists(&mut app, "320x180");
+    // An odd size: the last tile row and column are partial.
+    app.insert_resource(lantern::ViewportSize {
+        width: 203,
+        height: 117,
+    });
+    let c = check_lists(&mut app, "203x117");
+    let tiles = tile_lists(&app);
+    assert_eq!(
+        (tiles.columns, tiles.rows),
+        (203u32.div_ceil(TILE_SIZE), 117u32.div_ceil(TILE_SIZE))
+    );
+    assert_eq!(c.fallback_tiles, 0);
+    compare_images(&mut app, "203x117");
+    // A zero size is refused and the previous targets are kept; the next real size draws again.
+    app.insert_resource(lantern::ViewportSize { width: 0, height: 117 });
+    app.update();
+    assert!(matches!(
+        app.world().resource::<LanternRenderer>().last_error,
+        Some(lantern::RenderError::ZeroSize { .. })
+    ));
+    app.insert_resource(lantern::ViewportSize {
+        width: 640,
+        height: 360,
+    });
+    check_lists(&mut app, "640x360");
+    compare_images(&mut app, "640x360");
+}
