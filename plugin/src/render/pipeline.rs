@@ -3,8 +3,8 @@
 //! "Specialization" section). Features reach WGSL as `override` constants, so
 //! a variant's dead branches compile away.
 
-use super::{DEPTH_FORMAT, HDR_FORMAT, Renderer, VERTEX_ATTRIBUTES};
-use crate::gpu::{GpuVertex, overrides};
+use super::{HDR_FORMAT, Renderer, VERTEX_BUFFER, depth_state};
+use crate::gpu::overrides;
 use crate::settings::ShadingMode;
 
 /// Which light kinds a frame holds (the shader skips the others).
@@ -158,25 +158,15 @@ fn create_pipeline(
             module: shader,
             entry_point: Some(vs),
             compilation_options: options.clone(),
-            buffers: &[Some(wgpu::VertexBufferLayout {
-                array_stride: size_of::<GpuVertex>() as u64,
-                step_mode: wgpu::VertexStepMode::Vertex,
-                attributes: &VERTEX_ATTRIBUTES,
-            })],
+            buffers: &[Some(VERTEX_BUFFER)],
         },
         primitive: wgpu::PrimitiveState {
             cull_mode: None,
             ..Default::default()
         },
-        depth_stencil: Some(wgpu::DepthStencilState {
-            format: DEPTH_FORMAT,
-            depth_write_enabled: Some(!key.depth_lists),
-            depth_compare: Some(match key.depth_lists {
-                true => wgpu::CompareFunction::GreaterEqual,
-                false => wgpu::CompareFunction::Greater,
-            }),
-            stencil: Default::default(),
-            bias: Default::default(),
+        depth_stencil: Some(match key.depth_lists {
+            true => depth_state(false, wgpu::CompareFunction::GreaterEqual),
+            false => depth_state(true, wgpu::CompareFunction::Greater),
         }),
         multisample: Default::default(),
         fragment: Some(wgpu::FragmentState {

@@ -16,8 +16,8 @@
 
 use super::resources::SyncedBuffer;
 use super::timing::TimedPass;
-use super::{DEPTH_FORMAT, RenderError, Renderer, VERTEX_ATTRIBUTES};
-use crate::gpu::{GpuCluster, GpuFrame, GpuVertex};
+use super::{RenderError, Renderer, VERTEX_BUFFER, depth_state};
+use crate::gpu::{GpuCluster, GpuFrame};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -172,23 +172,13 @@ impl TileLists {
                 module: &r.shader,
                 entry_point: Some("vs_pixel"),
                 compilation_options: Default::default(),
-                buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: size_of::<GpuVertex>() as u64,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &VERTEX_ATTRIBUTES,
-                })],
+                buffers: &[Some(VERTEX_BUFFER)],
             },
             primitive: wgpu::PrimitiveState {
                 cull_mode: None,
                 ..Default::default()
             },
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: DEPTH_FORMAT,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Greater),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
+            depth_stencil: Some(depth_state(true, wgpu::CompareFunction::Greater)),
             multisample: Default::default(),
             // Depth only: no fragment stage.
             fragment: None,
