@@ -104,6 +104,16 @@ pub fn app(ctx: &GpuContext, width: u32, height: u32) -> App {
     app
 }
 
+/// The largest relative difference `|a − b| / max(1, |b|)` over the colour
+/// channels of two images of the same size.
+pub fn max_rel_diff(a: &FrameImage, b: &FrameImage) -> f32 {
+    a.color
+        .iter()
+        .zip(&b.color)
+        .flat_map(|(a, b)| (0..3).map(move |k| (a[k] - b[k]).abs() / b[k].abs().max(1.0)))
+        .fold(0.0f32, f32::max)
+}
+
 /// Runs one frame and reads it back.
 pub fn render(app: &mut App) -> FrameImage {
     app.update();

@@ -37,12 +37,7 @@ fn clustered_equals_brute_force() {
         let stats = *app.world().resource::<LightingStats>();
         app.world_mut().resource_mut::<LightingSettings>().grid = ClusterGrid::BRUTE_FORCE;
         let brute = render(&mut app);
-        let max = clustered
-            .color
-            .iter()
-            .zip(&brute.color)
-            .flat_map(|(a, b)| (0..3).map(move |k| (a[k] - b[k]).abs() / b[k].abs().max(1.0)))
-            .fold(0.0f32, f32::max);
+        let max = max_rel_diff(&clustered, &brute);
         println!(
             "view {i}: clustered vs brute force max rel diff {max:.3e}; {} lights kept, {} pairs, max {} per cluster",
             stats.lights_kept, stats.cluster_light_pairs, stats.max_lights_per_cluster

@@ -54,13 +54,11 @@ fn compare(app: &mut App, label: &str) -> f32 {
         .count();
     let mut worst = 0.0f32;
     for (name, img) in [("tile lists", &images[0]), ("cluster lists", &images[1])] {
-        let mut max = 0.0f32;
-        for (a, b) in img.color.iter().zip(&brute.color) {
-            assert!(a.iter().all(|v| v.is_finite()), "{label}: {name}: NaN or inf");
-            for k in 0..3 {
-                max = max.max((a[k] - b[k]).abs() / b[k].abs().max(1.0));
-            }
-        }
+        assert!(
+            img.color.iter().flatten().all(|v| v.is_finite()),
+            "{label}: {name}: NaN or inf"
+        );
+        let max = max_rel_diff(img, brute);
         println!(
             "{label}: {name} vs brute force: max rel diff {max:.2e} ({} lights kept, {lit} lit pixels)",
             stats.lights_kept

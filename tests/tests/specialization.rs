@@ -17,14 +17,6 @@ fn render_with(app: &mut bevy_app::App, forced: ForcedFeatures) -> lantern::Fram
     render(app)
 }
 
-fn max_rel_diff(a: &lantern::FrameImage, b: &lantern::FrameImage) -> f32 {
-    a.color
-        .iter()
-        .zip(&b.color)
-        .flat_map(|(a, b)| (0..4).map(move |k| (a[k] - b[k]).abs() / b[k].abs().max(1.0)))
-        .fold(0.0f32, f32::max)
-}
-
 #[test]
 fn the_generic_pipeline_draws_the_same_image() {
     let ctx = require_gpu!();

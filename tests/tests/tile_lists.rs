@@ -59,8 +59,7 @@ fn check_lists(app: &mut App, label: &str) -> Checked {
             continue;
         }
         let (x, y) = (k as u32 % img.width, k as u32 / img.width);
-        let tx = (((x as f32 + 0.5) / img.width as f32 * l.dims[0] as f32) as u32).min(l.dims[0] - 1);
-        let ty = (((y as f32 + 0.5) / img.height as f32 * l.dims[1] as f32) as u32).min(l.dims[1] - 1);
+        let (tx, ty) = l.column_of_pixel(x, y, img.width, img.height);
         let slice = l.slice_of(Vec3::new(pos[0], pos[1], pos[2]).dot(view.forward));
         let tile = (y / TILE_SIZE) * tiles.columns + x / TILE_SIZE;
         let e = spans.entry(tile).or_insert((BTreeSet::new(), u32::MAX, 0));
@@ -154,17 +153,12 @@ fn compare_images(app: &mut App, label: &str) -> (f32, usize) {
     app.world_mut().resource_mut::<LightingSettings>().light_lists = LightLists::Clustered;
     let clusters = render(app);
     app.world_mut().resource_mut::<LightingSettings>().light_lists = LightLists::DepthAware;
-    let mut differing = 0;
-    let mut max = 0.0f32;
-    for (a, b) in tiles.color.iter().zip(&clusters.color) {
-        assert!(a.iter().all(|v| v.is_finite()), "{label}: NaN or inf pixel");
-        if a != b {
-            differing += 1;
-        }
-        for k in 0..3 {
-            max = max.max((a[k] - b[k]).abs() / b[k].abs().max(1.0));
-        }
-    }
+    assert!(
+        tiles.color.iter().flatten().all(|v| v.is_finite()),
+        "{label}: NaN or inf pixel"
+    );
+    let differing = tiles.color.iter().zip(&clusters.color).filter(|(a, b)| a != b).count();
+    let max = max_rel_diff(&tiles, &clusters);
     println!("{label}: tile lists vs cluster lists: max rel diff {max:.3e}, {differing} pixels not bit-identical");
     assert!(
         max <= 1e-5,

@@ -261,6 +261,15 @@ impl ClusterLayout {
         self.dims.iter().map(|&d| d as usize).product()
     }
 
+    /// The column `(x, y)` of pixel `(px, py)` (its centre) on a `width × height`
+    /// target (mirrors the shader's `cluster_column`).
+    pub fn column_of_pixel(&self, px: u32, py: u32, width: u32, height: u32) -> (u32, u32) {
+        let [gx, gy, _] = self.dims;
+        let x = (((px as f32 + 0.5) / width as f32 * gx as f32) as u32).min(gx - 1);
+        let y = (((py as f32 + 0.5) / height as f32 * gy as f32) as u32).min(gy - 1);
+        (x, y)
+    }
+
     /// Flat index of cluster `(x, y, z)`, as the shader computes it.
     pub fn index(&self, x: u32, y: u32, z: u32) -> usize {
         ((z * self.dims[1] + y) * self.dims[0] + x) as usize

@@ -49,7 +49,8 @@ pub use image::FrameImage;
 pub use output::{OutputEncoding, OutputImage, OutputLoad, OutputPass, OutputView};
 pub use pipeline::{ForcedFeatures, LightKinds, PipelineKey};
 use resources::{
-    Mirror, SyncedBuffer, Targets, frame_bind_group_layout, texture_bind_group_layout, upload_mesh, upload_texture,
+    Mirror, SyncedBuffer, Targets, buffer_entry, frame_bind_group_layout, texture_bind_group_layout, upload_mesh,
+    upload_texture,
 };
 pub use tiles::{TILE_FALLBACK, TILE_SIZE, TileListImage};
 pub use timing::GpuTimings;
@@ -579,12 +580,6 @@ impl Renderer {
             rebind |= grown;
         }
         if rebind {
-            fn entry(binding: u32, b: &SyncedBuffer) -> wgpu::BindGroupEntry<'_> {
-                wgpu::BindGroupEntry {
-                    binding,
-                    resource: b.buffer.as_entire_binding(),
-                }
-            }
             let (tile_ranges, tile_indices) = match &self.tiles {
                 Some(t) => (&t.ranges, &t.indices),
                 None => (&self.empty_storage, &self.empty_storage),
@@ -593,19 +588,13 @@ impl Renderer {
                 label: Some("lantern frame"),
                 layout: &self.bind_group_layout,
                 entries: &[
-                    entry(0, &self.frame),
-                    entry(1, &self.lights),
-                    entry(2, &self.clusters),
-                    entry(3, &self.indices),
-                    entry(4, &self.objects),
-                    wgpu::BindGroupEntry {
-                        binding: 5,
-                        resource: tile_ranges.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 6,
-                        resource: tile_indices.as_entire_binding(),
-                    },
+                    buffer_entry(0, &self.frame.buffer),
+                    buffer_entry(1, &self.lights.buffer),
+                    buffer_entry(2, &self.clusters.buffer),
+                    buffer_entry(3, &self.indices.buffer),
+                    buffer_entry(4, &self.objects.buffer),
+                    buffer_entry(5, tile_ranges),
+                    buffer_entry(6, tile_indices),
                 ],
             }));
         }

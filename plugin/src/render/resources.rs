@@ -228,40 +228,62 @@ impl Targets {
     }
 }
 
-/// The group-0 bind group layout: the frame uniform and the light, cluster,
-/// index and object arrays.
-pub(super) fn frame_bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
-    let vis = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
-    // Each storage array must hold at least one element: wgpu checks the
-    // bound buffers against this when the bind group is made, not per draw.
-    let storage = |binding, element: usize| wgpu::BindGroupLayoutEntry {
+/// The `GpuFrame` uniform at `binding`.
+pub(super) fn frame_uniform_entry(binding: u32, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
         binding,
-        visibility: vis,
+        visibility,
         ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Storage { read_only: true },
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: wgpu::BufferSize::new(size_of::<GpuFrame>() as u64),
+        },
+        count: None,
+    }
+}
+
+/// A storage array at `binding` holding at least one `element`-byte element
+/// (wgpu checks the bound buffers against this when the bind group is made,
+/// not per draw).
+pub(super) fn storage_entry(
+    binding: u32,
+    read_only: bool,
+    element: usize,
+    visibility: wgpu::ShaderStages,
+) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
             has_dynamic_offset: false,
             min_binding_size: wgpu::BufferSize::new(element as u64),
         },
         count: None,
-    };
+    }
+}
+
+/// A whole buffer bound at `binding`.
+pub(super) fn buffer_entry(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
+    wgpu::BindGroupEntry {
+        binding,
+        resource: buffer.as_entire_binding(),
+    }
+}
+
+/// The group-0 bind group layout: the frame uniform, the light, cluster,
+/// index and object arrays, and the depth-aware tile ranges and indices.
+pub(super) fn frame_bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    let vis = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
+    let storage = |binding, element| storage_entry(binding, true, element, vis);
     device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("lantern frame"),
         entries: &[
-            wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: vis,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: wgpu::BufferSize::new(size_of::<GpuFrame>() as u64),
-                },
-                count: None,
-            },
+            frame_uniform_entry(0, vis),
             storage(1, size_of::<GpuLight>()),
             storage(2, size_of::<GpuCluster>()),
             storage(3, size_of::<u32>()),
             storage(4, size_of::<GpuObject>()),
-            // The depth-aware tile ranges and indices.
             storage(5, size_of::<GpuCluster>()),
             storage(6, size_of::<u32>()),
         ],

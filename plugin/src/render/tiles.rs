@@ -14,10 +14,10 @@
 //! lasts a frame or two. Tiles spanning more than 16 clusters, or whose merge
 //! would run past lavapipe's loop limit (see `TILE_WORK`), fall back too.
 
-use super::resources::SyncedBuffer;
+use super::resources::{SyncedBuffer, buffer_entry, frame_uniform_entry, storage_entry};
 use super::timing::TimedPass;
 use super::{RenderError, Renderer, VERTEX_BUFFER, depth_state};
-use crate::gpu::{GpuCluster, GpuFrame};
+use crate::gpu::GpuCluster;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -44,10 +44,8 @@ pub(super) struct TileLists {
     ready: Arc<AtomicBool>,
     /// Capacity of `indices`, in entries.
     capacity: u64,
-    /// The target size the state was made for.
+    /// The target size the state was made for (`ranges` and `output_group` follow it).
     size: (u32, u32),
-    /// Tiles across and down the target.
-    pub(super) grid: (u32, u32),
     input_group: Option<wgpu::BindGroup>,
     output_group: Option<wgpu::BindGroup>,
 }
@@ -79,19 +77,6 @@ impl TileListImage {
     }
 }
 
-fn storage_entry(binding: u32, read_only: bool, vis: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: vis,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Storage { read_only },
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
-    }
-}
-
 fn buffer(device: &wgpu::Device, label: &str, size: u64, usage: wgpu::BufferUsages) -> wgpu::Buffer {
     device.create_buffer(&wgpu::BufferDescriptor {
         label: Some(label),
@@ -99,6 +84,11 @@ fn buffer(device: &wgpu::Device, label: &str, size: u64, usage: wgpu::BufferUsag
         usage,
         mapped_at_creation: false,
     })
+}
+
+/// Tiles across and down a target of `size` pixels.
+fn tile_grid(size: (u32, u32)) -> (u32, u32) {
+    (size.0.div_ceil(TILE_SIZE), size.1.div_ceil(TILE_SIZE))
 }
 
 const TILE_STORAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE.union(wgpu::BufferUsages::COPY_SRC);
@@ -110,19 +100,10 @@ impl TileLists {
         let input_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("lantern tile lists in"),
             entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: cs,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: wgpu::BufferSize::new(size_of::<GpuFrame>() as u64),
-                    },
-                    count: None,
-                },
-                storage_entry(2, true, cs),
-                storage_entry(3, true, cs),
-                storage_entry(7, true, cs),
+                frame_uniform_entry(0, cs),
+                storage_entry(2, true, size_of::<GpuCluster>(), cs),
+                storage_entry(3, true, 4, cs),
+                storage_entry(7, true, 16, cs),
             ],
         });
         let output_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -138,9 +119,9 @@ impl TileLists {
                     },
                     count: None,
                 },
-                storage_entry(1, false, cs),
-                storage_entry(2, false, cs),
-                storage_entry(3, false, cs),
+                storage_entry(1, false, size_of::<GpuCluster>(), cs),
+                storage_entry(2, false, 4, cs),
+                storage_entry(3, false, 8, cs),
             ],
         });
         let empty = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -186,7 +167,7 @@ impl TileLists {
             cache: None,
         });
         let (w, h) = r.size();
-        let grid = (w.div_ceil(TILE_SIZE), h.div_ceil(TILE_SIZE));
+        let grid = tile_grid((w, h));
         let tiles = grid.0 as u64 * grid.1 as u64;
         let capacity = (tiles * ENTRIES_PER_TILE).max(4096);
         let alloc = buffer(
@@ -217,7 +198,6 @@ impl TileLists {
             ready: Arc::new(AtomicBool::new(false)),
             capacity,
             size: (w, h),
-            grid,
             input_group: None,
             output_group: None,
         }
@@ -265,14 +245,10 @@ impl Renderer {
             return (0, rebind);
         };
         let mut uploaded = 0;
-        let grid = (w.div_ceil(TILE_SIZE), h.div_ceil(TILE_SIZE));
         if t.size != (w, h) {
-            // The depth target was remade with the size.
+            // The depth target was remade with the size, and the tile grid may differ.
             t.size = (w, h);
-            t.output_group = None;
-        }
-        if grid != t.grid {
-            t.grid = grid;
+            let grid = tile_grid(t.size);
             t.ranges = buffer(
                 device,
                 "lantern tile ranges",
@@ -319,20 +295,14 @@ impl Renderer {
             t.input_group = None;
         }
         if t.input_group.is_none() {
-            fn e(binding: u32, b: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
-                wgpu::BindGroupEntry {
-                    binding,
-                    resource: b.as_entire_binding(),
-                }
-            }
             t.input_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("lantern tile lists in"),
                 layout: &t.input_layout,
                 entries: &[
-                    e(0, &frame.buffer),
-                    e(2, &clusters.buffer),
-                    e(3, &indices.buffer),
-                    e(7, &t.bounds.buffer),
+                    buffer_entry(0, &frame.buffer),
+                    buffer_entry(2, &clusters.buffer),
+                    buffer_entry(3, &indices.buffer),
+                    buffer_entry(7, &t.bounds.buffer),
                 ],
             }));
         }
@@ -346,18 +316,9 @@ impl Renderer {
                         binding: 0,
                         resource: wgpu::BindingResource::TextureView(&view),
                     },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: t.ranges.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: t.indices.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 3,
-                        resource: t.alloc.as_entire_binding(),
-                    },
+                    buffer_entry(1, &t.ranges),
+                    buffer_entry(2, &t.indices),
+                    buffer_entry(3, &t.alloc),
                 ],
             }));
         }
@@ -411,7 +372,14 @@ impl Renderer {
             pass.set_pipeline(&t.compute);
             pass.set_bind_group(0, t.input_group.as_ref(), &[]);
             pass.set_bind_group(2, t.output_group.as_ref(), &[]);
-            pass.dispatch_workgroups((t.grid.0 * t.grid.1).div_ceil(TILE_THREADS), 1, 1);
+            pass.dispatch_workgroups(
+                {
+                    let (columns, rows) = tile_grid(t.size);
+                    (columns * rows).div_ceil(TILE_THREADS)
+                },
+                1,
+                1,
+            );
         }
         if !t.pending {
             encoder.copy_buffer_to_buffer(&t.alloc, 0, &t.count_readback, 0, 8);
@@ -462,7 +430,8 @@ impl Renderer {
             staging.unmap();
             Ok(words)
         };
-        let tiles = (t.grid.0 * t.grid.1) as usize;
+        let (columns, rows) = tile_grid(t.size);
+        let tiles = (columns * rows) as usize;
         let ranges: Vec<GpuCluster> = read(&t.ranges)?
             .chunks_exact(2)
             .take(tiles)
@@ -472,8 +441,8 @@ impl Renderer {
             })
             .collect();
         Ok(Some(TileListImage {
-            columns: t.grid.0,
-            rows: t.grid.1,
+            columns,
+            rows,
             ranges,
             indices: read(&t.indices)?,
         }))

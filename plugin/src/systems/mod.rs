@@ -161,9 +161,7 @@ impl PackedLights {
     pub fn cluster_lights_at(&self, x: u32, y: u32, p: Vec3, width: u32, height: u32) -> &[u32] {
         let Some(view) = &self.view else { return &[] };
         let l = &view.layout;
-        let [gx, gy, _] = l.dims;
-        let tx = (((x as f32 + 0.5) / width as f32 * gx as f32) as u32).min(gx - 1);
-        let ty = (((y as f32 + 0.5) / height as f32 * gy as f32) as u32).min(gy - 1);
+        let (tx, ty) = l.column_of_pixel(x, y, width, height);
         self.lists.lights(l.index(tx, ty, l.slice_of(p.dot(view.forward))))
     }
 
