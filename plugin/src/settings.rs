@@ -141,6 +141,17 @@ pub struct LightingSettings {
     /// gain (`light_cost --threads N`; numbers in `benches/README.md`,
     /// "Defaults and why"). Raise it on machines with real cores.
     pub threads: usize,
+    /// List a light in a cluster only when its bounding sphere truly reaches
+    /// the cluster's cell (the piece of the view frustum between two column
+    /// planes, two row planes and two depths), instead of the cell's
+    /// view-space box. Perspective cells are narrower than their boxes near
+    /// their near end, so the box lists some pairs whose sphere misses the
+    /// cell; those add nothing to any pixel. Exact lists come within 0.1% of
+    /// the exact pair count (the rest is the rounding pad), against a few
+    /// percent more with the boxes, for more `Assign` time
+    /// (`benches/README.md`, "Exact cells"). The image is the same either
+    /// way. Default off.
+    pub exact_cells: bool,
     /// How `Cull` finds the visible lights. Default [`CullPath::Auto`].
     pub cull_path: CullPath,
     /// Leave out drawables whose bounding sphere is outside the view frustum
@@ -266,6 +277,7 @@ impl Default for LightingSettings {
             shading: ShadingMode::PerPixel,
             exposure: 1.0,
             threads: 1,
+            exact_cells: false,
             cull_path: CullPath::Auto,
             cull_objects: true,
             tone_mapping: ToneMapping::None,

@@ -12,7 +12,7 @@
 
 use glam::Vec3;
 use lantern::ClusterGrid;
-use lantern::cluster::{ClusterLayout, ClusterLists, LightBound, assign_lights};
+use lantern::cluster::{ClusterLayout, ClusterLists, LightBound, assign_lights, assign_lights_threaded};
 use lantern_tests::rng::Rng;
 use lantern_tests::test_light::TestLight as Light;
 
@@ -74,10 +74,13 @@ fn assignment_is_conservative_and_reasonably_tight() {
     let mut misses: Vec<String> = Vec::new();
     let (mut pairs, mut false_pos) = (0usize, 0usize);
     let mut lists = ClusterLists::default();
+    let mut exact_lists = ClusterLists::default();
     for scene in 0..2000 {
         let (layout, lights) = random_scene(&mut rng);
         let bounds: Vec<LightBound> = lights.iter().map(Light::bound).collect();
         assign_lights(&layout, &bounds, 0, &mut lists);
+        // The exact-cell lists too (LightingSettings::exact_cells), spots included.
+        assign_lights_threaded(&layout, &bounds, 0, 1, true, &mut Vec::new(), &mut exact_lists);
         for (i, light) in lights.iter().enumerate() {
             for _ in 0..200 {
                 // Uniform in the ball, biased towards the rim where misses hide.
@@ -88,10 +91,12 @@ fn assignment_is_conservative_and_reasonably_tight() {
                 }
                 let Some(c) = shader_cluster(&layout, p) else { continue };
                 checked += 1;
-                if !lists.lights(c).contains(&(i as u32)) {
-                    misses.push(format!(
-                        "scene {scene}: light {i} ({light:?}) reaches {p:?} in cluster {c} but is not listed"
-                    ));
+                for (lists, how) in [(&lists, "box"), (&exact_lists, "exact")] {
+                    if !lists.lights(c).contains(&(i as u32)) {
+                        misses.push(format!(
+                            "scene {scene} ({how}): light {i} ({light:?}) reaches {p:?} in cluster {c} but is not listed"
+                        ));
+                    }
                 }
             }
         }
@@ -144,4 +149,86 @@ fn brute_force_grid_lists_every_visible_light() {
     let mut lists = ClusterLists::default();
     assign_lights(&layout, &bounds, 2, &mut lists);
     assert_eq!(lists.lights(0), &[2], "the light behind the camera is not listed");
+}
+
+/// Point-light pairs against the exact referee (`ClusterLayout::cell_distance`,
+/// f64, unpadded cells): with exact cells (`LightingSettings::exact_cells`),
+/// every pair whose sphere truly reaches its cluster is listed, and the pairs
+/// listed beyond those are fewer than 1% of them; with boxes (the default)
+/// none is missed either, and more are listed. The
+/// scenes are the random ones above (points only) plus the default 16×9×24
+/// grid with 2,000 lights of range 0.3 to 3 in a 100 m view, as the benches use.
+#[test]
+fn point_light_pairs_are_within_one_percent_of_exact() {
+    let mut rng = Rng(0x51F1_5EED_0BAD_CAFE);
+    let (mut exact, mut listed, mut boxed, mut missed) = (0usize, 0usize, 0usize, Vec::new());
+    let mut lists = ClusterLists::default();
+    let mut box_lists = ClusterLists::default();
+    let mut check = |layout: &ClusterLayout, lights: &[(Vec3, f32)], lists: &mut ClusterLists, tag: &str| {
+        let bounds: Vec<LightBound> = lights.iter().map(|&(c, r)| LightBound::point(c, r)).collect();
+        assign_lights_threaded(layout, &bounds, 0, 1, true, &mut Vec::new(), lists);
+        assign_lights(layout, &bounds, 0, &mut box_lists);
+        listed += lists.indices.len();
+        boxed += box_lists.indices.len();
+        let [gx, gy, gz] = layout.dims;
+        for (i, &(c, r)) in lights.iter().enumerate() {
+            let depth = -c.z;
+            for z in 0..gz {
+                let (zn, zf) = layout.slice_depths(z);
+                if depth + r < zn || depth - r > zf {
+                    continue;
+                }
+                for y in 0..gy {
+                    for x in 0..gx {
+                        if layout.cell_distance(x, y, z, c.as_dvec3()) > r as f64 {
+                            continue;
+                        }
+                        exact += 1;
+                        let k = layout.index(x, y, z);
+                        for (lists, how) in [(&*lists, "exact"), (&box_lists, "box")] {
+                            if !lists.lights(k).contains(&(i as u32)) {
+                                missed.push(format!(
+                                    "{tag} ({how}): light {i} at {c:?} r {r} reaches cluster ({x}, {y}, {z}) unlisted"
+                                ));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    for scene in 0..400 {
+        let (layout, lights) = random_scene(&mut rng);
+        let points: Vec<(Vec3, f32)> = lights.iter().map(|l| (l.position, l.reach)).collect();
+        check(&layout, &points, &mut lists, &format!("scene {scene}"));
+    }
+    let layout = ClusterLayout::new(
+        &ClusterGrid::default(),
+        std::f32::consts::FRAC_PI_4,
+        16.0 / 9.0,
+        0.1,
+        100.0,
+    );
+    let points: Vec<(Vec3, f32)> = (0..2000)
+        .map(|_| {
+            let depth = rng.range(0.5, 100.0);
+            let p = Vec3::new(
+                rng.range(-1.0, 1.0) * depth * 0.75,
+                rng.range(-1.0, 1.0) * depth * 0.42,
+                -depth,
+            );
+            (p, rng.range(0.3, 3.0))
+        })
+        .collect();
+    check(&layout, &points, &mut lists, "default grid");
+    let extra = listed as f64 / exact as f64 - 1.0;
+    println!(
+        "{exact} exact pairs; listed: exact cells {listed} ({:+.3}%), boxes {boxed} ({:+.3}%); {} missed",
+        100.0 * extra,
+        100.0 * (boxed as f64 / exact as f64 - 1.0),
+        missed.len()
+    );
+    assert!(exact > 50_000, "too few pairs to judge: {exact}");
+    assert!(missed.is_empty(), "{} pairs missed; first: {}", missed.len(), missed[0]);
+    assert!(extra < 0.01, "listed pairs {:.3}% over the exact count", 100.0 * extra);
 }

@@ -1,8 +1,9 @@
 //! A repro matrix of light-culling failures known from other engines. Each
 //! scene is rendered with the depth-aware tile lists (the default), with the
-//! cluster lists, and brute force (one cluster holding every kept light: the
-//! same lights with the same culling radii, no culling beyond them), and the
-//! three images must agree within 1e-5 at every pixel. A light lost by either
+//! cluster lists, both again with exact cells (`LightingSettings::exact_cells`),
+//! and brute force (one cluster holding every kept light: the same lights with
+//! the same culling radii, no culling beyond them), and the images must agree
+//! within 1e-5 at every pixel. A light lost by either
 //! culling path shows up as a difference.
 
 use bevy_app::App;
@@ -32,15 +33,18 @@ fn floor_and_ball(app: &mut App) {
 /// Renders with tile lists, cluster lists and brute force; returns the worst relative difference.
 fn compare(app: &mut App, label: &str) -> f32 {
     let mut images = Vec::new();
-    for (lists, grid) in [
-        (LightLists::DepthAware, ClusterGrid::default()),
-        (LightLists::Clustered, ClusterGrid::default()),
-        (LightLists::Clustered, ClusterGrid::BRUTE_FORCE),
+    for (lists, grid, exact_cells) in [
+        (LightLists::DepthAware, ClusterGrid::default(), false),
+        (LightLists::Clustered, ClusterGrid::default(), false),
+        (LightLists::Clustered, ClusterGrid::BRUTE_FORCE, false),
+        (LightLists::Clustered, ClusterGrid::default(), true),
+        (LightLists::DepthAware, ClusterGrid::default(), true),
     ] {
         {
             let mut s = app.world_mut().resource_mut::<LightingSettings>();
             s.light_lists = lists;
             s.grid = grid;
+            s.exact_cells = exact_cells;
         }
         images.push(render(app));
     }
@@ -53,7 +57,12 @@ fn compare(app: &mut App, label: &str) -> f32 {
         .filter(|(c, p)| p[3] > 0.5 && c[0] + c[1] + c[2] > 0.2)
         .count();
     let mut worst = 0.0f32;
-    for (name, img) in [("tile lists", &images[0]), ("cluster lists", &images[1])] {
+    for (name, img) in [
+        ("tile lists", &images[0]),
+        ("cluster lists", &images[1]),
+        ("exact-cell cluster lists", &images[3]),
+        ("exact-cell tile lists", &images[4]),
+    ] {
         assert!(
             img.color.iter().flatten().all(|v| v.is_finite()),
             "{label}: {name}: NaN or inf"
@@ -70,8 +79,8 @@ fn compare(app: &mut App, label: &str) -> f32 {
         lit > 100,
         "{label}: the scene is not lit ({lit} pixels), so the comparison shows nothing"
     );
-    app.world_mut().resource_mut::<LightingSettings>().light_lists = LightLists::DepthAware;
-    app.world_mut().resource_mut::<LightingSettings>().grid = ClusterGrid::default();
+    let mut s = app.world_mut().resource_mut::<LightingSettings>();
+    (s.light_lists, s.grid, s.exact_cells) = (LightLists::DepthAware, ClusterGrid::default(), false);
     worst
 }
 

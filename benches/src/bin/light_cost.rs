@@ -18,7 +18,7 @@
 //! forced, on a 100k-light level with a given share of its lights moving:
 //! the measurement behind the auto choice's thresholds.
 //!
-//! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--grid 16x9x24] [--levels-only] [--no-levels] [--crossover]`
+//! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--grid 16x9x24] [--levels-only] [--no-levels] [--crossover]`
 
 use lantern::prelude::*;
 use lantern::{CullPath, LightStore, PackedLights};
@@ -60,12 +60,27 @@ fn median(mut v: Vec<Duration>) -> Duration {
     v[v.len() / 2]
 }
 
-/// Runs one level scene and prints its row.
-fn run_level(name: &str, level: Level, frames: usize, threads: Option<usize>) {
-    let mut a = level_app(level, true);
-    if let Some(t) = threads {
-        a.world_mut().resource_mut::<LightingSettings>().threads = t;
+/// The settings the command line changes: `--threads N`, `--exact-cells`.
+#[derive(Clone, Copy, Default)]
+struct Tuning {
+    threads: Option<usize>,
+    exact_cells: bool,
+}
+
+impl Tuning {
+    fn apply(self, a: &mut bevy_app::App) {
+        let mut s = a.world_mut().resource_mut::<LightingSettings>();
+        if let Some(t) = self.threads {
+            s.threads = t;
+        }
+        s.exact_cells = self.exact_cells;
     }
+}
+
+/// Runs one level scene and prints its row.
+fn run_level(name: &str, level: Level, frames: usize, tune: Tuning) {
+    let mut a = level_app(level, true);
+    tune.apply(&mut a);
     let mut bare = level_app(level, false);
     let mut per = [(); 5].map(|_| Vec::new());
     let (mut updates, mut bare_updates, mut changed, mut bytes) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
@@ -127,7 +142,7 @@ fn run_level(name: &str, level: Level, frames: usize, threads: Option<usize>) {
     );
 }
 
-fn levels(frames: usize, threads: Option<usize>) {
+fn levels(frames: usize, tune: Tuning) {
     println!(
         "\n{:<16} {:>8} {:>8} {:>6} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>7} {:>10}",
         "scene",
@@ -157,20 +172,20 @@ fn levels(frames: usize, threads: Option<usize>) {
         budget: 1024,
         lights_move: true,
     };
-    run_level("5-static_level", level, frames, threads);
+    run_level("5-static_level", level, frames, tune);
     let still = Level {
         camera_speed: 0.0,
         lights_move: false,
         ..level
     };
-    run_level("6-nothing_moves", still, frames, threads);
+    run_level("6-nothing_moves", still, frames, tune);
     let million = Level {
         static_lights: 1_000_000,
         moving_lights: 10_000,
         wobble_in_place: true,
         ..level
     };
-    run_level("7-a_million", million, (frames / 5).max(10), threads);
+    run_level("7-a_million", million, (frames / 5).max(10), tune);
 }
 
 /// Median light-stage time of `frames` frames of a level app forced onto one `Cull` path.
@@ -220,14 +235,15 @@ fn main() {
         eprintln!("warning: {e}");
     }
     let mut frames = 200usize;
-    let mut threads = None;
+    let mut tune = Tuning::default();
     let mut grid = ClusterGrid::default();
     let (mut with_levels, mut with_layouts) = (true, true);
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--frames" => frames = args.next().and_then(|v| v.parse().ok()).expect("--frames N"),
-            "--threads" => threads = Some(args.next().and_then(|v| v.parse().ok()).expect("--threads N")),
+            "--threads" => tune.threads = Some(args.next().and_then(|v| v.parse().ok()).expect("--threads N")),
+            "--exact-cells" => tune.exact_cells = true,
             "--grid" => {
                 let d: Vec<u32> = args
                     .next()
@@ -252,7 +268,7 @@ fn main() {
         }
     }
     if !with_layouts {
-        levels(frames, threads);
+        levels(frames, tune);
         return;
     }
     println!(
@@ -274,9 +290,7 @@ fn main() {
     for (layout, name) in [(Layout::Frustum, "a-frustum"), (Layout::ManyLights, "b-many_lights")] {
         for count in [1_000usize, 10_000, 100_000] {
             let mut a = app(layout, count, grid);
-            if let Some(t) = threads {
-                a.world_mut().resource_mut::<LightingSettings>().threads = t;
-            }
+            tune.apply(&mut a);
             let mut per = [Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new()];
             let mut updates = Vec::new();
             for i in 0..frames + 10 {
@@ -327,6 +341,6 @@ fn main() {
         }
     }
     if with_levels {
-        levels(frames, threads);
+        levels(frames, tune);
     }
 }

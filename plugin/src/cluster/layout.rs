@@ -59,6 +59,11 @@ pub struct ClusterLayout {
     col_offsets: Vec<[f32; 2]>,
     /// The row planes' offsets.
     row_offsets: Vec<[f32; 2]>,
+    /// Per column: its padded left and right view slopes `x / depth`
+    /// (perspective; the exact cell test builds the cell's corners from them).
+    col_slopes: Vec<[f32; 2]>,
+    /// Per row (from the top): its padded bottom and top view slopes `y / depth`.
+    row_slopes: Vec<[f32; 2]>,
     /// Slice boundaries: `slice_edges[k]..slice_edges[k + 1]` is slice k.
     slice_edges: Vec<f32>,
     /// Orthographic: absolute padding of slice depths (perspective pads relatively).
@@ -117,6 +122,12 @@ impl ClusterLayout {
             col_offsets: cols.iter().map(|p| [p[0].1, p[1].1]).collect(),
             row_planes: rows.iter().map(|p| [p[0].0, p[1].0]).collect(),
             row_offsets: rows.iter().map(|p| [p[0].1, p[1].1]).collect(),
+            col_slopes: (0..dims[0])
+                .map(|i| Self::tile_slopes(dims[0], tan_half_x, i, false))
+                .collect(),
+            row_slopes: (0..dims[1])
+                .map(|j| Self::tile_slopes(dims[1], tan_half_y, j, true))
+                .collect(),
             slice_edges,
             // The shader's view depth `dot(P, forward)` rounds relative to |P|, which
             // inside the box is at most far + half-width + half-height.
@@ -197,8 +208,7 @@ impl ClusterLayout {
     ) -> (Vec<[(Vec3, f32); 2]>, Vec<[(Vec3, f32); 2]>) {
         let cols = (0..dims[0])
             .map(|i| {
-                let slope = |k: u32| (-1.0 + 2.0 * k as f32 / dims[0] as f32) * tan_half_x;
-                let (l, r) = (slope(i) - INFLATE * tan_half_x, slope(i + 1) + INFLATE * tan_half_x);
+                let [l, r] = Self::tile_slopes(dims[0], tan_half_x, i, false);
                 if ortho {
                     [(Vec3::X, -l), (Vec3::NEG_X, r)]
                 } else {
@@ -211,8 +221,7 @@ impl ClusterLayout {
             .collect();
         let rows = (0..dims[1])
             .map(|j| {
-                let slope = |k: u32| (1.0 - 2.0 * k as f32 / dims[1] as f32) * tan_half_y;
-                let (t, b) = (slope(j) + INFLATE * tan_half_y, slope(j + 1) - INFLATE * tan_half_y);
+                let [b, t] = Self::tile_slopes(dims[1], tan_half_y, j, true);
                 if ortho {
                     [(Vec3::NEG_Y, t), (Vec3::Y, -b)]
                 } else {
@@ -224,6 +233,19 @@ impl ClusterLayout {
             })
             .collect();
         (cols, rows)
+    }
+
+    /// The padded low and high slope (or, orthographic, extent) of tile `i`
+    /// of `n` across `[-tan_half, tan_half]`; `down`: tile 0 is the top (rows).
+    fn tile_slopes(n: u32, tan_half: f32, i: u32, down: bool) -> [f32; 2] {
+        let pad = INFLATE * tan_half;
+        if down {
+            let slope = |k: u32| (1.0 - 2.0 * k as f32 / n as f32) * tan_half;
+            [slope(i + 1) - pad, slope(i) + pad]
+        } else {
+            let slope = |k: u32| (-1.0 + 2.0 * k as f32 / n as f32) * tan_half;
+            [slope(i) - pad, slope(i + 1) + pad]
+        }
     }
 
     fn side_planes(ortho: bool, tan_half_x: f32, tan_half_y: f32) -> [(Vec3, f32); 4] {
@@ -330,15 +352,8 @@ impl ClusterLayout {
     fn compute_aabb(&self, x: u32, y: u32, z: u32) -> (Vec3, Vec3) {
         let (zn, zf) = self.slice_depths(z);
         let (zn, zf) = self.pad_depths(zn, zf);
-        let [gx, gy, _] = self.dims;
-        let sx0 = (-1.0 + 2.0 * x as f32 / gx as f32) * self.tan_half_x;
-        let sx1 = (-1.0 + 2.0 * (x + 1) as f32 / gx as f32) * self.tan_half_x;
         // Row 0 is the top of the screen.
-        let sy1 = (1.0 - 2.0 * y as f32 / gy as f32) * self.tan_half_y;
-        let sy0 = (1.0 - 2.0 * (y + 1) as f32 / gy as f32) * self.tan_half_y;
-        let pad_x = INFLATE * self.tan_half_x;
-        let pad_y = INFLATE * self.tan_half_y;
-        let (sx0, sx1, sy0, sy1) = (sx0 - pad_x, sx1 + pad_x, sy0 - pad_y, sy1 + pad_y);
+        let ([sx0, sx1], [sy0, sy1]) = (self.col_slopes[x as usize], self.row_slopes[y as usize]);
         if self.orthographic {
             // A box: the tile's extent at every depth.
             return (Vec3::new(sx0, sy0, -zf), Vec3::new(sx1, sy1, -zn));
@@ -375,6 +390,93 @@ impl ClusterLayout {
             return false;
         }
         (0..4).all(|i| self.side_planes[i].dot(center) + self.side_offsets[i] <= radius)
+    }
+
+    /// The referee for the assignment's tightness: the exact distance, in
+    /// f64, from view-space point `p` to cluster `(x, y, z)` as the shader
+    /// partitions the view (no padding): 0 inside; otherwise the nearest of
+    /// the face projections that land on their face and the twelve edges.
+    /// For tests and benchmarks (`assign_lights` uses an f32 test of the
+    /// padded cell); a light whose sphere reaches the cluster has
+    /// `cell_distance(..) <= radius`.
+    pub fn cell_distance(&self, x: u32, y: u32, z: u32, p: glam::DVec3) -> f64 {
+        use glam::DVec3;
+        let [gx, gy, _] = self.dims;
+        let (thx, thy) = (self.tan_half_x as f64, self.tan_half_y as f64);
+        let sx = [
+            (-1.0 + 2.0 * x as f64 / gx as f64) * thx,
+            (-1.0 + 2.0 * (x + 1) as f64 / gx as f64) * thx,
+        ];
+        let sy = [
+            (1.0 - 2.0 * (y + 1) as f64 / gy as f64) * thy,
+            (1.0 - 2.0 * y as f64 / gy as f64) * thy,
+        ];
+        let (zn, zf) = self.slice_depths(z);
+        let zr = [zn as f64, zf as f64];
+        // Half-spaces a·q ≥ b with unit a.
+        let planes: [(DVec3, f64); 6] = if self.orthographic {
+            [
+                (DVec3::X, sx[0]),
+                (DVec3::NEG_X, -sx[1]),
+                (DVec3::Y, sy[0]),
+                (DVec3::NEG_Y, -sy[1]),
+                (DVec3::NEG_Z, zr[0]),
+                (DVec3::Z, -zr[1]),
+            ]
+        } else {
+            [
+                (DVec3::new(1.0, 0.0, sx[0]).normalize(), 0.0),
+                (DVec3::new(-1.0, 0.0, -sx[1]).normalize(), 0.0),
+                (DVec3::new(0.0, 1.0, sy[0]).normalize(), 0.0),
+                (DVec3::new(0.0, -1.0, -sy[1]).normalize(), 0.0),
+                (DVec3::NEG_Z, zr[0]),
+                (DVec3::Z, -zr[1]),
+            ]
+        };
+        let eps = 1e-12 * (1.0 + p.length());
+        let inside = |q: DVec3, skip: usize| {
+            planes
+                .iter()
+                .enumerate()
+                .all(|(i, (a, b))| i == skip || a.dot(q) - b >= -eps)
+        };
+        if inside(p, usize::MAX) {
+            return 0.0;
+        }
+        let mut best = f64::INFINITY;
+        for (i, (a, b)) in planes.iter().enumerate() {
+            let q = p - (a.dot(p) - b) * *a;
+            if inside(q, i) {
+                best = best.min((p - q).length());
+            }
+        }
+        let corner = |ix: usize, iy: usize, id: usize| {
+            let d = zr[id];
+            let w = if self.orthographic { 1.0 } else { d };
+            DVec3::new(sx[ix] * w, sy[iy] * w, -d)
+        };
+        let segment = |a: DVec3, b: DVec3| {
+            let ab = b - a;
+            let t = ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
+            (p - (a + t * ab)).length()
+        };
+        for ix in 0..2 {
+            for iy in 0..2 {
+                for id in 0..2 {
+                    let c = corner(ix, iy, id);
+                    if ix == 0 {
+                        best = best.min(segment(c, corner(1, iy, id)));
+                    }
+                    if iy == 0 {
+                        best = best.min(segment(c, corner(ix, 1, id)));
+                    }
+                    if id == 0 {
+                        best = best.min(segment(c, corner(ix, iy, 1)));
+                    }
+                }
+            }
+        }
+        best
     }
 }
 

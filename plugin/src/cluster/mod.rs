@@ -255,7 +255,7 @@ pub const MIN_LIGHTS_PER_THREAD: usize = 2048;
 /// Builds the cluster lists for `bounds` on one thread. Light `i` is written
 /// as `index_base + i`. See [`assign_lights_threaded`].
 pub fn assign_lights(layout: &ClusterLayout, bounds: &[LightBound], index_base: u32, out: &mut ClusterLists) {
-    assign_lights_threaded(layout, bounds, index_base, 1, &mut Vec::new(), out);
+    assign_lights_threaded(layout, bounds, index_base, 1, false, &mut Vec::new(), out);
 }
 
 /// Builds the cluster lists for `bounds` with up to `threads` scoped threads
@@ -263,12 +263,15 @@ pub fn assign_lights(layout: &ClusterLayout, bounds: &[LightBound], index_base: 
 /// `(cluster, light)` pairs in light order. A count pass over all batches, a
 /// prefix sum, then a fill pass in batch order: within every cluster the
 /// lights are ascending, so the result is identical for every thread count.
-/// `scratch` holds the per-thread pair buffers between frames.
+/// `scratch` holds the per-thread pair buffers between frames. `exact`:
+/// list only the pairs whose sphere truly reaches the cluster (see
+/// [`ClusterLayout::for_each_cluster`]).
 pub fn assign_lights_threaded(
     layout: &ClusterLayout,
     bounds: &[LightBound],
     index_base: u32,
     threads: usize,
+    exact: bool,
     scratch: &mut Vec<Vec<(u32, u32)>>,
     out: &mut ClusterLists,
 ) {
@@ -283,7 +286,7 @@ pub fn assign_lights_threaded(
         let end = (start + chunk).min(bounds.len());
         for (j, b) in bounds[start..end].iter().enumerate() {
             let light = index_base + (start + j) as u32;
-            layout.for_each_cluster(b, |c| pairs.push((c as u32, light)));
+            layout.for_each_cluster(b, exact, |c| pairs.push((c as u32, light)));
         }
     };
     if threads == 1 {

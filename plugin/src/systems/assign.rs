@@ -46,6 +46,7 @@ pub fn assign_clusters(
         &scratch.bounds,
         base,
         settings.threads,
+        settings.exact_cells,
         &mut scratch.pairs,
         &mut packed.lists,
     );

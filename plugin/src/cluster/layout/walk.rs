@@ -47,26 +47,113 @@ impl ClusterLayout {
         if ORTHO { (1.0, 1.0) } else { (1.0 / lo, 1.0 / hi) }
     }
 
+    /// Whether the sphere `(c, r)` reaches the perspective cell of column `x`,
+    /// row `y` (`[x, y]`), between the (padded) view depths `zn` and `zf`: whether the
+    /// distance from `c` to the cell is at most `r`. Exact up to f32
+    /// rounding and accepting when in doubt: the cell is the padded one the
+    /// AABBs are built from, and the reach allows a relative `1e-5` more.
+    ///
+    /// The cell is `{(u·d, v·d, −d) : u ∈ [u0, u1], v ∈ [v0, v1], d ∈ [zn, zf]}`.
+    /// At depth `d` the nearest point clamps `c.x / d` and `c.y / d` into the
+    /// slope ranges, so the squared distance there is
+    /// `h(d) = dx(d)² + dy(d)² + (d + c.z)²`. `h` is convex (the distance to
+    /// a convex set, minimised over each cross-section) and continuously
+    /// differentiable, and on each piece where the clamps do not change it is
+    /// a quadratic with its stationary point at
+    /// `d* = (a·c.x + b·c.y − c.z) / (a² + b² + 1)`, `a` the clamped `u`
+    /// slope or 0, `b` likewise. Its minimum over `[zn, zf]` is therefore at
+    /// one of those `d*` (clamped into the slab), each evaluated with the
+    /// true clamps; only the clamp states the slab passes through need one.
+    ///
+    /// Cheapest first. The walk itself tests the cross-section at the
+    /// centre's own depth (with the row's and the slab's parts computed once
+    /// per row) and then the box; this makes the rest: a boundary plane the
+    /// centre is beyond by more than `r`, then the candidates of the clamp
+    /// states met between `zn` and `zf` (usually one). `reach2` is the
+    /// squared reach, [`Self::cell_reach`]. Out of line: inlined, it made the
+    /// walk's loop 5% slower on `light_cost`'s scene 5.
+    #[inline(never)]
+    fn sphere_reaches_cell(&self, c: Vec3, r: f32, reach2: f32, [x, y]: [u32; 2], [zn, zf]: [f32; 2]) -> bool {
+        let ([u0, u1], [v0, v1]) = (self.col_slopes[x as usize], self.row_slopes[y as usize]);
+        let h = |d: f32| {
+            let dx = (u0 * d - c.x).max(c.x - u1 * d).max(0.0);
+            let dy = (v0 * d - c.y).max(c.y - v1 * d).max(0.0);
+            let dz = d + c.z;
+            dx * dx + dy * dy + dz * dz
+        };
+        let [cl, cr] = self.col_planes[x as usize];
+        let [rt, rb] = self.row_planes[y as usize];
+        if cl.dot(c) < -r || cr.dot(c) < -r || rt.dot(c) < -r || rb.dot(c) < -r {
+            return false;
+        }
+        // Only the clamp states the slab passes through: as d grows, c.x / d
+        // moves one way, so x's state (0: clamped to u0, 1: free, 2: clamped to
+        // u1) runs monotonically from its value at zn to its value at zf; y's too.
+        let state = |p: f32, lo: f32, hi: f32, d: f32| {
+            if p < lo * d {
+                0usize
+            } else if p > hi * d {
+                2
+            } else {
+                1
+            }
+        };
+        let (ax, bx) = (state(c.x, u0, u1, zn), state(c.x, u0, u1, zf));
+        let (ay, by) = (state(c.y, v0, v1, zn), state(c.y, v0, v1, zf));
+        let (sx, sy) = ([u0, 0.0, u1], [v0, 0.0, v1]);
+        for a in sx.iter().take(ax.max(bx) + 1).skip(ax.min(bx)) {
+            for b in sy.iter().take(ay.max(by) + 1).skip(ay.min(by)) {
+                let d = (a * c.x + b * c.y - c.z) / (a * a + b * b + 1.0);
+                if h(d.clamp(zn, zf)) <= reach2 {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+
+    /// The squared distance within which a cell counts as reached by a
+    /// sphere of radius `r` at view depth `depth`: `r` plus a relative `1e-5`.
+    #[inline]
+    fn cell_reach(r: f32, depth: f32) -> f32 {
+        let reach = r * (1.0 + 1e-5) + 1e-5 * (depth.abs() + r);
+        reach * reach
+    }
+
     /// Calls `f(cluster_index)` for every cluster the bound touches, in ascending cluster order.
     ///
     /// Slice by slice, the sphere is cut to the slab of that slice; the slab
     /// piece's screen extent gives the candidate tiles, and each candidate is
     /// tested against the cluster's AABB (and, for spots, the cone against the
     /// cluster's bounding sphere).
+    ///
+    /// `exact`: a perspective candidate whose box the sphere reaches is also
+    /// tested against the cell itself ([`Self::sphere_reaches_cell`]), so
+    /// only the pairs whose sphere truly reaches the cell are listed
+    /// (`LightingSettings::exact_cells`). An orthographic cell is its box, so
+    /// there the lists are exact either way.
     #[inline(always)]
-    pub fn for_each_cluster(&self, bound: &LightBound, f: impl FnMut(usize)) {
-        // One walk per projection, so the perspective path carries no orthographic
-        // branches; the orthographic one is out of line so this stays small enough to inline.
+    pub fn for_each_cluster(&self, bound: &LightBound, exact: bool, f: impl FnMut(usize)) {
+        // One walk per projection and test, so the default path carries no
+        // orthographic or exact branches; the others are out of line so this
+        // stays small enough to inline.
         if self.orthographic {
             self.walk_orthographic(bound, f);
+        } else if exact {
+            self.walk_exact(bound, f);
         } else {
-            self.walk::<false>(bound, f);
+            self.walk::<false, false>(bound, f);
         }
     }
 
     #[inline(never)]
     fn walk_orthographic(&self, bound: &LightBound, f: impl FnMut(usize)) {
-        self.walk::<true>(bound, f);
+        self.walk::<true, false>(bound, f);
+    }
+
+    #[inline(never)]
+    fn walk_exact(&self, bound: &LightBound, f: impl FnMut(usize)) {
+        self.walk::<false, true>(bound, f);
     }
 
     // One function on purpose: split into helpers (each `#[inline(always)]`),
@@ -74,7 +161,7 @@ impl ClusterLayout {
     // inlined loops out differently), so it stays whole; the steps are the
     // module docs' list.
     #[inline(always)]
-    fn walk<const ORTHO: bool>(&self, bound: &LightBound, mut f: impl FnMut(usize)) {
+    fn walk<const ORTHO: bool, const EXACT: bool>(&self, bound: &LightBound, mut f: impl FnMut(usize)) {
         let (c, r) = (bound.center, bound.radius);
         let depth = -c.z;
         let d_lo = (depth - r).max(self.near);
@@ -85,6 +172,7 @@ impl ClusterLayout {
         let (s_lo, s_hi) = self.pad::<ORTHO>(d_lo, d_hi);
         let (z0, z1) = (self.slice_search(s_lo), self.slice_search(s_hi));
         let r2 = r * r;
+        let reach2 = if EXACT { Self::cell_reach(r, depth) } else { 0.0 };
         // Columns and rows the sphere can touch, exactly against their boundary planes:
         // the slope range of the whole sphere, then trimmed at both ends.
         let [gx, gy, _] = self.dims;
@@ -137,6 +225,8 @@ impl ClusterLayout {
                 0.0
             };
             let rs = (r2 - dz * dz).max(0.0).sqrt();
+            // The depth in the slab nearest the centre, and its part of the squared distance.
+            let (dc, dz2) = (depth.clamp(zn, zf), dz * dz);
             // With several slices, the cross-section in this slab can cover fewer tiles.
             let (x0, x1, y0, y1) = if z0 == z1 {
                 (px0, px1, py0, py1)
@@ -151,12 +241,47 @@ impl ClusterLayout {
             }
             for y in y0..=y1 {
                 let row = self.index(0, y, z);
-                for x in x0..=x1 {
-                    let i = row + x as usize;
-                    let (lo, hi) = self.aabbs[i];
-                    if c.clamp(lo, hi).distance_squared(c) > r2 {
-                        continue;
+                // The row's and the slab's parts of the squared distance from the
+                // centre to the cell's cross-section at depth `dc`.
+                let row_part = if EXACT {
+                    let [v0, v1] = self.row_slopes[y as usize];
+                    let dy = (v0 * dc - c.y).max(c.y - v1 * dc).max(0.0);
+                    dy * dy + dz2
+                } else {
+                    0.0
+                };
+                // Whether the sphere reaches cluster (x, y, z): its box; exact, a
+                // point of the cell's cross-section at the centre's depth within
+                // reach settles it first, and a box reached is then checked
+                // against the cell. (An orthographic cell is its box.)
+                let reaches = |x: u32| {
+                    if EXACT {
+                        let [u0, u1] = self.col_slopes[x as usize];
+                        let dx = (u0 * dc - c.x).max(c.x - u1 * dc).max(0.0);
+                        if dx * dx + row_part <= reach2 {
+                            return true;
+                        }
                     }
+                    let (lo, hi) = self.aabbs[row + x as usize];
+                    c.clamp(lo, hi).distance_squared(c) <= r2
+                        && (!EXACT || self.sphere_reaches_cell(c, r, reach2, [x, y], [zn, zf]))
+                };
+                // The columns reached in this row and slab are contiguous (the
+                // sphere's piece there is convex, so its slopes form an interval):
+                // find the first and the last, and take every column between.
+                let mut a = x0;
+                while a <= x1 && !reaches(a) {
+                    a += 1;
+                }
+                if a > x1 {
+                    continue;
+                }
+                let mut b = x1;
+                while b > a && !reaches(b) {
+                    b -= 1;
+                }
+                for x in a..=b {
+                    let i = row + x as usize;
                     if let Some(cone) = &bound.cone {
                         let (sc, sr) = self.spheres[i];
                         if !cone_touches_sphere(cone, sc, sr) {
