@@ -40,6 +40,16 @@ impl Wobble {
     pub fn new(rest: Vec3, phase: f32) -> Self {
         Self { rest, phase }
     }
+
+    /// The rest position.
+    pub fn rest(&self) -> Vec3 {
+        self.rest
+    }
+
+    /// The phase.
+    pub fn phase(&self) -> f32 {
+        self.phase
+    }
 }
 
 /// Frame counter driving the motion.
@@ -271,6 +281,42 @@ pub struct Level {
     pub budget: usize,
     /// Whether the lights move at all.
     pub lights_move: bool,
+}
+
+impl Level {
+    /// Scene 5, a static level: 100,000 static lights over 1 km × 1 km, 1,000
+    /// wobbling within 50 m of the camera's path, the camera walking at 5 m/s,
+    /// budget 1,024.
+    pub fn static_level() -> Self {
+        Level {
+            static_lights: 100_000,
+            moving_lights: 1_000,
+            side: 1000.0,
+            camera_speed: 5.0,
+            wobble_in_place: false,
+            budget: 1024,
+            lights_move: true,
+        }
+    }
+
+    /// Scene 6: scene 5 with nothing moving, the camera included.
+    pub fn nothing_moves() -> Self {
+        Level {
+            camera_speed: 0.0,
+            lights_move: false,
+            ..Self::static_level()
+        }
+    }
+
+    /// Scene 7: a million lights, 1% of them wobbling where they are, budget 1,024.
+    pub fn a_million() -> Self {
+        Level {
+            static_lights: 1_000_000,
+            moving_lights: 10_000,
+            wobble_in_place: true,
+            ..Self::static_level()
+        }
+    }
 }
 
 /// The camera of a level scene, 2 m above the ground, walking along −Z.

@@ -135,11 +135,12 @@ pub struct LightingSettings {
     /// Threads for cluster assignment (crossbeam scoped threads; the calling
     /// thread takes the first batch, and batches smaller than
     /// [`MIN_LIGHTS_PER_THREAD`](crate::cluster::MIN_LIGHTS_PER_THREAD) stay
-    /// on one thread). The result is identical for every value. Default 1: on
-    /// the 2-vCPU machine this project is measured on, 2 threads were no
-    /// faster, since thread start-up and the serial count/fill passes eat the
-    /// gain (`light_cost --threads N`; numbers in `benches/README.md`,
-    /// "Defaults and why"). Raise it on machines with real cores.
+    /// on one thread). The result is identical for every value. Default: the
+    /// machine's available parallelism. On the 2-vCPU machine this project is
+    /// measured on, 2 threads assign 100,000 moving lights 1.47× faster than
+    /// one and 10,000 1.26× faster; up to 2,048 kept lights one thread does
+    /// it all (`light_cost --threads N`; numbers in `benches/README.md`,
+    /// "Defaults and why"). Set 1 to keep Lantern on the calling thread.
     pub threads: usize,
     /// List a light in a cluster only when its bounding sphere truly reaches
     /// the cluster's cell (the piece of the view frustum between two column
@@ -276,7 +277,7 @@ impl Default for LightingSettings {
             min_irradiance: 1e-3,
             shading: ShadingMode::PerPixel,
             exposure: 1.0,
-            threads: 1,
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
             exact_cells: false,
             cull_path: CullPath::Auto,
             cull_objects: true,

@@ -232,3 +232,45 @@ fn point_light_pairs_are_within_one_percent_of_exact() {
     assert!(missed.is_empty(), "{} pairs missed; first: {}", missed.len(), missed[0]);
     assert!(extra < 0.01, "listed pairs {:.3}% over the exact count", 100.0 * extra);
 }
+
+/// The threaded assignment gives the same lists for every thread count, with
+/// enough lights that the batches really run on several threads
+/// (`MIN_LIGHTS_PER_THREAD` each), boxes and exact cells alike.
+#[test]
+fn threaded_assignment_is_identical_for_every_thread_count() {
+    let mut rng = Rng(0xD1CE_F00D_1234_5678);
+    let layout = ClusterLayout::new(&ClusterGrid::default(), 1.0, 16.0 / 9.0, 0.1, 100.0);
+    let n = 5 * lantern::cluster::MIN_LIGHTS_PER_THREAD + 17;
+    let bounds: Vec<LightBound> = (0..n)
+        .map(|_| {
+            let depth = rng.range(-5.0, 110.0);
+            let p = Vec3::new(rng.range(-1.0, 1.0) * depth, rng.range(-1.0, 1.0) * depth * 0.6, -depth);
+            LightBound::point(p, rng.range(0.1, 4.0))
+        })
+        .collect();
+    for exact in [false, true] {
+        let mut one = ClusterLists::default();
+        assign_lights_threaded(&layout, &bounds, 3, 1, exact, &mut Vec::new(), &mut one);
+        assert!(
+            one.pair_count() > n,
+            "too few pairs to mean anything: {}",
+            one.pair_count()
+        );
+        let mut scratch = Vec::new();
+        for threads in [2, 3, 4, 7] {
+            let mut many = ClusterLists::default();
+            // Twice with the same scratch: reused buffers must not leak between frames.
+            for _ in 0..2 {
+                assign_lights_threaded(&layout, &bounds, 3, threads, exact, &mut scratch, &mut many);
+                assert_eq!(
+                    many.ranges, one.ranges,
+                    "exact {exact}, {threads} threads: ranges differ"
+                );
+                assert_eq!(
+                    many.indices, one.indices,
+                    "exact {exact}, {threads} threads: indices differ"
+                );
+            }
+        }
+    }
+}

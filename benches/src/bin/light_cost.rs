@@ -163,29 +163,9 @@ fn levels(frames: usize, tune: Tuning) {
         "B/light",
         "worst"
     );
-    let level = Level {
-        static_lights: 100_000,
-        moving_lights: 1_000,
-        side: 1000.0,
-        camera_speed: 5.0,
-        wobble_in_place: false,
-        budget: 1024,
-        lights_move: true,
-    };
-    run_level("5-static_level", level, frames, tune);
-    let still = Level {
-        camera_speed: 0.0,
-        lights_move: false,
-        ..level
-    };
-    run_level("6-nothing_moves", still, frames, tune);
-    let million = Level {
-        static_lights: 1_000_000,
-        moving_lights: 10_000,
-        wobble_in_place: true,
-        ..level
-    };
-    run_level("7-a_million", million, (frames / 5).max(10), tune);
+    run_level("5-static_level", Level::static_level(), frames, tune);
+    run_level("6-nothing_moves", Level::nothing_moves(), frames, tune);
+    run_level("7-a_million", Level::a_million(), (frames / 5).max(10), tune);
 }
 
 /// Median light-stage time of `frames` frames of a level app forced onto one `Cull` path.

@@ -280,7 +280,11 @@ pub fn assign_lights_threaded(
         .min(bounds.len().div_ceil(MIN_LIGHTS_PER_THREAD).max(1));
     scratch.resize_with(threads, Vec::new);
     let chunk = bounds.len().div_ceil(threads).max(1);
-    let generate = |t: usize, pairs: &mut Vec<(u32, u32)>| {
+    let generate = |t: usize, out: &mut Vec<(u32, u32)>| {
+        // Pushed through a Vec on this thread's own stack: the scratch Vecs'
+        // headers sit side by side, and each push writes its length, so two
+        // threads pushing through them would share a cache line.
+        let mut pairs = std::mem::take(out);
         pairs.clear();
         let start = (t * chunk).min(bounds.len());
         let end = (start + chunk).min(bounds.len());
@@ -288,6 +292,7 @@ pub fn assign_lights_threaded(
             let light = index_base + (start + j) as u32;
             layout.for_each_cluster(b, exact, |c| pairs.push((c as u32, light)));
         }
+        *out = pairs;
     };
     if threads == 1 {
         generate(0, &mut scratch[0]);
