@@ -23,12 +23,16 @@ build multi_threaded --features multi_threaded
 
 stamp="$(date -u +%Y-%m-%dT%H:%M:%SZ)"
 # Runs per build: Bevy on Lantern's grid; the same with Lantern's assignment
-# on two threads (Lantern's default is one); Bevy with its default ClusterConfig.
-runs=("matched:--bevy-config matched" "matched-lantern2t:--bevy-config matched --lantern-threads 2" "default:--bevy-config default")
+# on one thread (Lantern's default is the machine's parallelism); the same with
+# exact cells; Bevy with its default ClusterConfig; the level scenes; the sweep.
+runs=("matched:--bevy-config matched" "matched-lantern1t:--bevy-config matched --lantern-threads 1" "matched-exact:--bevy-config matched --exact-cells" "default:--bevy-config default" "levels:--levels" "sweep:")
 for variant in single multi_threaded; do
     for run in "${runs[@]}"; do
         config="${run%%:*}"
         read -r -a flags <<< "${run#*:}"
+        if [ "$config" = sweep ]; then
+            flags=(--sweep "$out_dir/cost-vs-lights-$variant.svg")
+        fi
         log="$out_dir/$variant-$config.txt"
         {
             echo "# $(date -u +%Y-%m-%dT%H:%M:%SZ) (run.sh started $stamp)  nproc=$(nproc)  variant=$variant  run=$config  $(uname -srm)"

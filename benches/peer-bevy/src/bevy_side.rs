@@ -38,9 +38,9 @@ use std::time::{Duration, Instant};
 /// How Bevy's cluster grid is configured.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BevyConfig {
-    /// The same grid as Lantern: `ClusterConfig::XYZ` with Lantern's dimensions,
-    /// first slice depth 5.0, far plane fixed at the camera's far (1000),
-    /// no dynamic resizing.
+    /// The same grid as Lantern: `ClusterConfig::XYZ` with Lantern's dimensions
+    /// and first slice depth, far plane fixed at the camera's far, no dynamic
+    /// resizing.
     Matched,
     /// `ClusterConfig::default()`: `FixedZ { total: 4096, z_slices: 24 }`,
     /// far = farthest light of the previous frame, dynamic resizing on.
@@ -49,13 +49,13 @@ pub enum BevyConfig {
 
 impl BevyConfig {
     /// The `ClusterConfig` component for the camera.
-    pub fn cluster_config(self, dims: UVec3, first_slice_depth: f32) -> ClusterConfig {
+    pub fn cluster_config(self, dims: UVec3, first_slice_depth: f32, far: f32) -> ClusterConfig {
         match self {
             BevyConfig::Matched => ClusterConfig::XYZ {
                 dimensions: dims,
                 z_config: ClusterZConfig {
                     first_slice_depth,
-                    far_z_mode: ClusterFarZMode::Constant(scenes::FAR),
+                    far_z_mode: ClusterFarZMode::Constant(far),
                 },
                 dynamic_resizing: false,
             },
@@ -179,8 +179,54 @@ fn wobble(mut tick: ResMut<Tick>, mut q: Query<(&Wobble, &mut Transform)>) {
     }
 }
 
-/// Builds Bevy's app with `lights` and the camera configured by `config`.
+/// Bevy's camera: where it starts, its projection, and its walk along −Z.
+#[derive(Clone, Copy, Debug)]
+pub struct CameraSpec {
+    /// Start position (looking along −Z).
+    pub translation: Vec3,
+    /// Vertical field of view, radians.
+    pub fov: f32,
+    /// Near plane.
+    pub near: f32,
+    /// Far plane.
+    pub far: f32,
+    /// Metres per second along −Z, 60 frames a second (`lantern_benches::walk`).
+    pub speed: f32,
+}
+
+impl CameraSpec {
+    /// The scenes' camera: at the origin, still.
+    pub fn scenes() -> Self {
+        Self {
+            translation: Vec3::ZERO,
+            fov: scenes::FOV_Y,
+            near: scenes::NEAR,
+            far: scenes::FAR,
+            speed: 0.0,
+        }
+    }
+}
+
+/// Moves the camera as `lantern_benches::walk` moves Lantern's.
+#[derive(Component)]
+struct Walker(f32);
+
+fn walk(mut q: Query<(&Walker, &mut Transform)>) {
+    for (w, mut t) in &mut q {
+        t.translation.z -= w.0 / 60.0;
+    }
+}
+
+/// Builds Bevy's app with `lights` and the scenes' camera configured by `config`.
 pub fn build(lights: &[LightSpec], config: ClusterConfig) -> App {
+    build_with(lights, config, CameraSpec::scenes(), true)
+}
+
+/// Builds Bevy's app with `lights` (each moving by its [`Wobble`]) and
+/// `camera`. Without `with_lights` the lights' entities get only their
+/// transform and motion, no light component: the app to subtract, for the
+/// time Bevy's lighting adds to a frame.
+pub fn build_with(lights: &[LightSpec], config: ClusterConfig, camera: CameraSpec, with_lights: bool) -> App {
     let mut app = App::new();
     app.add_plugins((
         TaskPoolPlugin::default(),
@@ -194,7 +240,7 @@ pub fn build(lights: &[LightSpec], config: ClusterConfig) -> App {
     .insert_resource(cpu_cluster_settings())
     .init_resource::<Tick>()
     .init_resource::<SetTimers>()
-    .add_systems(Update, wobble)
+    .add_systems(Update, (wobble, walk))
     // As bevy_render's CameraPlugin registers its camera_system.
     .add_systems(PostStartup, camera_system.in_set(CameraUpdateSystems))
     .add_systems(
@@ -239,9 +285,9 @@ pub fn build(lights: &[LightSpec], config: ClusterConfig) -> App {
     world.spawn((
         Camera3d::default(),
         Projection::Perspective(PerspectiveProjection {
-            fov: scenes::FOV_Y,
-            near: scenes::NEAR,
-            far: scenes::FAR,
+            fov: camera.fov,
+            near: camera.near,
+            far: camera.far,
             aspect_ratio: scenes::WIDTH as f32 / scenes::HEIGHT as f32,
             ..Default::default()
         }),
@@ -249,7 +295,8 @@ pub fn build(lights: &[LightSpec], config: ClusterConfig) -> App {
             size: UVec2::new(scenes::WIDTH, scenes::HEIGHT),
         },
         config,
-        Transform::IDENTITY,
+        Transform::from_translation(camera.translation),
+        Walker(camera.speed),
     ));
     for l in lights {
         let transform = Transform::from_translation(l.rest).with_rotation(l.rotation);
@@ -257,28 +304,27 @@ pub fn build(lights: &[LightSpec], config: ClusterConfig) -> App {
             rest: l.rest,
             phase: l.phase,
         };
+        let mut e = world.spawn(transform);
+        if l.moves {
+            e.insert(wobble);
+        }
+        if !with_lights {
+            continue;
+        }
         match l.kind {
             LightKind::Point => {
-                world.spawn((
-                    PointLight {
-                        range: l.range,
-                        ..Default::default()
-                    },
-                    transform,
-                    wobble,
-                ));
+                e.insert(PointLight {
+                    range: l.range,
+                    ..Default::default()
+                });
             }
             LightKind::Spot { inner, outer } => {
-                world.spawn((
-                    SpotLight {
-                        range: l.range,
-                        inner_angle: inner,
-                        outer_angle: outer,
-                        ..Default::default()
-                    },
-                    transform,
-                    wobble,
-                ));
+                e.insert(SpotLight {
+                    range: l.range,
+                    inner_angle: inner,
+                    outer_angle: outer,
+                    ..Default::default()
+                });
             }
         }
     }
@@ -365,4 +411,14 @@ pub fn systems_in_timed_windows(app: &App) -> Vec<Vec<String>> {
             }
         })
         .collect()
+}
+
+/// Stops every light (removes their [`Wobble`]): Bevy still re-clusters every
+/// light every frame, as it has no change detection in its clusterer.
+pub fn hold_still(app: &mut App) {
+    let world = app.world_mut();
+    let movers: Vec<Entity> = world.query_filtered::<Entity, With<Wobble>>().iter(world).collect();
+    for e in movers {
+        world.entity_mut(e).remove::<Wobble>();
+    }
 }

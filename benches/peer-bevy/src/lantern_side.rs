@@ -37,38 +37,11 @@ fn wobble(mut tick: ResMut<Tick>, mut q: Query<(&Wobble, &mut Transform)>) {
 
 /// Builds Lantern's app for `scene` and returns it with the light set, in spawn order.
 ///
-/// Scenes (1) and (2) are `lantern_benches::app(layout, count, grid)` unchanged;
-/// their lights are read back from its world (rest position = the spawn
-/// transform, phase = `i · 0.618` as that function assigns them).
+/// Scenes (1) and (2) are `lantern_benches::app(layout, count, grid)` unchanged
+/// ([`build_bench`]).
 pub fn build(scene: SceneId, grid: ClusterGrid, threads: Option<usize>) -> (App, Vec<LightSpec>) {
     let (mut app, lights) = match scene.bench_layout() {
-        Some((layout, count)) => {
-            let mut app = lantern_benches::app(layout, count, grid);
-            let world = app.world_mut();
-            let mut q = world.query::<(Entity, &Transform, &PointLight)>();
-            let mut found: Vec<(Entity, Vec3, f32)> = q
-                .iter(world)
-                .map(|(e, t, l)| (e, t.translation, l.range.expect("bench lights have a range")))
-                .collect();
-            found.sort_by_key(|(e, _, _)| e.index());
-            assert_eq!(
-                found.len(),
-                count,
-                "lantern_benches::app spawned an unexpected light count"
-            );
-            let lights = found
-                .into_iter()
-                .enumerate()
-                .map(|(i, (_, rest, range))| LightSpec {
-                    rest,
-                    rotation: glam::Quat::IDENTITY,
-                    range,
-                    kind: LightKind::Point,
-                    phase: scenes::bench_phase(i),
-                })
-                .collect();
-            (app, lights)
-        }
+        Some((layout, count)) => build_bench(layout, count, grid),
         None => {
             let lights = scenes::generated_lights(scene).expect("generated scene");
             (custom_app(&lights, grid), lights)
@@ -78,6 +51,50 @@ pub fn build(scene: SceneId, grid: ClusterGrid, threads: Option<usize>) -> (App,
         app.world_mut().resource_mut::<LightingSettings>().threads = t;
     }
     (app, lights)
+}
+
+/// `lantern_benches::app(layout, count, grid)` and its light set, read back
+/// from its world (rest position = the spawn transform, phase = `i · 0.618`
+/// as that function assigns them).
+pub fn build_bench(layout: lantern_benches::Layout, count: usize, grid: ClusterGrid) -> (App, Vec<LightSpec>) {
+    let mut app = lantern_benches::app(layout, count, grid);
+    let world = app.world_mut();
+    let mut q = world.query::<(Entity, &Transform, &PointLight)>();
+    let mut found: Vec<(Entity, Vec3, f32)> = q
+        .iter(world)
+        .map(|(e, t, l)| (e, t.translation, l.range.expect("bench lights have a range")))
+        .collect();
+    found.sort_by_key(|(e, _, _)| e.index());
+    assert_eq!(
+        found.len(),
+        count,
+        "lantern_benches::app spawned an unexpected light count"
+    );
+    let lights = found
+        .into_iter()
+        .enumerate()
+        .map(|(i, (_, rest, range))| LightSpec {
+            rest,
+            rotation: glam::Quat::IDENTITY,
+            range,
+            kind: LightKind::Point,
+            phase: scenes::bench_phase(i),
+            moves: true,
+        })
+        .collect();
+    (app, lights)
+}
+
+/// Stops every light of a Lantern app built here or by `lantern_benches::app`.
+pub fn hold_still(app: &mut App) {
+    let world = app.world_mut();
+    let movers: Vec<Entity> = world
+        .query_filtered::<Entity, Or<(With<Wobble>, With<lantern_benches::Wobble>)>>()
+        .iter(world)
+        .collect();
+    for e in movers {
+        world.entity_mut(e).remove::<(Wobble, lantern_benches::Wobble)>();
+    }
 }
 
 /// A Lantern app like `lantern_benches::app`, with point and spot lights from `lights`.

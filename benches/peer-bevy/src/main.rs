@@ -5,7 +5,15 @@
 //! ```text
 //! cargo run --release -- [--frames 200] [--warmup 20] [--scenes 1,2,3,4]
 //!     [--grid 16x9x24] [--bevy-config matched|default] [--lantern-threads N]
+//!     [--exact-cells] [--levels] [--sweep PLOT.svg [--sweep-counts 1000,10000,100000]]
 //! ```
+//!
+//! `--sweep` runs scene 2's layout (lights of range 1 spread through the
+//! frustum) at each light count, every light moving and then none, and
+//! writes the stage times against the light count as a log–log plot
+//! (`PLOT.svg` and the same drawing as PNG beside it). `--levels` runs
+//! `light_cost`'s scenes 5 and 6 (a static level, and nothing moving) on both
+//! engines, with the time each engine's lighting adds to a frame (`level.rs`).
 //!
 //! Per frame, each side's `app.update()` is timed whole; inside it, Bevy's
 //! `AssignLightsToClusters` set (its one system, `assign_objects_to_clusters`)
@@ -17,7 +25,9 @@
 mod bevy_side;
 mod crosscheck;
 mod lantern_side;
+mod level;
 mod scenes;
+mod sweep;
 
 use bevy_math::UVec3;
 use lantern::ClusterGrid;
@@ -52,6 +62,14 @@ struct Args {
     grid: ClusterGrid,
     bevy_config: bevy_side::BevyConfig,
     lantern_threads: Option<usize>,
+    /// `LightingSettings::exact_cells` on Lantern's side.
+    exact_cells: bool,
+    /// `--sweep PLOT.svg`: the light-count sweep instead of the scenes.
+    sweep: Option<std::path::PathBuf>,
+    /// Light counts of the sweep.
+    sweep_counts: Vec<usize>,
+    /// `--levels`: scenes 5 and 6 instead of the scenes.
+    levels: bool,
 }
 
 fn parse_args() -> Args {
@@ -67,6 +85,10 @@ fn parse_args() -> Args {
         },
         bevy_config: bevy_side::BevyConfig::Matched,
         lantern_threads: None,
+        exact_cells: false,
+        sweep: None,
+        sweep_counts: vec![1_000, 3_000, 10_000, 30_000, 100_000],
+        levels: false,
     };
     let mut it = std::env::args().skip(1);
     while let Some(arg) = it.next() {
@@ -95,6 +117,12 @@ fn parse_args() -> Args {
                 }
             }
             "--lantern-threads" => a.lantern_threads = Some(value().parse().expect("--lantern-threads N")),
+            "--exact-cells" => a.exact_cells = true,
+            "--levels" => a.levels = true,
+            "--sweep" => a.sweep = Some(value().into()),
+            "--sweep-counts" => {
+                a.sweep_counts = value().split(',').map(|v| v.parse().expect("a light count")).collect()
+            }
             other => panic!("unknown argument {other}"),
         }
     }
@@ -104,7 +132,7 @@ fn parse_args() -> Args {
 
 /// One scene's measurements.
 struct Row {
-    scene: SceneId,
+    name: String,
     bevy_stage: Summary,
     bevy_update: Summary,
     bevy_vis: Summary,
@@ -117,22 +145,46 @@ struct Row {
 }
 
 fn run_scene(scene: SceneId, args: &Args) -> Row {
-    let (mut lantern_app, lights) = lantern_side::build(scene, args.grid, args.lantern_threads);
+    let (lantern_app, lights) = lantern_side::build(scene, args.grid, args.lantern_threads);
+    run_apps(scene.name().to_string(), lantern_app, &lights, false, args)
+}
+
+/// Builds Bevy's app for `lights`, runs both apps interleaved and checks
+/// them against each other. `still`: no light moves on either side.
+fn run_apps(
+    name: String,
+    mut lantern_app: bevy_app::App,
+    lights: &[scenes::LightSpec],
+    still: bool,
+    args: &Args,
+) -> Row {
+    lantern_app
+        .world_mut()
+        .resource_mut::<lantern::LightingSettings>()
+        .exact_cells = args.exact_cells;
     let dims = UVec3::new(args.grid.x, args.grid.y, args.grid.z);
-    let config = args.bevy_config.cluster_config(dims, args.grid.first_slice_depth);
-    let mut bevy_app = bevy_side::build(&lights, config);
+    let config = args
+        .bevy_config
+        .cluster_config(dims, args.grid.first_slice_depth, scenes::FAR);
+    let mut bevy_app = bevy_side::build(lights, config);
+    if still {
+        bevy_side::hold_still(&mut bevy_app);
+        lantern_side::hold_still(&mut lantern_app);
+    }
     let spots = lights
         .iter()
         .filter(|l| matches!(l.kind, LightKind::Spot { .. }))
         .count();
     println!();
     println!(
-        "## scene {}: {} lights ({} point, {} spot); Lantern threads {}; Bevy {:?}",
-        scene.name(),
+        "## scene {}: {} lights ({} point, {} spot){}; Lantern threads {}, exact cells {}; Bevy {:?}",
+        name,
         lights.len(),
         lights.len() - spots,
         spots,
+        if still { ", none moving" } else { ", every one moving" },
         lantern_side::threads(&lantern_app),
+        args.exact_cells,
         config
     );
 
@@ -191,10 +243,10 @@ fn run_scene(scene: SceneId, args: &Args) -> Row {
         .fold(0.0f32, f32::max);
     println!("max |position difference| between the two apps after the last frame: {max_diff:e}");
     assert!(max_diff <= 1e-5, "the two apps' lights are not at the same positions");
-    let check = crosscheck::compare(&mut bevy_app, &mut lantern_app, &lights, &pl);
+    let check = crosscheck::compare(&mut bevy_app, &mut lantern_app, lights, &pl);
 
     Row {
-        scene,
+        name,
         bevy_stage: summarize(bevy_stage),
         bevy_update: summarize(bevy_update),
         bevy_vis: summarize(bevy_vis),
@@ -226,7 +278,7 @@ fn print_row(r: &Row) {
     );
     println!(
         "{:<20} {:<8} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>11} {:>8} {:>5}",
-        r.scene.name(),
+        r.name,
         "bevy",
         ms(r.bevy_stage.median),
         ms(r.bevy_stage.p90),
@@ -339,6 +391,14 @@ fn main() {
     println!(
         "# in-clus = distinct lights listed by >= 1 cluster; pairs = cluster-light index entries; max/c = most lights in one cluster"
     );
+    if args.levels {
+        level::run(&args);
+        return;
+    }
+    if let Some(plot) = &args.sweep {
+        sweep::run(&args, plot);
+        return;
+    }
     let rows: Vec<Row> = args.scenes.iter().map(|&s| run_scene(s, &args)).collect();
     println!();
     println!("## summary");

@@ -47,6 +47,8 @@ pub struct LightSpec {
     pub kind: LightKind,
     /// Phase of the wobble.
     pub phase: f32,
+    /// Whether it wobbles (every light of scenes 1 to 4 does).
+    pub moves: bool,
 }
 
 /// A light's rest position and phase; [`wobble_offset`] moves it every frame.
@@ -156,6 +158,7 @@ pub fn generated_lights(scene: SceneId) -> Option<Vec<LightSpec>> {
                         range: 10.0,
                         kind: LightKind::Point,
                         phase: bench_phase(i),
+                        moves: true,
                     })
                     .collect(),
             )
@@ -172,6 +175,7 @@ pub fn generated_lights(scene: SceneId) -> Option<Vec<LightSpec>> {
                         range: 1.0,
                         kind: LightKind::Point,
                         phase: bench_phase(i),
+                        moves: true,
                     }
                 } else {
                     LightSpec {
@@ -183,6 +187,7 @@ pub fn generated_lights(scene: SceneId) -> Option<Vec<LightSpec>> {
                             outer: std::f32::consts::PI / 6.0,
                         },
                         phase: bench_phase(i),
+                        moves: true,
                     }
                 };
                 lights.push(light);
