@@ -183,6 +183,7 @@ pub fn fuzz_app(ctx: Option<&GpuContext>, width: u32, height: u32) -> App {
             app.add_plugins(LanternPlugin::headless(width, height).without_renderer());
         }
     }
+    crate::test_overrides(&mut app);
     app
 }
 
@@ -274,10 +275,13 @@ fn spawn_light(app: &mut App, input: &mut Input<'_>, kind: u8) -> bevy_ecs::enti
 }
 
 fn settings(input: &mut Input) -> LightingSettings {
+    let (exposure, min_irradiance, budget) = (input.f32(), input.f32(), input.byte());
     let mut s = LightingSettings {
-        exposure: input.f32(),
-        min_irradiance: input.f32(),
-        max_lights: input.byte() as usize % 8,
+        exposure,
+        min_irradiance,
+        max_lights: budget as usize % 8,
+        // The budget byte's top bit, so older corpus inputs decode as before.
+        exact_cells: budget & 0x80 != 0,
         ..LightingSettings::default()
     };
     let dims = [input.byte(), input.byte(), input.byte()].map(|b| 1 + b as u32 % 8);

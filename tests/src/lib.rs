@@ -83,25 +83,35 @@ macro_rules! require_gpu {
     };
 }
 
-/// A headless app on `ctx`, with AOVs, at `width × height`.
-///
-/// `LANTERN_TEST_LIGHT_LISTS=depth-aware` (or `clustered`) forces the light
-/// lists every such app shades with, so the whole suite can be run through
-/// one path (the default, `Auto`, picks the cluster lists for the small
-/// scenes most tests draw).
+/// A headless app on `ctx`, with AOVs, at `width × height`, with
+/// [`test_overrides`] applied.
 pub fn app(ctx: &GpuContext, width: u32, height: u32) -> App {
     let mut app = App::new();
     app.insert_resource(ctx.clone());
     app.add_plugins(LanternPlugin::headless(width, height).with_aov());
+    test_overrides(&mut app);
+    app
+}
+
+/// Settings forced from the environment, so the whole suite can be run
+/// through one path:
+/// - `LANTERN_TEST_LIGHT_LISTS=depth-aware` (or `clustered`) forces the light
+///   lists (the default, `Auto`, picks the cluster lists for the small scenes
+///   most tests draw);
+/// - `LANTERN_TEST_EXACT_CELLS=1` turns on `LightingSettings::exact_cells`.
+pub fn test_overrides(app: &mut App) {
     let forced = match std::env::var("LANTERN_TEST_LIGHT_LISTS").as_deref() {
         Ok("depth-aware") => Some(lantern::LightLists::DepthAware),
         Ok("clustered") => Some(lantern::LightLists::Clustered),
         _ => None,
     };
+    let mut s = app.world_mut().resource_mut::<LightingSettings>();
     if let Some(lists) = forced {
-        app.world_mut().resource_mut::<LightingSettings>().light_lists = lists;
+        s.light_lists = lists;
     }
-    app
+    if std::env::var("LANTERN_TEST_EXACT_CELLS").as_deref() == Ok("1") {
+        s.exact_cells = true;
+    }
 }
 
 /// The largest relative difference `|a − b| / max(1, |b|)` over the colour

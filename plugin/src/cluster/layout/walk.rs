@@ -104,7 +104,7 @@ impl ClusterLayout {
         for a in sx.iter().take(ax.max(bx) + 1).skip(ax.min(bx)) {
             for b in sy.iter().take(ay.max(by) + 1).skip(ay.min(by)) {
                 let d = (a * c.x + b * c.y - c.z) / (a * a + b * b + 1.0);
-                if h(d.clamp(zn, zf)) <= reach2 {
+                if h(d.max(zn).min(zf)) <= reach2 {
                     return true;
                 }
             }
@@ -226,7 +226,7 @@ impl ClusterLayout {
             };
             let rs = (r2 - dz * dz).max(0.0).sqrt();
             // The depth in the slab nearest the centre, and its part of the squared distance.
-            let (dc, dz2) = (depth.clamp(zn, zf), dz * dz);
+            let (dc, dz2) = (depth.max(zn).min(zf), dz * dz);
             // With several slices, the cross-section in this slab can cover fewer tiles.
             let (x0, x1, y0, y1) = if z0 == z1 {
                 (px0, px1, py0, py1)
