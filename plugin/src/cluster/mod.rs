@@ -249,8 +249,14 @@ impl ClusterLists {
 }
 
 /// Below this many lights per thread, assignment stays on one thread
-/// (spawning a scoped thread costs more than it saves).
+/// (spawning a scoped thread costs more than it saves)...
 pub const MIN_LIGHTS_PER_THREAD: usize = 2048;
+
+/// ... unless the last frame's lists held at least this many pairs per
+/// thread: lights that each reach many clusters are worth a thread sooner
+/// (`light_cost`'s scene 5, 1,024 lights of about 29 pairs each, assigns
+/// faster on 2 threads; 1,000 lights of 3.6 pairs each 20% slower).
+pub const MIN_PAIRS_PER_THREAD: usize = 8192;
 
 /// Builds the cluster lists for `bounds` on one thread. Light `i` is written
 /// as `index_base + i`. See [`assign_lights_threaded`].
@@ -259,7 +265,8 @@ pub fn assign_lights(layout: &ClusterLayout, bounds: &[LightBound], index_base: 
 }
 
 /// Builds the cluster lists for `bounds` with up to `threads` scoped threads
-/// (crossbeam), each taking a contiguous batch of lights and emitting
+/// (crossbeam; fewer when the work is small: [`MIN_LIGHTS_PER_THREAD`],
+/// [`MIN_PAIRS_PER_THREAD`]), each taking a contiguous batch of lights and emitting
 /// `(cluster, light)` pairs in light order. A count pass over all batches, a
 /// prefix sum, then a fill pass in batch order: within every cluster the
 /// lights are ascending, so the result is identical for every thread count.
@@ -275,9 +282,12 @@ pub fn assign_lights_threaded(
     scratch: &mut Vec<Vec<(u32, u32)>>,
     out: &mut ClusterLists,
 ) {
-    let threads = threads
-        .clamp(1, 64)
-        .min(bounds.len().div_ceil(MIN_LIGHTS_PER_THREAD).max(1));
+    // The lists `out` still holds are last frame's: their size is the best guess of this frame's work.
+    let worth = bounds
+        .len()
+        .div_ceil(MIN_LIGHTS_PER_THREAD)
+        .max(out.indices.len() / MIN_PAIRS_PER_THREAD);
+    let threads = threads.clamp(1, 64).min(worth.max(1)).min(bounds.len().max(1));
     scratch.resize_with(threads, Vec::new);
     let chunk = bounds.len().div_ceil(threads).max(1);
     let generate = |t: usize, out: &mut Vec<(u32, u32)>| {
