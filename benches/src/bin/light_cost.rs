@@ -18,7 +18,7 @@
 //! forced, on a 100k-light level with a given share of its lights moving:
 //! the measurement behind the auto choice's thresholds.
 //!
-//! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--grid 16x9x24] [--levels-only] [--no-levels] [--crossover]`
+//! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--crossover]`
 
 use lantern::prelude::*;
 use lantern::{CullPath, LightStore, PackedLights};
@@ -60,11 +60,13 @@ fn median(mut v: Vec<Duration>) -> Duration {
     v[v.len() / 2]
 }
 
-/// The settings the command line changes: `--threads N`, `--exact-cells`.
+/// The settings the command line changes: `--threads N`, `--exact-cells`,
+/// and `--level N` (only that level scene, for profiling).
 #[derive(Clone, Copy, Default)]
 struct Tuning {
     threads: Option<usize>,
     exact_cells: bool,
+    level: Option<u32>,
 }
 
 impl Tuning {
@@ -163,8 +165,15 @@ fn levels(frames: usize, tune: Tuning) {
         "B/light",
         "worst"
     );
-    run_level("5-static_level", Level::static_level(), frames, tune);
-    run_level("6-nothing_moves", Level::nothing_moves(), frames, tune);
+    if tune.level.is_none_or(|l| l == 5) {
+        run_level("5-static_level", Level::static_level(), frames, tune);
+    }
+    if tune.level.is_none_or(|l| l == 6) {
+        run_level("6-nothing_moves", Level::nothing_moves(), frames, tune);
+    }
+    if tune.level.is_some_and(|l| l != 7) {
+        return;
+    }
     run_level("7-a_million", Level::a_million(), (frames / 5).max(10), tune);
 }
 
@@ -224,6 +233,10 @@ fn main() {
             "--frames" => frames = args.next().and_then(|v| v.parse().ok()).expect("--frames N"),
             "--threads" => tune.threads = Some(args.next().and_then(|v| v.parse().ok()).expect("--threads N")),
             "--exact-cells" => tune.exact_cells = true,
+            "--level" => {
+                tune.level = Some(args.next().and_then(|v| v.parse().ok()).expect("--level 5|6|7"));
+                with_layouts = false;
+            }
             "--grid" => {
                 let d: Vec<u32> = args
                     .next()
