@@ -133,6 +133,35 @@ fn custom_app(lights: &[LightSpec], grid: ClusterGrid) -> App {
     app
 }
 
+/// The app to subtract for the time Lantern adds to a frame: the same lights
+/// (Lantern's components), transforms and motion, with bevy's transform
+/// propagation and no `LanternPlugin`.
+pub fn bare_app(lights: &[LightSpec]) -> App {
+    let mut app = App::new();
+    app.add_plugins(bevy_transform::TransformPlugin)
+        .init_resource::<Tick>()
+        .add_systems(Update, wobble);
+    for l in lights {
+        let transform = Transform::from_translation(l.rest).with_rotation(l.rotation);
+        let mut e = app.world_mut().spawn(transform);
+        if l.moves {
+            e.insert(Wobble {
+                rest: l.rest,
+                phase: l.phase,
+            });
+        }
+        match l.kind {
+            LightKind::Point => {
+                e.insert(PointLight::new(Vec3::ONE).with_range(l.range));
+            }
+            LightKind::Spot { inner, outer } => {
+                e.insert(SpotLight::new(Vec3::ONE).with_angles(inner, outer).with_range(l.range));
+            }
+        }
+    }
+    app
+}
+
 /// Lantern's per-stage timings of the last frame.
 pub fn timings(app: &App) -> StageTimings {
     app.world().resource::<LightingStats>().timings

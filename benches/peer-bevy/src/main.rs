@@ -139,9 +139,24 @@ struct Row {
     bevy_bounds: Summary,
     lantern_stage: Summary,
     lantern_update: Summary,
+    /// Whole updates of each engine's app without its lighting.
+    bevy_bare: Summary,
+    lantern_bare: Summary,
     bevy: bevy_side::Produced,
     lantern: lantern_side::Produced,
     check: Option<crosscheck::Report>,
+}
+
+impl Row {
+    /// The time an engine's lighting adds to a frame: the median whole update
+    /// minus the median update of the same app without its lighting.
+    fn added(&self, lantern: bool) -> Duration {
+        if lantern {
+            self.lantern_update.median.saturating_sub(self.lantern_bare.median)
+        } else {
+            self.bevy_update.median.saturating_sub(self.bevy_bare.median)
+        }
+    }
 }
 
 fn run_scene(scene: SceneId, args: &Args) -> Row {
@@ -167,9 +182,13 @@ fn run_apps(
         .bevy_config
         .cluster_config(dims, args.grid.first_slice_depth, scenes::FAR);
     let mut bevy_app = bevy_side::build(lights, config);
+    let mut bevy_bare = bevy_side::build_with(lights, config, bevy_side::CameraSpec::scenes(), false);
+    let mut lantern_bare = lantern_side::bare_app(lights);
     if still {
         bevy_side::hold_still(&mut bevy_app);
+        bevy_side::hold_still(&mut bevy_bare);
         lantern_side::hold_still(&mut lantern_app);
+        lantern_side::hold_still(&mut lantern_bare);
     }
     let spots = lights
         .iter()
@@ -194,6 +213,12 @@ fn run_apps(
     let mut bevy_bounds = Vec::with_capacity(args.frames);
     let mut lantern_stage = Vec::with_capacity(args.frames);
     let mut lantern_update = Vec::with_capacity(args.frames);
+    let (mut bevy_bare_update, mut lantern_bare_update) = (Vec::new(), Vec::new());
+    let time_bare = |app: &mut bevy_app::App| {
+        let t = Instant::now();
+        app.update();
+        t.elapsed()
+    };
     for frame in 0..args.warmup + args.frames {
         let mut time_bevy = || {
             let t = Instant::now();
@@ -214,6 +239,13 @@ fn run_apps(
             let l = time_lantern();
             (time_bevy(), l)
         };
+        let (bb, lb) = if frame % 2 == 0 {
+            let bb = time_bare(&mut bevy_bare);
+            (bb, time_bare(&mut lantern_bare))
+        } else {
+            let lb = time_bare(&mut lantern_bare);
+            (time_bare(&mut bevy_bare), lb)
+        };
         if frame == 0 {
             for (name, systems) in bevy_side::window::NAMES
                 .iter()
@@ -229,6 +261,8 @@ fn run_apps(
             bevy_bounds.push(b.1[bevy_side::window::UPDATE_BOUNDS]);
             lantern_update.push(l.0);
             lantern_stage.push(l.1);
+            bevy_bare_update.push(bb);
+            lantern_bare_update.push(lb);
         }
     }
 
@@ -253,6 +287,8 @@ fn run_apps(
         bevy_bounds: summarize(bevy_bounds),
         lantern_stage: summarize(lantern_stage),
         lantern_update: summarize(lantern_update),
+        bevy_bare: summarize(bevy_bare_update),
+        lantern_bare: summarize(lantern_bare_update),
         bevy: bevy_side::produced(&mut bevy_app),
         lantern: lantern_side::produced(&lantern_app),
         check,
@@ -317,6 +353,14 @@ fn print_row(r: &Row) {
         b.index_count,
         b.far,
         l.kept
+    );
+    let (b_added, l_added) = (r.added(false), r.added(true));
+    println!(
+        "{:<20} added (whole update minus the same app without its lighting, medians): Bevy {} ms, Lantern {} ms, {:.2}x",
+        "",
+        ms(b_added),
+        ms(l_added),
+        ratio(b_added, l_added)
     );
     println!(
         "{:<20} Bevy's other light sets, median / p90: CheckVisibility {} / {} ms, UpdateBounds {} / {} ms",

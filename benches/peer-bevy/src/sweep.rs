@@ -37,7 +37,7 @@ pub fn run(args: &Args, svg: &Path) {
     println!();
     println!("## sweep: median ms per frame (stage: Bevy assign_objects_to_clusters, Lantern Cull+Rank+Assign+Pack)");
     println!(
-        "{:>8} {:>7} {:>11} {:>13} {:>8} {:>11} {:>13} {:>8} {:>9} {:>9}",
+        "{:>8} {:>7} {:>11} {:>13} {:>8} {:>11} {:>13} {:>8} {:>11} {:>13} {:>8} {:>9} {:>9}",
         "lights",
         "motion",
         "bevy stage",
@@ -46,13 +46,17 @@ pub fn run(args: &Args, svg: &Path) {
         "bevy upd",
         "lantern upd",
         "ratio",
+        "bevy added",
+        "lantern added",
+        "ratio",
         "pairs B",
         "pairs L"
     );
     for p in &points {
         let r = &p.row;
+        let (ba, la) = (ms(r.added(false)), ms(r.added(true)));
         println!(
-            "{:>8} {:>7} {:>11.3} {:>13.3} {:>7.2}x {:>11.3} {:>13.3} {:>7.2}x {:>9} {:>9}",
+            "{:>8} {:>7} {:>11.3} {:>13.3} {:>7.2}x {:>11.3} {:>13.3} {:>7.2}x {:>11.3} {:>13.3} {:>7.2}x {:>9} {:>9}",
             p.lights,
             if p.still { "still" } else { "moving" },
             ms(r.bevy_stage.median),
@@ -61,6 +65,9 @@ pub fn run(args: &Args, svg: &Path) {
             ms(r.bevy_update.median),
             ms(r.lantern_update.median),
             ms(r.bevy_update.median) / ms(r.lantern_update.median).max(1e-9),
+            ba,
+            la,
+            ba / la.max(1e-9),
             r.bevy.pairs,
             r.lantern.pairs
         );
