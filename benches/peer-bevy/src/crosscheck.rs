@@ -3,8 +3,8 @@
 //!
 //! Every (light, cluster) pair is put in one of three bins: listed by both,
 //! only by Bevy, only by Lantern. For point lights the pairs only one side
-//! lists are judged against an exact referee: the f64 distance from the
-//! light's centre to the cluster's exact volume (the convex piece of the
+//! lists are judged against an exact referee (`ClusterLayout::cell_distance`):
+//! the f64 distance from the light's centre to the cluster's exact volume (the convex piece of the
 //! frustum between two tile planes in x, two in y and two depth planes), so
 //! a one-sided pair is either a *miss* by the other side (the sphere really
 //! reaches the cluster) or an *extra* (it does not). Misses are confirmed
@@ -167,18 +167,9 @@ pub fn compare(bevy: &mut App, lantern: &mut App, lights: &[LightSpec], position
         if !matches!(l.kind, LightKind::Point) {
             return None;
         }
+        // The camera sits at the origin looking down −Z: world space is view space.
         let [x, y, z] = pair.1;
-        let (zn, zf) = layout.slice_depths(z);
-        let sx0 = (-1.0 + 2.0 * x as f64 / dx as f64) * layout.tan_half_x as f64;
-        let sx1 = (-1.0 + 2.0 * (x + 1) as f64 / dx as f64) * layout.tan_half_x as f64;
-        let sy1 = (1.0 - 2.0 * y as f64 / dy as f64) * layout.tan_half_y as f64;
-        let sy0 = (1.0 - 2.0 * (y + 1) as f64 / dy as f64) * layout.tan_half_y as f64;
-        let d = distance_to_cluster(
-            positions[pair.0].as_dvec3(),
-            [sx0, sx1],
-            [sy0, sy1],
-            [zn as f64, zf as f64],
-        );
+        let d = layout.cell_distance(x, y, z, positions[pair.0].as_dvec3());
         Some((d, l.range as f64))
     };
     for pair in bevy_pairs.symmetric_difference(&lantern_pairs) {
@@ -247,64 +238,4 @@ pub fn compare(bevy: &mut App, lantern: &mut App, lights: &[LightSpec], position
         }
     }
     Some(r)
-}
-
-/// Exact distance from `p` (view space, −Z forward) to the cluster
-/// `{ q : sx0·d ≤ q.x ≤ sx1·d, sy0·d ≤ q.y ≤ sy1·d, zn ≤ d ≤ zf, d = −q.z }`:
-/// 0 inside; otherwise the nearest of the valid face projections and the 12 edges.
-fn distance_to_cluster(p: DVec3, sx: [f64; 2], sy: [f64; 2], zr: [f64; 2]) -> f64 {
-    // Half-spaces a·q ≥ b with unit a.
-    let planes: [(DVec3, f64); 6] = [
-        (DVec3::new(1.0, 0.0, sx[0]).normalize(), 0.0),
-        (DVec3::new(-1.0, 0.0, -sx[1]).normalize(), 0.0),
-        (DVec3::new(0.0, 1.0, sy[0]).normalize(), 0.0),
-        (DVec3::new(0.0, -1.0, -sy[1]).normalize(), 0.0),
-        (DVec3::new(0.0, 0.0, -1.0), zr[0]),
-        (DVec3::new(0.0, 0.0, 1.0), -zr[1]),
-    ];
-    let eps = 1e-9 * (1.0 + p.length());
-    let inside = |q: DVec3, skip: usize| {
-        planes
-            .iter()
-            .enumerate()
-            .all(|(i, (a, b))| i == skip || a.dot(q) - b >= -eps)
-    };
-    if inside(p, usize::MAX) {
-        return 0.0;
-    }
-    let mut best = f64::INFINITY;
-    for (i, (a, b)) in planes.iter().enumerate() {
-        let q = p - (a.dot(p) - b) * *a;
-        if inside(q, i) {
-            best = best.min((p - q).length());
-        }
-    }
-    let corner = |ix: usize, iy: usize, id: usize| {
-        let d = zr[id];
-        DVec3::new(sx[ix] * d, sy[iy] * d, -d)
-    };
-    for ix in 0..2 {
-        for iy in 0..2 {
-            for id in 0..2 {
-                let c = corner(ix, iy, id);
-                for n in [
-                    (ix == 0).then(|| corner(1, iy, id)),
-                    (iy == 0).then(|| corner(ix, 1, id)),
-                    (id == 0).then(|| corner(ix, iy, 1)),
-                ]
-                .into_iter()
-                .flatten()
-                {
-                    best = best.min(segment_distance(p, c, n));
-                }
-            }
-        }
-    }
-    best
-}
-
-fn segment_distance(p: DVec3, a: DVec3, b: DVec3) -> f64 {
-    let ab = b - a;
-    let t = ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
-    (p - (a + t * ab)).length()
 }

@@ -17,7 +17,7 @@
 
 use crate::bevy_side::{self, CameraSpec, window};
 use crate::scenes::{LightKind, LightSpec};
-use crate::{Args, Summary, lantern_side, ms, summarize};
+use crate::{Args, Summary, ms, summarize};
 use bevy_app::App;
 use bevy_ecs::prelude::*;
 use bevy_math::UVec3;
@@ -125,14 +125,7 @@ fn run_level(name: &str, level: Level, args: &Args) {
     let [l_upd, l_stage, l_bare, b_upd, b_stage, b_other, b_bare] = t.map(summarize);
 
     // Same lights, same motion: positions agree after the last frame.
-    let pl = lantern_side::positions(&mut lantern);
-    let pb = bevy_side::positions(&mut bevy);
-    assert_eq!(pl.len(), pb.len(), "light counts differ");
-    let worst = pl
-        .iter()
-        .zip(&pb)
-        .map(|(a, b)| (*a - *b).abs().max_element())
-        .fold(0.0f32, f32::max);
+    let worst = crate::position_difference(&mut bevy, &mut lantern).0;
     assert!(
         worst <= 1e-4,
         "{name}: the two apps' lights are not at the same positions ({worst})"

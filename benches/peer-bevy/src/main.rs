@@ -147,6 +147,20 @@ struct Row {
     check: Option<crosscheck::Report>,
 }
 
+/// The largest coordinate difference between the two apps' light positions
+/// (spawn order), and Lantern's positions.
+fn position_difference(bevy: &mut bevy_app::App, lantern: &mut bevy_app::App) -> (f32, Vec<glam::Vec3>) {
+    let pb = bevy_side::positions(bevy);
+    let pl = lantern_side::positions(lantern);
+    assert_eq!(pb.len(), pl.len(), "light counts differ");
+    let worst = pb
+        .iter()
+        .zip(&pl)
+        .map(|(a, b)| (*a - *b).abs().max_element())
+        .fold(0.0f32, f32::max);
+    (worst, pl)
+}
+
 impl Row {
     /// The time an engine's lighting adds to a frame: the median whole update
     /// minus the median update of the same app without its lighting.
@@ -267,14 +281,7 @@ fn run_apps(
     }
 
     // Same motion on both sides: positions after the last frame must agree.
-    let pb = bevy_side::positions(&mut bevy_app);
-    let pl = lantern_side::positions(&mut lantern_app);
-    assert_eq!(pb.len(), pl.len(), "light counts differ");
-    let max_diff = pb
-        .iter()
-        .zip(&pl)
-        .map(|(a, b)| (*a - *b).abs().max_element())
-        .fold(0.0f32, f32::max);
+    let (max_diff, pl) = position_difference(&mut bevy_app, &mut lantern_app);
     println!("max |position difference| between the two apps after the last frame: {max_diff:e}");
     assert!(max_diff <= 1e-5, "the two apps' lights are not at the same positions");
     let check = crosscheck::compare(&mut bevy_app, &mut lantern_app, lights, &pl);
