@@ -279,7 +279,7 @@ impl Default for LightingSettings {
             min_irradiance: 1e-3,
             shading: ShadingMode::PerPixel,
             exposure: 1.0,
-            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            threads: default_threads(),
             exact_cells: false,
             cull_path: CullPath::Auto,
             cull_objects: true,
@@ -395,4 +395,11 @@ impl StageTimings {
     pub fn lights(&self) -> std::time::Duration {
         self.cull + self.rank + self.assign + self.pack
     }
+}
+
+/// The machine's available parallelism, read once (on Linux it reads the
+/// cgroup limits, and settings are made per fuzz input and per test app).
+fn default_threads() -> usize {
+    static THREADS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *THREADS.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
