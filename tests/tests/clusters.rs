@@ -248,9 +248,16 @@ fn threaded_assignment_is_identical_for_every_thread_count() {
             LightBound::point(p, rng.range(0.1, 4.0))
         })
         .collect();
-    for exact in [false, true] {
+    // And a few large lights: the second frame's thread count comes from the
+    // first frame's pairs (`MIN_PAIRS_PER_THREAD`), with fewer blocks
+    // (`ASSIGN_BLOCK` lights each) than threads asked for.
+    let large: Vec<LightBound> = (0..2 * lantern::cluster::ASSIGN_BLOCK + 5)
+        .map(|i| LightBound::point(Vec3::new(i as f32 - 18.0, 2.0, -30.0), 25.0))
+        .collect();
+    for (bounds, exact) in [(&bounds, false), (&bounds, true), (&large, false), (&large, true)] {
+        let n = bounds.len();
         let mut one = ClusterLists::default();
-        assign_lights_threaded(&layout, &bounds, 3, 1, exact, &mut Vec::new(), &mut one);
+        assign_lights_threaded(&layout, bounds, 3, 1, exact, &mut Vec::new(), &mut one);
         assert!(
             one.pair_count() > n,
             "too few pairs to mean anything: {}",
@@ -261,7 +268,7 @@ fn threaded_assignment_is_identical_for_every_thread_count() {
             let mut many = ClusterLists::default();
             // Twice with the same scratch: reused buffers must not leak between frames.
             for _ in 0..2 {
-                assign_lights_threaded(&layout, &bounds, 3, threads, exact, &mut scratch, &mut many);
+                assign_lights_threaded(&layout, bounds, 3, threads, exact, &mut scratch, &mut many);
                 assert_eq!(
                     many.ranges, one.ranges,
                     "exact {exact}, {threads} threads: ranges differ"

@@ -264,82 +264,117 @@ pub fn assign_lights(layout: &ClusterLayout, bounds: &[LightBound], index_base: 
     assign_lights_threaded(layout, bounds, index_base, 1, false, &mut Vec::new(), out);
 }
 
+/// Lights per block of the threaded assignment: thread `t` of `T` takes
+/// blocks `t, t + T, t + 2T, …`. The kept lights come ranked, the largest
+/// (nearest, brightest: the most clusters each) first, so contiguous halves
+/// would give one thread most of the work; blocks this small share it out.
+pub const ASSIGN_BLOCK: usize = 16;
+
+/// One assignment thread's buffers, kept between frames (see [`assign_lights_threaded`]).
+#[derive(Clone, Debug, Default)]
+pub struct AssignBuffers {
+    /// `(cluster, light)`, light after light, block after block.
+    pairs: Vec<(u32, u32)>,
+    /// Where each of the thread's blocks ends in `pairs`.
+    block_ends: Vec<u32>,
+    /// Pairs per cluster.
+    counts: Vec<u32>,
+}
+
 /// Builds the cluster lists for `bounds` with up to `threads` scoped threads
 /// (crossbeam; fewer when the work is small: [`MIN_LIGHTS_PER_THREAD`],
-/// [`MIN_PAIRS_PER_THREAD`]), each taking a contiguous batch of lights and emitting
-/// `(cluster, light)` pairs in light order. A count pass over all batches, a
-/// prefix sum, then a fill pass in batch order: within every cluster the
-/// lights are ascending, so the result is identical for every thread count.
-/// `scratch` holds the per-thread pair buffers between frames. `exact`:
-/// list only the pairs whose sphere truly reaches the cluster (see
-/// [`ClusterLayout::for_each_cluster`]).
+/// [`MIN_PAIRS_PER_THREAD`]). The lights are cut into blocks of
+/// [`ASSIGN_BLOCK`], dealt out to the threads in turn; each thread emits
+/// `(cluster, light)` pairs for its blocks and counts them per cluster. The
+/// counts are summed and prefix-summed, and the pairs filled in block
+/// order: within every cluster the lights are ascending, so the result is
+/// identical for every thread count. `scratch` holds the per-thread buffers
+/// between frames. `exact`: list only the pairs whose sphere truly reaches
+/// the cluster (see [`ClusterLayout::for_each_cluster`]).
 pub fn assign_lights_threaded(
     layout: &ClusterLayout,
     bounds: &[LightBound],
     index_base: u32,
     threads: usize,
     exact: bool,
-    scratch: &mut Vec<Vec<(u32, u32)>>,
+    scratch: &mut Vec<AssignBuffers>,
     out: &mut ClusterLists,
 ) {
+    let n = layout.cluster_count();
     // The lists `out` still holds are last frame's: their size is the best guess of this frame's work.
     let worth = bounds
         .len()
         .div_ceil(MIN_LIGHTS_PER_THREAD)
-        .max(out.indices.len() / MIN_PAIRS_PER_THREAD);
-    let threads = threads.clamp(1, 64).min(worth.max(1)).min(bounds.len().max(1));
-    scratch.resize_with(threads, Vec::new);
-    let chunk = bounds.len().div_ceil(threads).max(1);
-    let generate = |t: usize, out: &mut Vec<(u32, u32)>| {
-        // Pushed through a Vec on this thread's own stack: the scratch Vecs'
-        // headers sit side by side, and each push writes its length, so two
-        // threads pushing through them would share a cache line.
-        let mut pairs = std::mem::take(out);
+        .max(out.pair_count() / MIN_PAIRS_PER_THREAD);
+    let blocks = bounds.len().div_ceil(ASSIGN_BLOCK);
+    let threads = threads.clamp(1, 64).min(worth.max(1)).min(blocks.max(1));
+    scratch.resize_with(threads, AssignBuffers::default);
+    let generate = |t: usize, buf: &mut AssignBuffers| {
+        // Pushed through Vecs on this thread's own stack: the scratch
+        // buffers' headers sit side by side, and each push writes a length,
+        // so two threads pushing through them would share a cache line.
+        let (mut pairs, mut ends, mut counts) = (
+            std::mem::take(&mut buf.pairs),
+            std::mem::take(&mut buf.block_ends),
+            std::mem::take(&mut buf.counts),
+        );
         pairs.clear();
-        let start = (t * chunk).min(bounds.len());
-        let end = (start + chunk).min(bounds.len());
-        for (j, b) in bounds[start..end].iter().enumerate() {
-            let light = index_base + (start + j) as u32;
-            layout.for_each_cluster(b, exact, |c| pairs.push((c as u32, light)));
+        ends.clear();
+        counts.clear();
+        counts.resize(n, 0);
+        for k in (t..blocks).step_by(threads) {
+            let start = k * ASSIGN_BLOCK;
+            let end = (start + ASSIGN_BLOCK).min(bounds.len());
+            for (j, b) in bounds[start..end].iter().enumerate() {
+                let light = index_base + (start + j) as u32;
+                layout.for_each_cluster(b, exact, |c| {
+                    counts[c] += 1;
+                    pairs.push((c as u32, light));
+                });
+            }
+            ends.push(pairs.len() as u32);
         }
-        *out = pairs;
+        (buf.pairs, buf.block_ends, buf.counts) = (pairs, ends, counts);
     };
     if threads == 1 {
         generate(0, &mut scratch[0]);
     } else {
-        // The calling thread takes the first batch; scoped threads take the rest.
+        // The calling thread takes the first blocks; scoped threads take the rest.
         let (first, rest) = scratch.split_at_mut(1);
         crossbeam::thread::scope(|s| {
-            for (t, pairs) in rest.iter_mut().enumerate() {
+            for (t, buf) in rest.iter_mut().enumerate() {
                 let generate = &generate;
-                s.spawn(move |_| generate(t + 1, pairs));
+                s.spawn(move |_| generate(t + 1, buf));
             }
             generate(0, &mut first[0]);
         })
         .expect("a cluster assignment thread panicked");
     }
-    let n = layout.cluster_count();
     out.ranges.clear();
     out.ranges.resize(n, GpuCluster::default());
     out.outside = GpuCluster::default();
-    for &(c, _) in scratch.iter().flatten() {
-        out.ranges[c as usize].count += 1;
-    }
+    let (first, rest) = scratch.split_first().expect("at least one thread");
     let mut offset = 0;
-    for r in &mut out.ranges {
+    for (c, r) in out.ranges.iter_mut().enumerate() {
+        let count = first.counts[c] + rest.iter().map(|b| b.counts[c]).sum::<u32>();
+        // `count` is the fill cursor below, and ends as the count.
         r.offset = offset;
-        offset += r.count;
+        offset += count;
     }
     out.indices.clear();
     out.indices.resize(offset as usize, 0);
-    // Reuse `count` as the fill cursor, then restore it.
-    for r in &mut out.ranges {
-        r.count = 0;
-    }
-    for &(c, light) in scratch.iter().flatten() {
-        let r = &mut out.ranges[c as usize];
-        out.indices[(r.offset + r.count) as usize] = light;
-        r.count += 1;
+    // Block order: block `k` is the thread `k % threads`'s `k / threads`-th.
+    let mut starts = vec![0u32; threads];
+    for k in 0..blocks {
+        let (t, i) = (k % threads, k / threads);
+        let buf = &scratch[t];
+        let end = buf.block_ends[i];
+        for &(c, light) in &buf.pairs[starts[t] as usize..end as usize] {
+            let r = &mut out.ranges[c as usize];
+            out.indices[(r.offset + r.count) as usize] = light;
+            r.count += 1;
+        }
+        starts[t] = end;
     }
 }
 

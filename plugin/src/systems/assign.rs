@@ -13,7 +13,7 @@ use std::time::Instant;
 #[derive(Default)]
 pub struct AssignScratch {
     bounds: Vec<LightBound>,
-    pairs: Vec<Vec<(u32, u32)>>,
+    pairs: Vec<cluster::AssignBuffers>,
 }
 
 /// `Assign`: build the per-cluster light lists for the kept lights. Light
