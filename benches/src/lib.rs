@@ -56,6 +56,18 @@ impl Wobble {
 #[derive(Resource, Default)]
 pub struct Tick(pub f32);
 
+/// The report binaries' answer to an argument they do not take: with
+/// `--help` (or `-h`), `usage` on stdout and exit 0; otherwise the unknown
+/// argument and `usage` on stderr, exit 2.
+pub fn usage_exit(usage: &str, arg: &str) -> ! {
+    if arg == "--help" || arg == "-h" {
+        println!("usage: {usage}");
+        std::process::exit(0);
+    }
+    eprintln!("unknown argument {arg}\nusage: {usage}");
+    std::process::exit(2);
+}
+
 /// Moves every light a little every frame.
 pub fn wobble(mut tick: ResMut<Tick>, mut q: Query<(&Wobble, &mut Transform)>) {
     tick.0 += 1.0 / 60.0;

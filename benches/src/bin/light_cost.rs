@@ -20,6 +20,9 @@
 //!
 //! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--crossover]`
 
+/// The command line, for `--help`.
+const USAGE: &str = "cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--crossover]";
+
 use lantern::prelude::*;
 use lantern::{CullPath, LightStore, PackedLights};
 use lantern_benches::{Layout, Level, app, level_app};
@@ -257,7 +260,7 @@ fn main() {
                 crossover(frames);
                 return;
             }
-            other => panic!("unknown argument {other}"),
+            other => lantern_benches::usage_exit(USAGE, other),
         }
     }
     if !with_layouts {

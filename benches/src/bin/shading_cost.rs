@@ -10,6 +10,9 @@
 //! Brute force is skipped above 1,000 lights (on lavapipe it would take
 //! minutes per frame).
 
+/// The command line, for `--help`.
+const USAGE: &str = "cargo run --release -p lantern-benches --bin shading_cost -- [--frames 3] [--counts 256,1000,10000] [--grid 16x9x24] [--heat-map docs/light-lists-heatmap.png]";
+
 use bevy_app::App;
 use glam::{DVec3, Vec3};
 use lantern::prelude::*;
@@ -233,7 +236,7 @@ fn main() {
             }
             "--grid" => grid = parse_grid(&args.next().expect("--grid XxYxZ")),
             "--heat-map" => heat_map = Some(args.next().expect("--heat-map FILE").into()),
-            other => panic!("unknown argument {other}"),
+            other => lantern_benches::usage_exit(USAGE, other),
         }
     }
     let ctx = match GpuContext::new_headless() {

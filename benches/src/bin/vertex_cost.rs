@@ -7,6 +7,9 @@
 //!
 //! `cargo run --release -p lantern-benches --bin vertex_cost -- [--frames 3] [--lights 1000] [--width 1280] [--height 720]`
 
+/// The command line, for `--help`.
+const USAGE: &str = "cargo run --release -p lantern-benches --bin vertex_cost -- [--frames 3] [--lights 1000] [--width 1280] [--height 720]";
+
 use bevy_app::App;
 use glam::Vec3;
 use lantern::GpuContext;
@@ -40,7 +43,7 @@ fn args() -> Args {
             "--lights" => a.lights = v(),
             "--width" => a.width = v() as u32,
             "--height" => a.height = v() as u32,
-            other => panic!("unknown argument {other}"),
+            other => lantern_benches::usage_exit(USAGE, other),
         }
     }
     a

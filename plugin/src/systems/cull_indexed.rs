@@ -173,6 +173,12 @@ impl IndexedLights<'_, '_> {
     }
 
     /// Brings the store up to date; returns how many lights changed since the last run.
+    ///
+    /// This and the two steps below are out of line on purpose: inlined into
+    /// `cull_lights`, the change-tick visit of every light (this function's
+    /// `changed_points` loop) compiled to a slower loop, 73.7 against
+    /// 57.7 µs on `light_cost`'s scene 6 (101k lights, none changed).
+    #[inline(never)]
     fn update_store(&mut self, f: &FrameInputs, points: &PointQuery, spots: &SpotQuery) -> usize {
         let (exposure, e_min) = (f.exposure, f.settings.min_irradiance);
         let key = Some((exposure.to_bits(), e_min.to_bits()));
@@ -256,6 +262,7 @@ fn view_box(view: &ViewState, r: f32) -> (Vec3, Vec3) {
 
 /// The stored slots whose bounds may touch the view: the index's coarse
 /// query, or every slot when that query returns over a quarter of them.
+#[inline(never)]
 fn coarse_candidates(store: &LightStore, view: &ViewState, out: &mut Vec<u32>) {
     out.clear();
     let origin = view.origin.as_vec3();
@@ -277,6 +284,7 @@ fn coarse_candidates(store: &LightStore, view: &ViewState, out: &mut Vec<u32>) {
 /// The fused pass's exact test on the coarse candidates, into
 /// `visible.candidates`; a visible light whose camera-relative record is out
 /// of range goes to `gpu_errors` (points, spots) instead.
+#[inline(never)]
 fn exact_test(
     store: &LightStore,
     view: &ViewState,
