@@ -7,6 +7,14 @@ use std::f32::consts::PI;
 use crate::store::Store;
 
 /// An indexed triangle list with per-vertex normals and texture coordinates.
+///
+/// The renderer uploads the triangles and vertices reordered so that the
+/// vertex stage shades each vertex about once (Tipsify, then first-use vertex
+/// order). The same triangles are drawn with the same windings, and the `Mesh`
+/// itself is not changed. A fine mesh built row by row, such as
+/// [`Mesh::plane`] at 192 subdivisions, otherwise has each vertex shaded
+/// twice on lavapipe. That matters most for per-vertex shading, which
+/// evaluates every light at each shading.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Mesh {
     /// Vertex positions, object space.

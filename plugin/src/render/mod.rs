@@ -42,6 +42,7 @@ mod readback;
 mod resources;
 mod tiles;
 mod timing;
+mod vertex_order;
 
 pub use crate::color::srgb_encode;
 pub use context::{DeviceLoss, GpuContext};

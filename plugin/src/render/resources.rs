@@ -76,19 +76,22 @@ impl<G> Mirror<G> {
     }
 }
 
-/// Uploads one mesh's vertex and index buffers.
+/// Uploads one mesh's vertex and index buffers, its triangles and vertices
+/// in the order that shades each vertex about once
+/// ([`vertex_order`](super::vertex_order)); the same triangles, with the same windings.
 pub(super) fn upload_mesh(ctx: &GpuContext, mesh: &Mesh) -> GpuMesh {
-    let verts: Vec<GpuVertex> = mesh
-        .positions
-        .iter()
-        .zip(&mesh.normals)
-        .enumerate()
-        .map(|(i, (p, n))| GpuVertex {
-            position: p.to_array(),
-            normal: n.to_array(),
-            uv: mesh.uvs.get(i).copied().unwrap_or_default().to_array(),
-        })
-        .collect();
+    let vertex = |i: usize| GpuVertex {
+        position: mesh.positions[i].to_array(),
+        normal: mesh.normals[i].to_array(),
+        uv: mesh.uvs.get(i).copied().unwrap_or_default().to_array(),
+    };
+    let count = mesh.positions.len().min(mesh.normals.len());
+    let order = super::vertex_order::vertex_order(&mesh.indices, count);
+    let (verts, indices): (Vec<GpuVertex>, &[u32]) = match &order {
+        Some(o) => (o.old_vertex.iter().map(|&v| vertex(v as usize)).collect(), &o.indices),
+        // Not whole triangles of valid indices: as given (the draw reads what it reads).
+        None => ((0..count).map(vertex).collect(), &mesh.indices),
+    };
     let make = |label, contents: &[u8], usage| {
         let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(label),
@@ -109,10 +112,10 @@ pub(super) fn upload_mesh(ctx: &GpuContext, mesh: &Mesh) -> GpuMesh {
         ),
         indices: make(
             "lantern indices",
-            bytemuck::cast_slice(&mesh.indices),
+            bytemuck::cast_slice(indices),
             wgpu::BufferUsages::INDEX,
         ),
-        index_count: mesh.indices.len() as u32,
+        index_count: indices.len() as u32,
     }
 }
 
