@@ -47,7 +47,7 @@
 //!    candidate tiles of the sphere's cross-section, each tested tightly
 //!    (sphere against the cluster's AABB; for spots also the cone against the
 //!    cluster's bounding sphere). Pairs are counted, prefix-summed and filled
-//!    into flat arrays; batches of lights run on scoped threads.
+//!    into flat arrays; blocks of 16 lights are dealt out to scoped threads in turn.
 //!
 //! Steps 1 and 2 run in one pass over the lights (the `Cull` set), so the
 //! bounds of lights outside the view are never stored: with 100k lights of
