@@ -14,7 +14,7 @@ use bevy_ecs::prelude::*;
 use bevy_transform::{TransformPlugin, TransformSystems};
 
 /// Lantern's per-frame stages, chained in this order in `PostUpdate`, one
-/// file each under [`systems`](crate::systems). Order a game's systems
+/// file each under [`systems`]. Order a game's systems
 /// against them with `.before(..)` / `.after(..)`.
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum LanternSystems {

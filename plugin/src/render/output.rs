@@ -140,7 +140,7 @@ impl Params {
 }
 
 /// The output pass: its pipelines (one per view format) and uniform block.
-/// Created by a [`Renderer`](super::Renderer) on first use.
+/// Created by a [`Renderer`] on first use.
 pub struct OutputPass {
     shader: wgpu::ShaderModule,
     layout: wgpu::BindGroupLayout,
@@ -336,7 +336,7 @@ impl Renderer {
 
     /// Encodes the output pass into `encoder`: the HDR target, tone mapped
     /// with `tone` and encoded for the view's format, over `target` (see
-    /// [`output`]). With `scene == false` only the view's load op runs (no
+    /// [`output`](super::output)). With `scene == false` only the view's load op runs (no
     /// frame to show, e.g. no camera). A view that cannot be rendered to is
     /// refused with [`RenderError::OutputTarget`] and nothing is encoded.
     pub fn encode_output(

@@ -1,10 +1,10 @@
 //! The winit event loop that drives the app: one `App::update()` per redraw.
 //!
 //! Every winit event the runner cares about is first translated into a
-//! [`WindowInput`]; [`Runner::apply`] handles those, whether they came from
+//! [`WindowInput`]; `Runner::apply` handles those, whether they came from
 //! winit or from [`WindowControl::inject`] (the seam tests use for a 0×0
 //! size or a minimize, which bare X11 cannot produce). A frame
-//! ([`Runner::frame`]) acquires a surface texture (or an injected outcome),
+//! (`Runner::frame`) acquires a surface texture (or an injected outcome),
 //! hands its view to Lantern through [`OutputTarget`], runs the update,
 //! copies the frame back if asked, and presents it. While the window is
 //! minimized or zero-sized the update still runs, paced at

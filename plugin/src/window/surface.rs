@@ -1,7 +1,7 @@
 //! The window's wgpu surface: format and present-mode choice, configuration,
 //! and the handling of every outcome of `get_current_texture`.
 //!
-//! [`WindowSurface::acquire`] asks the surface for a frame, or, when an
+//! `WindowSurface::acquire` asks the surface for a frame, or, when an
 //! outcome was injected ([`WindowControl::inject_surface`](super::WindowControl::inject_surface)),
 //! produces that outcome as wgpu's own [`wgpu::CurrentSurfaceTexture`] value;
 //! either way the same `match` handles it:

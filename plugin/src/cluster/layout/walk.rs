@@ -128,7 +128,7 @@ impl ClusterLayout {
     /// cluster's bounding sphere).
     ///
     /// `exact`: a perspective candidate whose box the sphere reaches is also
-    /// tested against the cell itself ([`Self::sphere_reaches_cell`]), so
+    /// tested against the cell itself (`sphere_reaches_cell`), so
     /// only the pairs whose sphere truly reaches the cell are listed
     /// (`LightingSettings::exact_cells`). An orthographic cell is its box, so
     /// there the lists are exact either way.
