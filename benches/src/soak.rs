@@ -231,7 +231,7 @@ fn spawn_light(world: &mut World, rng: &mut Lcg) -> Entity {
             Transform::from_translation(rest),
             Drift {
                 rest,
-                phase: rng.f() * 6.28,
+                phase: rng.f() * std::f32::consts::TAU,
             },
         ))
         .id()

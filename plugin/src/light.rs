@@ -158,6 +158,8 @@ macro_rules! impl_exposed {
                 if exposure == 1.0 {
                     return *self;
                 }
+                // The update is empty for the directional light, which has no other fields.
+                #[allow(clippy::needless_update)]
                 Self { diffuse: self.diffuse * exposure, specular: self.specular * exposure, ..*self }
             }
         }

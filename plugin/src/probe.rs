@@ -325,7 +325,8 @@ impl<'a> Probe<'a> {
     /// then the fragment shader's `cluster_index` at the projected pixel.
     fn lookup_relative(&self, view: &ViewState, p: Vec3) -> ProbeLookup {
         let clip = view.view_proj * p.extend(1.0);
-        if !(clip.w > 0.0) {
+        // Behind the camera, or NaN.
+        if clip.w.is_nan() || clip.w <= 0.0 {
             return ProbeLookup::AllKept;
         }
         let ndc = clip.truncate() / clip.w;

@@ -215,7 +215,7 @@ fn a_light_three_levels_deep_at_1e5_stays_within_a_few_ulps() {
     for t in &chain {
         let r = t.rotation;
         let q = DQuat::from_xyzw(r.x as f64, r.y as f64, r.z as f64, r.w as f64);
-        want = want * DAffine3::from_scale_rotation_translation(t.scale.as_dvec3(), q, t.translation.as_dvec3());
+        want *= DAffine3::from_scale_rotation_translation(t.scale.as_dvec3(), q, t.translation.as_dvec3());
     }
     let want = want.transform_point3(local.as_dvec3());
 

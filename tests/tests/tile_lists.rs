@@ -51,9 +51,10 @@ fn check_lists(app: &mut App, label: &str) -> Checked {
         fallback_tiles: tiles.fallback_tiles(),
     };
     // Per tile: the clusters its covered pixels fall in, with the slices between.
+    type Span = (BTreeSet<(u32, u32)>, u32, u32);
     let view = packed.view.as_ref().expect("a view");
     let l = &view.layout;
-    let mut spans: HashMap<u32, (BTreeSet<(u32, u32)>, u32, u32)> = HashMap::new();
+    let mut spans: HashMap<u32, Span> = HashMap::new();
     for (k, pos) in img.position.iter().enumerate() {
         if pos[3] < 0.5 {
             continue;

@@ -461,6 +461,8 @@ mod tests {
 
     #[test]
     fn spot_bounds_contain_the_sector() {
+        // 1.5707: just under π/2, on purpose.
+        #[allow(clippy::approx_constant)]
         for outer in [0.05f32, 0.4, 0.785, 1.0, 1.5707] {
             let b = LightBound::spot(Vec3::ZERO, Vec3::NEG_Z, 2.0, outer);
             for i in 0..=20 {

@@ -11,6 +11,9 @@ use std::collections::HashMap;
 use std::f32::consts::FRAC_PI_2;
 use std::path::Path;
 
+/// A glTF mesh's drawable primitives: (primitive, index into meshes, material, texture).
+pub(super) type Primitives = Vec<(usize, usize, usize, Option<usize>)>;
+
 pub(super) fn validation_error(e: ::gltf::Error) -> GltfError {
     match e {
         ::gltf::Error::Validation(errors) => {
@@ -43,7 +46,7 @@ pub(super) struct Importer<'a> {
     /// Every `KHR_lights_punctual` light, validated once.
     pub(super) lights: Vec<LightKind>,
     /// glTF mesh → its drawable primitives: (primitive, index into meshes, material, texture).
-    pub(super) mesh_cache: HashMap<usize, Vec<(usize, usize, usize, Option<usize>)>>,
+    pub(super) mesh_cache: HashMap<usize, Primitives>,
     /// (glTF image, glTF sampler) → index into scene.textures.
     pub(super) texture_cache: HashMap<(usize, Option<usize>), usize>,
     /// glTF image → its decoded RGBA8 pixels (width, height, texels).
@@ -359,7 +362,7 @@ impl Importer<'_> {
         Ok(())
     }
 
-    fn mesh(&mut self, index: usize) -> Result<Vec<(usize, usize, usize, Option<usize>)>, GltfError> {
+    fn mesh(&mut self, index: usize) -> Result<Primitives, GltfError> {
         if let Some(p) = self.mesh_cache.get(&index) {
             return Ok(p.clone());
         }

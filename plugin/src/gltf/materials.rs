@@ -45,7 +45,7 @@ impl Importer<'_> {
         }
         let specular = match specular_ext {
             Some((f, c)) => {
-                if !(f.is_finite() && (0.0..=1.0).contains(&f)) || !c.iter().all(|x| x.is_finite() && *x >= 0.0) {
+                if !(f.is_finite() && (0.0..=1.0).contains(&f) && c.iter().all(|x| x.is_finite() && *x >= 0.0)) {
                     return Err(bad(format!(
                         "KHR_materials_specular factor {f} / colour {c:?} is out of range"
                     )));

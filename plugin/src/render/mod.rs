@@ -320,7 +320,7 @@ impl Renderer {
         let device = &ctx.device;
         let ctx_limit = {
             let l = device.limits();
-            (l.max_storage_buffer_binding_size as u64).min(l.max_buffer_size)
+            l.max_storage_buffer_binding_size.min(l.max_buffer_size)
         };
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("phong.wgsl"),
@@ -399,7 +399,7 @@ impl Renderer {
     /// limit). Meant for testing the over-limit path without huge scenes.
     pub fn set_max_buffer_bytes(&mut self, bytes: u64) {
         let l = self.ctx.device.limits();
-        self.max_buffer_bytes = bytes.min((l.max_storage_buffer_binding_size as u64).min(l.max_buffer_size));
+        self.max_buffer_bytes = bytes.min(l.max_storage_buffer_binding_size.min(l.max_buffer_size));
     }
 
     /// Compiles `forced` into every pipeline from the next frame on (see
