@@ -25,7 +25,10 @@
 //!
 //! Measured with lavapipe's pipeline-statistics query (vertex-shader
 //! invocations per vertex), row-by-row grids of 48, 64 and 192 quads a side
-//! went from 1.27, 1.36 and 2.00 to 1.15, 1.15 and 1.17. Each triangle keeps its
+//! went from 1.27, 1.36 and 2.00 to 1.15, 1.15 and 1.17. Blender's exports
+//! of small meshes come in a good order already: under a model of lavapipe's
+//! reuse (the unit tests'), the test assets go from 1.17 to 1.12 (the lamp
+//! room) and from 1.09 to 1.12 (the spot gallery, a few dozen shadings more a frame). Each triangle keeps its
 //! three vertices in their order, so windings are unchanged, and the same
 //! triangles are drawn. Only the order of triangles within one draw changes,
 //! which the depth test makes invisible, except between two triangles of one
