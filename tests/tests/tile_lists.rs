@@ -12,7 +12,7 @@ use bevy_app::App;
 use glam::{DVec3, Vec3};
 use lantern::prelude::*;
 use lantern::render::TILE_SIZE;
-use lantern::{LightLists, TileListImage};
+use lantern::{GpuContext, LightLists, TileListImage};
 use lantern_tests::*;
 use std::collections::{BTreeSet, HashMap};
 
@@ -244,17 +244,23 @@ fn tile_lists_hold_with_spot_lights_and_an_orthographic_camera() {
     compare_images(&mut app, "spots, orthographic");
 }
 
-#[test]
-fn gpu_pass_times_name_the_passes_each_path_runs() {
-    let ctx = require_gpu!();
-    let mut app = app(&ctx, 320, 180);
+/// The showcase with `lights` field lights at 320×180, seen from above and in front.
+fn field_from_above(ctx: &GpuContext, lights: usize) -> App {
+    let mut app = app(ctx, 320, 180);
     showcase(&mut app, Vec3::ZERO);
-    field(&mut app, 100, 0.9);
+    field(&mut app, lights, 0.9);
     set_camera(
         &mut app,
         Camera::default(),
         Transform::from_xyz(0.0, 6.0, 9.0).looking_at(Vec3::ZERO, Vec3::Y),
     );
+    app
+}
+
+#[test]
+fn gpu_pass_times_name_the_passes_each_path_runs() {
+    let ctx = require_gpu!();
+    let mut app = field_from_above(&ctx, 100);
     let on = app
         .world_mut()
         .resource_mut::<LanternRenderer>()
@@ -290,14 +296,7 @@ fn gpu_pass_times_name_the_passes_each_path_runs() {
 #[test]
 fn tile_lists_follow_a_resize_and_survive_a_zero_size() {
     let ctx = require_gpu!();
-    let mut app = app(&ctx, 320, 180);
-    showcase(&mut app, Vec3::ZERO);
-    field(&mut app, 400, 0.9);
-    set_camera(
-        &mut app,
-        Camera::default(),
-        Transform::from_xyz(0.0, 6.0, 9.0).looking_at(Vec3::ZERO, Vec3::Y),
-    );
+    let mut app = field_from_above(&ctx, 400);
     check_lists(&mut app, "320x180");
     // An odd size: the last tile row and column are partial.
     app.insert_resource(lantern::ViewportSize {
