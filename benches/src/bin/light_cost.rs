@@ -18,10 +18,10 @@
 //! forced, on a 100k-light level with a given share of its lights moving:
 //! the measurement behind the auto choice's thresholds.
 //!
-//! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--crossover]`
+//! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--layout a|b] [--count N] [--crossover]`
 
 /// The command line, for `--help`.
-const USAGE: &str = "cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--crossover]";
+const USAGE: &str = "cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--layout a|b] [--count N] [--crossover]";
 
 use lantern::prelude::*;
 use lantern::{CullPath, LightStore, PackedLights};
@@ -230,6 +230,8 @@ fn main() {
     let mut tune = Tuning::default();
     let mut grid = ClusterGrid::default();
     let (mut with_levels, mut with_layouts) = (true, true);
+    // `--layout` and `--count` run only that layout or light count (for profiling).
+    let (mut only_layout, mut only_count) = (None::<String>, None::<usize>);
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -253,6 +255,14 @@ fn main() {
                     z: d[2],
                     ..ClusterGrid::default()
                 };
+            }
+            "--layout" => {
+                only_layout = Some(args.next().filter(|v| v == "a" || v == "b").expect("--layout a|b"));
+                with_levels = false;
+            }
+            "--count" => {
+                only_count = Some(args.next().and_then(|v| v.parse().ok()).expect("--count N"));
+                with_levels = false;
             }
             "--levels-only" => with_layouts = false,
             "--no-levels" => with_levels = false,
@@ -284,7 +294,13 @@ fn main() {
     );
     // Last column: the whole `App::update()` (the bench's motion system, transform propagation if any, Lantern).
     for (layout, name) in [(Layout::Frustum, "a-frustum"), (Layout::ManyLights, "b-many_lights")] {
+        if only_layout.as_ref().is_some_and(|l| !name.starts_with(l.as_str())) {
+            continue;
+        }
         for count in [1_000usize, 10_000, 100_000] {
+            if only_count.is_some_and(|c| c != count) {
+                continue;
+            }
             let mut a = app(layout, count, grid);
             tune.apply(&mut a);
             let mut per = [Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new()];

@@ -173,7 +173,9 @@ impl ClusterLayout {
                 0 => near,
                 _ if i == z => far,
                 _ if ortho => near + (far - near) * (i as f32 / z as f32),
-                _ if z == 1 => far,
+                // No room for exponential slices (the first slice depth clamped to `far`):
+                // slice 0 is the whole range and the others are empty.
+                _ if z == 1 || slice_scale == 0.0 => far,
                 _ => first * ((i - 1) as f32 / slice_scale).exp(),
             })
             .collect()
@@ -544,6 +546,24 @@ mod tests {
             "both kinds are tested: {inside} inside, {outside} not"
         );
         println!("{inside} spheres inside, {outside} not, {samples} points checked");
+    }
+
+    #[test]
+    fn a_first_slice_past_the_far_plane_gives_finite_ascending_edges() {
+        // The first slice depth clamps to `far`: slice 0 is the whole range, the others empty.
+        let grid = ClusterGrid {
+            x: 16,
+            y: 9,
+            z: 24,
+            first_slice_depth: 5.0,
+        };
+        let l = ClusterLayout::new(&grid, 1.0, 16.0 / 9.0, 0.5, 0.6);
+        assert!(l.slice_edges.iter().all(|e| e.is_finite()), "{:?}", l.slice_edges);
+        assert!(l.slice_edges.windows(2).all(|w| w[0] <= w[1]), "{:?}", l.slice_edges);
+        assert_eq!(l.slice_depths(0), (0.5, 0.6));
+        for d in [0.5, 0.55, 0.599] {
+            assert_eq!((l.slice_of(d), l.slice_search(d)), (0, 0), "depth {d}");
+        }
     }
 
     #[test]

@@ -32,25 +32,73 @@ use crate::gpu::{GpuLight, LIGHT_SPOT};
 use crate::light::{AmbientLight, PointLight, SpotLight};
 use crate::settings::{LightingSettings, LightingStats};
 use crate::transform::{Camera, GlobalTransform};
+use bevy_ecs::change_detection::Tick;
 use bevy_ecs::prelude::*;
 use bevy_ecs::system::SystemParam;
 use glam::Vec3;
 
-type LightChanged<L> = Or<(Changed<L>, Changed<GlobalTransform>)>;
-/// The point lights as `Cull` reads them (the change ticks count changes on the fused path too).
-pub type PointQuery<'w, 's> = Query<'w, 's, (Entity, Ref<'static, PointLight>, Ref<'static, GlobalTransform>)>;
+/// The lights of kind `L` as `Cull` reads them, with their change ticks
+/// (both paths read changes from them).
+pub type LightQuery<'w, 's, L> = Query<'w, 's, (Entity, Ref<'static, L>, Ref<'static, GlobalTransform>)>;
+/// The point lights as `Cull` reads them.
+pub type PointQuery<'w, 's> = LightQuery<'w, 's, PointLight>;
 /// The spot lights as `Cull` reads them.
-pub type SpotQuery<'w, 's> = Query<'w, 's, (Entity, Ref<'static, SpotLight>, Ref<'static, GlobalTransform>)>;
+pub type SpotQuery<'w, 's> = LightQuery<'w, 's, SpotLight>;
 
-/// What the indexed path reads besides the light queries: the store, the
-/// lights that changed (or were added) since `Cull` last ran, the removals,
-/// and the ambient term (for the reuse test).
+/// Ticks per block of the change scan: a block whose ticks are all older
+/// than the last run is passed over with one test.
+const SCAN_BLOCK: usize = 32;
+
+/// Calls `f` for every light of `query` whose component or `GlobalTransform`
+/// changed (or was added) since `Cull` last ran, in query order, and returns
+/// how many there were. It reads the change-tick columns table by table
+/// (contiguous iteration) in blocks of [`SCAN_BLOCK`], so a block with no
+/// change costs one pass over its ticks; `Or<(Changed<L>, Changed<GlobalTransform>)>`
+/// tests each entity's ticks through the query's fetch.
+pub(super) fn for_each_changed<L: Component>(
+    query: &LightQuery<L>,
+    mut f: impl FnMut(Entity, &L, &GlobalTransform),
+) -> usize {
+    let mut changed = 0;
+    let Ok(tables) = query.contiguous_iter() else {
+        // Not dense (no table holds both components): every entity through the query.
+        for (e, l, t) in query {
+            if l.is_changed() || t.is_changed() {
+                f(e, &l, &t);
+                changed += 1;
+            }
+        }
+        return changed;
+    };
+    for (entities, l, t) in tables {
+        let (last, this) = (l.last_run_tick(), l.this_run_tick());
+        let new = |k: &Tick| k.is_newer_than(last, this);
+        let (light_ticks, transform_ticks) = (l.changed_ticks_slice(), t.changed_ticks_slice());
+        let (lights, transforms) = (l.into_inner(), t.into_inner());
+        let blocks = light_ticks.chunks(SCAN_BLOCK).zip(transform_ticks.chunks(SCAN_BLOCK));
+        for (b, (lb, tb)) in blocks.enumerate() {
+            if !lb.iter().chain(tb).fold(false, |any, k| any | new(k)) {
+                continue;
+            }
+            for (j, (lk, tk)) in lb.iter().zip(tb).enumerate() {
+                if new(lk) | new(tk) {
+                    let i = b * SCAN_BLOCK + j;
+                    f(entities[i], &lights[i], &transforms[i]);
+                    changed += 1;
+                }
+            }
+        }
+    }
+    changed
+}
+
+/// What the indexed path reads besides the light queries (whose change ticks
+/// say which lights changed): the store, the removals, and the ambient term
+/// (for the reuse test).
 #[derive(SystemParam)]
 pub struct IndexedLights<'w, 's> {
     store: ResMut<'w, LightStore>,
     ambient: Res<'w, AmbientLight>,
-    changed_points: Query<'w, 's, (Entity, &'static PointLight, &'static GlobalTransform), LightChanged<PointLight>>,
-    changed_spots: Query<'w, 's, (Entity, &'static SpotLight, &'static GlobalTransform), LightChanged<SpotLight>>,
     removed_points: RemovedComponents<'w, 's, PointLight>,
     removed_spots: RemovedComponents<'w, 's, SpotLight>,
     removed_transforms: RemovedComponents<'w, 's, GlobalTransform>,
@@ -220,16 +268,13 @@ impl IndexedLights<'_, '_> {
                 store.remove(StoredKind::Spot, e);
             }
         }
-        let mut changed = 0;
-        for (e, l, t) in &self.changed_points {
+        let points_changed = for_each_changed(points, |e, l, t| {
             store.set(StoredKind::Point, e, point_record(e, l, t, exposure, e_min));
-            changed += 1;
-        }
-        for (e, l, t) in &self.changed_spots {
+        });
+        let spots_changed = for_each_changed(spots, |e, l, t| {
             store.set(StoredKind::Spot, e, spot_record(e, l, t, exposure, e_min));
-            changed += 1;
-        }
-        changed
+        });
+        points_changed + spots_changed
     }
 }
 
