@@ -274,6 +274,12 @@ impl ClusterLayout {
         self.source == (*grid, fov_y, aspect, false) && self.near == near && self.far == far
     }
 
+    /// Whether `other` was built from the same grid and projection, so holds
+    /// the same clusters (cheaper than comparing the cluster bounds).
+    pub fn same_projection(&self, other: &ClusterLayout) -> bool {
+        self.source == other.source && self.near == other.near && self.far == other.far
+    }
+
     /// Whether this layout was built for exactly this camera's projection.
     pub fn fits_camera(&self, grid: &ClusterGrid, cam: &Camera, aspect: f32) -> bool {
         let param = cam.ortho_half_height.unwrap_or(cam.fov_y);

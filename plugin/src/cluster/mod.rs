@@ -282,15 +282,19 @@ pub struct AssignBuffers {
 }
 
 /// Builds the cluster lists for `bounds` with up to `threads` scoped threads
-/// (crossbeam; fewer when the work is small: [`MIN_LIGHTS_PER_THREAD`],
-/// [`MIN_PAIRS_PER_THREAD`]). The lights are cut into blocks of
-/// [`ASSIGN_BLOCK`], dealt out to the threads in turn; each thread emits
-/// `(cluster, light)` pairs for its blocks and counts them per cluster. The
-/// counts are summed and prefix-summed, and the pairs filled in block
-/// order: within every cluster the lights are ascending, so the result is
+/// (crossbeam; fewer when the work is small: [`assign_thread_count`]). The
+/// lights are cut into blocks of [`ASSIGN_BLOCK`], dealt out to the threads
+/// in turn; each thread emits `(cluster, light)` pairs for its blocks and
+/// counts them per cluster ([`assign_share`]). The counts are summed and
+/// prefix-summed, and the pairs filled in block order ([`join_shares`]):
+/// within every cluster the lights are ascending, so the result is
 /// identical for every thread count. `scratch` holds the per-thread buffers
 /// between frames. `exact`: list only the pairs whose sphere truly reaches
 /// the cluster (see [`ClusterLayout::for_each_cluster`]).
+///
+/// `Assign` itself runs the same shares on helper threads it keeps between
+/// frames (starting a thread each frame costs about 10 µs before it runs and
+/// 15 µs more to join it on the machine this project is measured on).
 pub fn assign_lights_threaded(
     layout: &ClusterLayout,
     bounds: &[LightBound],
@@ -300,74 +304,127 @@ pub fn assign_lights_threaded(
     scratch: &mut Vec<AssignBuffers>,
     out: &mut ClusterLists,
 ) {
-    let n = layout.cluster_count();
-    // The lists `out` still holds are last frame's: their size is the best guess of this frame's work.
-    let worth = bounds
-        .len()
-        .div_ceil(MIN_LIGHTS_PER_THREAD)
-        .max(out.pair_count() / MIN_PAIRS_PER_THREAD);
-    let blocks = bounds.len().div_ceil(ASSIGN_BLOCK);
-    let threads = threads.clamp(1, 64).min(worth.max(1)).min(blocks.max(1));
+    let threads = assign_thread_count(bounds.len(), out.pair_count(), threads);
     scratch.resize_with(threads, AssignBuffers::default);
-    let generate = |t: usize, buf: &mut AssignBuffers| {
-        // Pushed through Vecs on this thread's own stack: the scratch
-        // buffers' headers sit side by side, and each push writes a length,
-        // so two threads pushing through them would share a cache line.
-        let (mut pairs, mut ends, mut counts) = (
-            std::mem::take(&mut buf.pairs),
-            std::mem::take(&mut buf.block_ends),
-            std::mem::take(&mut buf.counts),
-        );
-        pairs.clear();
-        ends.clear();
-        counts.clear();
-        counts.resize(n, 0);
-        for k in (t..blocks).step_by(threads) {
-            let start = k * ASSIGN_BLOCK;
-            let end = (start + ASSIGN_BLOCK).min(bounds.len());
-            for (j, b) in bounds[start..end].iter().enumerate() {
-                let light = index_base + (start + j) as u32;
-                layout.for_each_cluster(b, exact, |c| {
-                    counts[c] += 1;
-                    pairs.push((c as u32, light));
-                });
-            }
-            ends.push(pairs.len() as u32);
-        }
-        (buf.pairs, buf.block_ends, buf.counts) = (pairs, ends, counts);
+    let share = AssignShare {
+        layout,
+        bounds,
+        index_base,
+        exact,
+        threads,
     };
     if threads == 1 {
-        generate(0, &mut scratch[0]);
+        assign_share(&share, 0, &mut scratch[0]);
     } else {
         // The calling thread takes the first blocks; scoped threads take the rest.
         let (first, rest) = scratch.split_at_mut(1);
         crossbeam::thread::scope(|s| {
             for (t, buf) in rest.iter_mut().enumerate() {
-                let generate = &generate;
-                s.spawn(move |_| generate(t + 1, buf));
+                let share = &share;
+                s.spawn(move |_| assign_share(share, t + 1, buf));
             }
-            generate(0, &mut first[0]);
+            assign_share(&share, 0, &mut first[0]);
         })
         .expect("a cluster assignment thread panicked");
     }
-    out.ranges.clear();
-    out.ranges.resize(n, GpuCluster::default());
-    out.outside = GpuCluster::default();
-    let (first, rest) = scratch.split_first().expect("at least one thread");
-    let mut offset = 0;
-    for (c, r) in out.ranges.iter_mut().enumerate() {
-        let count = first.counts[c] + rest.iter().map(|b| b.counts[c]).sum::<u32>();
-        // `count` is the fill cursor below, and ends as the count.
-        r.offset = offset;
-        offset += count;
+    join_shares(layout, bounds.len(), &mut scratch[..threads], out);
+}
+
+/// How many threads assign `lights` lights, given `threads` allowed and
+/// `last_pairs` pairs in last frame's lists (the best guess of this frame's
+/// work): see [`MIN_LIGHTS_PER_THREAD`] and [`MIN_PAIRS_PER_THREAD`].
+pub fn assign_thread_count(lights: usize, last_pairs: usize, threads: usize) -> usize {
+    let worth = lights
+        .div_ceil(MIN_LIGHTS_PER_THREAD)
+        .max(last_pairs / MIN_PAIRS_PER_THREAD);
+    let blocks = lights.div_ceil(ASSIGN_BLOCK);
+    threads.clamp(1, 64).min(worth.max(1)).min(blocks.max(1))
+}
+
+/// What every share of one assignment reads.
+#[derive(Clone, Copy)]
+pub struct AssignShare<'a> {
+    /// The view's cluster grid.
+    pub layout: &'a ClusterLayout,
+    /// The kept lights' bounds.
+    pub bounds: &'a [LightBound],
+    /// Light `i` is written as `index_base + i`.
+    pub index_base: u32,
+    /// List only the pairs whose sphere truly reaches the cluster.
+    pub exact: bool,
+    /// How many shares the lights are dealt into.
+    pub threads: usize,
+}
+
+/// Share `t` of an assignment: the pairs of blocks `t, t + threads, …` of
+/// [`ASSIGN_BLOCK`] lights, into `buf`, with their counts per cluster.
+pub fn assign_share(share: &AssignShare, t: usize, buf: &mut AssignBuffers) {
+    let AssignShare {
+        layout,
+        bounds,
+        index_base,
+        exact,
+        threads,
+    } = *share;
+    let blocks = bounds.len().div_ceil(ASSIGN_BLOCK);
+    // Pushed through Vecs on this thread's own stack: the scratch
+    // buffers' headers sit side by side, and each push writes a length,
+    // so two threads pushing through them would share a cache line.
+    let (mut pairs, mut ends, mut counts) = (
+        std::mem::take(&mut buf.pairs),
+        std::mem::take(&mut buf.block_ends),
+        std::mem::take(&mut buf.counts),
+    );
+    pairs.clear();
+    ends.clear();
+    counts.clear();
+    counts.resize(layout.cluster_count(), 0);
+    for k in (t..blocks).step_by(threads) {
+        let start = k * ASSIGN_BLOCK;
+        let end = (start + ASSIGN_BLOCK).min(bounds.len());
+        for (j, b) in bounds[start..end].iter().enumerate() {
+            let light = index_base + (start + j) as u32;
+            layout.for_each_cluster(b, exact, |c| {
+                counts[c] += 1;
+                pairs.push((c as u32, light));
+            });
+        }
+        ends.push(pairs.len() as u32);
     }
+    (buf.pairs, buf.block_ends, buf.counts) = (pairs, ends, counts);
+}
+
+/// Joins the shares of an assignment of `lights` lights (share `t` in
+/// `shares[t]`) into `out`: the counts summed, the offsets, and the pairs
+/// filled in block order.
+pub fn join_shares(layout: &ClusterLayout, lights: usize, shares: &mut [AssignBuffers], out: &mut ClusterLists) {
+    let threads = shares.len();
+    let blocks = lights.div_ceil(ASSIGN_BLOCK);
+    // The first share's counts become the totals (summed slice by slice), then the offsets.
+    let (first, rest) = shares.split_first_mut().expect("at least one share");
+    let totals = &mut first.counts;
+    totals.resize(layout.cluster_count(), 0);
+    for b in rest.iter() {
+        for (t, &c) in totals.iter_mut().zip(&b.counts) {
+            *t += c;
+        }
+    }
+    let mut offset = 0;
+    out.ranges.clear();
+    out.ranges.extend(totals.iter().map(|&count| {
+        // The count starts at 0: it is the fill cursor below, and ends as the count.
+        let r = GpuCluster { offset, count: 0 };
+        offset += count;
+        r
+    }));
+    out.outside = GpuCluster::default();
     out.indices.clear();
     out.indices.resize(offset as usize, 0);
-    // Block order: block `k` is the thread `k % threads`'s `k / threads`-th.
+    // Block order: block `k` is the share `k % threads`'s `k / threads`-th.
     let mut starts = vec![0u32; threads];
     for k in 0..blocks {
         let (t, i) = (k % threads, k / threads);
-        let buf = &scratch[t];
+        let buf = &shares[t];
         let end = buf.block_ends[i];
         for &(c, light) in &buf.pairs[starts[t] as usize..end as usize] {
             let r = &mut out.ranges[c as usize];

@@ -1,19 +1,176 @@
 //! `LanternSystems::Assign`: the per-cluster light lists of the kept lights
-//! ([`cluster::assign_lights_threaded`]) and, for per-vertex shading, the
+//! ([`cluster::assign_lights_threaded`]'s shares, on helper threads kept
+//! between frames) and, for per-vertex shading, the
 //! outside list ([`cluster::append_outside_list`]). Input: the ranked
 //! [`VisibleLights`] and the view's cluster grid; output: [`PackedLights::lists`].
 
 use super::{PackedLights, VisibleLights};
-use crate::cluster::{self, ClusterLists, LightBound};
+use crate::cluster::{self, ClusterLayout, ClusterLists, LightBound};
 use crate::settings::{LightingSettings, LightingStats, ShadingMode};
 use bevy_ecs::prelude::*;
-use std::time::Instant;
+use crossbeam::channel::{Receiver, Sender, TryRecvError};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
 
-/// Scratch buffers for [`assign_clusters`], kept between frames.
+/// Scratch buffers for [`assign_clusters`], kept between frames, and its helper threads.
 #[derive(Default)]
 pub struct AssignScratch {
-    bounds: Vec<LightBound>,
-    pairs: Vec<cluster::AssignBuffers>,
+    /// The kept lights' bounds, shared with the helpers while they work.
+    bounds: Arc<Vec<LightBound>>,
+    /// The view's cluster grid as the helpers read it (copied when the projection changes).
+    layout: Option<Arc<ClusterLayout>>,
+    /// One buffer per share: the calling thread's first, then one per helper.
+    shares: Vec<cluster::AssignBuffers>,
+    helpers: Vec<Helper>,
+}
+
+/// One helper's job: share `t` of an assignment.
+struct Job {
+    layout: Arc<ClusterLayout>,
+    bounds: Arc<Vec<LightBound>>,
+    index_base: u32,
+    exact: bool,
+    t: usize,
+    threads: usize,
+    buf: cluster::AssignBuffers,
+}
+
+/// A thread kept between frames that runs assignment shares ([`cluster::assign_share`]).
+/// It waits on a crossbeam channel; it ends when its `AssignScratch` is dropped
+/// (the job channel closes).
+struct Helper {
+    jobs: Sender<Job>,
+    /// The finished share, with the job's `Arc`s handed back so the bounds
+    /// buffer can be reused once every helper is done with it.
+    done: Receiver<Job>,
+}
+
+impl Helper {
+    fn spawn() -> Option<Self> {
+        let (jobs, job_rx) = crossbeam::channel::bounded::<Job>(1);
+        let (done_tx, done) = crossbeam::channel::bounded::<Job>(1);
+        let spawned = std::thread::Builder::new()
+            .name("lantern-assign".into())
+            .spawn(move || {
+                for mut job in job_rx {
+                    let share = cluster::AssignShare {
+                        layout: &job.layout,
+                        bounds: &job.bounds,
+                        index_base: job.index_base,
+                        exact: job.exact,
+                        threads: job.threads,
+                    };
+                    cluster::assign_share(&share, job.t, &mut job.buf);
+                    if done_tx.send(job).is_err() {
+                        return;
+                    }
+                }
+            });
+        match spawned {
+            Ok(_) => Some(Self { jobs, done }),
+            Err(e) => {
+                log::warn!("lantern: could not start a cluster assignment thread ({e}); assigning on fewer threads");
+                None
+            }
+        }
+    }
+
+    /// The finished job. The calling thread has nothing else to do, so it
+    /// spins for up to [`SPIN_WAIT`] before it sleeps: a sleeping thread
+    /// wakes about 10 µs after the reply on the machine this project is
+    /// measured on. `None`: the helper is gone (it panicked).
+    fn wait(&self) -> Option<Job> {
+        let start = Instant::now();
+        let mut spins = 0u32;
+        loop {
+            match self.done.try_recv() {
+                Ok(job) => return Some(job),
+                Err(TryRecvError::Disconnected) => return None,
+                Err(TryRecvError::Empty) => {}
+            }
+            spins += 1;
+            if spins.is_multiple_of(64) && start.elapsed() > SPIN_WAIT {
+                return self.done.recv().ok();
+            }
+            std::hint::spin_loop();
+        }
+    }
+}
+
+/// How long the calling thread spins for a helper's share before it sleeps.
+const SPIN_WAIT: Duration = Duration::from_micros(500);
+
+/// The kept lights' lists: share 0 on the calling thread, the others on
+/// helpers (started on first use and kept); a share whose helper cannot
+/// start or has died runs on the calling thread. The same shares and join
+/// as [`cluster::assign_lights_threaded`], so the same lists for every thread count.
+fn assign_with_helpers(
+    scratch: &mut AssignScratch,
+    layout: &ClusterLayout,
+    index_base: u32,
+    settings: &LightingSettings,
+    out: &mut ClusterLists,
+) {
+    let lights = scratch.bounds.len();
+    let threads = cluster::assign_thread_count(lights, out.pair_count(), settings.threads);
+    scratch.shares.resize_with(threads, Default::default);
+    while scratch.helpers.len() < threads - 1 {
+        match Helper::spawn() {
+            Some(h) => scratch.helpers.push(h),
+            None => break,
+        }
+    }
+    let layout_arc = match &scratch.layout {
+        Some(l) if l.same_projection(layout) => l.clone(),
+        _ => {
+            let l = Arc::new(layout.clone());
+            scratch.layout = Some(l.clone());
+            l
+        }
+    };
+    // Hand shares 1.. to the helpers (share `t` to helper `t − 1`); a share
+    // with no helper, or whose helper is gone, runs here.
+    let (first, rest) = scratch.shares[..threads].split_at_mut(1);
+    let mut sent = vec![false; rest.len()];
+    for (t, ((buf, h), sent)) in rest.iter_mut().zip(&scratch.helpers).zip(&mut sent).enumerate() {
+        let job = Job {
+            layout: layout_arc.clone(),
+            bounds: scratch.bounds.clone(),
+            index_base,
+            exact: settings.exact_cells,
+            t: t + 1,
+            threads,
+            buf: std::mem::take(buf),
+        };
+        match h.jobs.send(job) {
+            Ok(()) => *sent = true,
+            Err(back) => *buf = back.into_inner().buf,
+        }
+    }
+    let share = cluster::AssignShare {
+        layout,
+        bounds: &scratch.bounds,
+        index_base,
+        exact: settings.exact_cells,
+        threads,
+    };
+    cluster::assign_share(&share, 0, &mut first[0]);
+    let mut lost = Vec::new();
+    for (t, (buf, sent)) in rest.iter_mut().zip(&sent).enumerate() {
+        if *sent && let Some(job) = scratch.helpers[t].wait() {
+            *buf = job.buf;
+            continue;
+        }
+        if t < scratch.helpers.len() {
+            lost.push(t);
+        }
+        cluster::assign_share(&share, t + 1, buf);
+    }
+    for &i in lost.iter().rev() {
+        log::warn!("lantern: a cluster assignment thread stopped; starting another next frame");
+        scratch.helpers.remove(i);
+    }
+    cluster::join_shares(layout, lights, &mut scratch.shares[..threads], out);
 }
 
 /// `Assign`: build the per-cluster light lists for the kept lights. Light
@@ -38,18 +195,18 @@ pub fn assign_clusters(
         return;
     };
     let scratch = &mut *scratch;
-    scratch.bounds.clear();
-    scratch.bounds.extend(visible.candidates.iter().map(|c| c.bound));
+    // Every helper has handed its clone back, so the buffer is ours to refill.
+    let bounds = match Arc::get_mut(&mut scratch.bounds) {
+        Some(b) => b,
+        None => {
+            scratch.bounds = Arc::default();
+            Arc::get_mut(&mut scratch.bounds).expect("a fresh Arc")
+        }
+    };
+    bounds.clear();
+    bounds.extend(visible.candidates.iter().map(|c| c.bound));
     let base = visible.directional.len() as u32;
-    cluster::assign_lights_threaded(
-        &view.layout,
-        &scratch.bounds,
-        base,
-        settings.threads,
-        settings.exact_cells,
-        &mut scratch.pairs,
-        &mut packed.lists,
-    );
+    assign_with_helpers(scratch, &view.layout, base, &settings, &mut packed.lists);
     if settings.shading == ShadingMode::PerVertex {
         cluster::append_outside_list(&view.layout, &scratch.bounds, base, &mut packed.lists);
     }
