@@ -182,19 +182,53 @@ pub fn rank_lights<T: Ranked + Copy>(candidates: &mut Vec<T>, budget: usize, des
         candidates.clear();
         return dropped;
     }
-    type Key = (f32, (u64, u32), u32);
-    let order = |a: &Key, b: &Key| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
-    let mut keys: Vec<Key> = candidates
-        .iter()
-        .enumerate()
-        .map(|(i, c)| (c.score(), c.key(), i as u32))
+    // Sorted as integers: the score in (descending) total order above the
+    // candidate's index. Equal scores then come in index order, which the
+    // candidates' arrival order decides; they are put in key order after.
+    // (Sorting `(score, key)` tuples with `total_cmp` took 21 µs for 1,024
+    // kept lights on `light_cost`'s scene 5, the integers about 5.)
+    let index = |k: u64| (k & u64::from(u32::MAX)) as usize;
+    let key_of = |k: &u64| candidates[index(*k)].key();
+    let mut keys: Vec<u64> = (0u64..)
+        .zip(candidates.iter())
+        .map(|(i, c)| (u64::from(descending_bits(c.score())) << 32) | i)
         .collect();
-    keys.select_nth_unstable_by(budget - 1, order);
+    keys.select_nth_unstable(budget - 1);
+    // Ties with the last kept score may sit on both sides of the cut, split
+    // by index: keep the ones with the smallest keys instead.
+    let cut = keys[budget - 1] >> 32;
+    let kept_ties = keys[..budget].iter().filter(|&&k| k >> 32 == cut).count();
+    let mut ties: Vec<u64> = keys.iter().copied().filter(|&k| k >> 32 == cut).collect();
+    if ties.len() > kept_ties {
+        ties.sort_unstable_by_key(key_of);
+        let mut w = 0;
+        for j in 0..budget {
+            if keys[j] >> 32 != cut {
+                keys[w] = keys[j];
+                w += 1;
+            }
+        }
+        keys[w..budget].copy_from_slice(&ties[..kept_ties]);
+    }
     keys.truncate(budget);
-    keys.sort_unstable_by(order);
-    let kept: Vec<T> = keys.iter().map(|&(_, _, i)| candidates[i as usize]).collect();
+    keys.sort_unstable();
+    for run in keys.chunk_by_mut(|a, b| a >> 32 == b >> 32) {
+        if run.len() > 1 {
+            run.sort_unstable_by_key(key_of);
+        }
+    }
+    let kept: Vec<T> = keys.iter().map(|&k| candidates[index(k)]).collect();
     *candidates = kept;
     dropped
+}
+
+/// `score`'s place in descending [`f32::total_cmp`] order, as an integer:
+/// a larger score (or a positive NaN) gives a smaller value.
+fn descending_bits(score: f32) -> u32 {
+    let b = score.to_bits();
+    // Ascending total order: negative values have every bit flipped, positive ones the sign bit set.
+    let ascending = if b >> 31 == 1 { !b } else { b | (1 << 31) };
+    !ascending
 }
 
 /// Orders `items` by descending [`Ranked::key`], after a one-pass check that they are not already in order.
@@ -493,6 +527,37 @@ mod tests {
         let mut none = vec![C(1.0, 1)];
         assert_eq!(rank_lights(&mut none, 0, false), 1);
         assert!(none.is_empty());
+    }
+
+    #[test]
+    fn rank_matches_a_sort_of_score_and_key_with_many_ties() {
+        let mut state = 7u64;
+        let mut below = |n: usize| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 33) % n as u64) as usize
+        };
+        for n in [2usize, 10, 100, 1300] {
+            for budget in [1, n / 3 + 1, n - 1] {
+                // Few distinct scores (ties everywhere, straddling the cut), signed zeros,
+                // infinities and NaN, in a random arrival order.
+                let values = [0.5f32, 1.0, -0.0, 0.0, 2.0, f32::INFINITY, f32::NAN, -1.0];
+                let cands: Vec<C> = (0..n)
+                    .map(|i| C(values[below(values.len())], (i as u64 * 2_654_435_761) % 1_000_003))
+                    .collect();
+                let mut want = cands.clone();
+                want.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+                want.truncate(budget);
+                let mut got = cands.clone();
+                assert_eq!(rank_lights(&mut got, budget, false), n - budget);
+                let bits = |v: &[C]| v.iter().map(|c| (c.0.to_bits(), c.1)).collect::<Vec<_>>();
+                assert_eq!(bits(&got), bits(&want), "{n} candidates, budget {budget}");
+            }
+        }
+        let mut sorted = [3.0f32, -0.0, 0.0, f32::NAN, -f32::NAN, f32::NEG_INFINITY, 1e-45, -1e-45];
+        sorted.sort_by(|a, b| b.total_cmp(a));
+        assert!(sorted.windows(2).all(|w| descending_bits(w[0]) < descending_bits(w[1])));
     }
 
     #[test]
