@@ -171,6 +171,22 @@ pub trait Ranked {
 /// sorted when it is not. Over budget, the selection
 /// runs on small keys and the kept N are ordered by (score descending, key ascending).
 pub fn rank_lights<T: Ranked + Copy>(candidates: &mut Vec<T>, budget: usize, descending: bool) -> usize {
+    rank_lights_with(candidates, budget, descending, &mut Vec::new())
+}
+
+/// [`rank_lights`] with a spare buffer kept by the caller between frames:
+/// the kept candidates are written to `spare`, which is then swapped with
+/// `candidates`. Both keep their capacity, so the next frame's visible
+/// lights fit without growing a fresh vector (on `light_cost`'s scene 5,
+/// whose 1,241 visible lights outgrew the 1,024 kept each frame, that was
+/// 28 µs of `Cull`: pages faulted in past the allocator's mmap threshold).
+/// A spare over 4× the budget (at least 4,096) is freed instead of kept.
+pub fn rank_lights_with<T: Ranked + Copy>(
+    candidates: &mut Vec<T>,
+    budget: usize,
+    descending: bool,
+    spare: &mut Vec<T>,
+) -> usize {
     let dropped = candidates.len().saturating_sub(budget);
     if dropped == 0 {
         if !descending {
@@ -217,8 +233,15 @@ pub fn rank_lights<T: Ranked + Copy>(candidates: &mut Vec<T>, budget: usize, des
             run.sort_unstable_by_key(key_of);
         }
     }
-    let kept: Vec<T> = keys.iter().map(|&k| candidates[index(k)]).collect();
-    *candidates = kept;
+    spare.clear();
+    spare.extend(keys.iter().map(|&k| candidates[index(k)]));
+    std::mem::swap(candidates, spare);
+    if spare.capacity() > 4 * budget.max(1024) {
+        // Far over the budget (a million lights in view): keep no second
+        // buffer of that size, so Lantern's memory stays bounded by the budget
+        // plus one candidate per visible light.
+        *spare = Vec::new();
+    }
     dropped
 }
 

@@ -23,6 +23,7 @@ pub fn rank_visible_lights(
     packed: Res<PackedLights>,
     mut visible: ResMut<VisibleLights>,
     mut was_over: Local<bool>,
+    mut spare: Local<Vec<super::Candidate>>,
 ) {
     let start = Instant::now();
     if visible.reused {
@@ -40,7 +41,8 @@ pub fn rank_visible_lights(
         }
     }
     let descending = visible.descending;
-    stats.lights_dropped = cluster::rank_lights(&mut visible.candidates, settings.max_lights, descending);
+    stats.lights_dropped =
+        cluster::rank_lights_with(&mut visible.candidates, settings.max_lights, descending, &mut spare);
     let over = stats.lights_dropped > 0;
     if over != *was_over {
         if over {
