@@ -93,6 +93,8 @@ fn run_level(name: &str, level: Level, args: &Args) {
     let mut bevy_bare = bevy_side::build_with(&lights, config, camera, false);
 
     let mut t = [(); 7].map(|_| Vec::with_capacity(args.frames));
+    // Lantern's stages one by one: Cull, Rank, Assign, Pack.
+    let mut parts = [(); 4].map(|_| Vec::with_capacity(args.frames));
     for frame in 0..args.warmup + args.frames {
         // A rotating order, so no app always runs right after another.
         let mut took = [Duration::ZERO; 4];
@@ -119,6 +121,10 @@ fn run_level(name: &str, level: Level, args: &Args) {
             took[3],
         ];
         for (v, d) in t.iter_mut().zip(values) {
+            v.push(d);
+        }
+        let st = lantern.world().resource::<LightingStats>().timings;
+        for (v, d) in parts.iter_mut().zip([st.cull, st.rank, st.assign, st.pack]) {
             v.push(d);
         }
     }
@@ -160,6 +166,16 @@ fn run_level(name: &str, level: Level, args: &Args) {
         stats.lights_visible,
         stats.lights_kept,
         stats.cluster_light_pairs
+    );
+    let [cull, rank, assign, pack] = parts.map(summarize);
+    println!(
+        "{:<18} {:<8} cull {}, rank {}, assign {}, pack {} (medians)",
+        "",
+        "lantern",
+        ms(cull.median),
+        ms(rank.median),
+        ms(assign.median),
+        ms(pack.median)
     );
     let ratio = |a: Duration, b: Duration| a.as_secs_f64() / b.as_secs_f64().max(1e-9);
     println!(
