@@ -65,6 +65,7 @@ pub use layout::ClusterLayout;
 
 use crate::gpu::GpuCluster;
 use glam::{Mat3, Vec3};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// A light's influence volume in view space (camera at the origin, looking down −Z).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -321,33 +322,48 @@ pub fn assign_lights(layout: &ClusterLayout, bounds: &[LightBound], index_base: 
     assign_lights_threaded(layout, bounds, index_base, 1, false, &mut Vec::new(), out);
 }
 
-/// Lights per block of the threaded assignment: thread `t` of `T` takes
-/// blocks `t, t + T, t + 2T, …`. The kept lights come ranked, the largest
-/// (nearest, brightest: the most clusters each) first, so contiguous halves
-/// would give one thread most of the work; blocks this small share it out.
+/// The fewest lights per block of the threaded assignment. The threads
+/// claim blocks in turn from a shared counter ([`assign_share`]), so a
+/// thread that started late or runs slower takes fewer; blocks are sized to
+/// give each thread about [`BLOCKS_PER_THREAD`] claims, and no smaller than
+/// this. The kept lights come ranked, the largest (nearest, brightest: the
+/// most clusters each) first, so the last claims are the smallest.
 pub const ASSIGN_BLOCK: usize = 16;
+
+/// About how many blocks each assignment thread claims (see [`ASSIGN_BLOCK`]).
+pub const BLOCKS_PER_THREAD: usize = 32;
 
 /// One assignment thread's buffers, kept between frames (see [`assign_lights_threaded`]).
 #[derive(Clone, Debug, Default)]
 pub struct AssignBuffers {
     /// `(cluster, light)`, light after light, block after block.
     pairs: Vec<(u32, u32)>,
-    /// Where each of the thread's blocks ends in `pairs`.
-    block_ends: Vec<u32>,
+    /// The blocks this thread claimed, in the order it claimed them, and where each ends in `pairs`.
+    blocks: Vec<(u32, u32)>,
     /// Pairs per cluster.
     counts: Vec<u32>,
 }
 
+impl AssignBuffers {
+    /// Empties the buffers (a share that claimed no block).
+    pub fn clear(&mut self) {
+        self.pairs.clear();
+        self.blocks.clear();
+        self.counts.clear();
+    }
+}
+
 /// Builds the cluster lists for `bounds` with up to `threads` scoped threads
 /// (crossbeam; fewer when the work is small: [`assign_thread_count`]). The
-/// lights are cut into blocks of [`ASSIGN_BLOCK`], dealt out to the threads
-/// in turn; each thread emits `(cluster, light)` pairs for its blocks and
+/// lights are cut into blocks, which the threads claim from a shared
+/// counter; each thread emits `(cluster, light)` pairs for its blocks and
 /// counts them per cluster ([`assign_share`]). The counts are summed and
 /// prefix-summed, and the pairs filled in block order ([`join_shares`]):
 /// within every cluster the lights are ascending, so the result is
-/// identical for every thread count. `scratch` holds the per-thread buffers
-/// between frames. `exact`: list only the pairs whose sphere truly reaches
-/// the cluster (see [`ClusterLayout::for_each_cluster`]).
+/// identical for every thread count and every claiming order. `scratch`
+/// holds the per-thread buffers between frames. `exact`: list only the
+/// pairs whose sphere truly reaches the cluster (see
+/// [`ClusterLayout::for_each_cluster`]).
 ///
 /// `Assign` itself runs the same shares on helper threads it keeps between
 /// frames (starting a thread each frame costs about 10 µs before it runs and
@@ -363,28 +379,30 @@ pub fn assign_lights_threaded(
 ) {
     let threads = assign_thread_count(bounds.len(), out.pair_count(), threads);
     scratch.resize_with(threads, AssignBuffers::default);
+    let next = AtomicUsize::new(0);
     let share = AssignShare {
         layout,
         bounds,
         index_base,
         exact,
-        threads,
+        block: assign_block(bounds.len(), threads),
+        next: &next,
     };
     if threads == 1 {
-        assign_share(&share, 0, &mut scratch[0]);
+        assign_share(&share, &mut scratch[0]);
     } else {
-        // The calling thread takes the first blocks; scoped threads take the rest.
+        // The calling thread works too; scoped threads take the rest.
         let (first, rest) = scratch.split_at_mut(1);
         crossbeam::thread::scope(|s| {
-            for (t, buf) in rest.iter_mut().enumerate() {
+            for buf in rest.iter_mut() {
                 let share = &share;
-                s.spawn(move |_| assign_share(share, t + 1, buf));
+                s.spawn(move |_| assign_share(share, buf));
             }
-            assign_share(&share, 0, &mut first[0]);
+            assign_share(&share, &mut first[0]);
         })
         .expect("a cluster assignment thread panicked");
     }
-    join_shares(layout, bounds.len(), &mut scratch[..threads], out);
+    join_shares(layout, bounds.len(), share.block, &mut scratch[..threads], out);
 }
 
 /// How many threads assign `lights` lights, given `threads` allowed and
@@ -398,6 +416,11 @@ pub fn assign_thread_count(lights: usize, last_pairs: usize, threads: usize) -> 
     threads.clamp(1, 64).min(worth.max(1)).min(blocks.max(1))
 }
 
+/// Lights per block when `threads` threads assign `lights` lights (see [`ASSIGN_BLOCK`]).
+pub fn assign_block(lights: usize, threads: usize) -> usize {
+    (lights / (threads * BLOCKS_PER_THREAD).max(1)).max(ASSIGN_BLOCK)
+}
+
 /// What every share of one assignment reads.
 #[derive(Clone, Copy)]
 pub struct AssignShare<'a> {
@@ -409,36 +432,44 @@ pub struct AssignShare<'a> {
     pub index_base: u32,
     /// List only the pairs whose sphere truly reaches the cluster.
     pub exact: bool,
-    /// How many shares the lights are dealt into.
-    pub threads: usize,
+    /// Lights per block ([`assign_block`]).
+    pub block: usize,
+    /// The next block to claim, shared by every share (0 at the start).
+    pub next: &'a AtomicUsize,
 }
 
-/// Share `t` of an assignment: the pairs of blocks `t, t + threads, …` of
-/// [`ASSIGN_BLOCK`] lights, into `buf`, with their counts per cluster.
-pub fn assign_share(share: &AssignShare, t: usize, buf: &mut AssignBuffers) {
+/// One thread's share of an assignment: it claims blocks from
+/// `share.next` until none is left, and writes their pairs into `buf`, with
+/// their counts per cluster.
+pub fn assign_share(share: &AssignShare, buf: &mut AssignBuffers) {
     let AssignShare {
         layout,
         bounds,
         index_base,
         exact,
-        threads,
+        block,
+        next,
     } = *share;
-    let blocks = bounds.len().div_ceil(ASSIGN_BLOCK);
+    let blocks = bounds.len().div_ceil(block);
     // Pushed through Vecs on this thread's own stack: the scratch
     // buffers' headers sit side by side, and each push writes a length,
     // so two threads pushing through them would share a cache line.
-    let (mut pairs, mut ends, mut counts) = (
+    let (mut pairs, mut claimed, mut counts) = (
         std::mem::take(&mut buf.pairs),
-        std::mem::take(&mut buf.block_ends),
+        std::mem::take(&mut buf.blocks),
         std::mem::take(&mut buf.counts),
     );
     pairs.clear();
-    ends.clear();
+    claimed.clear();
     counts.clear();
     counts.resize(layout.cluster_count(), 0);
-    for k in (t..blocks).step_by(threads) {
-        let start = k * ASSIGN_BLOCK;
-        let end = (start + ASSIGN_BLOCK).min(bounds.len());
+    loop {
+        let k = next.fetch_add(1, Ordering::Relaxed);
+        if k >= blocks {
+            break;
+        }
+        let start = k * block;
+        let end = (start + block).min(bounds.len());
         for (j, b) in bounds[start..end].iter().enumerate() {
             let light = index_base + (start + j) as u32;
             layout.for_each_cluster(b, exact, |c| {
@@ -446,17 +477,22 @@ pub fn assign_share(share: &AssignShare, t: usize, buf: &mut AssignBuffers) {
                 pairs.push((c as u32, light));
             });
         }
-        ends.push(pairs.len() as u32);
+        claimed.push((k as u32, pairs.len() as u32));
     }
-    (buf.pairs, buf.block_ends, buf.counts) = (pairs, ends, counts);
+    (buf.pairs, buf.blocks, buf.counts) = (pairs, claimed, counts);
 }
 
-/// Joins the shares of an assignment of `lights` lights (share `t` in
-/// `shares[t]`) into `out`: the counts summed, the offsets, and the pairs
-/// filled in block order.
-pub fn join_shares(layout: &ClusterLayout, lights: usize, shares: &mut [AssignBuffers], out: &mut ClusterLists) {
-    let threads = shares.len();
-    let blocks = lights.div_ceil(ASSIGN_BLOCK);
+/// Joins the shares of an assignment of `lights` lights in blocks of
+/// `block` into `out`: the counts summed, the offsets, and the pairs filled
+/// in block order, whichever share claimed each block.
+pub fn join_shares(
+    layout: &ClusterLayout,
+    lights: usize,
+    block: usize,
+    shares: &mut [AssignBuffers],
+    out: &mut ClusterLists,
+) {
+    let blocks = lights.div_ceil(block.max(1));
     // The first share's counts become the totals (summed slice by slice), then the offsets.
     let (first, rest) = shares.split_first_mut().expect("at least one share");
     let totals = &mut first.counts;
@@ -477,18 +513,21 @@ pub fn join_shares(layout: &ClusterLayout, lights: usize, shares: &mut [AssignBu
     out.outside = GpuCluster::default();
     out.indices.clear();
     out.indices.resize(offset as usize, 0);
-    // Block order: block `k` is the share `k % threads`'s `k / threads`-th.
-    let mut starts = vec![0u32; threads];
-    for k in 0..blocks {
-        let (t, i) = (k % threads, k / threads);
-        let buf = &shares[t];
-        let end = buf.block_ends[i];
-        for &(c, light) in &buf.pairs[starts[t] as usize..end as usize] {
+    // Where each block's pairs are: (share, start, end).
+    let mut at = vec![(0u32, 0u32, 0u32); blocks];
+    for (t, s) in (0u32..).zip(shares.iter()) {
+        let mut start = 0;
+        for &(k, end) in &s.blocks {
+            at[k as usize] = (t, start, end);
+            start = end;
+        }
+    }
+    for &(t, start, end) in &at {
+        for &(c, light) in &shares[t as usize].pairs[start as usize..end as usize] {
             let r = &mut out.ranges[c as usize];
             out.indices[(r.offset + r.count) as usize] = light;
             r.count += 1;
         }
-        starts[t] = end;
     }
 }
 

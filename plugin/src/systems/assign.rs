@@ -10,6 +10,7 @@ use crate::settings::{LightingSettings, LightingStats, ShadingMode};
 use bevy_ecs::prelude::*;
 use crossbeam::channel::{Receiver, Sender, TryRecvError};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 /// Scratch buffers for [`assign_clusters`], kept between frames, and its helper threads.
@@ -21,17 +22,19 @@ pub struct AssignScratch {
     layout: Option<Arc<ClusterLayout>>,
     /// One buffer per share: the calling thread's first, then one per helper.
     shares: Vec<cluster::AssignBuffers>,
+    /// The shares' block counter.
+    next: Arc<AtomicUsize>,
     helpers: Vec<Helper>,
 }
 
-/// One helper's job: share `t` of an assignment.
+/// One helper's job: a share of an assignment.
 struct Job {
     layout: Arc<ClusterLayout>,
     bounds: Arc<Vec<LightBound>>,
+    next: Arc<AtomicUsize>,
     index_base: u32,
     exact: bool,
-    t: usize,
-    threads: usize,
+    block: usize,
     buf: cluster::AssignBuffers,
 }
 
@@ -58,9 +61,10 @@ impl Helper {
                         bounds: &job.bounds,
                         index_base: job.index_base,
                         exact: job.exact,
-                        threads: job.threads,
+                        block: job.block,
+                        next: &job.next,
                     };
-                    cluster::assign_share(&share, job.t, &mut job.buf);
+                    cluster::assign_share(&share, &mut job.buf);
                     if done_tx.send(job).is_err() {
                         return;
                     }
@@ -128,18 +132,20 @@ fn assign_with_helpers(
             l
         }
     };
-    // Hand shares 1.. to the helpers (share `t` to helper `t − 1`); a share
-    // with no helper, or whose helper is gone, runs here.
+    // The calling thread and the helpers claim blocks from one counter; a
+    // helper that cannot take its share (it is gone) leaves the blocks to the others.
+    let block = cluster::assign_block(lights, threads);
+    scratch.next.store(0, Ordering::Relaxed);
     let (first, rest) = scratch.shares[..threads].split_at_mut(1);
     let mut sent = vec![false; rest.len()];
-    for (t, ((buf, h), sent)) in rest.iter_mut().zip(&scratch.helpers).zip(&mut sent).enumerate() {
+    for ((buf, h), sent) in rest.iter_mut().zip(&scratch.helpers).zip(&mut sent) {
         let job = Job {
             layout: layout_arc.clone(),
             bounds: scratch.bounds.clone(),
+            next: scratch.next.clone(),
             index_base,
             exact: settings.exact_cells,
-            t: t + 1,
-            threads,
+            block,
             buf: std::mem::take(buf),
         };
         match h.jobs.send(job) {
@@ -152,25 +158,38 @@ fn assign_with_helpers(
         bounds: &scratch.bounds,
         index_base,
         exact: settings.exact_cells,
-        threads,
+        block,
+        next: &scratch.next,
     };
-    cluster::assign_share(&share, 0, &mut first[0]);
-    let mut lost = Vec::new();
+    cluster::assign_share(&share, &mut first[0]);
+    let (mut lost, mut redo) = (Vec::new(), false);
     for (t, (buf, sent)) in rest.iter_mut().zip(&sent).enumerate() {
-        if *sent && let Some(job) = scratch.helpers[t].wait() {
-            *buf = job.buf;
-            continue;
+        if *sent {
+            match scratch.helpers[t].wait() {
+                Some(job) => {
+                    *buf = job.buf;
+                    continue;
+                }
+                // It stopped while it worked: the blocks it claimed are lost with it.
+                None => redo = true,
+            }
         }
         if t < scratch.helpers.len() {
             lost.push(t);
         }
-        cluster::assign_share(&share, t + 1, buf);
+        buf.clear();
+    }
+    if redo {
+        // Every block again, on this thread alone.
+        rest.iter_mut().for_each(cluster::AssignBuffers::clear);
+        scratch.next.store(0, Ordering::Relaxed);
+        cluster::assign_share(&share, &mut first[0]);
     }
     for &i in lost.iter().rev() {
         log::warn!("lantern: a cluster assignment thread stopped; starting another next frame");
         scratch.helpers.remove(i);
     }
-    cluster::join_shares(layout, lights, &mut scratch.shares[..threads], out);
+    cluster::join_shares(layout, lights, block, &mut scratch.shares[..threads], out);
 }
 
 /// `Assign`: build the per-cluster light lists for the kept lights. Light
