@@ -14,6 +14,28 @@ const INFLATE: f32 = 1e-4;
 
 mod walk;
 
+/// The view frustum's near, far and side planes, copied out of a
+/// [`ClusterLayout`] ([`ClusterLayout::frustum_test`]).
+#[derive(Clone, Copy, Debug)]
+pub struct FrustumTest {
+    near: f32,
+    far: f32,
+    planes: [Vec3; 4],
+    offsets: [f32; 4],
+}
+
+impl FrustumTest {
+    /// [`ClusterLayout::sphere_visible`], with the same arithmetic.
+    #[inline(always)]
+    pub fn sphere_visible(&self, center: Vec3, radius: f32) -> bool {
+        let depth = -center.z;
+        if depth + radius < self.near || depth - radius > self.far {
+            return false;
+        }
+        (0..4).all(|i| self.planes[i].dot(center) + self.offsets[i] <= radius)
+    }
+}
+
 /// The grid fitted to one camera and viewport, with per-cluster bounds
 /// precomputed. It depends only on the grid and the projection (not on the
 /// camera's pose, since bounds are in view space), so a frame with an
@@ -393,11 +415,19 @@ impl ClusterLayout {
     /// view). Conservative: exact for the near, far and side planes taken one at a time.
     #[inline(always)]
     pub fn sphere_visible(&self, center: Vec3, radius: f32) -> bool {
-        let depth = -center.z;
-        if depth + radius < self.near || depth - radius > self.far {
-            return false;
+        self.frustum_test().sphere_visible(center, radius)
+    }
+
+    /// The view frustum's planes by value, for [`FrustumTest::sphere_visible`]
+    /// in a loop over many lights (a copy the loop can keep in registers).
+    #[inline(always)]
+    pub fn frustum_test(&self) -> FrustumTest {
+        FrustumTest {
+            near: self.near,
+            far: self.far,
+            planes: self.side_planes,
+            offsets: self.side_offsets,
         }
-        (0..4).all(|i| self.side_planes[i].dot(center) + self.side_offsets[i] <= radius)
     }
 
     /// The referee for the assignment's tightness: the exact distance, in

@@ -61,7 +61,7 @@ mod index;
 mod layout;
 
 pub use index::{BASE_CELL, LEVELS, LightIndex};
-pub use layout::ClusterLayout;
+pub use layout::{ClusterLayout, FrustumTest};
 
 use crate::gpu::GpuCluster;
 use glam::{Mat3, Vec3};

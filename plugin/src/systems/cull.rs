@@ -29,7 +29,7 @@
 use super::cull_indexed::{FrameInputs, IndexedLights, LightQuery, PointQuery, SpotQuery};
 use super::light_store::{point_gpu, reach, spot_gpu};
 use super::{Candidate, PackedLights, ViewState, ViewportSize, VisibleLights};
-use crate::cluster::{self, ClusterLayout, LightBound};
+use crate::cluster::{self, ClusterLayout, FrustumTest, LightBound};
 use crate::error::{self, LightingError, LightingErrors};
 use crate::gpu::{GpuLight, LIGHT_DIRECTIONAL};
 use crate::light::{DirectionalLight, PointLight, SpotLight, peak_intensity};
@@ -37,7 +37,7 @@ use crate::settings::{CullPath, LightingSettings, LightingStats};
 use crate::transform::{Camera, GlobalTransform};
 use bevy_ecs::change_detection::Tick;
 use bevy_ecs::prelude::*;
-use glam::{DVec3, Mat4, Vec3};
+use glam::{DVec3, Mat3, Mat4, Vec3};
 use std::time::Instant;
 
 /// The auto choice enters the indexed path when at most this fraction of the
@@ -192,7 +192,10 @@ fn fused_pass<const COUNT: bool>(
         last: None,
     };
     let ctx = PassCtx {
-        view,
+        origin: view.origin.as_vec3(),
+        view_rotation: view.view_rotation,
+        frustum: view.layout.frustum_test(),
+        near: view.layout.near,
         exposure,
         e_min: settings.min_irradiance,
         errors,
@@ -255,9 +258,15 @@ pub(super) fn directional_lights(
     invalid
 }
 
-/// What every light of a fused pass is tested against (shared by its threads).
+/// What every light of a fused pass is tested against. The view's numbers
+/// are copied in by value, so the loop over the lights keeps them in
+/// registers (read through the `ViewState` they were reloaded for every light).
 struct PassCtx<'a> {
-    view: &'a ViewState,
+    /// The camera's translation in f32 (see [`relative`]).
+    origin: Vec3,
+    view_rotation: Mat3,
+    frustum: FrustumTest,
+    near: f32,
     exposure: f32,
     e_min: f32,
     /// The standing errors (read only: a light with one is validated in full).
@@ -325,9 +334,8 @@ impl PassLight for PointLight {
             sink.errors.push(error::exposed_too_large(entity, intensity));
             return;
         }
-        let view = ctx.view;
-        let pos = relative(t.translation(), view.origin);
-        let bound = LightBound::point(view.view_rotation * pos, reach(light.range, intensity, ctx.e_min));
+        let pos = t.translation() - ctx.origin;
+        let bound = LightBound::point(ctx.view_rotation * pos, reach(light.range, intensity, ctx.e_min));
         if let Err(e) = consider(ctx, sink, entity, bound, intensity, || {
             point_gpu(&light.exposed(ctx.exposure), pos)
         }) {
@@ -352,10 +360,9 @@ impl PassLight for SpotLight {
             sink.errors.push(error::exposed_too_large(entity, intensity));
             return;
         }
-        let view = ctx.view;
-        let pos = relative(t.translation(), view.origin);
+        let pos = t.translation() - ctx.origin;
         let r = reach(l.range, intensity, ctx.e_min);
-        let bound = LightBound::spot(view.view_rotation * pos, view.view_rotation * axis, r, l.outer_angle);
+        let bound = LightBound::spot(ctx.view_rotation * pos, ctx.view_rotation * axis, r, l.outer_angle);
         if let Err(e) = consider(ctx, sink, entity, bound, intensity, || spot_gpu(l, axis, pos)) {
             sink.errors.push(e);
         }
@@ -374,12 +381,11 @@ fn consider(
     intensity: f32,
     gpu: impl FnOnce() -> GpuLight,
 ) -> Result<(), LightingError> {
-    let layout = &ctx.view.layout;
-    if layout.sphere_visible(bound.center, bound.radius) {
+    if ctx.frustum.sphere_visible(bound.center, bound.radius) {
         let gpu = gpu();
         error::validate_gpu_light(entity, &gpu)?;
         sink.push(Candidate {
-            score: cluster::contribution_estimate(intensity, &bound, layout.near),
+            score: cluster::contribution_estimate(intensity, &bound, ctx.near),
             key: entity.to_bits(),
             entity,
             gpu,
