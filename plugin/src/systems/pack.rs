@@ -37,24 +37,31 @@ pub fn pack_lights(
         return;
     };
     packed.lights.extend_from_slice(&visible.directional);
-    packed.lights.extend(visible.candidates.iter().map(|c| c.gpu));
-    packed.bounds.clear();
     packed.bounds.resize(visible.directional.len(), [0.0, 0.0, 0.0, -1.0]);
+    packed.entities.extend_from_slice(&visible.directional_entities);
     // In camera-relative world axes: the light's own position (exactly what
     // the shader uses), plus the spot sphere's offset from its apex rotated
     // back from view space (the rotation's transpose).
     let to_world = view.view_rotation.transpose();
-    packed.bounds.extend(visible.candidates.iter().map(|c| {
+    // One pass over the kept lights (each a 150-byte candidate) for all three arrays.
+    let (mut point, mut spot) = (false, false);
+    let n = visible.candidates.len();
+    packed.lights.reserve(n);
+    packed.bounds.reserve(n);
+    packed.entities.reserve(n);
+    for c in &visible.candidates {
         let apex = c.bound.cone.map_or(c.bound.center, |k| k.apex);
         let w = Vec3::from(c.gpu.position) + to_world * (c.bound.center - apex);
-        [w.x, w.y, w.z, c.bound.radius]
-    }));
-    packed.entities.extend_from_slice(&visible.directional_entities);
-    packed.entities.extend(visible.candidates.iter().map(|c| c.entity));
+        packed.lights.push(c.gpu);
+        packed.bounds.push([w.x, w.y, w.z, c.bound.radius]);
+        packed.entities.push(c.entity);
+        point |= c.gpu.kind == LIGHT_POINT;
+        spot |= c.gpu.kind == LIGHT_SPOT;
+    }
     packed.kinds = LightKinds {
         directional: !visible.directional.is_empty(),
-        point: visible.candidates.iter().any(|c| c.gpu.kind == LIGHT_POINT),
-        spot: visible.candidates.iter().any(|c| c.gpu.kind == LIGHT_SPOT),
+        point,
+        spot,
     };
     stats.lights_kept = packed.lights.len();
     let l = &view.layout;
