@@ -132,14 +132,15 @@ pub struct LightingSettings {
     /// leaves unitless colours as they are. Photometric scenes (candela, lux,
     /// as glTF files carry) set it from an EV100 with [`exposure_from_ev100`].
     pub exposure: f32,
-    /// Threads for cluster assignment (crossbeam scoped threads; the calling
-    /// thread takes the first batch, and small work stays on one thread: see
+    /// Threads for cluster assignment: the calling thread and helper threads
+    /// that `Assign` starts on first use and keeps between frames (fed
+    /// through crossbeam channels); small work stays on one thread: see
     /// [`MIN_LIGHTS_PER_THREAD`](crate::cluster::MIN_LIGHTS_PER_THREAD) and
-    /// [`MIN_PAIRS_PER_THREAD`](crate::cluster::MIN_PAIRS_PER_THREAD)). The
+    /// [`MIN_PAIRS_PER_THREAD`](crate::cluster::MIN_PAIRS_PER_THREAD). The
     /// result is identical for every value. Default: the machine's available
     /// parallelism. On the 2-vCPU machine this project is measured on, 2
-    /// threads assign 100,000 moving lights 1.47× faster than one, 10,000
-    /// 1.26× faster, and scene 5's 1,024 lights (about 30,000 pairs) 1.12×
+    /// threads assign 100,000 moving lights 1.69× faster than one, 10,000
+    /// 1.46× faster, and scene 5's 1,024 lights (about 30,000 pairs) 1.34×
     /// faster; 1,000 lights of 3,600 pairs stay on one thread
     /// (`light_cost --threads N`; numbers in `benches/README.md`,
     /// "Defaults and why"). Set 1 to keep Lantern on the calling thread.

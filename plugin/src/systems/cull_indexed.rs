@@ -4,7 +4,8 @@
 //!
 //! 1. **Changes only.** A point or spot light is validated and its record
 //!    and world-space bound rebuilt only when its light component or its
-//!    `GlobalTransform` changed (ECS change detection) or it was added; a
+//!    `GlobalTransform` changed or it was added (ECS change ticks, read as
+//!    slices table by table: `for_each_changed`); a
 //!    removed light (component, transform or entity gone) leaves the
 //!    [`LightStore`]. A stale store (the fused path ran last frame) or a new
 //!    exposure or `E_min` rebuilds every record once.
@@ -222,10 +223,10 @@ impl IndexedLights<'_, '_> {
 
     /// Brings the store up to date; returns how many lights changed since the last run.
     ///
-    /// This and the two steps below are out of line on purpose: inlined into
-    /// `cull_lights`, the change-tick visit of every light (this function's
-    /// `changed_points` loop) compiled to a slower loop, 73.7 against
-    /// 57.7 µs on `light_cost`'s scene 6 (101k lights, none changed).
+    /// This and the two steps below are out of line: with them inlined into
+    /// `cull_lights`, scene 6 of `light_cost` (101k lights, none changed)
+    /// measured 73.7 against 57.7 µs when the change scan was a `Changed`
+    /// query (code placement moves this path by up to 15% between builds).
     #[inline(never)]
     fn update_store(&mut self, f: &FrameInputs, points: &PointQuery, spots: &SpotQuery) -> usize {
         let (exposure, e_min) = (f.exposure, f.settings.min_irradiance);
