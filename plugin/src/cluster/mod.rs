@@ -336,8 +336,10 @@ pub const BLOCKS_PER_THREAD: usize = 32;
 /// One assignment thread's buffers, kept between frames (see [`assign_lights_threaded`]).
 #[derive(Clone, Debug, Default)]
 pub struct AssignBuffers {
-    /// `(cluster, light)`, light after light, block after block.
+    /// `(cluster, light)`, light after light, block after block (see [`assign_in_runs`]).
     pairs: Vec<(u32, u32)>,
+    /// Or `(first cluster, clusters, light)`: runs of consecutive clusters.
+    runs: Vec<(u32, u32, u32)>,
     /// The blocks this thread claimed, in the order it claimed them, and where each ends in `pairs`.
     blocks: Vec<(u32, u32)>,
     /// Pairs per cluster.
@@ -348,6 +350,7 @@ impl AssignBuffers {
     /// Empties the buffers (a share that claimed no block).
     pub fn clear(&mut self) {
         self.pairs.clear();
+        self.runs.clear();
         self.blocks.clear();
         self.counts.clear();
     }
@@ -386,6 +389,7 @@ pub fn assign_lights_threaded(
         index_base,
         exact,
         block: assign_block(bounds.len(), threads),
+        runs: assign_in_runs(bounds.len(), out.pair_count()),
         next: &next,
     };
     if threads == 1 {
@@ -402,7 +406,7 @@ pub fn assign_lights_threaded(
         })
         .expect("a cluster assignment thread panicked");
     }
-    join_shares(layout, bounds.len(), share.block, &mut scratch[..threads], out);
+    join_shares(layout, bounds.len(), &share, &mut scratch[..threads], out);
 }
 
 /// How many threads assign `lights` lights, given `threads` allowed and
@@ -414,6 +418,18 @@ pub fn assign_thread_count(lights: usize, last_pairs: usize, threads: usize) -> 
         .max(last_pairs / MIN_PAIRS_PER_THREAD);
     let blocks = lights.div_ceil(ASSIGN_BLOCK);
     threads.clamp(1, 64).min(worth.max(1)).min(blocks.max(1))
+}
+
+/// At or above this many pairs a light in last frame's lists, the
+/// assignment records runs of consecutive clusters instead of single pairs.
+/// Measured with `peer-bevy --bevy-config matched`: runs took scene 3
+/// (1,000 lights of range 10, 38 pairs each) from 0.191 to 0.161 ms, but
+/// scene 2 (10,000 of range 1, 2 pairs each) from 0.539 to 0.558 ms.
+pub const RUN_PAIRS_PER_LIGHT: usize = 8;
+
+/// Whether an assignment of `lights` lights records runs (see [`RUN_PAIRS_PER_LIGHT`]).
+pub fn assign_in_runs(lights: usize, last_pairs: usize) -> bool {
+    lights > 0 && last_pairs >= RUN_PAIRS_PER_LIGHT * lights
 }
 
 /// Lights per block when `threads` threads assign `lights` lights (see [`ASSIGN_BLOCK`]).
@@ -434,6 +450,8 @@ pub struct AssignShare<'a> {
     pub exact: bool,
     /// Lights per block ([`assign_block`]).
     pub block: usize,
+    /// Record runs of clusters, not single pairs ([`assign_in_runs`]).
+    pub runs: bool,
     /// The next block to claim, shared by every share (0 at the start).
     pub next: &'a AtomicUsize,
 }
@@ -442,6 +460,14 @@ pub struct AssignShare<'a> {
 /// `share.next` until none is left, and writes their pairs into `buf`, with
 /// their counts per cluster.
 pub fn assign_share(share: &AssignShare, buf: &mut AssignBuffers) {
+    if share.runs {
+        assign_share_as::<true>(share, buf);
+    } else {
+        assign_share_as::<false>(share, buf);
+    }
+}
+
+fn assign_share_as<const RUNS: bool>(share: &AssignShare, buf: &mut AssignBuffers) {
     let AssignShare {
         layout,
         bounds,
@@ -449,17 +475,20 @@ pub fn assign_share(share: &AssignShare, buf: &mut AssignBuffers) {
         exact,
         block,
         next,
+        ..
     } = *share;
     let blocks = bounds.len().div_ceil(block);
     // Pushed through Vecs on this thread's own stack: the scratch
     // buffers' headers sit side by side, and each push writes a length,
     // so two threads pushing through them would share a cache line.
-    let (mut pairs, mut claimed, mut counts) = (
+    let (mut pairs, mut runs, mut claimed, mut counts) = (
         std::mem::take(&mut buf.pairs),
+        std::mem::take(&mut buf.runs),
         std::mem::take(&mut buf.blocks),
         std::mem::take(&mut buf.counts),
     );
     pairs.clear();
+    runs.clear();
     claimed.clear();
     counts.clear();
     counts.resize(layout.cluster_count(), 0);
@@ -472,27 +501,34 @@ pub fn assign_share(share: &AssignShare, buf: &mut AssignBuffers) {
         let end = (start + block).min(bounds.len());
         for (j, b) in bounds[start..end].iter().enumerate() {
             let light = index_base + (start + j) as u32;
-            layout.for_each_cluster(b, exact, |c| {
-                counts[c] += 1;
-                pairs.push((c as u32, light));
-            });
+            if RUNS {
+                layout.for_each_run(b, exact, |c, n| {
+                    counts[c..c + n].iter_mut().for_each(|k| *k += 1);
+                    runs.push((c as u32, n as u32, light));
+                });
+            } else {
+                layout.for_each_cluster(b, exact, |c| {
+                    counts[c] += 1;
+                    pairs.push((c as u32, light));
+                });
+            }
         }
-        claimed.push((k as u32, pairs.len() as u32));
+        claimed.push((k as u32, if RUNS { runs.len() } else { pairs.len() } as u32));
     }
-    (buf.pairs, buf.blocks, buf.counts) = (pairs, claimed, counts);
+    (buf.pairs, buf.runs, buf.blocks, buf.counts) = (pairs, runs, claimed, counts);
 }
 
-/// Joins the shares of an assignment of `lights` lights in blocks of
-/// `block` into `out`: the counts summed, the offsets, and the pairs filled
-/// in block order, whichever share claimed each block.
+/// Joins the shares of an assignment of `lights` lights (made with `share`'s
+/// blocks and form) into `out`: the counts summed, the offsets, and the
+/// pairs filled in block order, whichever share claimed each block.
 pub fn join_shares(
     layout: &ClusterLayout,
     lights: usize,
-    block: usize,
+    share: &AssignShare,
     shares: &mut [AssignBuffers],
     out: &mut ClusterLists,
 ) {
-    let blocks = lights.div_ceil(block.max(1));
+    let blocks = lights.div_ceil(share.block.max(1));
     // The first share's counts become the totals (summed slice by slice), then the offsets.
     let (first, rest) = shares.split_first_mut().expect("at least one share");
     let totals = &mut first.counts;
@@ -523,10 +559,20 @@ pub fn join_shares(
         }
     }
     for &(t, start, end) in &at {
-        for &(c, light) in &shares[t as usize].pairs[start as usize..end as usize] {
-            let r = &mut out.ranges[c as usize];
-            out.indices[(r.offset + r.count) as usize] = light;
-            r.count += 1;
+        let (start, end) = (start as usize, end as usize);
+        if share.runs {
+            for &(c, n, light) in &shares[t as usize].runs[start..end] {
+                for r in &mut out.ranges[c as usize..(c + n) as usize] {
+                    out.indices[(r.offset + r.count) as usize] = light;
+                    r.count += 1;
+                }
+            }
+        } else {
+            for &(c, light) in &shares[t as usize].pairs[start..end] {
+                let r = &mut out.ranges[c as usize];
+                out.indices[(r.offset + r.count) as usize] = light;
+                r.count += 1;
+            }
         }
     }
 }
@@ -620,6 +666,66 @@ mod tests {
         let mut sorted = [3.0f32, -0.0, 0.0, f32::NAN, -f32::NAN, f32::NEG_INFINITY, 1e-45, -1e-45];
         sorted.sort_by(|a, b| b.total_cmp(a));
         assert!(sorted.windows(2).all(|w| descending_bits(w[0]) < descending_bits(w[1])));
+    }
+
+    #[test]
+    fn runs_and_pairs_give_the_same_lists() {
+        let l = layout(ClusterGrid::default());
+        // Points and spots from tiny to large, some straddling the near plane.
+        let bounds: Vec<LightBound> = (0..300)
+            .map(|i| {
+                let f = i as f32;
+                let c = Vec3::new((f * 0.37).sin() * 20.0, (f * 0.11).cos() * 8.0, -(f % 60.0) + 2.0);
+                let r = [0.3, 1.0, 4.0, 12.0][i % 4];
+                if i % 3 == 0 {
+                    let axis = Vec3::new((f * 0.3).cos(), -1.0, (f * 0.5).sin()).normalize();
+                    LightBound::spot(c, axis, r, 0.2 + (f % 7.0) * 0.18)
+                } else {
+                    LightBound::point(c, r)
+                }
+            })
+            .collect();
+        for exact in [false, true] {
+            let lists = |runs: bool, threads: usize| {
+                let next = AtomicUsize::new(0);
+                let share = AssignShare {
+                    layout: &l,
+                    bounds: &bounds,
+                    index_base: 2,
+                    exact,
+                    block: assign_block(bounds.len(), threads),
+                    runs,
+                    next: &next,
+                };
+                let mut shares = vec![AssignBuffers::default(); threads];
+                // Threads claiming blocks from the shared counter as they go.
+                crossbeam::thread::scope(|s| {
+                    for buf in &mut shares {
+                        let share = &share;
+                        s.spawn(move |_| assign_share(share, buf));
+                    }
+                })
+                .unwrap();
+                let mut out = ClusterLists::default();
+                join_shares(&l, bounds.len(), &share, &mut shares, &mut out);
+                out
+            };
+            let pairs = lists(false, 1);
+            assert!(pairs.pair_count() > 3000, "{} pairs", pairs.pair_count());
+            assert_eq!(lists(true, 1), pairs, "exact {exact}: runs on one thread");
+            for round in 0..5 {
+                assert_eq!(
+                    lists(true, 3),
+                    pairs,
+                    "exact {exact}: runs on three threads, round {round}"
+                );
+                assert_eq!(
+                    lists(false, 3),
+                    pairs,
+                    "exact {exact}: pairs on three threads, round {round}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -35,6 +35,7 @@ struct Job {
     index_base: u32,
     exact: bool,
     block: usize,
+    runs: bool,
     buf: cluster::AssignBuffers,
 }
 
@@ -62,6 +63,7 @@ impl Helper {
                         index_base: job.index_base,
                         exact: job.exact,
                         block: job.block,
+                        runs: job.runs,
                         next: &job.next,
                     };
                     cluster::assign_share(&share, &mut job.buf);
@@ -135,6 +137,7 @@ fn assign_with_helpers(
     // The calling thread and the helpers claim blocks from one counter; a
     // helper that cannot take its share (it is gone) leaves the blocks to the others.
     let block = cluster::assign_block(lights, threads);
+    let runs = cluster::assign_in_runs(lights, out.pair_count());
     scratch.next.store(0, Ordering::Relaxed);
     let (first, rest) = scratch.shares[..threads].split_at_mut(1);
     let mut sent = vec![false; rest.len()];
@@ -146,6 +149,7 @@ fn assign_with_helpers(
             index_base,
             exact: settings.exact_cells,
             block,
+            runs,
             buf: std::mem::take(buf),
         };
         match h.jobs.send(job) {
@@ -159,6 +163,7 @@ fn assign_with_helpers(
         index_base,
         exact: settings.exact_cells,
         block,
+        runs,
         next: &scratch.next,
     };
     cluster::assign_share(&share, &mut first[0]);
@@ -189,7 +194,7 @@ fn assign_with_helpers(
         log::warn!("lantern: a cluster assignment thread stopped; starting another next frame");
         scratch.helpers.remove(i);
     }
-    cluster::join_shares(layout, lights, block, &mut scratch.shares[..threads], out);
+    cluster::join_shares(layout, lights, &share, &mut scratch.shares[..threads], out);
 }
 
 /// `Assign`: build the per-cluster light lists for the kept lights. Light

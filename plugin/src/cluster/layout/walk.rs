@@ -133,7 +133,16 @@ impl ClusterLayout {
     /// (`LightingSettings::exact_cells`). An orthographic cell is its box, so
     /// there the lists are exact either way.
     #[inline(always)]
-    pub fn for_each_cluster(&self, bound: &LightBound, exact: bool, f: impl FnMut(usize)) {
+    pub fn for_each_cluster(&self, bound: &LightBound, exact: bool, mut f: impl FnMut(usize)) {
+        self.for_each_run(bound, exact, |start, len| (start..start + len).for_each(&mut f));
+    }
+
+    /// [`Self::for_each_cluster`] in runs: `f(first, count)` for each run of
+    /// consecutive clusters the bound touches (within a row of one slice),
+    /// in ascending cluster order. A spot light's runs break where its cone
+    /// misses a cluster.
+    #[inline(always)]
+    pub fn for_each_run(&self, bound: &LightBound, exact: bool, f: impl FnMut(usize, usize)) {
         // One walk per projection and test, so the default path carries no
         // orthographic or exact branches; the others are out of line so this
         // stays small enough to inline.
@@ -147,12 +156,12 @@ impl ClusterLayout {
     }
 
     #[inline(never)]
-    fn walk_orthographic(&self, bound: &LightBound, f: impl FnMut(usize)) {
+    fn walk_orthographic(&self, bound: &LightBound, f: impl FnMut(usize, usize)) {
         self.walk::<true, false>(bound, f);
     }
 
     #[inline(never)]
-    fn walk_exact(&self, bound: &LightBound, f: impl FnMut(usize)) {
+    fn walk_exact(&self, bound: &LightBound, f: impl FnMut(usize, usize)) {
         self.walk::<false, true>(bound, f);
     }
 
@@ -161,7 +170,7 @@ impl ClusterLayout {
     // inlined loops out differently), so it stays whole; the steps are the
     // module docs' list.
     #[inline(always)]
-    fn walk<const ORTHO: bool, const EXACT: bool>(&self, bound: &LightBound, mut f: impl FnMut(usize)) {
+    fn walk<const ORTHO: bool, const EXACT: bool>(&self, bound: &LightBound, mut f: impl FnMut(usize, usize)) {
         let (c, r) = (bound.center, bound.radius);
         let depth = -c.z;
         let d_lo = (depth - r).max(self.near);
@@ -280,15 +289,23 @@ impl ClusterLayout {
                 while b > a && !reaches(b) {
                     b -= 1;
                 }
-                for x in a..=b {
-                    let i = row + x as usize;
-                    if let Some(cone) = &bound.cone {
-                        let (sc, sr) = self.spheres[i];
-                        if !cone_touches_sphere(cone, sc, sr) {
-                            continue;
-                        }
+                let (first, last) = (row + a as usize, row + b as usize);
+                let Some(cone) = &bound.cone else {
+                    f(first, last - first + 1);
+                    continue;
+                };
+                // A spot: the runs of clusters whose bounding sphere the cone touches.
+                let mut run = None;
+                for i in first..=last {
+                    let (sc, sr) = self.spheres[i];
+                    if cone_touches_sphere(cone, sc, sr) {
+                        run = run.or(Some(i));
+                    } else if let Some(start) = run.take() {
+                        f(start, i - start);
                     }
-                    f(i);
+                }
+                if let Some(start) = run {
+                    f(start, last + 1 - start);
                 }
             }
         }
