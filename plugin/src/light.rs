@@ -65,6 +65,9 @@ impl DirectionalLight {
 /// (see [`LightingSettings::min_irradiance`](crate::LightingSettings)).
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
 #[require(Transform)]
+// A per-table "latest change" tick, so `Cull` passes over a table none of
+// whose lights changed without reading their change ticks.
+#[component(summary_tick)]
 pub struct PointLight {
     /// Diffuse colour `i_d`.
     pub diffuse: Vec3,
@@ -105,6 +108,9 @@ impl PointLight {
 /// it). Valid angles satisfy `0 ≤ θ ≤ φ ≤ π/2`.
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
 #[require(Transform)]
+// A per-table "latest change" tick, so `Cull` passes over a table none of
+// whose lights changed without reading their change ticks.
+#[component(summary_tick)]
 pub struct SpotLight {
     /// Diffuse colour `i_d`.
     pub diffuse: Vec3,

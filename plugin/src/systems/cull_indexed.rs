@@ -33,7 +33,7 @@ use crate::gpu::{GpuLight, LIGHT_SPOT};
 use crate::light::{AmbientLight, PointLight, SpotLight};
 use crate::settings::{LightingSettings, LightingStats};
 use crate::transform::{Camera, GlobalTransform};
-use bevy_ecs::change_detection::Tick;
+use bevy_ecs::change_detection::{ContiguousRef, Tick};
 use bevy_ecs::prelude::*;
 use bevy_ecs::system::SystemParam;
 use glam::Vec3;
@@ -74,18 +74,38 @@ pub(super) fn for_each_changed<L: Component>(
     for (entities, l, t) in tables {
         let (last, this) = (l.last_run_tick(), l.this_run_tick());
         let new = |k: &Tick| k.is_newer_than(last, this);
-        let (light_ticks, transform_ticks) = (l.changed_ticks_slice(), t.changed_ticks_slice());
-        let (lights, transforms) = (l.into_inner(), t.into_inner());
-        let blocks = light_ticks.chunks(SCAN_BLOCK).zip(transform_ticks.chunks(SCAN_BLOCK));
-        for (b, (lb, tb)) in blocks.enumerate() {
-            if !lb.iter().chain(tb).fold(false, |any, k| any | new(k)) {
-                continue;
+        let (lights, light_ticks) = ContiguousRef::split(l);
+        // The light components' summary tick (`#[component(summary_tick)]`)
+        // says whether any of this table's lights changed; if none did, only
+        // the transforms' ticks are read.
+        let lights_changed = light_ticks.summary_tick_is_changed() != Some(false);
+        let (light_ticks, transform_ticks) = (light_ticks.changed(), t.changed_ticks_slice());
+        let transforms = t.into_inner();
+        let mut visit = |i: usize| {
+            f(entities[i], &lights[i], &transforms[i]);
+            changed += 1;
+        };
+        if lights_changed {
+            let blocks = light_ticks.chunks(SCAN_BLOCK).zip(transform_ticks.chunks(SCAN_BLOCK));
+            for (b, (lb, tb)) in blocks.enumerate() {
+                if !lb.iter().chain(tb).fold(false, |any, k| any | new(k)) {
+                    continue;
+                }
+                for (j, (lk, tk)) in lb.iter().zip(tb).enumerate() {
+                    if new(lk) | new(tk) {
+                        visit(b * SCAN_BLOCK + j);
+                    }
+                }
             }
-            for (j, (lk, tk)) in lb.iter().zip(tb).enumerate() {
-                if new(lk) | new(tk) {
-                    let i = b * SCAN_BLOCK + j;
-                    f(entities[i], &lights[i], &transforms[i]);
-                    changed += 1;
+        } else {
+            for (b, tb) in transform_ticks.chunks(SCAN_BLOCK).enumerate() {
+                if !tb.iter().fold(false, |any, k| any | new(k)) {
+                    continue;
+                }
+                for (j, tk) in tb.iter().enumerate() {
+                    if new(tk) {
+                        visit(b * SCAN_BLOCK + j);
+                    }
                 }
             }
         }
