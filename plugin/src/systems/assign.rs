@@ -25,6 +25,8 @@ pub struct AssignScratch {
     /// The shares' block counter.
     next: Arc<AtomicUsize>,
     helpers: Vec<Helper>,
+    /// A helper thread failed to start: none is tried again (the warning is logged once).
+    no_more_helpers: bool,
 }
 
 /// One helper's job: a share of an assignment.
@@ -75,7 +77,9 @@ impl Helper {
         match spawned {
             Ok(_) => Some(Self { jobs, done }),
             Err(e) => {
-                log::warn!("lantern: could not start a cluster assignment thread ({e}); assigning on fewer threads");
+                log::warn!(
+                    "lantern: could not start a cluster assignment thread ({e}); assigning on the threads there are"
+                );
                 None
             }
         }
@@ -120,10 +124,10 @@ fn assign_with_helpers(
     let lights = scratch.bounds.len();
     let threads = cluster::assign_thread_count(lights, out.pair_count(), settings.threads);
     scratch.shares.resize_with(threads, Default::default);
-    while scratch.helpers.len() < threads - 1 {
+    while scratch.helpers.len() < threads - 1 && !scratch.no_more_helpers {
         match Helper::spawn() {
             Some(h) => scratch.helpers.push(h),
-            None => break,
+            None => scratch.no_more_helpers = true,
         }
     }
     let layout_arc = match &scratch.layout {
