@@ -180,6 +180,14 @@ impl LightingErrors {
         }
     }
 
+    /// Keeps every standing error for one more frame: for a frame that
+    /// validates no light (no valid camera), so that a light's error does not
+    /// lapse while nothing looks at it. (The fused pass validates an unchanged
+    /// light in full only while it has a standing error.)
+    pub(crate) fn keep_standing(&mut self) {
+        self.seen_this_frame.extend(self.current.keys().copied());
+    }
+
     /// Starts a new frame: forgets errors the last frame did not report again (fixed or despawned).
     pub(crate) fn end_frame(&mut self) {
         if self.current.len() != self.seen_this_frame.len() {

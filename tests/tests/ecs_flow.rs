@@ -231,3 +231,66 @@ fn a_light_array_over_the_buffer_limit_is_reported_not_truncated() {
     assert_eq!(before.color, after.color);
     assert!(!app.world().resource::<LightingStats>().over_buffer_limit);
 }
+
+/// An invalid light stays invalid across frames without a camera: those
+/// frames validate no light, and the standing error must not lapse, or the
+/// light's unchanged (and never fixed) component would be taken as valid.
+#[test]
+fn an_invalid_light_stays_out_across_frames_without_a_camera() {
+    for path in [
+        lantern::CullPath::Fused,
+        lantern::CullPath::Indexed,
+        lantern::CullPath::Auto,
+    ] {
+        let mut app = bevy_app::App::new();
+        app.add_plugins(LanternPlugin::headless(W, H).without_renderer());
+        app.world_mut().resource_mut::<LightingSettings>().cull_path = path;
+        let camera = (
+            Camera::default(),
+            Transform::from_xyz(0.0, 4.0, 4.0).looking_at(Vec3::ZERO, Vec3::Y),
+        );
+        let cam = app.world_mut().spawn(camera).id();
+        let bad = app
+            .world_mut()
+            .spawn((
+                PointLight::new(Vec3::new(-1.0, 1.0, 1.0)).with_range(4.0),
+                Transform::from_xyz(0.0, 1.0, 0.0),
+            ))
+            .id();
+        app.world_mut().spawn((
+            PointLight::new(Vec3::ONE).with_range(4.0),
+            Transform::from_xyz(1.0, 1.0, 0.0),
+        ));
+        for _ in 0..4 {
+            app.update();
+        }
+        let check = |app: &bevy_app::App, when: &str| {
+            let stats = *app.world().resource::<LightingStats>();
+            assert_eq!(
+                (stats.lights_invalid, stats.lights_valid),
+                (1, 1),
+                "{path:?} {when}: {stats:?}"
+            );
+            assert!(
+                matches!(
+                    app.world().resource::<LightingErrors>().get(bad),
+                    Some(LightingError::NegativeColor { .. })
+                ),
+                "{path:?} {when}"
+            );
+            assert!(
+                !app.world().resource::<PackedLights>().entities.contains(&bad),
+                "{path:?} {when}: the invalid light is packed"
+            );
+        };
+        check(&app, "before");
+        app.world_mut().despawn(cam);
+        app.update();
+        app.update();
+        app.world_mut().spawn(camera);
+        for frame in 0..4 {
+            app.update();
+            check(&app, &format!("frame {frame} after the camera came back"));
+        }
+    }
+}

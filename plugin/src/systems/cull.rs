@@ -123,6 +123,8 @@ pub fn cull_lights(
     let point_spot_count = points.iter().len() + spots.iter().len();
     stats.lights_seen = directional.iter().len() + point_spot_count;
     let (Some(view), Some((cam, c, t))) = (&packed.view, camera) else {
+        // No light is validated this frame: the lights' standing errors stay.
+        errors.keep_standing();
         visible.clear();
         indexed.stand_down();
         *choice = PathChoice::default();
