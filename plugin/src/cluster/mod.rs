@@ -202,8 +202,9 @@ pub fn rank_lights_with<T: Ranked + Copy>(
     // Sorted as integers: the score in (descending) total order above the
     // candidate's index. Equal scores then come in index order, which the
     // candidates' arrival order decides; they are put in key order after.
-    // (Sorting `(score, key)` tuples with `total_cmp` took 21 µs for 1,024
-    // kept lights on `light_cost`'s scene 5, the integers about 5.)
+    // (Sorting `(score, key)` tuples with `total_cmp` took 21 µs of Rank's 30
+    // for 1,024 kept lights on `light_cost`'s scene 5; with the integers the
+    // whole of Rank takes 15.)
     let index = |k: u64| (k & u64::from(u32::MAX)) as usize;
     let key_of = |k: &u64| candidates[index(*k)].key();
     let mut keys: Vec<u64> = (0u64..)
@@ -340,7 +341,7 @@ pub struct AssignBuffers {
     pairs: Vec<(u32, u32)>,
     /// Or `(first cluster, clusters, light)`: runs of consecutive clusters.
     runs: Vec<(u32, u32, u32)>,
-    /// The blocks this thread claimed, in the order it claimed them, and where each ends in `pairs`.
+    /// The blocks this thread claimed, in the order it claimed them, and where each ends in `pairs` (or `runs`).
     blocks: Vec<(u32, u32)>,
     /// Pairs per cluster.
     counts: Vec<u32>,
