@@ -47,7 +47,7 @@
 //!    candidate tiles of the sphere's cross-section, each tested tightly
 //!    (sphere against the cluster's AABB; for spots also the cone against the
 //!    cluster's bounding sphere). Pairs are counted, prefix-summed and filled
-//!    into flat arrays; blocks of 16 lights are dealt out to scoped threads in turn.
+//!    into flat arrays; threads claim blocks of lights from a shared counter.
 //!
 //! Steps 1 and 2 run in one pass over the lights (the `Cull` set), so the
 //! bounds of lights outside the view are never stored: with 100k lights of
@@ -407,7 +407,7 @@ pub fn assign_lights_threaded(
         })
         .expect("a cluster assignment thread panicked");
     }
-    join_shares(layout, bounds.len(), &share, &mut scratch[..threads], out);
+    join_shares(&share, &mut scratch[..threads], out);
 }
 
 /// How many threads assign `lights` lights, given `threads` allowed and
@@ -519,17 +519,12 @@ fn assign_share_as<const RUNS: bool>(share: &AssignShare, buf: &mut AssignBuffer
     (buf.pairs, buf.runs, buf.blocks, buf.counts) = (pairs, runs, claimed, counts);
 }
 
-/// Joins the shares of an assignment of `lights` lights (made with `share`'s
-/// blocks and form) into `out`: the counts summed, the offsets, and the
-/// pairs filled in block order, whichever share claimed each block.
-pub fn join_shares(
-    layout: &ClusterLayout,
-    lights: usize,
-    share: &AssignShare,
-    shares: &mut [AssignBuffers],
-    out: &mut ClusterLists,
-) {
-    let blocks = lights.div_ceil(share.block.max(1));
+/// Joins the shares of the assignment `share` describes into `out`: the
+/// counts summed, the offsets, and the pairs filled in block order,
+/// whichever share claimed each block.
+pub fn join_shares(share: &AssignShare, shares: &mut [AssignBuffers], out: &mut ClusterLists) {
+    let layout = share.layout;
+    let blocks = share.bounds.len().div_ceil(share.block.max(1));
     // The first share's counts become the totals (summed slice by slice), then the offsets.
     let (first, rest) = shares.split_first_mut().expect("at least one share");
     let totals = &mut first.counts;
@@ -708,7 +703,7 @@ mod tests {
                 })
                 .unwrap();
                 let mut out = ClusterLists::default();
-                join_shares(&l, bounds.len(), &share, &mut shares, &mut out);
+                join_shares(&share, &mut shares, &mut out);
                 out
             };
             let pairs = lists(false, 1);

@@ -41,6 +41,21 @@ struct Job {
     buf: cluster::AssignBuffers,
 }
 
+impl Job {
+    /// The share this job runs, as the calling thread runs its own.
+    fn share(&self) -> cluster::AssignShare<'_> {
+        cluster::AssignShare {
+            layout: &self.layout,
+            bounds: &self.bounds,
+            index_base: self.index_base,
+            exact: self.exact,
+            block: self.block,
+            runs: self.runs,
+            next: &self.next,
+        }
+    }
+}
+
 /// A thread kept between frames that runs assignment shares ([`cluster::assign_share`]).
 /// It waits on a crossbeam channel; it ends when its `AssignScratch` is dropped
 /// (the job channel closes).
@@ -59,16 +74,9 @@ impl Helper {
             .name("lantern-assign".into())
             .spawn(move || {
                 for mut job in job_rx {
-                    let share = cluster::AssignShare {
-                        layout: &job.layout,
-                        bounds: &job.bounds,
-                        index_base: job.index_base,
-                        exact: job.exact,
-                        block: job.block,
-                        runs: job.runs,
-                        next: &job.next,
-                    };
-                    cluster::assign_share(&share, &mut job.buf);
+                    let mut buf = std::mem::take(&mut job.buf);
+                    cluster::assign_share(&job.share(), &mut buf);
+                    job.buf = buf;
                     if done_tx.send(job).is_err() {
                         return;
                     }
@@ -198,7 +206,7 @@ fn assign_with_helpers(
         log::warn!("lantern: a cluster assignment thread stopped; starting another next frame");
         scratch.helpers.remove(i);
     }
-    cluster::join_shares(layout, lights, &share, &mut scratch.shares[..threads], out);
+    cluster::join_shares(&share, &mut scratch.shares[..threads], out);
 }
 
 /// `Assign`: build the per-cluster light lists for the kept lights. Light

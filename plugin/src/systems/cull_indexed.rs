@@ -85,6 +85,8 @@ pub(super) fn for_each_changed<L: Component>(
             f(entities[i], &lights[i], &transforms[i]);
             changed += 1;
         };
+        // Two loops written out: one helper over one or two tick columns
+        // measured 9 → 12 µs on `light_cost`'s scene 6.
         if lights_changed {
             let blocks = light_ticks.chunks(SCAN_BLOCK).zip(transform_ticks.chunks(SCAN_BLOCK));
             for (b, (lb, tb)) in blocks.enumerate() {
