@@ -36,6 +36,74 @@ impl FrustumTest {
     }
 }
 
+/// How many of a sorted list of edges lie at or below a depth, in one table
+/// load and one comparison instead of a binary search's chain of loads.
+///
+/// The buckets are the depths sharing their float's sign, exponent and top
+/// `bits` mantissa bits (for positive depths the bits order like the
+/// values), clamped to the buckets from the first edge's to the last's. The
+/// table is built only with `bits` large enough that no bucket holds two
+/// edges; each bucket then stores how many edges lie below it and the one
+/// edge inside it (or +∞), so the count is `below + (edge ≤ depth)`.
+/// A depth under the first bucket counts 0 (no edge lies below its bucket,
+/// and the first edge is above it); one over the last bucket counts every
+/// edge. Negative depths (an orthographic pad below 0) have negative bits as
+/// `i32` and clamp to the first bucket.
+#[derive(Clone, Debug, PartialEq)]
+struct SliceTable {
+    shift: u32,
+    first: i32,
+    buckets: Vec<(u32, f32)>,
+}
+
+impl SliceTable {
+    /// The most buckets a table may have; past it, the binary search is kept.
+    const MAX_BUCKETS: usize = 4096;
+
+    /// The table for `edges` (sorted ascending, positive), or `None` where
+    /// there are no edges, two are equal or too close for any table, or an
+    /// edge is not a positive finite number.
+    fn new(edges: &[f32]) -> Option<Self> {
+        if edges.is_empty() || !edges.iter().all(|e| e.is_finite() && *e > 0.0) {
+            return None;
+        }
+        (0..=23).find_map(|bits| {
+            let shift = 23 - bits;
+            let bucket = |e: f32| (e.to_bits() as i32) >> shift;
+            let (first, last) = (bucket(edges[0]), bucket(*edges.last()?));
+            let len = (last - first) as usize + 1;
+            if len > Self::MAX_BUCKETS {
+                return Some(None);
+            }
+            if edges.windows(2).any(|w| bucket(w[0]) >= bucket(w[1])) {
+                return None;
+            }
+            let mut buckets = vec![(0, f32::INFINITY); len];
+            let mut below = 0;
+            let mut next = edges.iter().peekable();
+            for (b, slot) in buckets.iter_mut().enumerate() {
+                slot.0 = below;
+                if let Some(&&e) = next.peek()
+                    && bucket(e) - first == b as i32
+                {
+                    slot.1 = e;
+                    below += 1;
+                    next.next();
+                }
+            }
+            Some(Some(Self { shift, first, buckets }))
+        })?
+    }
+
+    /// How many edges are `≤ depth`.
+    #[inline(always)]
+    fn count_at_or_below(&self, depth: f32) -> u32 {
+        let b = ((depth.to_bits() as i32) >> self.shift) - self.first;
+        let (below, edge) = self.buckets[(b.max(0) as usize).min(self.buckets.len() - 1)];
+        below + u32::from(edge <= depth)
+    }
+}
+
 /// The grid fitted to one camera and viewport, with per-cluster bounds
 /// precomputed. It depends only on the grid and the projection (not on the
 /// camera's pose, since bounds are in view space), so a frame with an
@@ -88,6 +156,9 @@ pub struct ClusterLayout {
     row_slopes: Vec<[f32; 2]>,
     /// Slice boundaries: `slice_edges[k]..slice_edges[k + 1]` is slice k.
     slice_edges: Vec<f32>,
+    /// The slice search as a table over the depth's float bits, where the
+    /// interior edges allow one (see [`SliceTable`]).
+    slice_table: Option<SliceTable>,
     /// Orthographic: absolute padding of slice depths (perspective pads relatively).
     depth_pad: f32,
     /// Per cluster: inflated view-space AABB (min, max).
@@ -150,6 +221,7 @@ impl ClusterLayout {
             row_slopes: (0..dims[1])
                 .map(|j| Self::tile_slopes(dims[1], tan_half_y, j, true))
                 .collect(),
+            slice_table: SliceTable::new(&slice_edges[1..z as usize]),
             slice_edges,
             // The shader's view depth `dot(P, forward)` rounds relative to |P|, which
             // inside the box is at most far + half-width + half-height.
@@ -327,11 +399,15 @@ impl ClusterLayout {
         ((z * self.dims[1] + y) * self.dims[0] + x) as usize
     }
 
-    /// The slice holding `depth`, by binary search over the slice edges
-    /// (no logarithm; used for candidate ranges, which are inflated anyway).
+    /// The slice holding `depth`: the number of interior slice edges at or
+    /// below it (no logarithm; used for candidate ranges, which are inflated
+    /// anyway). By the table where there is one, else by binary search.
+    #[inline(always)]
     fn slice_search(&self, depth: f32) -> u32 {
-        let k = self.slice_edges[1..self.dims[2] as usize].partition_point(|&e| e <= depth);
-        k as u32
+        match &self.slice_table {
+            Some(t) => t.count_at_or_below(depth),
+            None => self.slice_edges[1..self.dims[2] as usize].partition_point(|&e| e <= depth) as u32,
+        }
     }
 
     /// The depth slice of a view depth (mirrors the shader's `cluster_index`).
@@ -600,6 +676,54 @@ mod tests {
         for d in [0.5, 0.55, 0.599] {
             assert_eq!((l.slice_of(d), l.slice_search(d)), (0, 0), "depth {d}");
         }
+    }
+
+    #[test]
+    fn the_slice_table_counts_like_the_binary_search() {
+        let grid = |x, z, first| ClusterGrid {
+            x,
+            y: 9,
+            z,
+            first_slice_depth: first,
+        };
+        let layouts = [
+            layout(grid(16, 24, 5.0)),
+            ClusterLayout::new(&grid(16, 24, 5.0), 1.0, 1.0, 1e-3, 1e5),
+            ClusterLayout::new(&grid(16, 64, 1.0), 1.2, 1.5, 0.05, 300.0),
+            ClusterLayout::new(&grid(16, 256, 0.5), 1.2, 1.5, 0.1, 1000.0),
+            ClusterLayout::new(&grid(16, 2, 5.0), 1.0, 1.0, 0.1, 100.0),
+            ClusterLayout::new(&grid(16, 24, 5.0), 1.0, 16.0 / 9.0, 0.5, 0.6),
+            ClusterLayout::orthographic(&grid(16, 24, 5.0), 10.0, 1.5, 0.0, 200.0),
+            ClusterLayout::orthographic(&grid(16, 128, 5.0), 10.0, 1.5, 2.0, 50.0),
+        ];
+        let mut tables = 0;
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        for l in &layouts {
+            let interior = &l.slice_edges[1..l.dims[2] as usize];
+            tables += usize::from(l.slice_table.is_some());
+            let search = |d: f32| interior.partition_point(|&e| e <= d) as u32;
+            let mut depths = vec![0.0, -0.0, -1.0, f32::MIN_POSITIVE, 1e-30, f32::MAX, f32::INFINITY];
+            for &e in &l.slice_edges {
+                // Each edge, its neighbouring floats and nearby depths.
+                depths.extend([
+                    e,
+                    f32::from_bits(e.to_bits().saturating_sub(1)),
+                    f32::from_bits(e.to_bits() + 1),
+                ]);
+                depths.extend([e * 0.999, e * 1.001, e * 0.5, e * 2.0, -e]);
+            }
+            for _ in 0..20_000 {
+                seed ^= seed << 13;
+                seed ^= seed >> 7;
+                seed ^= seed << 17;
+                let u = (seed >> 40) as f32 / (1u64 << 24) as f32;
+                depths.push(l.near * 0.5 + u * (l.far * 1.5));
+            }
+            for d in depths {
+                assert_eq!(l.slice_search(d), search(d), "depth {d} in {:?}", l.slice_edges);
+            }
+        }
+        assert!(tables >= 6, "most layouts get a table: {tables} of {}", layouts.len());
     }
 
     #[test]
