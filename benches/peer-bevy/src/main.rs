@@ -34,6 +34,11 @@ use lantern::ClusterGrid;
 use scenes::{LightKind, SceneId};
 use std::time::{Duration, Instant};
 
+/// The command line, as `--help` prints it.
+const USAGE: &str = "cargo run --release -- [--frames 200] [--warmup 20] [--scenes 1,2,3,4] [--grid 16x9x24] \
+[--bevy-config matched|default] [--lantern-threads N] [--exact-cells] [--levels] \
+[--sweep PLOT.svg [--sweep-counts 1000,10000,100000]]";
+
 /// Median and 90th percentile of a set of frame times.
 #[derive(Clone, Copy, Debug)]
 struct Summary {
@@ -123,7 +128,14 @@ fn parse_args() -> Args {
             "--sweep-counts" => {
                 a.sweep_counts = value().split(',').map(|v| v.parse().expect("a light count")).collect()
             }
-            other => panic!("unknown argument {other}"),
+            "--help" | "-h" => {
+                println!("{USAGE}");
+                std::process::exit(0);
+            }
+            other => {
+                eprintln!("unknown argument {other}\n{USAGE}");
+                std::process::exit(2);
+            }
         }
     }
     assert!(a.frames > 0, "--frames must be positive");
@@ -138,6 +150,8 @@ struct Row {
     bevy_vis: Summary,
     bevy_bounds: Summary,
     lantern_stage: Summary,
+    /// Lantern's Cull, Rank, Assign and Pack, each summarized on its own.
+    lantern_parts: [Summary; 4],
     lantern_update: Summary,
     /// Whole updates of each engine's app without its lighting.
     bevy_bare: Summary,
@@ -226,6 +240,7 @@ fn run_apps(
     let mut bevy_vis = Vec::with_capacity(args.frames);
     let mut bevy_bounds = Vec::with_capacity(args.frames);
     let mut lantern_stage = Vec::with_capacity(args.frames);
+    let mut lantern_parts: [Vec<Duration>; 4] = Default::default();
     let mut lantern_update = Vec::with_capacity(args.frames);
     let (mut bevy_bare_update, mut lantern_bare_update) = (Vec::new(), Vec::new());
     let time_bare = |app: &mut bevy_app::App| {
@@ -275,6 +290,10 @@ fn run_apps(
             bevy_bounds.push(b.1[bevy_side::window::UPDATE_BOUNDS]);
             lantern_update.push(l.0);
             lantern_stage.push(l.1);
+            let st = lantern_side::timings(&lantern_app);
+            for (v, d) in lantern_parts.iter_mut().zip([st.cull, st.rank, st.assign, st.pack]) {
+                v.push(d);
+            }
             bevy_bare_update.push(bb);
             lantern_bare_update.push(lb);
         }
@@ -293,6 +312,7 @@ fn run_apps(
         bevy_vis: summarize(bevy_vis),
         bevy_bounds: summarize(bevy_bounds),
         lantern_stage: summarize(lantern_stage),
+        lantern_parts: lantern_parts.map(summarize),
         lantern_update: summarize(lantern_update),
         bevy_bare: summarize(bevy_bare_update),
         lantern_bare: summarize(lantern_bare_update),
@@ -377,6 +397,8 @@ fn print_row(r: &Row) {
         ms(r.bevy_bounds.median),
         ms(r.bevy_bounds.p90)
     );
+    let [cull, rank, assign, pack] = r.lantern_parts.map(|p| ms(p.median));
+    println!("{:<20} Lantern's stages, medians: cull {cull}, rank {rank}, assign {assign}, pack {pack} ms", "");
     match &r.check {
         Some(c) => println!(
             "{:<20} pairs: both {}, only Bevy {}, only Lantern {}; point pairs vs exact sphere-cluster distance: \

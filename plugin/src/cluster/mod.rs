@@ -41,8 +41,9 @@
 //! 2. [`ClusterLayout::sphere_visible`]: sphere against the six frustum planes.
 //! 3. [`rank_lights`]: when more than N survive, keep the N with the largest
 //!    [`contribution_estimate`] (the intensity for an orthographic view),
-//!    ties broken by entity bits; otherwise keep all of them, in descending
-//!    entity-bits order.
+//!    ties broken by the order key (kind, then entity bits); otherwise keep
+//!    all of them, in descending key order: the point lights, then the spot
+//!    lights, each in descending entity-bits order.
 //! 4. [`assign_lights_threaded`]: for each light, slice by slice, the
 //!    candidate tiles of the sphere's cross-section, each tested tightly
 //!    (sphere against the cluster's AABB; for spots also the cone against the
@@ -155,9 +156,10 @@ pub fn contribution_estimate(intensity: f32, bound: &LightBound, near: f32) -> f
 pub trait Ranked {
     /// The ranking score.
     fn score(&self) -> f32;
-    /// The order key, unique per candidate: entity bits, then the light kind
-    /// (an entity may carry a point and a spot light).
-    fn key(&self) -> (u64, u32);
+    /// The order key, unique per candidate: Lantern's candidates give the
+    /// light kind (points above spots), then the entity bits (an entity may
+    /// carry a point and a spot light).
+    fn key(&self) -> (u32, u64);
 }
 
 /// Keeps the `budget` candidates with the largest score and puts them in an
@@ -166,8 +168,9 @@ pub trait Ranked {
 /// in different orders, give the same kept array). Returns how many were dropped.
 ///
 /// Under budget, every candidate is kept, in descending key order: the order
-/// ECS queries already return lights in a world that spawned them in order
-/// (bevy's entity bits decrease with spawn order), so the input is checked
+/// ECS queries already return each kind of light in, in a world that spawned
+/// them in order (bevy's entity bits decrease with spawn order), and the
+/// fused `Cull` walks the points before the spots; so the input is checked
 /// first (one pass, skipped when the caller knows: `descending`) and only
 /// sorted when it is not. Over budget, the selection
 /// runs on small keys and the kept N are ordered by (score descending, key ascending).
@@ -191,7 +194,7 @@ pub fn rank_lights_with<T: Ranked + Copy>(
     let dropped = candidates.len().saturating_sub(budget);
     if dropped == 0 {
         if !descending {
-            sort_by_key(candidates);
+            sort_by_key(candidates, spare);
         }
         return 0;
     }
@@ -256,19 +259,62 @@ fn descending_bits(score: f32) -> u32 {
     !ascending
 }
 
-/// Orders `items` by descending [`Ranked::key`], after a one-pass check that they are not already in order.
-fn sort_by_key<T: Ranked + Copy>(items: &mut Vec<T>) {
-    if items.windows(2).all(|w| w[0].key() > w[1].key()) {
+/// Orders `items` by descending [`Ranked::key`] (keys are unique, so the
+/// order is fully determined), into `spare` and swapped back, so no vector
+/// is allocated once both have grown.
+///
+/// The input usually comes in a few descending runs: one per light kind and
+/// table, since each is walked in spawn order. So the runs are found in one
+/// pass (none to do when there is one), and up to [`MERGE_RUNS`] of them are
+/// merged; more are sorted through their keys. (`peer-bevy`'s scene 4, 5,000
+/// spots and 500 points in two runs: Rank 0.10 ms with the sort into a fresh
+/// vector of 5,500 candidates.)
+fn sort_by_key<T: Ranked + Copy>(items: &mut Vec<T>, spare: &mut Vec<T>) {
+    let mut starts = [0usize; MERGE_RUNS + 1];
+    let mut runs = 1;
+    for i in 1..items.len() {
+        if items[i - 1].key() < items[i].key() {
+            if runs == MERGE_RUNS {
+                runs = usize::MAX;
+                break;
+            }
+            starts[runs] = i;
+            runs += 1;
+        }
+    }
+    if runs == 1 {
         return;
     }
-    let mut keys: Vec<(std::cmp::Reverse<(u64, u32)>, u32)> = (0u32..)
-        .zip(items.iter())
-        .map(|(i, c)| (std::cmp::Reverse(c.key()), i))
-        .collect();
-    keys.sort_unstable();
-    let sorted: Vec<T> = keys.iter().map(|&(_, i)| items[i as usize]).collect();
-    *items = sorted;
+    spare.clear();
+    spare.reserve(items.len());
+    if runs == usize::MAX {
+        let mut keys: Vec<(std::cmp::Reverse<(u32, u64)>, u32)> = (0u32..)
+            .zip(items.iter())
+            .map(|(i, c)| (std::cmp::Reverse(c.key()), i))
+            .collect();
+        keys.sort_unstable();
+        spare.extend(keys.iter().map(|&(_, i)| items[i as usize]));
+    } else {
+        // Merge: each step takes the largest key among the runs' heads.
+        starts[runs] = items.len();
+        let mut heads = starts;
+        for _ in 0..items.len() {
+            let mut best = usize::MAX;
+            for r in 0..runs {
+                if heads[r] < starts[r + 1] && (best == usize::MAX || items[heads[r]].key() > items[heads[best]].key())
+                {
+                    best = r;
+                }
+            }
+            spare.push(items[heads[best]]);
+            heads[best] += 1;
+        }
+    }
+    std::mem::swap(items, spare);
 }
+
+/// The most descending runs [`sort_by_key`] merges; more are sorted.
+const MERGE_RUNS: usize = 8;
 
 /// Flat per-cluster light lists.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -610,8 +656,8 @@ mod tests {
         fn score(&self) -> f32 {
             self.0
         }
-        fn key(&self) -> (u64, u32) {
-            (self.1, 0)
+        fn key(&self) -> (u32, u64) {
+            (0, self.1)
         }
     }
 
@@ -662,6 +708,41 @@ mod tests {
         let mut sorted = [3.0f32, -0.0, 0.0, f32::NAN, -f32::NAN, f32::NEG_INFINITY, 1e-45, -1e-45];
         sorted.sort_by(|a, b| b.total_cmp(a));
         assert!(sorted.windows(2).all(|w| descending_bits(w[0]) < descending_bits(w[1])));
+    }
+
+    #[test]
+    fn under_budget_the_order_is_descending_keys_from_any_number_of_runs() {
+        let mut state = 11u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            state >> 20
+        };
+        let mut spare = Vec::new();
+        for runs in [1usize, 2, 3, 8, 9, 40] {
+            for n in [runs, 50, 1000] {
+                // `runs` descending runs of distinct keys, interleaved in value.
+                let mut keys: Vec<u64> = (0..n).map(|_| next()).collect();
+                keys.sort_unstable();
+                keys.dedup();
+                let mut parts = vec![Vec::new(); runs];
+                for (i, k) in keys.iter().enumerate() {
+                    parts[(i * 7 + (*k as usize)) % runs].push(C(1.0, *k));
+                }
+                let mut got: Vec<C> = parts
+                    .into_iter()
+                    .flat_map(|mut p| {
+                        p.reverse();
+                        p
+                    })
+                    .collect();
+                let mut want: Vec<u64> = got.iter().map(|c| c.1).collect();
+                want.sort_unstable_by(|a, b| b.cmp(a));
+                assert_eq!(rank_lights_with(&mut got, n + 5, false, &mut spare), 0);
+                assert_eq!(got.iter().map(|c| c.1).collect::<Vec<_>>(), want, "{runs} runs of {n}");
+            }
+        }
     }
 
     #[test]

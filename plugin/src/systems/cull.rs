@@ -285,13 +285,13 @@ struct PassSink<'a> {
     changed: usize,
     /// Whether the candidates so far are in descending key order (`Rank` then needs no sort).
     descending: bool,
-    last: Option<(u64, u32)>,
+    last: Option<(u32, u64)>,
 }
 
 impl PassSink<'_> {
     #[inline]
     fn push(&mut self, c: Candidate) {
-        let key = (c.key, c.gpu.kind);
+        let key = c.order_key();
         self.descending &= self.last.is_none_or(|last| last > key);
         self.last = Some(key);
         self.candidates.push(c);

@@ -379,16 +379,17 @@ fn exact_test(
             gpu_errors[usize::from(gpu.kind == LIGHT_SPOT)].push(e);
             continue;
         }
-        let key = (r.entity.to_bits(), gpu.kind);
-        visible.descending &= last_key.is_none_or(|last| last > key);
-        last_key = Some(key);
-        visible.candidates.push(Candidate {
+        let c = Candidate {
             score: cluster::contribution_estimate(r.intensity, &bound, layout.near),
             key: r.entity.to_bits(),
             entity: r.entity,
             gpu,
             bound,
             intensity: r.intensity,
-        });
+        };
+        let key = c.order_key();
+        visible.descending &= last_key.is_none_or(|last| last > key);
+        last_key = Some(key);
+        visible.candidates.push(c);
     }
 }

@@ -80,7 +80,7 @@ pub struct ViewState {
 pub struct Candidate {
     /// Its ranking score: the estimated contribution (larger is kept first).
     pub score: f32,
-    /// The order key: the entity's bits (with the kind: ascending tie-break over the budget, descending under it).
+    /// The entity's bits: with the kind, the order key ([`Candidate::order_key`]; ascending tie-break over the budget, descending under it).
     pub key: u64,
     /// Its entity.
     pub entity: Entity,
@@ -92,12 +92,23 @@ pub struct Candidate {
     pub intensity: f32,
 }
 
+impl Candidate {
+    /// [`cluster::Ranked::key`]: point lights above spot lights, then the
+    /// entity's bits. Descending, that is the fused pass's walk order for
+    /// lights spawned in order (the points, then the spots, each newest
+    /// first), so under the budget `Rank` usually has nothing to reorder.
+    #[inline]
+    pub fn order_key(&self) -> (u32, u64) {
+        (u32::from(self.gpu.kind == crate::gpu::LIGHT_POINT), self.key)
+    }
+}
+
 impl cluster::Ranked for Candidate {
     fn score(&self) -> f32 {
         self.score
     }
-    fn key(&self) -> (u64, u32) {
-        (self.key, self.gpu.kind)
+    fn key(&self) -> (u32, u64) {
+        self.order_key()
     }
 }
 

@@ -1,8 +1,9 @@
 //! `LanternSystems::Rank`: when more visible point and spot lights remain
 //! than the budget N ([`LightingSettings::max_lights`]), keep the N with the
 //! largest estimated contribution ([`cluster::rank_lights`]); under it,
-//! keep all of them in descending entity-bits order (the ECS's own
-//! order for lights spawned in order, so usually no sort). Either order depends only on the
+//! keep all of them, the point lights first and then the spot lights, each
+//! in descending entity-bits order (the fused pass's own walk order for
+//! lights spawned in order, so usually no reordering). Either order depends only on the
 //! candidates, not on which `Cull` path found them. Input and output:
 //! [`VisibleLights::candidates`], ranked in place.
 
