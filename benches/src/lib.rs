@@ -165,6 +165,13 @@ impl Default for Tessellation {
     }
 }
 
+/// Marks every drawable of `app` [`SingleSided`](lantern::SingleSided): the
+/// benches' floor is seen from above only and their spheres are closed, so
+/// no back face is ever visible (`--single-sided` in the report binaries).
+pub fn make_single_sided(app: &mut App) {
+    lantern_tests::insert_on_drawables(app, lantern::SingleSided);
+}
+
 /// [`floor_scene`] with its meshes tessellated as `tess` says (for the
 /// per-vertex measurements, which depend on the vertex count).
 #[allow(clippy::too_many_arguments)]

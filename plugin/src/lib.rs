@@ -86,7 +86,7 @@ pub mod window;
 
 pub use error::{LightingError, LightingErrors};
 pub use light::{AmbientLight, DirectionalLight, PointLight, SpotLight};
-pub use material::PhongMaterial;
+pub use material::{PhongMaterial, SingleSided};
 pub use mesh::{Mesh, MeshHandle, Meshes};
 pub use output::{OutputStatus, OutputTarget};
 pub use plugin::{LanternPlugin, LanternSystems};
@@ -113,7 +113,7 @@ pub mod prelude {
     pub use crate::{
         AmbientLight, Camera, ClusterGrid, DirectionalLight, LanternPlugin, LanternRenderer, LanternSystems,
         LightProbe, LightingError, LightingErrors, LightingSettings, LightingStats, Mesh, MeshHandle, Meshes,
-        PhongMaterial, PointLight, ShadingMode, SpotLight, Transform, ViewportSize,
+        PhongMaterial, PointLight, ShadingMode, SingleSided, SpotLight, Transform, ViewportSize,
     };
     pub use crate::{OutputLoad, OutputTarget, OutputView, ToneMapping};
     pub use bevy_ecs::hierarchy::{ChildOf, Children};

@@ -35,6 +35,32 @@ impl Default for PhongMaterial {
     }
 }
 
+/// Draw only the front faces of this drawable's mesh: the triangles wound
+/// counter-clockwise as the camera sees them (clockwise under a mirroring
+/// transform, one with a negative determinant). Back faces are culled
+/// before they are rasterized, which saves their setup and depth tests
+/// (on the benches' floor-and-spheres scene, about 8–10% of a 720p frame on
+/// lavapipe; `benches/README.md`).
+///
+/// Without it a drawable is double-sided: both faces are drawn, each lit
+/// with the mesh's own normal, so a back face turned away from a light gets
+/// only its ambient term. glTF materials with `doubleSided: false` (the
+/// glTF default) get `SingleSided` on import, as the glTF specification asks.
+///
+/// ```
+/// use bevy_app::App;
+/// use lantern::prelude::*;
+/// use lantern::material::SingleSided;
+///
+/// let mut app = App::new();
+/// app.add_plugins(LanternPlugin::headless(64, 64));
+/// let sphere = app.world_mut().resource_mut::<Meshes>().add(Mesh::uv_sphere(1.0, 16, 8));
+/// // A closed mesh: its back faces are never seen.
+/// app.world_mut().spawn((sphere, PhongMaterial::default(), Transform::default(), SingleSided));
+/// ```
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SingleSided;
+
 impl PhongMaterial {
     /// A material with `k_a = k_d = color` and no specular term.
     pub fn matte(color: Vec3) -> Self {

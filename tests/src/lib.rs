@@ -457,3 +457,33 @@ pub fn set_camera(app: &mut App, camera: Camera, t: Transform) {
         }
     }
 }
+
+/// The entity drawn at each pixel of `image` (`None` for the background),
+/// from the position AOV's object id and this frame's [`DrawList`].
+pub fn drawn_entities(app: &App, image: &FrameImage) -> Vec<Option<bevy_ecs::entity::Entity>> {
+    let draws = app.world().resource::<DrawList>();
+    image
+        .position
+        .iter()
+        .map(|p| (p[3] >= 0.5).then(|| draws.entities[p[3] as usize - 1]))
+        .collect()
+}
+
+/// Calls `f` on every drawable (every entity with a [`MeshHandle`]).
+pub fn for_each_drawable(app: &mut App, mut f: impl FnMut(&mut bevy_ecs::world::EntityWorldMut)) {
+    let world = app.world_mut();
+    let drawables: Vec<_> = world
+        .query_filtered::<bevy_ecs::entity::Entity, bevy_ecs::query::With<MeshHandle>>()
+        .iter(world)
+        .collect();
+    for e in drawables {
+        f(&mut world.entity_mut(e));
+    }
+}
+
+/// Inserts `component` on every drawable.
+pub fn insert_on_drawables(app: &mut App, component: impl bevy_ecs::component::Component + Clone) {
+    for_each_drawable(app, |e| {
+        e.insert(component.clone());
+    });
+}

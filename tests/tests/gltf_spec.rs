@@ -277,3 +277,33 @@ fn textured_quad_renders_its_texels_in_the_right_corners() {
     assert_eq!(rgb(px(40, 40)), Vec3::ONE, "bottom-right: white");
     compare_with_reference(&mut app, &img).assert_within_target("textured quad vs reference");
 }
+
+#[test]
+fn single_sided_materials_spawn_single_sided_drawables() {
+    use lantern::SingleSided;
+    // Three primitives of the triangle: a single-sided material, a double-sided
+    // one, and none (the specification's default material, single-sided).
+    let mut doc = lantern_tests::gltf_gen::triangle_doc();
+    let prim = |material: Option<usize>| match material {
+        Some(m) => serde_json::json!({"attributes": {"POSITION": 0, "NORMAL": 1}, "material": m}),
+        None => serde_json::json!({"attributes": {"POSITION": 0, "NORMAL": 1}}),
+    };
+    doc["meshes"] = serde_json::json!([{"primitives": [prim(Some(0)), prim(Some(1)), prim(None)]}]);
+    doc["materials"] = serde_json::json!([{"doubleSided": false}, {"doubleSided": true}]);
+    let s = gltf::load_slice(&lantern_tests::gltf_gen::bytes(&doc), None).unwrap();
+    assert_eq!(
+        s.materials.iter().map(|m| m.double_sided).collect::<Vec<_>>(),
+        [false, true, false],
+        "the two materials and the default one"
+    );
+    let mut app = bevy_app::App::new();
+    app.add_plugins(LanternPlugin::headless(64, 64).without_renderer());
+    let spawned = gltf::spawn_scene(app.world_mut(), &s, &SpawnOptions::default());
+    assert_eq!(spawned.objects.len(), 3);
+    let sided: Vec<bool> = spawned
+        .objects
+        .iter()
+        .map(|&e| app.world().get::<SingleSided>(e).is_some())
+        .collect();
+    assert_eq!(sided, [true, false, true]);
+}

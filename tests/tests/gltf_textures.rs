@@ -84,28 +84,16 @@ fn a_white_texture_renders_bit_identically_to_no_texture() {
         .world_mut()
         .get_resource_or_insert_with(Textures::default)
         .add(Texture::solid([255; 4]));
-    let world = app.world_mut();
-    let drawables: Vec<_> = world
-        .query_filtered::<bevy_ecs::entity::Entity, bevy_ecs::query::With<MeshHandle>>()
-        .iter(world)
-        .collect();
-    for e in drawables {
-        world.entity_mut(e).insert(BaseColorTexture(white));
-    }
+    lantern_tests::insert_on_drawables(&mut app, BaseColorTexture(white));
     let textured = render(&mut app);
     assert_eq!(plain.color, textured.color, "per-pixel: k_d · 1.0 is exact");
     compare_with_reference(&mut app, &textured).assert_within_target("white-textured showcase");
     // Per-vertex splits ambient + diffuse from specular for textured draws: same within rounding.
     app.world_mut().resource_mut::<LightingSettings>().shading = ShadingMode::PerVertex;
     let textured_v = render(&mut app);
-    let world = app.world_mut();
-    let drawables: Vec<_> = world
-        .query_filtered::<bevy_ecs::entity::Entity, bevy_ecs::query::With<MeshHandle>>()
-        .iter(world)
-        .collect();
-    for e in drawables {
-        world.entity_mut(e).remove::<BaseColorTexture>();
-    }
+    lantern_tests::for_each_drawable(&mut app, |e| {
+        e.remove::<BaseColorTexture>();
+    });
     let plain_v = render(&mut app);
     let worst = plain_v
         .color

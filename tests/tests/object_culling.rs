@@ -4,10 +4,8 @@
 //! entity at every pixel. Per-pixel and per-vertex shading both.
 
 use bevy_app::App;
-use bevy_ecs::entity::Entity;
 use glam::Vec3;
 use lantern::prelude::*;
-use lantern::{DrawList, FrameImage};
 
 fn scene(ctx: &lantern::GpuContext, mode: ShadingMode) -> App {
     let mut app = lantern_tests::app(ctx, 160, 90);
@@ -36,15 +34,7 @@ fn scene(ctx: &lantern::GpuContext, mode: ShadingMode) -> App {
     app
 }
 
-/// The entity drawn at each pixel (`None` for the background), from the position AOV.
-fn entities(app: &App, image: &FrameImage) -> Vec<Option<Entity>> {
-    let draws = app.world().resource::<DrawList>();
-    image
-        .position
-        .iter()
-        .map(|p| (p[3] >= 0.5).then(|| draws.entities[p[3] as usize - 1]))
-        .collect()
-}
+use lantern_tests::drawn_entities as entities;
 
 fn bits(v: &[[f32; 4]], xyz_only: bool) -> Vec<u32> {
     v.iter()

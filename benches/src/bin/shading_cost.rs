@@ -5,13 +5,16 @@
 //! reaching), the per-pixel excess, and the lights missed against brute force
 //! with the same culling radii.
 //!
-//! `cargo run --release -p lantern-benches --bin shading_cost -- [--frames 3] [--counts 256,1000,10000] [--grid 16x9x24] [--heat-map docs/light-lists-heatmap.png]`
+//! `cargo run --release -p lantern-benches --bin shading_cost -- [--frames 3] [--counts 256,1000,10000] [--grid 16x9x24] [--heat-map docs/light-lists-heatmap.png] [--single-sided]`
+//!
+//! `--single-sided`: every drawable is [`SingleSided`](lantern::SingleSided)
+//! (back faces culled; the scene shows none).
 //!
 //! Brute force is skipped above 1,000 lights (on lavapipe it would take
 //! minutes per frame).
 
 /// The command line, for `--help`.
-const USAGE: &str = "cargo run --release -p lantern-benches --bin shading_cost -- [--frames 3] [--counts 256,1000,10000] [--grid 16x9x24] [--heat-map docs/light-lists-heatmap.png]";
+const USAGE: &str = "cargo run --release -p lantern-benches --bin shading_cost -- [--frames 3] [--counts 256,1000,10000] [--grid 16x9x24] [--heat-map docs/light-lists-heatmap.png] [--single-sided]";
 
 use bevy_app::App;
 use glam::{DVec3, Vec3};
@@ -222,6 +225,7 @@ fn main() {
     let (mut frames, mut counts) = (3usize, vec![256usize, 1000, 10_000]);
     let mut grid = ClusterGrid::default();
     let mut heat_map: Option<std::path::PathBuf> = None;
+    let mut single_sided = false;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -236,6 +240,7 @@ fn main() {
             }
             "--grid" => grid = parse_grid(&args.next().expect("--grid XxYxZ")),
             "--heat-map" => heat_map = Some(args.next().expect("--heat-map FILE").into()),
+            "--single-sided" => single_sided = true,
             other => lantern_benches::usage_exit(USAGE, other),
         }
     }
@@ -247,9 +252,17 @@ fn main() {
         }
     };
     println!(
-        "adapter: {}; {W}x{H}; median of {frames} frames (update + GPU wait)",
-        ctx.describe()
+        "adapter: {}; {W}x{H}; median of {frames} frames (update + GPU wait){}",
+        ctx.describe(),
+        if single_sided { "; single-sided drawables" } else { "" }
     );
+    let floor_scene = |ctx: &GpuContext, w, h, n, grid, aov, range| {
+        let mut app = floor_scene(ctx, w, h, n, grid, aov, range);
+        if single_sided {
+            lantern_benches::make_single_sided(&mut app);
+        }
+        app
+    };
     println!(
         "{:>7} {:>10} {:>10} {:>8} {:>10} | {:>9} {:>9} {:>9} | {:>9} {:>9} | {:>14} {:>6} {:>8}",
         "lights",

@@ -5,10 +5,13 @@
 //! drawables outside the view saves per-vertex shading in a scene with many
 //! of them.
 //!
-//! `cargo run --release -p lantern-benches --bin vertex_cost -- [--frames 3] [--lights 1000] [--width 1280] [--height 720]`
+//! `cargo run --release -p lantern-benches --bin vertex_cost -- [--frames 3] [--lights 1000] [--width 1280] [--height 720] [--single-sided]`
+//!
+//! `--single-sided`: every drawable is [`SingleSided`](lantern::SingleSided)
+//! (back faces culled; the scene shows none).
 
 /// The command line, for `--help`.
-const USAGE: &str = "cargo run --release -p lantern-benches --bin vertex_cost -- [--frames 3] [--lights 1000] [--width 1280] [--height 720]";
+const USAGE: &str = "cargo run --release -p lantern-benches --bin vertex_cost -- [--frames 3] [--lights 1000] [--width 1280] [--height 720] [--single-sided]";
 
 use bevy_app::App;
 use glam::Vec3;
@@ -22,6 +25,7 @@ struct Args {
     lights: usize,
     width: u32,
     height: u32,
+    single_sided: bool,
 }
 
 fn args() -> Args {
@@ -30,6 +34,7 @@ fn args() -> Args {
         lights: 1000,
         width: 1280,
         height: 720,
+        single_sided: false,
     };
     let mut it = std::env::args().skip(1);
     while let Some(k) = it.next() {
@@ -38,6 +43,10 @@ fn args() -> Args {
                 .and_then(|v| v.parse::<usize>().ok())
                 .unwrap_or_else(|| panic!("{k} N"))
         };
+        if k == "--single-sided" {
+            a.single_sided = true;
+            continue;
+        }
         match k.as_str() {
             "--frames" => a.frames = v(),
             "--lights" => a.lights = v(),
@@ -52,6 +61,9 @@ fn args() -> Args {
 fn scene(ctx: &GpuContext, a: &Args, lights: usize, tess: Tessellation, mode: ShadingMode, aov: bool) -> App {
     let mut app = floor_scene_tessellated(ctx, a.width, a.height, lights, ClusterGrid::default(), aov, None, tess);
     app.world_mut().resource_mut::<LightingSettings>().shading = mode;
+    if a.single_sided {
+        lantern_benches::make_single_sided(&mut app);
+    }
     app
 }
 
@@ -92,12 +104,13 @@ fn main() {
     let a = args();
     let ctx = GpuContext::new_headless().expect("a GPU adapter");
     println!(
-        "vertex_cost on {}, {}x{}, {} point lights, median of {} frames (update + GPU wait)",
+        "vertex_cost on {}, {}x{}, {} point lights, median of {} frames (update + GPU wait){}",
         ctx.describe(),
         a.width,
         a.height,
         a.lights,
-        a.frames
+        a.frames,
+        if a.single_sided { ", single-sided drawables" } else { "" }
     );
     println!(
         "| tessellation | vertices | covered px | px / vertex | fixed (0 lights) | per-pixel | per-vertex | per-pixel ÷ per-vertex | RMSE per-pixel | RMSE per-vertex | max abs per-vertex |"
@@ -156,6 +169,9 @@ fn main() {
                 Transform::from_translation(p),
                 PhongMaterial::matte(Vec3::splat(0.5)),
             ));
+        }
+        if a.single_sided {
+            lantern_benches::make_single_sided(&mut app);
         }
         app.world_mut().resource_mut::<LightingSettings>().cull_objects = cull;
         let t = median_frame_time(&mut app, a.frames);

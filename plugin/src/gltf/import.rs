@@ -95,6 +95,8 @@ impl Importer<'_> {
             phong: phong_from_pbr([1.0; 3], 1.0, 1.0, None),
             base_color_texture: None,
             tex_coord: 0,
+            // The specification's default material is single-sided.
+            double_sided: false,
         });
         self.lights = (0..self.lights_json().len())
             .map(|i| self.light(i))

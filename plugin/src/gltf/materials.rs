@@ -65,6 +65,7 @@ impl Importer<'_> {
             phong: phong_from_pbr([base[0], base[1], base[2]], metallic, roughness, specular),
             base_color_texture: texture,
             tex_coord,
+            double_sided: m.double_sided,
         })
     }
 

@@ -336,6 +336,11 @@ pub struct GltfMaterial {
     pub base_color_texture: Option<usize>,
     /// The `TEXCOORD_n` set the texture uses.
     pub tex_coord: u32,
+    /// glTF `doubleSided`. A drawable of a material that is not (the glTF
+    /// default) is spawned with [`SingleSided`](crate::material::SingleSided):
+    /// its back faces are culled, as the glTF specification asks. Remove
+    /// that component to draw both faces anyway.
+    pub double_sided: bool,
 }
 
 /// One drawable: a primitive placed by a node.

@@ -1,6 +1,7 @@
 //! Turning a [`GltfScene`] into Lantern entities.
 
 use super::{BLENDER_EV100, GltfScene, LightKind};
+use crate::material::SingleSided;
 use crate::mesh::{MeshHandle, Meshes};
 use crate::settings::{LightingSettings, exposure_from_ev100};
 use crate::texture::{BaseColorTexture, TextureHandle, Textures};
@@ -64,7 +65,8 @@ pub struct Spawned {
 /// [`Transform`] and [`GltfNode`], a child (`ChildOf`) of its parent's entity.
 /// What a node holds hangs below it as child entities at the identity: each
 /// drawable primitive ([`MeshHandle`], [`PhongMaterial`](crate::PhongMaterial)
-/// and, when textured, [`BaseColorTexture`]), its light (the light component
+/// and, when textured, [`BaseColorTexture`]; for a material that is not
+/// `doubleSided`, [`SingleSided`]), its light (the light component
 /// and [`GltfLight`]) and its camera ([`Camera`](crate::Camera)); these carry the node's
 /// [`GltfNode`] too. Moving a node's entity moves all of it, in the same
 /// frame. A framing camera (when the file has none) is a root entity.
@@ -97,10 +99,13 @@ pub fn spawn_scene(world: &mut World, scene: &GltfScene, options: &SpawnOptions)
         (Transform::IDENTITY, GltfNode(node), ChildOf(parent))
     };
     for o in &scene.objects {
-        let material = scene.materials[o.material].phong;
-        let mut e = world.spawn((meshes[o.mesh], material, child_of(o.node)));
+        let material = &scene.materials[o.material];
+        let mut e = world.spawn((meshes[o.mesh], material.phong, child_of(o.node)));
         if let Some(t) = o.texture {
             e.insert(BaseColorTexture(textures[t]));
+        }
+        if !material.double_sided {
+            e.insert(SingleSided);
         }
         out.objects.push(e.id());
     }

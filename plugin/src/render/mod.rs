@@ -48,7 +48,7 @@ pub use crate::color::srgb_encode;
 pub use context::{DeviceLoss, GpuContext};
 pub use image::FrameImage;
 pub use output::{OutputEncoding, OutputImage, OutputLoad, OutputPass, OutputView};
-pub use pipeline::{ForcedFeatures, LightKinds, PipelineKey};
+pub use pipeline::{Faces, ForcedFeatures, LightKinds, PipelineKey};
 use resources::{
     Mirror, SyncedBuffer, Targets, buffer_entry, frame_bind_group_layout, texture_bind_group_layout, upload_mesh,
     upload_texture,
@@ -201,10 +201,31 @@ pub struct FrameData<'a> {
     /// The base-colour texture of each object, parallel to `objects` (`None`:
     /// untextured). Shorter than `objects` means untextured for the rest.
     pub textures: &'a [Option<TextureHandle>],
+    /// The faces each object draws, parallel to `objects`. Shorter than
+    /// `objects` means both faces for the rest.
+    pub faces: &'a [Faces],
     /// Light kinds present.
     pub kinds: LightKinds,
     /// Shading mode.
     pub mode: ShadingMode,
+}
+
+/// One draw of a frame. The passes issue them sorted: by pipeline variant
+/// (specular, faces, textured), then texture, then object.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+struct Draw {
+    specular: bool,
+    faces: Faces,
+    /// The texture slot (0: untextured).
+    slot: u32,
+    object: u32,
+}
+
+impl Draw {
+    /// What picks its pipeline.
+    fn variant(self) -> (bool, Faces, bool) {
+        (self.specular, self.faces, self.slot != 0)
+    }
 }
 
 /// What one [`Renderer::render`] call did.
@@ -279,7 +300,7 @@ pub struct Renderer {
     bind_group: Option<wgpu::BindGroup>,
     meshes: Mirror<GpuMesh>,
     /// Scratch: draw order grouped by pipeline variant, reused every frame.
-    order: Vec<(bool, u32, u32)>,
+    order: Vec<Draw>,
     /// Largest storage array accepted, in bytes.
     max_buffer_bytes: u64,
     /// Features compiled into every pipeline (measurement only; default none).
@@ -605,34 +626,38 @@ impl Renderer {
         uploaded
     }
 
-    /// The pipeline of a draw in this frame: its specular and texture variant.
-    fn pipeline_key(&self, data: &FrameData<'_>, specular: bool, textured: bool) -> PipelineKey {
+    /// The pipeline of a draw in this frame: its specular, texture and faces variant.
+    fn pipeline_key(&self, data: &FrameData<'_>, d: Draw) -> PipelineKey {
         self.forced.apply(PipelineKey {
             mode: data.mode,
             aov: self.aov,
             kinds: data.kinds,
-            specular,
-            textured,
+            specular: d.specular,
+            textured: d.slot != 0,
             depth_lists: self.tile_lists_on,
+            faces: d.faces,
         })
     }
 
-    /// The draws as `(specular, texture slot, object)`, grouped by pipeline
-    /// variant and texture (slot 0 is the untextured default), with the
-    /// variants used built.
-    fn draw_order(&mut self, data: &FrameData<'_>) -> Vec<(bool, u32, u32)> {
+    /// The draws, grouped by pipeline variant and texture (slot 0 is the
+    /// untextured default), with the variants used built.
+    fn draw_order(&mut self, data: &FrameData<'_>) -> Vec<Draw> {
         let mut order = std::mem::take(&mut self.order);
         order.clear();
         for (i, o) in data.objects.iter().enumerate() {
-            let slot = self.texture_slot(data.textures.get(i).copied().flatten());
-            order.push((o.k_s.iter().any(|&k| k > 0.0), slot, i as u32));
+            order.push(Draw {
+                specular: o.k_s.iter().any(|&k| k > 0.0),
+                faces: data.faces.get(i).copied().unwrap_or_default(),
+                slot: self.texture_slot(data.textures.get(i).copied().flatten()),
+                object: i as u32,
+            });
         }
         order.sort_unstable();
-        for specular in [false, true] {
-            for textured in [false, true] {
-                if order.iter().any(|&(s, t, _)| s == specular && (t != 0) == textured) {
-                    self.pipeline(self.pipeline_key(data, specular, textured));
-                }
+        let mut last = None;
+        for &d in &order {
+            if last != Some(d.variant()) {
+                last = Some(d.variant());
+                self.pipeline(self.pipeline_key(data, d));
             }
         }
         order
@@ -640,12 +665,7 @@ impl Renderer {
 
     /// Records the forward pass into the HDR target (and the AOVs), clearing
     /// them first. Returns the draw calls.
-    fn forward_pass(
-        &self,
-        encoder: &mut wgpu::CommandEncoder,
-        order: &[(bool, u32, u32)],
-        data: &FrameData<'_>,
-    ) -> usize {
+    fn forward_pass(&self, encoder: &mut wgpu::CommandEncoder, order: &[Draw], data: &FrameData<'_>) -> usize {
         let views: Vec<wgpu::TextureView> = std::iter::once(&self.targets.color)
             .chain(self.targets.aovs.iter().flatten())
             .map(|t| t.create_view(&Default::default()))
@@ -688,11 +708,12 @@ impl Renderer {
 
     /// Draws `order` in `pass`, switching pipeline and texture only where they
     /// change; objects whose mesh or texture is missing or empty are skipped.
-    fn draw_objects(&self, pass: &mut wgpu::RenderPass<'_>, order: &[(bool, u32, u32)], data: &FrameData<'_>) -> usize {
+    fn draw_objects(&self, pass: &mut wgpu::RenderPass<'_>, order: &[Draw], data: &FrameData<'_>) -> usize {
         let mut draws = 0;
         let mut current = None;
         let mut bound_slot = None;
-        for &(specular, slot, i) in order {
+        for &d in order {
+            let (slot, i) = (d.slot, d.object);
             let Some(mesh) = self.meshes.get(data.meshes[i as usize]) else {
                 continue;
             };
@@ -702,10 +723,9 @@ impl Renderer {
             let Some(group) = self.texture_group(slot) else {
                 continue;
             };
-            let variant = (specular, slot != 0);
-            if current != Some(variant) {
-                pass.set_pipeline(&self.pipelines[&self.pipeline_key(data, specular, slot != 0)]);
-                current = Some(variant);
+            if current != Some(d.variant()) {
+                pass.set_pipeline(&self.pipelines[&self.pipeline_key(data, d)]);
+                current = Some(d.variant());
             }
             if bound_slot != Some(slot) {
                 pass.set_bind_group(1, group, &[]);

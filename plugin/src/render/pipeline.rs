@@ -18,6 +18,49 @@ pub struct LightKinds {
     pub spot: bool,
 }
 
+/// Which faces of a draw are rasterized ([`crate::material::SingleSided`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Faces {
+    /// Both faces: a double-sided drawable (the default).
+    #[default]
+    Both,
+    /// Front faces only, wound counter-clockwise on screen.
+    FrontCcw,
+    /// Front faces only, wound clockwise on screen: a single-sided drawable
+    /// under a mirroring transform (negative determinant).
+    FrontCw,
+}
+
+impl Faces {
+    /// Every variant, in order.
+    pub const ALL: [Faces; 3] = [Faces::Both, Faces::FrontCcw, Faces::FrontCw];
+
+    /// The faces of a drawable: both unless it is single-sided; a
+    /// single-sided one's front faces turn clockwise where its model matrix
+    /// (upper 3×3 `det`) mirrors.
+    pub fn of(single_sided: bool, det: f32) -> Self {
+        match (single_sided, det < 0.0) {
+            (false, _) => Faces::Both,
+            (true, false) => Faces::FrontCcw,
+            (true, true) => Faces::FrontCw,
+        }
+    }
+
+    /// The primitive state that rasterizes these faces.
+    pub(super) fn primitive(self) -> wgpu::PrimitiveState {
+        let (front_face, cull_mode) = match self {
+            Faces::Both => (wgpu::FrontFace::Ccw, None),
+            Faces::FrontCcw => (wgpu::FrontFace::Ccw, Some(wgpu::Face::Back)),
+            Faces::FrontCw => (wgpu::FrontFace::Cw, Some(wgpu::Face::Back)),
+        };
+        wgpu::PrimitiveState {
+            front_face,
+            cull_mode,
+            ..Default::default()
+        }
+    }
+}
+
 /// A pipeline variant.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct PipelineKey {
@@ -34,6 +77,8 @@ pub struct PipelineKey {
     /// Whether per-pixel shading reads the depth-aware tile lists (after the
     /// depth pre-pass: depth tested `GreaterEqual`, not written).
     pub depth_lists: bool,
+    /// The faces drawn.
+    pub faces: Faces,
 }
 
 /// Pipeline features compiled in even where a frame does not need them.
@@ -127,7 +172,7 @@ fn entry_points(key: PipelineKey) -> (&'static str, &'static str) {
     }
 }
 
-/// The Phong pipeline of `key`: reversed-Z depth, no culling, HDR colour
+/// The Phong pipeline of `key`: reversed-Z depth, the key's faces, HDR colour
 /// (and the three AOVs when `key.aov`).
 fn create_pipeline(
     device: &wgpu::Device,
@@ -160,10 +205,7 @@ fn create_pipeline(
             compilation_options: options.clone(),
             buffers: &[Some(VERTEX_BUFFER)],
         },
-        primitive: wgpu::PrimitiveState {
-            cull_mode: None,
-            ..Default::default()
-        },
+        primitive: key.faces.primitive(),
         depth_stencil: Some(match key.depth_lists {
             true => depth_state(false, wgpu::CompareFunction::GreaterEqual),
             false => depth_state(true, wgpu::CompareFunction::Greater),

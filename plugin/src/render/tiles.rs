@@ -16,7 +16,7 @@
 
 use super::resources::{SyncedBuffer, buffer_entry, frame_uniform_entry, storage_entry};
 use super::timing::TimedPass;
-use super::{RenderError, Renderer, VERTEX_BUFFER, depth_state};
+use super::{Faces, RenderError, Renderer, VERTEX_BUFFER, depth_state};
 use crate::gpu::GpuCluster;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -28,7 +28,10 @@ const ENTRIES_PER_TILE: u64 = 64;
 
 /// The GPU state of the tile lists, built on the first frame that uses them.
 pub(super) struct TileLists {
-    prepass: wgpu::RenderPipeline,
+    /// The depth pre-pass, one pipeline per [`Faces`] variant (in
+    /// [`Faces::ALL`] order): it must rasterize exactly the faces the
+    /// shading pass draws, or a culled face would hide what lies behind it.
+    prepass: [wgpu::RenderPipeline; 3],
     compute: wgpu::ComputePipeline,
     input_layout: wgpu::BindGroupLayout,
     output_layout: wgpu::BindGroupLayout,
@@ -146,25 +149,24 @@ impl TileLists {
             bind_group_layouts: &[Some(&r.bind_group_layout)],
             immediate_size: 0,
         });
-        let prepass = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("lantern depth pre-pass"),
-            layout: Some(&prepass_layout),
-            vertex: wgpu::VertexState {
-                module: &r.shader,
-                entry_point: Some("vs_pixel"),
-                compilation_options: Default::default(),
-                buffers: &[Some(VERTEX_BUFFER)],
-            },
-            primitive: wgpu::PrimitiveState {
-                cull_mode: None,
-                ..Default::default()
-            },
-            depth_stencil: Some(depth_state(true, wgpu::CompareFunction::Greater)),
-            multisample: Default::default(),
-            // Depth only: no fragment stage.
-            fragment: None,
-            multiview_mask: None,
-            cache: None,
+        let prepass = Faces::ALL.map(|faces| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("lantern depth pre-pass"),
+                layout: Some(&prepass_layout),
+                vertex: wgpu::VertexState {
+                    module: &r.shader,
+                    entry_point: Some("vs_pixel"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(VERTEX_BUFFER)],
+                },
+                primitive: faces.primitive(),
+                depth_stencil: Some(depth_state(true, wgpu::CompareFunction::Greater)),
+                multisample: Default::default(),
+                // Depth only: no fragment stage.
+                fragment: None,
+                multiview_mask: None,
+                cache: None,
+            })
         });
         let (w, h) = r.size();
         let grid = tile_grid((w, h));
@@ -328,7 +330,7 @@ impl Renderer {
     pub(super) fn tile_list_passes(
         &self,
         encoder: &mut wgpu::CommandEncoder,
-        order: &[(bool, u32, u32)],
+        order: &[super::Draw],
         data: &super::FrameData<'_>,
     ) {
         let Some(t) = &self.tiles else { return };
@@ -349,14 +351,19 @@ impl Renderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(&t.prepass);
             pass.set_bind_group(0, self.bind_group.as_ref(), &[]);
-            for &(_, _, i) in order {
+            let mut faces = None;
+            for d in order {
+                let i = d.object;
                 let Some(mesh) = self.meshes.get(data.meshes[i as usize]) else {
                     continue;
                 };
                 if mesh.index_count == 0 {
                     continue;
+                }
+                if faces != Some(d.faces) {
+                    pass.set_pipeline(&t.prepass[d.faces as usize]);
+                    faces = Some(d.faces);
                 }
                 pass.set_vertex_buffer(0, mesh.vertices.slice(..));
                 pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);

@@ -234,6 +234,8 @@ pub struct DrawList {
     pub entities: Vec<Entity>,
     /// Their base-colour textures, if any.
     pub textures: Vec<Option<TextureHandle>>,
+    /// The faces each draws ([`crate::material::SingleSided`]).
+    pub faces: Vec<crate::render::Faces>,
 }
 
 impl DrawList {
@@ -242,5 +244,6 @@ impl DrawList {
         self.meshes.clear();
         self.entities.clear();
         self.textures.clear();
+        self.faces.clear();
     }
 }

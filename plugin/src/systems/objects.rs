@@ -9,13 +9,14 @@
 use super::{DrawList, PackedLights, ViewState};
 use crate::error::{self, LightingErrors};
 use crate::gpu::GpuObject;
-use crate::material::PhongMaterial;
+use crate::material::{PhongMaterial, SingleSided};
 use crate::mesh::{MeshHandle, Meshes};
+use crate::render::Faces;
 use crate::settings::{LightingSettings, LightingStats};
 use crate::texture::BaseColorTexture;
 use crate::transform::{self, GlobalTransform};
 use bevy_ecs::prelude::*;
-use glam::{DMat3, DVec3, Mat4, Vec3};
+use glam::{DMat3, DVec3, Mat3, Mat4, Vec3};
 use std::collections::HashMap;
 use std::time::Instant;
 
@@ -58,6 +59,16 @@ fn in_view(view: &ViewState, model: &Mat4, (center, radius): (Vec3, f32)) -> boo
     view.layout.sphere_visible(view.view_rotation * c, r)
 }
 
+/// A drawable as `Objects` reads it.
+type Drawable = (
+    Entity,
+    &'static MeshHandle,
+    &'static GlobalTransform,
+    &'static PhongMaterial,
+    Option<&'static BaseColorTexture>,
+    Has<SingleSided>,
+);
+
 /// `Objects`: validate every drawable's material and transform and build
 /// its [`GpuObject`]; a rejected one is reported and left out of the frame.
 #[allow(clippy::too_many_arguments)]
@@ -67,20 +78,14 @@ pub fn collect_draws(
     meshes: Res<Meshes>,
     mut stats: ResMut<LightingStats>,
     mut errors: ResMut<LightingErrors>,
-    drawables: Query<(
-        Entity,
-        &MeshHandle,
-        &GlobalTransform,
-        &PhongMaterial,
-        Option<&BaseColorTexture>,
-    )>,
+    drawables: Query<Drawable>,
     mut draws: ResMut<DrawList>,
     mut bounds: Local<MeshBounds>,
 ) {
     let start = Instant::now();
     draws.clear();
     let Some(view) = &packed.view else { return };
-    for (entity, mesh, t, m, texture) in &drawables {
+    for (entity, mesh, t, m, texture, single_sided) in &drawables {
         if let Err(e) = error::validate_material(entity, m) {
             stats.materials_invalid += 1;
             errors.report(e);
@@ -101,6 +106,9 @@ pub fn collect_draws(
         draws.meshes.push(*mesh);
         draws.entities.push(entity);
         draws.textures.push(texture.map(|t| t.0));
+        draws
+            .faces
+            .push(Faces::of(single_sided, Mat3::from_mat4(model).determinant()));
     }
     stats.timings.objects = start.elapsed();
 }

@@ -57,6 +57,7 @@ pub fn render_frame(
         objects: &draws.objects,
         meshes: &draws.meshes,
         textures: &draws.textures,
+        faces: &draws.faces,
         kinds: packed.kinds,
         mode: settings.shading,
     });
