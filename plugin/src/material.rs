@@ -39,8 +39,8 @@ impl Default for PhongMaterial {
 /// counter-clockwise as the camera sees them (clockwise under a mirroring
 /// transform, one with a negative determinant). Back faces are culled
 /// before they are rasterized, which saves their setup and depth tests
-/// (on the benches' floor-and-spheres scene, about 8–10% of a 720p frame on
-/// lavapipe; `benches/README.md`).
+/// (on the benches' floor-and-spheres scene, 5–10% of a per-pixel 720p
+/// frame on lavapipe; `benches/README.md`, "Single-sided drawables").
 ///
 /// Without it a drawable is double-sided: both faces are drawn, each lit
 /// with the mesh's own normal, so a back face turned away from a light gets
