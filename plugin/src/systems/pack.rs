@@ -50,8 +50,11 @@ pub fn pack_lights(
     packed.bounds.reserve(n);
     packed.entities.reserve(n);
     for c in &visible.candidates {
-        let apex = c.bound.cone.map_or(c.bound.center, |k| k.apex);
-        let w = Vec3::from(c.gpu.position) + to_world * (c.bound.center - apex);
+        // A point light's sphere is centred on the light itself.
+        let w = match &c.bound.cone {
+            None => Vec3::from(c.gpu.position),
+            Some(k) => Vec3::from(c.gpu.position) + to_world * (c.bound.center - k.apex),
+        };
         packed.lights.push(c.gpu);
         packed.bounds.push([w.x, w.y, w.z, c.bound.radius]);
         packed.entities.push(c.entity);
