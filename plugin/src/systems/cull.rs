@@ -197,7 +197,6 @@ fn fused_pass<const COUNT: bool>(
         origin: view.origin.as_vec3(),
         view_rotation: view.view_rotation,
         frustum: view.layout.frustum_test(),
-        near: view.layout.near,
         exposure,
         e_min: settings.min_irradiance,
         errors,
@@ -268,7 +267,6 @@ struct PassCtx<'a> {
     origin: Vec3,
     view_rotation: Mat3,
     frustum: FrustumTest,
-    near: f32,
     exposure: f32,
     e_min: f32,
     /// The standing errors (read only: a light with one is validated in full).
@@ -372,8 +370,8 @@ impl PassLight for SpotLight {
 }
 
 /// Keeps a validated point or spot light if its bound touches the frustum
-/// and its GPU record is in range. Its score is the perspective estimate;
-/// `Rank` replaces it for an orthographic view.
+/// and its GPU record is in range. Its score is left to `Rank`, which needs
+/// it only over the budget.
 #[inline(always)]
 fn consider(
     ctx: &PassCtx,
@@ -387,7 +385,7 @@ fn consider(
         let gpu = gpu();
         error::validate_gpu_light(entity, &gpu)?;
         sink.push(Candidate {
-            score: cluster::contribution_estimate(intensity, &bound, ctx.near),
+            score: 0.0,
             key: entity.to_bits(),
             entity,
             gpu,

@@ -27,7 +27,7 @@
 
 use super::light_store::{LightStore, StoredKind, point_record, spot_record};
 use super::{Candidate, ViewState, ViewportSize, VisibleLights};
-use crate::cluster::{self, ClusterLayout};
+use crate::cluster::ClusterLayout;
 use crate::error::{self, LightingError, LightingErrors};
 use crate::gpu::{GpuLight, LIGHT_SPOT};
 use crate::light::{AmbientLight, PointLight, SpotLight};
@@ -380,7 +380,7 @@ fn exact_test(
             continue;
         }
         let c = Candidate {
-            score: cluster::contribution_estimate(r.intensity, &bound, layout.near),
+            score: 0.0,
             key: r.entity.to_bits(),
             entity: r.entity,
             gpu,

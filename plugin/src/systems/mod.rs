@@ -78,7 +78,10 @@ pub struct ViewState {
 /// A visible point or spot light: valid, inside the frustum, with its GPU record.
 #[derive(Clone, Copy, Debug)]
 pub struct Candidate {
-    /// Its ranking score: the estimated contribution (larger is kept first).
+    /// Its ranking score, the estimated contribution (larger is kept first;
+    /// [`cluster::contribution_estimate`], or the intensity for an
+    /// orthographic view). `Rank` computes it, and only on a frame whose
+    /// visible lights exceed the budget; `Cull` leaves it 0.
     pub score: f32,
     /// The entity's bits: with the kind, the order key ([`Candidate::order_key`]; ascending tie-break over the budget, descending under it).
     pub key: u64,
