@@ -21,7 +21,8 @@
 //! 4. **Pack**: concatenate the directional and the kept lights into the
 //!    [`gpu`] light array, and fill the per-frame constants;
 //! 5. **Objects**: validate the materials and build each draw's
-//!    [`GpuObject`](gpu::GpuObject);
+//!    [`GpuObject`](gpu::GpuObject) (drawables are double-sided unless
+//!    marked [`SingleSided`]);
 //! 6. **Render**: upload what changed and draw ([`render`]), then write the
 //!    frame into the game's [`OutputTarget`] view, if it set one ([`output`]).
 //!
