@@ -114,7 +114,9 @@ fn add_mesh(world: &mut World, kit: Kit, material: PhongMaterial, t: Transform) 
         return None;
     }
     let h = world.resource_mut::<Meshes>().add(kit.0);
-    Some(world.spawn((h, material, t)).id())
+    // Every kit shape is closed or seen only from the front (the kit's
+    // triangles wind counter-clockwise towards their normals; its tests check).
+    Some(world.spawn((h, material, t, SingleSided)).id())
 }
 
 /// Spawns everything for `source` and inserts [`CurrentLevel`], [`GameState`] and [`SpawnReport`].
