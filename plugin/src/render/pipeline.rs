@@ -37,12 +37,13 @@ impl Faces {
 
     /// The faces of a drawable: both unless it is single-sided; a
     /// single-sided one's front faces turn clockwise where its model matrix
-    /// (upper 3×3 `det`) mirrors.
-    pub fn of(single_sided: bool, det: f32) -> Self {
-        match (single_sided, det < 0.0) {
-            (false, _) => Faces::Both,
-            (true, false) => Faces::FrontCcw,
-            (true, true) => Faces::FrontCw,
+    /// mirrors (`det()`, the upper 3×3 determinant, is negative; asked only
+    /// for single-sided drawables).
+    pub fn of(single_sided: bool, det: impl FnOnce() -> f32) -> Self {
+        match single_sided {
+            false => Faces::Both,
+            true if det() < 0.0 => Faces::FrontCw,
+            true => Faces::FrontCcw,
         }
     }
 

@@ -108,7 +108,7 @@ pub fn collect_draws(
         draws.textures.push(texture.map(|t| t.0));
         draws
             .faces
-            .push(Faces::of(single_sided, Mat3::from_mat4(model).determinant()));
+            .push(Faces::of(single_sided, || Mat3::from_mat4(model).determinant()));
     }
     stats.timings.objects = start.elapsed();
 }
