@@ -12,8 +12,8 @@ w=${size%x*}
 h=${size#*x}
 cargo build --release -q -p example_game --bin example_game
 bin=${CARGO_TARGET_DIR:-target}/release/example_game
-echo "| fireflies | outcome | frames | visible (peak) | kept (peak) | dropped (peak) | visible / kept / pairs (median) | frames dropping a path light | prepare | cull | assign | pack | render (CPU) | frame |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| fireflies | outcome | frames | visible (peak) | kept (peak) | dropped (peak) | visible / kept / pairs (median) | frames dropping a path light | cull | rank | assign | pack | objects | render (CPU) | frame |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 for n in $counts; do
     out=$("$bin" --headless --level "$level" --lights "$n" --no-frames --width "$w" --height "$h" || true)
     echo "$out" | awk -v n="$n" '
@@ -22,10 +22,10 @@ for n in $counts; do
         /^  peaks:/ { visible = $2; kept = $4; dropped = $6 }
         /^  medians:/ { pairs = $2 " / " $4 " / " $6 }
         /^  path lights in view/ { path = $NF }
-        /^(prepare|cull|assign|pack|frame) / { med[$1] = $2; p99[$1] = $3 }
+        /^(cull|rank|assign|pack|objects|frame) / { med[$1] = $2; p99[$1] = $3 }
         /^render \(CPU\)/ { med["render"] = $3; p99["render"] = $4 }
         END {
-            printf "| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", n, outcome, frames, visible, kept, dropped, pairs, path,
-                cell("prepare"), cell("cull"), cell("assign"), cell("pack"), cell("render"), cell("frame")
+            printf "| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", n, outcome, frames, visible, kept, dropped, pairs, path,
+                cell("cull"), cell("rank"), cell("assign"), cell("pack"), cell("objects"), cell("render"), cell("frame")
         }'
 done
