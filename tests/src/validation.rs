@@ -58,18 +58,28 @@ impl log::Log for Counter {
 /// builds): `InconsistentSpirv ... Invalid source language operand: 10`. The
 /// message comes as three records (header, text, objects); all three are
 /// dropped, and nothing else.
-fn known_layer_mismatch(text: &str) -> bool {
-    static IN_MISMATCH: AtomicBool = AtomicBool::new(false);
+///
+/// The layer calls back on the thread that made the Vulkan call, so the
+/// three records of one message arrive on one thread; tests running in
+/// parallel interleave theirs. Which message a thread is in is therefore
+/// kept per thread: with one flag for the process, two threads' messages
+/// interleaved as header, header, objects, objects left the second
+/// `objects:` record counted as an error (`own_device`'s two tests, each
+/// creating its own debug device, failed that way about once in ten runs).
+pub fn known_layer_mismatch(text: &str) -> bool {
+    thread_local! {
+        static IN_MISMATCH: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    }
     if text.contains("UNASSIGNED-CoreValidation-Shader-InconsistentSpirv") {
         let ours = !text.contains("Validation Error") || text.contains("Invalid source language operand: 10");
-        IN_MISMATCH.store(ours, Ordering::SeqCst);
+        IN_MISMATCH.set(ours);
         return ours;
     }
-    if IN_MISMATCH.load(Ordering::SeqCst) && text.trim_start().starts_with("objects:") {
-        IN_MISMATCH.store(false, Ordering::SeqCst);
+    if IN_MISMATCH.get() && text.trim_start().starts_with("objects:") {
+        IN_MISMATCH.set(false);
         return true;
     }
-    IN_MISMATCH.store(false, Ordering::SeqCst);
+    IN_MISMATCH.set(false);
     false
 }
 

@@ -158,3 +158,38 @@ fn the_showcase_frame_is_clean_under_validation() {
     }
     assert_eq!(validation::error_count(), 0, "{:?}", validation::messages());
 }
+
+/// Debian's layer reports every shader naga writes with debug info as one
+/// message of three records (header, text, objects), which the counter drops.
+/// Two threads' messages interleaved must all be dropped, and an `objects:`
+/// record that follows no such header must still count.
+#[test]
+fn interleaved_known_mismatch_messages_from_two_threads_are_all_dropped() {
+    const HEADER: &str = "VALIDATION [UNASSIGNED-CoreValidation-Shader-InconsistentSpirv (0x6bbb14)]\n\tValidation Error: [ UNASSIGNED-CoreValidation-Shader-InconsistentSpirv ] | MessageID = 0x6bbb14 | SPIR-V module not valid: Invalid source language operand: 10";
+    const OBJECTS: &str = "\tobjects: (type: DEVICE, hndl: 0x7f942d5aaf00, name: ?)";
+    let both_headers = std::sync::Barrier::new(2);
+    std::thread::scope(|s| {
+        for _ in 0..2 {
+            s.spawn(|| {
+                assert!(validation::known_layer_mismatch(HEADER));
+                // Both headers are in before either objects record.
+                both_headers.wait();
+                assert!(
+                    validation::known_layer_mismatch(OBJECTS),
+                    "an interleaved objects record was counted"
+                );
+            });
+        }
+    });
+    std::thread::spawn(|| {
+        assert!(
+            !validation::known_layer_mismatch(OBJECTS),
+            "a lone objects record is not the known message"
+        );
+        assert!(!validation::known_layer_mismatch(
+            "VALIDATION [VUID-test (0x0)] a deliberate message"
+        ));
+    })
+    .join()
+    .unwrap();
+}
