@@ -373,8 +373,13 @@ struct VertexVarying {
     @location(5) uv: vec2<f32>,
 }
 
+// Per-vertex shading with the AOVs (fs_vertex_aov reads every field).
 @vertex
 fn vs_vertex(in: VertexIn) -> VertexVarying {
+    return vertex_shaded(in);
+}
+
+fn vertex_shaded(in: VertexIn) -> VertexVarying {
     let obj = objects[in.instance];
     let world = (obj.model * vec4<f32>(in.position, 1.0)).xyz;
     var n = obj.normal_matrix * in.normal;
@@ -415,9 +420,44 @@ fn vertex_color(in: VertexVarying, albedo: vec3<f32>) -> vec3<f32> {
     return in.color;
 }
 
+// Without AOVs the fragment stage needs only the colour (textured: the
+// specular sum and the uv too). Fewer varyings are fewer plane equations to
+// set up per triangle and fewer values to interpolate per pixel: on lavapipe
+// this took a 1280x720 per-vertex frame of 68k vertices and no point lights
+// from 29 to 23 ms.
+struct VertexColor {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) color: vec3<f32>,
+}
+
+struct VertexColorTextured {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) color: vec3<f32>,
+    @location(1) specular: vec3<f32>,
+    @location(2) uv: vec2<f32>,
+}
+
+@vertex
+fn vs_vertex_color(in: VertexIn) -> VertexColor {
+    let v = vertex_shaded(in);
+    return VertexColor(v.clip, v.color);
+}
+
 @fragment
-fn fs_vertex(in: VertexVarying) -> @location(0) vec4<f32> {
-    return vec4<f32>(vertex_color(in, base_color(in.uv)), 1.0);
+fn fs_vertex_color(in: VertexColor) -> @location(0) vec4<f32> {
+    return vec4<f32>(in.color, 1.0);
+}
+
+@vertex
+fn vs_vertex_textured(in: VertexIn) -> VertexColorTextured {
+    let v = vertex_shaded(in);
+    return VertexColorTextured(v.clip, v.color, v.specular, v.uv);
+}
+
+// The same sum as vertex_color with HAS_TEXTURE.
+@fragment
+fn fs_vertex_textured(in: VertexColorTextured) -> @location(0) vec4<f32> {
+    return vec4<f32>(in.color * base_color(in.uv) + in.specular, 1.0);
 }
 
 @fragment

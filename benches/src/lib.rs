@@ -282,6 +282,38 @@ pub fn median_frame_time(app: &mut App, frames: usize) -> std::time::Duration {
     times.sort();
     times[times.len() / 2]
 }
+
+/// GPU pass times (timestamp queries) of `frames` more frames: the medians
+/// of the pre-pass, the tile-list pass and the shading pass. `None` when the
+/// device has no timestamp queries.
+pub fn pass_times(app: &mut App, frames: usize) -> Option<lantern::render::GpuTimings> {
+    let on = app
+        .world_mut()
+        .resource_mut::<LanternRenderer>()
+        .renderer
+        .set_gpu_timing(true);
+    if !on {
+        return None;
+    }
+    let mut all: Vec<lantern::render::GpuTimings> = (0..frames.max(1))
+        .map(|_| {
+            app.update();
+            let mut r = app.world_mut().resource_mut::<LanternRenderer>();
+            r.renderer.read_gpu_timings().expect("timestamps").expect("timing on")
+        })
+        .collect();
+    let median = |f: fn(&lantern::render::GpuTimings) -> std::time::Duration,
+                  all: &mut Vec<lantern::render::GpuTimings>| {
+        all.sort_by_key(f);
+        f(&all[all.len() / 2])
+    };
+    Some(lantern::render::GpuTimings {
+        prepass: median(|t| t.prepass, &mut all),
+        tile_lists: median(|t| t.tile_lists, &mut all),
+        shading: median(|t| t.shading, &mut all),
+    })
+}
+
 /// The level scenes' parameters (`light_cost` scenes 5 to 7).
 #[derive(Clone, Copy, Debug)]
 pub struct Level {

@@ -107,3 +107,59 @@ fn one_big_quad_misses_a_small_light_pool() {
     assert!(p > 5.0, "per-pixel shows the pool: {p}");
     assert!((v - 0.02).abs() < 1e-4, "per-vertex misses it (ambient only): {v}");
 }
+
+/// The showcase (every light kind, specular and matte materials), half of
+/// its drawables textured, per-vertex, in an app with AOVs or without.
+fn showcase_per_vertex(ctx: &lantern::GpuContext, aov: bool) -> FrameImage {
+    let mut app = App::new();
+    app.insert_resource(ctx.clone());
+    let plugin = LanternPlugin::headless(W, H);
+    app.add_plugins(if aov { plugin.with_aov() } else { plugin });
+    test_overrides(&mut app);
+    showcase(&mut app, Vec3::ZERO);
+    let mut px = Vec::new();
+    for i in 0..64u32 {
+        px.extend_from_slice(&[(i * 4) as u8, 200 - (i * 3) as u8, 90, 255]);
+    }
+    let tex = app
+        .world_mut()
+        .get_resource_or_insert_with(lantern::Textures::default)
+        .add(lantern::Texture::new(8, 8, px, lantern::TextureSampler::default()).unwrap());
+    let mut k = 0;
+    for_each_drawable(&mut app, |e| {
+        k += 1;
+        if k % 2 == 0 {
+            e.insert(lantern::BaseColorTexture(tex));
+        }
+    });
+    set_camera(
+        &mut app,
+        Camera::default(),
+        Transform::from_xyz(5.0, 4.0, 8.0).looking_at(Vec3::ZERO, Vec3::Y),
+    );
+    render_mode(&mut app, ShadingMode::PerVertex)
+}
+
+/// Without AOVs per-vertex shading passes only the colour (textured: the
+/// specular sum and uv too) to the fragment stage, through other entry
+/// points than the AOV pipelines: the colours must be the same bits.
+#[test]
+fn per_vertex_colours_are_the_same_with_and_without_aovs() {
+    let ctx = require_gpu!();
+    let with = showcase_per_vertex(&ctx, true);
+    let without = showcase_per_vertex(&ctx, false);
+    let covered = with.position.iter().filter(|p| p[3] >= 0.5).count();
+    assert!(
+        covered > (W * H / 4) as usize,
+        "the scene covers the frame: {covered} px"
+    );
+    let textured = with.albedo.iter().filter(|a| a[3] > 0.0 && a[..3] != [1.0; 3]).count();
+    assert!(textured > 1000, "textured drawables are in view: {textured} px");
+    let differing = with
+        .color
+        .iter()
+        .zip(&without.color)
+        .filter(|(a, b)| a[..3] != b[..3])
+        .count();
+    assert_eq!(differing, 0, "pixels whose colour differs with and without AOVs");
+}

@@ -20,7 +20,7 @@ use bevy_app::App;
 use glam::{DVec3, Vec3};
 use lantern::prelude::*;
 use lantern::reference::{self, RefLight};
-use lantern::{GpuContext, LanternRenderer, LightLists, PackedLights};
+use lantern::{GpuContext, LightLists, PackedLights};
 use lantern_benches::{floor_scene, frame_renderer, median_frame_time, read_frame};
 use std::time::Duration;
 
@@ -175,36 +175,6 @@ fn write_heat_map(path: &std::path::Path, counts: &Counts, lights: usize) {
     );
 }
 
-/// GPU pass times (timestamp queries) of `frames` more frames: the medians
-/// of the pre-pass, the tile-list pass and the shading pass. `None` when the
-/// device has no timestamp queries.
-fn pass_times(app: &mut App, frames: usize) -> Option<lantern::render::GpuTimings> {
-    let on = app
-        .world_mut()
-        .resource_mut::<LanternRenderer>()
-        .renderer
-        .set_gpu_timing(true);
-    if !on {
-        return None;
-    }
-    let mut all: Vec<lantern::render::GpuTimings> = (0..frames.max(1))
-        .map(|_| {
-            app.update();
-            let mut r = app.world_mut().resource_mut::<LanternRenderer>();
-            r.renderer.read_gpu_timings().expect("timestamps").expect("timing on")
-        })
-        .collect();
-    let median = |f: fn(&lantern::render::GpuTimings) -> Duration, all: &mut Vec<lantern::render::GpuTimings>| {
-        all.sort_by_key(f);
-        f(&all[all.len() / 2])
-    };
-    Some(lantern::render::GpuTimings {
-        prepass: median(|t| t.prepass, &mut all),
-        tile_lists: median(|t| t.tile_lists, &mut all),
-        shading: median(|t| t.shading, &mut all),
-    })
-}
-
 /// Parses `XxYxZ`.
 fn parse_grid(v: &str) -> ClusterGrid {
     let d: Vec<u32> = v.split('x').map(|d| d.parse().expect("grid dimension")).collect();
@@ -289,7 +259,7 @@ fn main() {
             app.world_mut().resource_mut::<LightingSettings>().light_lists = lists;
             let t = median_frame_time(&mut app, frames);
             if grid != ClusterGrid::BRUTE_FORCE {
-                passes.push((lists, pass_times(&mut app, frames)));
+                passes.push((lists, lantern_benches::pass_times(&mut app, frames)));
             }
             t
         };

@@ -83,6 +83,11 @@ fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1e3
 }
 
+/// All GPU passes of a frame (timestamp queries), or "–" without them.
+fn gpu(t: Option<lantern::render::GpuTimings>) -> String {
+    t.map_or_else(|| "–".into(), |t| format!("{:.1} ms", ms(t.total())))
+}
+
 /// Covered pixels and the error against the f64 reference, from an AOV frame.
 fn error(ctx: &GpuContext, a: &Args, tess: Tessellation, mode: ShadingMode) -> (usize, lantern_tests::ErrorReport) {
     let mut app = scene(ctx, a, a.lights, tess, mode, true);
@@ -113,9 +118,9 @@ fn main() {
         if a.single_sided { ", single-sided drawables" } else { "" }
     );
     println!(
-        "| tessellation | vertices | covered px | px / vertex | fixed (0 lights) | per-pixel | per-vertex | per-pixel ÷ per-vertex | RMSE per-pixel | RMSE per-vertex | max abs per-vertex |"
+        "| tessellation | vertices | covered px | px / vertex | fixed (0 lights) | per-pixel | per-vertex | per-pixel ÷ per-vertex | GPU per-pixel | GPU per-vertex | GPU ratio | RMSE per-pixel | RMSE per-vertex | max abs per-vertex |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     // About 1 vertex per 8 covered pixels at 1280×720 (the mesh).
     let fine = Tessellation { floor: 192, sphere: 48 };
     for (name, tess) in [
@@ -124,23 +129,29 @@ fn main() {
     ] {
         let verts = vertices(&mut scene(&ctx, &a, 0, tess, ShadingMode::PerPixel, false));
         let fixed = median_frame_time(&mut scene(&ctx, &a, 0, tess, ShadingMode::PerPixel, false), a.frames);
-        let pixel = median_frame_time(
-            &mut scene(&ctx, &a, a.lights, tess, ShadingMode::PerPixel, false),
-            a.frames,
-        );
-        let vertex = median_frame_time(
-            &mut scene(&ctx, &a, a.lights, tess, ShadingMode::PerVertex, false),
-            a.frames,
-        );
+        let mut pixel_app = scene(&ctx, &a, a.lights, tess, ShadingMode::PerPixel, false);
+        let pixel = median_frame_time(&mut pixel_app, a.frames);
+        let pixel_gpu = lantern_benches::pass_times(&mut pixel_app, a.frames);
+        drop(pixel_app);
+        let mut vertex_app = scene(&ctx, &a, a.lights, tess, ShadingMode::PerVertex, false);
+        let vertex = median_frame_time(&mut vertex_app, a.frames);
+        let vertex_gpu = lantern_benches::pass_times(&mut vertex_app, a.frames);
+        drop(vertex_app);
         let (covered, e_pixel) = error(&ctx, &a, tess, ShadingMode::PerPixel);
         let (_, e_vertex) = error(&ctx, &a, tess, ShadingMode::PerVertex);
         println!(
-            "| {name} | {verts} | {covered} | {:.1} | {:.1} ms | {:.1} ms | {:.1} ms | {:.2}× | {:.2e} | {:.2e} | {:.2e} |",
+            "| {name} | {verts} | {covered} | {:.1} | {:.1} ms | {:.1} ms | {:.1} ms | {:.2}× | {} | {} | {} | {:.2e} | {:.2e} | {:.2e} |",
             covered as f64 / verts as f64,
             ms(fixed),
             ms(pixel),
             ms(vertex),
             ms(pixel) / ms(vertex),
+            gpu(pixel_gpu),
+            gpu(vertex_gpu),
+            match (pixel_gpu, vertex_gpu) {
+                (Some(p), Some(v)) => format!("{:.2}×", ms(p.total()) / ms(v.total())),
+                _ => "–".into(),
+            },
             e_pixel.rmse,
             e_vertex.rmse,
             e_vertex.max_abs

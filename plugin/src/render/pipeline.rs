@@ -163,12 +163,15 @@ fn override_constants(key: PipelineKey) -> [(&'static str, f64); 6] {
     ]
 }
 
-/// The vertex and fragment entry points of `key`'s shading mode, with or without AOVs.
+/// The vertex and fragment entry points of `key`'s shading mode, with or
+/// without AOVs. Per-vertex shading without AOVs passes only the colour (and,
+/// textured, the specular sum and the uv) to the fragment stage.
 fn entry_points(key: PipelineKey) -> (&'static str, &'static str) {
     match (key.mode, key.aov) {
         (ShadingMode::PerPixel, false) => ("vs_pixel", "fs_pixel"),
         (ShadingMode::PerPixel, true) => ("vs_pixel", "fs_pixel_aov"),
-        (ShadingMode::PerVertex, false) => ("vs_vertex", "fs_vertex"),
+        (ShadingMode::PerVertex, false) if key.textured => ("vs_vertex_textured", "fs_vertex_textured"),
+        (ShadingMode::PerVertex, false) => ("vs_vertex_color", "fs_vertex_color"),
         (ShadingMode::PerVertex, true) => ("vs_vertex", "fs_vertex_aov"),
     }
 }
