@@ -43,13 +43,23 @@ struct GpuFrame {
     cluster_count: u32,
     // 1: orthographic camera (linear slices, V = -camera_forward everywhere).
     orthographic: u32,
-    // The kept point and spot lights that reach outside the view (in light_indices).
+    // The kept point and spot lights that reach outside the view, bucketed in
+    // the outside grid: its (offset, count) cell table in light_indices, and
+    // how many lights it holds.
     outside_offset: u32,
     outside_count: u32,
     // Depth-aware tile lists: tiles across the viewport (TILE_SIZE pixels each).
     tile_columns: u32,
     // view_proj's inverse: positions from the pre-pass depth.
     inv_view_proj: mat4x4<f32>,
+    // The outside grid (camera-relative world axes): its lowest corner, cells
+    // per unit and cells per axis; its cell table is at outside_offset.
+    outside_min: vec3<f32>,
+    _pad0: u32,
+    outside_inv_cell: vec3<f32>,
+    _pad1: u32,
+    outside_dims: vec3<u32>,
+    _pad2: u32,
 }
 
 struct GpuLight {
@@ -247,15 +257,33 @@ fn shade_clustered(frag_xy: vec2<f32>, p: vec3<f32>, n: vec3<f32>, obj: GpuObjec
     return c;
 }
 
-// For vertices outside the view, where no cluster applies: the outside list,
-// every kept light whose bound reaches outside the view (the others add
-// nothing there).
+// The outside lights of the outside-grid cell holding P (camera-relative
+// world): the kept lights whose padded bound's box overlaps the cell. None
+// outside the grid, which holds every outside light's box. The same f32
+// arithmetic as OutsideGrid::cell_of on the CPU.
+fn outside_list(p: vec3<f32>) -> GpuCluster {
+    let d = frame.outside_dims;
+    let g = (p - frame.outside_min) * frame.outside_inv_cell;
+    if (!(all(g >= vec3<f32>(0.0)) && all(g < vec3<f32>(d)))) {
+        return GpuCluster(0u, 0u);
+    }
+    let c = min(vec3<u32>(g), d - vec3<u32>(1u));
+    let at = frame.outside_offset + 2u * ((c.z * d.y + c.y) * d.x + c.x);
+    return GpuCluster(light_indices[at], light_indices[at + 1u]);
+}
+
+// For vertices outside the view, where no cluster applies: the outside lights
+// (every kept light whose bound reaches outside the view; the others add
+// nothing there) of the vertex's outside-grid cell. A vertex far from the view
+// evaluates none; the flat list of every outside light took 11 of a 47 ms
+// per-vertex frame at 1,000 lights on lavapipe.
 fn shade_outside(p: vec3<f32>, n: vec3<f32>, obj: GpuObject) -> vec3<f32> {
     let v = view_vector(p, n);
     var c = obj.k_a * frame.ambient + directional_lights(p, n, v, obj);
     if (HAS_POINT || HAS_SPOT) {
-        for (var j = 0u; j < frame.outside_count; j = j + 1u) {
-            c = c + local_contribution(light_indices[frame.outside_offset + j], p, n, v, obj);
+        let list = outside_list(p);
+        for (var j = 0u; j < list.count; j = j + 1u) {
+            c = c + local_contribution(light_indices[list.offset + j], p, n, v, obj);
         }
     }
     return c;
@@ -288,8 +316,9 @@ fn shade_split(frag_xy: vec2<f32>, inside: bool, p: vec3<f32>, n: vec3<f32>, obj
                 acc = add_split(acc, light_indices[cluster.offset + j], p, n, v, obj);
             }
         } else {
-            for (var j = 0u; j < frame.outside_count; j = j + 1u) {
-                acc = add_split(acc, light_indices[frame.outside_offset + j], p, n, v, obj);
+            let list = outside_list(p);
+            for (var j = 0u; j < list.count; j = j + 1u) {
+                acc = add_split(acc, light_indices[list.offset + j], p, n, v, obj);
             }
         }
     }

@@ -12,8 +12,9 @@ pub enum ShadingMode {
     /// At each vertex, with the colour interpolated (Gouraud): cheaper, and it
     /// misses highlights and light pools that fall between vertices. A vertex
     /// inside the view uses its cluster's light list; one outside the view
-    /// (still needed for interpolation) loops over the outside list: the kept
-    /// lights whose bound reaches outside the view.
+    /// (still needed for interpolation) uses the outside lights (the kept
+    /// lights whose bound reaches outside the view) listed in its cell of a
+    /// world-space grid over them, and none when it is beyond every one's bound.
     PerVertex,
 }
 

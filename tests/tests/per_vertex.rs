@@ -163,3 +163,90 @@ fn per_vertex_colours_are_the_same_with_and_without_aovs() {
         .count();
     assert_eq!(differing, 0, "pixels whose colour differs with and without AOVs");
 }
+
+/// A triangle whose three vertices lie outside the view, each with a ranged
+/// light (two points and a wide spot) just above it that also reaches into
+/// the view, so all three are outside lights. Per-vertex shading must give
+/// every pixel the interpolation of the three vertex colours, each computed
+/// from every light that reaches that vertex (f64 reference): what the
+/// outside grid keeps at a vertex far outside the view.
+#[test]
+fn vertices_outside_the_view_get_the_lights_that_reach_them() {
+    let ctx = require_gpu!();
+    let mut app = app(&ctx, W, H);
+    let ambient = Vec3::splat(0.02);
+    app.insert_resource(AmbientLight { color: ambient });
+    let corners = [
+        Vec3::new(-8.0, 0.0, -6.0),
+        Vec3::new(8.0, 0.0, -6.0),
+        Vec3::new(0.0, 0.0, 9.0),
+    ];
+    let mesh = Mesh {
+        positions: corners.to_vec(),
+        normals: vec![Vec3::Y; 3],
+        uvs: vec![glam::Vec2::ZERO; 3],
+        indices: vec![0, 2, 1],
+    };
+    let material = PhongMaterial::glossy(Vec3::splat(0.8), 0.3, 8.0);
+    spawn_mesh(&mut app, mesh, Transform::IDENTITY, material);
+    let w = app.world_mut();
+    w.spawn((
+        PointLight::new(Vec3::new(0.8, 0.6, 0.4)).with_range(11.0),
+        Transform::from_xyz(-8.0, 1.0, -6.0),
+    ));
+    w.spawn((
+        PointLight::new(Vec3::new(0.2, 0.6, 0.8)).with_range(11.0),
+        Transform::from_xyz(0.0, 1.0, 9.0),
+    ));
+    w.spawn((
+        SpotLight::new(Vec3::new(2.4, 2.4, 0.8))
+            .with_angles(1.2, 1.45)
+            .with_range(12.0),
+        Transform::from_xyz(8.0, 2.0, -6.0).looking_at(Vec3::ZERO, Vec3::Y),
+    ));
+    set_camera(
+        &mut app,
+        Camera::default(),
+        Transform::from_xyz(0.0, 3.0, 0.01).looking_at(Vec3::ZERO, Vec3::Y),
+    );
+    let image = render_mode(&mut app, ShadingMode::PerVertex);
+    image.save_png(image_dir().join("per_vertex_outside.png")).unwrap();
+    let packed = app.world().resource::<lantern::PackedLights>();
+    assert_eq!(packed.frame.outside_count, 3, "all three lights reach outside the view");
+    let (lights, origin) = reference_lights(&mut app);
+    let view = reference_view(&app);
+    let m = lantern::reference::RefMaterial::from(&material);
+    let rel: Vec<glam::DVec3> = corners.iter().map(|c| c.as_dvec3() - origin).collect();
+    let colour: Vec<glam::DVec3> = rel
+        .iter()
+        .map(|&p| {
+            let n = glam::DVec3::Y;
+            lantern::reference::shade(p, n, view.view_vector(p, n), &m, ambient.as_dvec3(), &lights)
+        })
+        .collect();
+    // Each vertex is lit by the light above it: well above the ambient term alone (0.016).
+    for (k, c) in colour.iter().enumerate() {
+        assert!(c.max_element() > 0.04, "vertex {k}: {c}");
+    }
+    let (a, b, c) = (rel[0], rel[1], rel[2]);
+    let area = (b - a).cross(c - a).y;
+    let (mut worst, mut covered) = (0.0f64, 0);
+    for (px, pos) in image.color.iter().zip(&image.position) {
+        if pos[3] < 0.5 {
+            continue;
+        }
+        covered += 1;
+        let p = glam::DVec3::new(pos[0] as f64, pos[1] as f64, pos[2] as f64);
+        // Barycentric weights in the triangle's plane (y = 0): perspective-correct interpolation is linear there.
+        let l0 = (b - p).cross(c - p).y / area;
+        let l1 = (c - p).cross(a - p).y / area;
+        let expected = colour[0] * l0 + colour[1] * l1 + colour[2] * (1.0 - l0 - l1);
+        for k in 0..3 {
+            let e = expected[k];
+            worst = worst.max((px[k] as f64 - e).abs() / e.abs().max(1.0));
+        }
+    }
+    println!("outside vertices: {covered} px, worst relative error {worst:.2e}");
+    assert_eq!(covered, (W * H) as usize, "the triangle fills the view");
+    assert!(worst < 1e-3, "worst relative error {worst:.3e}");
+}

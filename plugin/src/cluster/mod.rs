@@ -321,12 +321,16 @@ const MERGE_RUNS: usize = 8;
 pub struct ClusterLists {
     /// `(offset, count)` into `indices`, one per cluster.
     pub ranges: Vec<GpuCluster>,
-    /// Light indices, cluster by cluster, then the outside list.
+    /// Light indices, cluster by cluster, then the outside lights' words.
     pub indices: Vec<u32>,
-    /// `(offset, count)` of the outside list in `indices`: the kept point and
-    /// spot lights whose bound reaches outside the view, which a per-vertex
-    /// vertex outside the view evaluates (`Assign` appends it).
+    /// `(offset, count)` of the outside lights' words in `indices` (the
+    /// [`OutsideGrid`]'s cell table and lists, see [`append_outside_grid`]):
+    /// the kept point and spot lights whose bound reaches outside the view,
+    /// which a per-vertex vertex outside the view evaluates (`Assign` appends
+    /// them). Empty unless shading is per-vertex.
     pub outside: GpuCluster,
+    /// The grid the outside lights are bucketed in.
+    pub outside_grid: OutsideGrid,
 }
 
 impl ClusterLists {
@@ -336,15 +340,16 @@ impl ClusterLists {
         &self.indices[r.offset as usize..(r.offset + r.count) as usize]
     }
 
-    /// Entries of the per-cluster lists (the outside list not counted).
+    /// Entries of the per-cluster lists (the outside lights not counted).
     pub fn pair_count(&self) -> usize {
         self.indices.len() - self.outside.count as usize
     }
 
-    /// The outside list.
-    pub fn outside_lights(&self) -> &[u32] {
-        let r = self.outside;
-        &self.indices[r.offset as usize..(r.offset + r.count) as usize]
+    /// The outside lights listed in cell `cell` of [`Self::outside_grid`].
+    pub fn outside_cell(&self, cell: usize) -> &[u32] {
+        let at = self.outside.offset as usize + 2 * cell;
+        let (start, count) = (self.indices[at] as usize, self.indices[at + 1] as usize);
+        &self.indices[start..start + count]
     }
 
     /// Largest list.
@@ -589,6 +594,7 @@ pub fn join_shares(share: &AssignShare, shares: &mut [AssignBuffers], out: &mut 
         r
     }));
     out.outside = GpuCluster::default();
+    out.outside_grid = OutsideGrid::default();
     out.indices.clear();
     out.indices.resize(offset as usize, 0);
     // Where each block's pairs are: (share, start, end).
@@ -619,21 +625,187 @@ pub fn join_shares(share: &AssignShare, shares: &mut [AssignBuffers], out: &mut 
     }
 }
 
-/// Appends the outside list to `lists`: every kept light whose bound is not
-/// entirely inside the view, so it may reach a point outside it (light `i`
-/// written as `base + i`, as in the cluster lists). Only per-vertex shading
-/// reads it (for vertices outside the view), so `Assign` builds it only then.
-pub fn append_outside_list(layout: &ClusterLayout, bounds: &[LightBound], base: u32, lists: &mut ClusterLists) {
-    let offset = lists.indices.len() as u32;
-    for (i, b) in bounds.iter().enumerate() {
-        if !layout.sphere_inside(b.center, b.radius) {
-            lists.indices.push(base + i as u32);
+/// The world-space grid over the outside lights (the kept lights whose bound
+/// is not entirely inside the view), which a per-vertex vertex outside the
+/// view looks its lights up in. Camera-relative world axes. `dims` all 0: no
+/// outside light, and an outside vertex evaluates none.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct OutsideGrid {
+    /// The grid's lowest corner.
+    pub min: Vec3,
+    /// Cells per world unit along each axis.
+    pub inv_cell: Vec3,
+    /// Cells along each axis.
+    pub dims: [u32; 3],
+    /// Distinct outside lights.
+    pub lights: u32,
+}
+
+impl OutsideGrid {
+    /// The most cells along one axis.
+    pub const MAX_DIM: u32 = 64;
+    /// Cells per outside light the grid aims at.
+    pub const CELLS_PER_LIGHT: usize = 8;
+    /// The most cells (a cell table of 256 KiB).
+    pub const MAX_CELLS: usize = 32_768;
+    /// The grid is coarsened (each axis halved) while its entries, the
+    /// cells each box overlaps summed, exceed this many per outside light
+    /// (and 65,536 in all): large bounds then share fewer, larger cells.
+    pub const MAX_ENTRIES_PER_LIGHT: usize = 32;
+
+    /// The cell holding `p`, as the shader finds it (`outside_cell` in
+    /// `phong.wgsl`, the same f32 arithmetic); `None` outside the grid.
+    pub fn cell_of(&self, p: Vec3) -> Option<usize> {
+        let g = (p - self.min) * self.inv_cell;
+        let d = self.dims;
+        let inside = (0..3).all(|a| g[a] >= 0.0 && g[a] < d[a] as f32);
+        if !inside {
+            return None;
         }
+        let c = [0, 1, 2].map(|a| (g[a] as u32).min(d[a] - 1));
+        Some(((c[2] * d[1] + c[1]) * d[0] + c[0]) as usize)
+    }
+
+    /// Number of cells.
+    pub fn cell_count(&self) -> usize {
+        self.dims.iter().map(|&d| d as usize).product()
+    }
+}
+
+/// Appends the outside lights to `lists`, bucketed in an [`OutsideGrid`]:
+/// every kept light whose bound is not entirely inside the view (so it may
+/// reach a point outside it), listed in each grid cell its bound's box
+/// overlaps (light `i` written as `base + i`, as in the cluster lists).
+/// `to_world` turns the view-space `bounds` into camera-relative world axes.
+///
+/// The words go after the cluster lists: one `(offset, count)` pair per
+/// cell (offsets absolute in `indices`), then the cells' lights.
+/// `lists.outside` spans them all. Only per-vertex shading reads them (for
+/// vertices outside the view), so `Assign` builds them only then.
+///
+/// A vertex far outside the view used to loop over every outside light (the
+/// whole edge of the view); now it loops over the few whose bound's box
+/// holds its cell, and over none outside the grid. Each light's box is
+/// padded for rounding, so the shader's f32 cell of any point within the
+/// bound lists the light (`the_outside_grid_lists_every_light_reaching_a_point`).
+pub fn append_outside_grid(
+    layout: &ClusterLayout,
+    bounds: &[LightBound],
+    base: u32,
+    to_world: Mat3,
+    lists: &mut ClusterLists,
+    scratch: &mut Vec<(u32, Vec3, Vec3)>,
+) {
+    let offset = lists.indices.len() as u32;
+    scratch.clear();
+    // Finite, however bad the bound (validation keeps bounds finite; a huge
+    // box only makes the grid coarse).
+    const FAR: f32 = 1e18;
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for (i, b) in bounds.iter().enumerate() {
+        if layout.sphere_inside(b.center, b.radius) {
+            continue;
+        }
+        let c = to_world * b.center;
+        // The rotation's rounding and the shader's window just inside the range.
+        let r = b.radius * (1.0 + 1e-4) + 1e-5 * c.abs().max_element();
+        let (a, z) = (
+            (c - r).clamp(Vec3::splat(-FAR), Vec3::splat(FAR)),
+            (c + r).clamp(Vec3::splat(-FAR), Vec3::splat(FAR)),
+        );
+        lo = lo.min(a);
+        hi = hi.max(z);
+        scratch.push((base + i as u32, a, z));
+    }
+    lists.outside_grid = OutsideGrid::default();
+    if scratch.is_empty() {
+        lists.outside = GpuCluster { offset, count: 0 };
+        return;
+    }
+    // Every box grows by a margin of the grid's own size, well above the
+    // rounding of the shader's cell arithmetic (a few ulps of the cell
+    // coordinate), and the grid holds the grown boxes.
+    let pad = Vec3::splat(1e-5 * ((hi - lo).max_element() + lo.abs().max(hi.abs()).max_element()) + 1e-6);
+    for (_, a, z) in scratch.iter_mut() {
+        (*a, *z) = (*a - pad, *z + pad);
+    }
+    let (lo, hi) = (lo - 2.0 * pad, hi + 2.0 * pad);
+    let ext = (hi - lo).max(Vec3::splat(1e-6));
+    let target = (scratch.len() * OutsideGrid::CELLS_PER_LIGHT).min(OutsideGrid::MAX_CELLS) as f32;
+    let cell = (ext.x * ext.y * ext.z / target).cbrt();
+    let mut dims = [0, 1, 2].map(|a| ((ext[a] / cell).ceil() as u32).clamp(1, OutsideGrid::MAX_DIM));
+    let grid_of = |dims: [u32; 3]| OutsideGrid {
+        min: lo,
+        inv_cell: Vec3::from_array([0, 1, 2].map(|a| dims[a] as f32 / ext[a])),
+        dims,
+        lights: scratch.len() as u32,
+    };
+    // The cells a box overlaps, per axis: those the shader's arithmetic gives its corners.
+    let span = |grid: &OutsideGrid, a: Vec3, z: Vec3| {
+        let d = grid.dims;
+        let f = |p: Vec3, k: usize| (((p[k] - grid.min[k]) * grid.inv_cell[k]).max(0.0) as u32).min(d[k] - 1);
+        ([f(a, 0), f(a, 1), f(a, 2)], [f(z, 0), f(z, 1), f(z, 2)])
+    };
+    let max_entries = (scratch.len() * OutsideGrid::MAX_ENTRIES_PER_LIGHT).max(65_536) as u64;
+    let mut grid = grid_of(dims);
+    while dims.iter().any(|&d| d > 1) {
+        let entries: u64 = scratch
+            .iter()
+            .map(|&(_, a, z)| {
+                let (a, z) = span(&grid, a, z);
+                (0..3).map(|k| (z[k] - a[k] + 1) as u64).product::<u64>()
+            })
+            .sum();
+        if entries <= max_entries {
+            break;
+        }
+        dims = dims.map(|d| d.div_ceil(2));
+        grid = grid_of(dims);
+    }
+    let cells = grid.cell_count();
+    let span = |a: Vec3, z: Vec3| span(&grid, a, z);
+    let table = offset as usize;
+    let first = table + 2 * cells;
+    lists.indices.resize(first, 0);
+    // Count, then fill at each cell's cursor.
+    let mut counts = vec![0u32; cells];
+    let each_cell = |a: [u32; 3], z: [u32; 3], f: &mut dyn FnMut(usize)| {
+        for cz in a[2]..=z[2] {
+            for cy in a[1]..=z[1] {
+                let row = ((cz * dims[1] + cy) * dims[0]) as usize;
+                for cx in a[0]..=z[0] {
+                    f(row + cx as usize);
+                }
+            }
+        }
+    };
+    for &(_, a, z) in scratch.iter() {
+        let (a, z) = span(a, z);
+        each_cell(a, z, &mut |k| counts[k] += 1);
+    }
+    let mut at = first as u32;
+    for (k, n) in counts.iter_mut().enumerate() {
+        lists.indices[table + 2 * k] = at;
+        lists.indices[table + 2 * k + 1] = 0;
+        at += *n;
+        *n = 0;
+    }
+    lists.indices.resize(at as usize, 0);
+    for &(light, a, z) in scratch.iter() {
+        let (a, z) = span(a, z);
+        each_cell(a, z, &mut |k| {
+            let start = lists.indices[table + 2 * k] as usize;
+            let n = &mut lists.indices[table + 2 * k + 1];
+            let slot = start + *n as usize;
+            *n += 1;
+            lists.indices[slot] = light;
+        });
     }
     lists.outside = GpuCluster {
         offset,
         count: lists.indices.len() as u32 - offset,
     };
+    lists.outside_grid = grid;
 }
 
 /// World (camera-relative) to view space for a camera rotation.
@@ -802,6 +974,97 @@ mod tests {
                     "exact {exact}: pairs on three threads, round {round}"
                 );
             }
+        }
+    }
+
+    /// Every point within an outside light's bound finds the light in its
+    /// outside-grid cell (by the shader's f32 cell arithmetic), and no light
+    /// entirely inside the view is in any cell; on random views and lights,
+    /// near the view and far from it.
+    #[test]
+    fn the_outside_grid_lists_every_light_reaching_a_point() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut f = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let (mut checked, mut outside_lights) = (0, 0);
+        for case in 0..40 {
+            let l = layout(ClusterGrid::default());
+            let q = glam::Quat::from_euler(glam::EulerRot::YXZ, f() * 6.3, f() * 3.0 - 1.5, f() * 0.5);
+            let to_world = Mat3::from_quat(q);
+            let scale = [1.0, 30.0, 1000.0][case % 3];
+            let bounds: Vec<LightBound> = (0..60)
+                .map(|_| {
+                    let c = Vec3::new(f() - 0.5, f() - 0.5, -f()) * 2.0 * scale;
+                    LightBound::point(c, (f() * f()) * 0.3 * scale + 1e-3)
+                })
+                .collect();
+            let mut lists = ClusterLists::default();
+            assign_lights(&l, &bounds, 3, &mut lists);
+            let pairs = lists.pair_count();
+            append_outside_grid(&l, &bounds, 3, to_world, &mut lists, &mut Vec::new());
+            assert_eq!(lists.pair_count(), pairs, "the outside words are not pairs");
+            let grid = lists.outside_grid;
+            for cell in 0..grid.cell_count() {
+                let ids = lists.outside_cell(cell);
+                assert!(ids.windows(2).all(|w| w[0] < w[1]), "ascending, no repeats");
+            }
+            for (i, b) in bounds.iter().enumerate() {
+                let id = 3 + i as u32;
+                let listed = (0..grid.cell_count()).any(|k| lists.outside_cell(k).contains(&id));
+                if l.sphere_inside(b.center, b.radius) {
+                    assert!(!listed, "case {case}: light {i} is inside the view");
+                    continue;
+                }
+                outside_lights += 1;
+                let c = to_world * b.center;
+                for k in 0..40 {
+                    let d = Vec3::new(f() - 0.5, f() - 0.5, f() - 0.5).normalize_or(Vec3::X);
+                    // On the sphere, then inside it.
+                    let t = if k < 20 { 1.0 } else { f().cbrt() };
+                    let p = c + d * b.radius * t;
+                    let cell = grid.cell_of(p);
+                    assert!(
+                        cell.is_some_and(|cell| lists.outside_cell(cell).contains(&id)),
+                        "case {case}: light {i} (centre {c}, radius {}) reaches {p}, cell {cell:?}",
+                        b.radius
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert!(outside_lights > 500, "{outside_lights} outside lights");
+        println!("{outside_lights} outside lights, {checked} points within them found");
+    }
+
+    /// Outside lights whose bounds each cover most of the grid coarsen it:
+    /// the words stay bounded, and every light is still found at its centre.
+    #[test]
+    fn large_outside_bounds_coarsen_the_grid() {
+        let l = layout(ClusterGrid::default());
+        let bounds: Vec<LightBound> = (0..1000)
+            .map(|i| {
+                let a = i as f32 * 0.61;
+                LightBound::point(Vec3::new(a.cos() * 50.0, a.sin() * 20.0, -40.0 - (i % 7) as f32), 60.0)
+            })
+            .collect();
+        let mut lists = ClusterLists::default();
+        append_outside_grid(&l, &bounds, 0, Mat3::IDENTITY, &mut lists, &mut Vec::new());
+        let grid = lists.outside_grid;
+        let words = lists.outside.count as usize;
+        let entries = words - 2 * grid.cell_count();
+        println!("dims {:?}, {} cells, {entries} entries", grid.dims, grid.cell_count());
+        assert_eq!(grid.lights, 1000);
+        assert!(
+            entries <= 1000 * OutsideGrid::MAX_ENTRIES_PER_LIGHT,
+            "{entries} entries"
+        );
+        for (i, b) in bounds.iter().enumerate() {
+            let cell = grid.cell_of(b.center).expect("a centre is in the grid");
+            assert!(lists.outside_cell(cell).contains(&(i as u32)));
         }
     }
 

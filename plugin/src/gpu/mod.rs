@@ -146,19 +146,32 @@ pub struct GpuFrame {
     pub cluster_count: u32,
     /// 1 for an orthographic camera (linear slices, `V = −camera_forward`), 0 for a perspective one.
     pub orthographic: u32,
-    /// Where the outside list starts in the light index array: the kept
-    /// point and spot lights that can reach a point outside the view, which
-    /// is all a per-vertex vertex outside the view evaluates.
+    /// Where the outside grid's cell table starts in the light index array
+    /// (`(offset, count)` per cell): the kept point and spot lights that can
+    /// reach a point outside the view, bucketed by world-space cell, which is
+    /// all a per-vertex vertex outside the view evaluates.
     pub outside_offset: u32,
-    /// Length of the outside list.
+    /// Distinct outside lights (0: an outside vertex evaluates none).
     pub outside_count: u32,
     /// Depth-aware tile lists: tiles across the viewport (`TILE_SIZE` pixels each).
     pub tile_columns: u32,
     /// The inverse of `view_proj` (computed in f64): the tile-list pass
     /// rebuilds camera-relative positions from the pre-pass depth with it.
     pub inv_view_proj: [[f32; 4]; 4],
+    /// The outside grid's lowest corner (camera-relative world axes).
+    pub outside_min: [f32; 3],
+    /// Padding.
+    pub _pad0: u32,
+    /// The outside grid's cells per world unit along each axis.
+    pub outside_inv_cell: [f32; 3],
+    /// Padding.
+    pub _pad1: u32,
+    /// The outside grid's cells along each axis (all 0: no outside light).
+    pub outside_dims: [u32; 3],
+    /// Padding.
+    pub _pad2: u32,
 }
-const _: () = assert!(size_of::<GpuFrame>() == 208);
+const _: () = assert!(size_of::<GpuFrame>() == 256);
 
 /// Per-object constants, indexed by instance index.
 #[repr(C)]
@@ -245,6 +258,12 @@ pub const SHARED_LAYOUTS: &[StructLayout] = &[
             ("outside_count", offset_of!(GpuFrame, outside_count)),
             ("tile_columns", offset_of!(GpuFrame, tile_columns)),
             ("inv_view_proj", offset_of!(GpuFrame, inv_view_proj)),
+            ("outside_min", offset_of!(GpuFrame, outside_min)),
+            ("_pad0", offset_of!(GpuFrame, _pad0)),
+            ("outside_inv_cell", offset_of!(GpuFrame, outside_inv_cell)),
+            ("_pad1", offset_of!(GpuFrame, _pad1)),
+            ("outside_dims", offset_of!(GpuFrame, outside_dims)),
+            ("_pad2", offset_of!(GpuFrame, _pad2)),
         ],
     ),
     (

@@ -1,7 +1,7 @@
 //! `LanternSystems::Assign`: the per-cluster light lists of the kept lights
 //! ([`cluster::assign_lights_threaded`]'s shares, on helper threads kept
 //! between frames) and, for per-vertex shading, the
-//! outside list ([`cluster::append_outside_list`]). Input: the ranked
+//! outside lights in their world-space grid ([`cluster::append_outside_grid`]). Input: the ranked
 //! [`VisibleLights`] and the view's cluster grid; output: [`PackedLights::lists`].
 
 use super::{PackedLights, VisibleLights};
@@ -27,6 +27,8 @@ pub struct AssignScratch {
     helpers: Vec<Helper>,
     /// A helper thread failed to start: none is tried again (the warning is logged once).
     no_more_helpers: bool,
+    /// The outside lights' boxes, while their grid is built (per-vertex shading).
+    outside: Vec<(u32, glam::Vec3, glam::Vec3)>,
 }
 
 /// One helper's job: a share of an assignment.
@@ -244,7 +246,14 @@ pub fn assign_clusters(
     let base = visible.directional.len() as u32;
     assign_with_helpers(scratch, &view.layout, base, &settings, &mut packed.lists);
     if settings.shading == ShadingMode::PerVertex {
-        cluster::append_outside_list(&view.layout, &scratch.bounds, base, &mut packed.lists);
+        cluster::append_outside_grid(
+            &view.layout,
+            &scratch.bounds,
+            base,
+            view.view_rotation.transpose(),
+            &mut packed.lists,
+            &mut scratch.outside,
+        );
     }
     let n = view.layout.cluster_count();
     stats.clusters = n;

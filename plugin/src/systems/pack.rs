@@ -81,9 +81,15 @@ pub fn pack_lights(
         cluster_count: l.cluster_count() as u32,
         orthographic: u32::from(l.orthographic),
         outside_offset: packed.lists.outside.offset,
-        outside_count: packed.lists.outside.count,
+        outside_count: packed.lists.outside_grid.lights,
         tile_columns: size.width.div_ceil(crate::render::TILE_SIZE),
         inv_view_proj: view.view_proj.as_dmat4().inverse().as_mat4().to_cols_array_2d(),
+        outside_min: packed.lists.outside_grid.min.to_array(),
+        _pad0: 0,
+        outside_inv_cell: packed.lists.outside_grid.inv_cell.to_array(),
+        _pad1: 0,
+        outside_dims: packed.lists.outside_grid.dims,
+        _pad2: 0,
     };
     stats.timings.pack = start.elapsed();
 }
