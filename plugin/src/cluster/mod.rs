@@ -979,8 +979,8 @@ mod tests {
 
     /// Every point within an outside light's bound finds the light in its
     /// outside-grid cell (by the shader's f32 cell arithmetic), and no light
-    /// entirely inside the view is in any cell; on random views and lights,
-    /// near the view and far from it.
+    /// entirely inside the view is in any cell; on random perspective and
+    /// orthographic views and lights, near the view and far from it.
     #[test]
     fn the_outside_grid_lists_every_light_reaching_a_point() {
         let mut seed = 0x2545_f491_4f6c_dd1du64;
@@ -992,7 +992,10 @@ mod tests {
         };
         let (mut checked, mut outside_lights) = (0, 0);
         for case in 0..40 {
-            let l = layout(ClusterGrid::default());
+            let l = match case % 4 {
+                3 => ClusterLayout::orthographic(&ClusterGrid::default(), 10.0, 16.0 / 9.0, 0.1, 100.0),
+                _ => layout(ClusterGrid::default()),
+            };
             let q = glam::Quat::from_euler(glam::EulerRot::YXZ, f() * 6.3, f() * 3.0 - 1.5, f() * 0.5);
             let to_world = Mat3::from_quat(q);
             let scale = [1.0, 30.0, 1000.0][case % 3];
