@@ -173,7 +173,13 @@ fn per_vertex_colours_are_the_same_with_and_without_aovs() {
 #[test]
 fn vertices_outside_the_view_get_the_lights_that_reach_them() {
     let ctx = require_gpu!();
-    let mut app = app(&ctx, W, H);
+    for camera in [Camera::default(), Camera::orthographic(2.0, 0.1, 50.0)] {
+        outside_vertices_against_the_reference(&ctx, camera);
+    }
+}
+
+fn outside_vertices_against_the_reference(ctx: &lantern::GpuContext, camera: Camera) {
+    let mut app = app(ctx, W, H);
     let ambient = Vec3::splat(0.02);
     app.insert_resource(AmbientLight { color: ambient });
     let corners = [
@@ -206,11 +212,18 @@ fn vertices_outside_the_view_get_the_lights_that_reach_them() {
     ));
     set_camera(
         &mut app,
-        Camera::default(),
+        camera,
         Transform::from_xyz(0.0, 3.0, 0.01).looking_at(Vec3::ZERO, Vec3::Y),
     );
     let image = render_mode(&mut app, ShadingMode::PerVertex);
-    image.save_png(image_dir().join("per_vertex_outside.png")).unwrap();
+    let name = if camera.is_orthographic() {
+        "orthographic"
+    } else {
+        "perspective"
+    };
+    image
+        .save_png(image_dir().join(format!("per_vertex_outside_{name}.png")))
+        .unwrap();
     let packed = app.world().resource::<lantern::PackedLights>();
     assert_eq!(packed.frame.outside_count, 3, "all three lights reach outside the view");
     let (lights, origin) = reference_lights(&mut app);
@@ -246,7 +259,7 @@ fn vertices_outside_the_view_get_the_lights_that_reach_them() {
             worst = worst.max((px[k] as f64 - e).abs() / e.abs().max(1.0));
         }
     }
-    println!("outside vertices: {covered} px, worst relative error {worst:.2e}");
+    println!("outside vertices, {name}: {covered} px, worst relative error {worst:.2e}");
     assert_eq!(covered, (W * H) as usize, "the triangle fills the view");
     assert!(worst < 1e-3, "worst relative error {worst:.3e}");
 }
