@@ -442,11 +442,11 @@ fn vertex_shaded(in: VertexIn) -> VertexVarying {
 }
 
 // The per-vertex colour, with the texture applied to the ambient + diffuse part.
-fn vertex_color(in: VertexVarying, albedo: vec3<f32>) -> vec3<f32> {
+fn vertex_color(color: vec3<f32>, specular: vec3<f32>, albedo: vec3<f32>) -> vec3<f32> {
     if (HAS_TEXTURE) {
-        return in.color * albedo + in.specular;
+        return color * albedo + specular;
     }
-    return in.color;
+    return color;
 }
 
 // Without AOVs the fragment stage needs only the colour (textured: the
@@ -483,10 +483,9 @@ fn vs_vertex_textured(in: VertexIn) -> VertexColorTextured {
     return VertexColorTextured(v.clip, v.color, v.specular, v.uv);
 }
 
-// The same sum as vertex_color with HAS_TEXTURE.
 @fragment
 fn fs_vertex_textured(in: VertexColorTextured) -> @location(0) vec4<f32> {
-    return vec4<f32>(in.color * base_color(in.uv) + in.specular, 1.0);
+    return vec4<f32>(vertex_color(in.color, in.specular, base_color(in.uv)), 1.0);
 }
 
 @fragment
@@ -494,7 +493,7 @@ fn fs_vertex_aov(in: VertexVarying) -> AovOut {
     let albedo = base_color(in.uv);
     let id = f32(objects[in.instance].object_id + 1u);
     return AovOut(
-        vec4<f32>(vertex_color(in, albedo), 1.0),
+        vec4<f32>(vertex_color(in.color, in.specular, albedo), 1.0),
         vec4<f32>(in.world, id),
         vec4<f32>(normalize(in.normal), 1.0),
         vec4<f32>(albedo, 1.0),

@@ -767,8 +767,8 @@ pub fn append_outside_grid(
     let table = offset as usize;
     let first = table + 2 * cells;
     lists.indices.resize(first, 0);
-    // Count, then fill at each cell's cursor.
-    let mut counts = vec![0u32; cells];
+    // Count into the table's count words, turn them into offsets, then fill
+    // with the count words as each cell's cursor.
     let each_cell = |a: [u32; 3], z: [u32; 3], f: &mut dyn FnMut(usize)| {
         for cz in a[2]..=z[2] {
             for cy in a[1]..=z[1] {
@@ -781,14 +781,12 @@ pub fn append_outside_grid(
     };
     for &(_, a, z) in scratch.iter() {
         let (a, z) = span(a, z);
-        each_cell(a, z, &mut |k| counts[k] += 1);
+        each_cell(a, z, &mut |k| lists.indices[table + 2 * k + 1] += 1);
     }
     let mut at = first as u32;
-    for (k, n) in counts.iter_mut().enumerate() {
-        lists.indices[table + 2 * k] = at;
-        lists.indices[table + 2 * k + 1] = 0;
-        at += *n;
-        *n = 0;
+    for cell in lists.indices[table..first].chunks_exact_mut(2) {
+        (cell[0], at) = (at, at + cell[1]);
+        cell[1] = 0;
     }
     lists.indices.resize(at as usize, 0);
     for &(light, a, z) in scratch.iter() {
