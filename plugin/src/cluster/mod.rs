@@ -79,6 +79,21 @@ pub struct LightBound {
     pub cone: Option<ConeBound>,
 }
 
+/// Anything that carries a [`LightBound`]: the assignment reads the bounds
+/// through it, so `Assign` can hand the helper threads the kept candidates
+/// themselves instead of a gathered copy of their bounds.
+pub trait HasBound {
+    /// The light's bound.
+    fn bound(&self) -> &LightBound;
+}
+
+impl HasBound for LightBound {
+    #[inline(always)]
+    fn bound(&self) -> &LightBound {
+        self
+    }
+}
+
 /// A spot light's cone (a spherical sector: within `range` of the apex and `outer` of the axis).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ConeBound {
@@ -491,11 +506,11 @@ pub fn assign_block(lights: usize, threads: usize) -> usize {
 
 /// What every share of one assignment reads.
 #[derive(Clone, Copy)]
-pub struct AssignShare<'a> {
+pub struct AssignShare<'a, B: HasBound = LightBound> {
     /// The view's cluster grid.
     pub layout: &'a ClusterLayout,
-    /// The kept lights' bounds.
-    pub bounds: &'a [LightBound],
+    /// The kept lights (their bounds, read through [`HasBound`]).
+    pub bounds: &'a [B],
     /// Light `i` is written as `index_base + i`.
     pub index_base: u32,
     /// List only the pairs whose sphere truly reaches the cluster.
@@ -511,15 +526,15 @@ pub struct AssignShare<'a> {
 /// One thread's share of an assignment: it claims blocks from
 /// `share.next` until none is left, and writes their pairs into `buf`, with
 /// their counts per cluster.
-pub fn assign_share(share: &AssignShare, buf: &mut AssignBuffers) {
+pub fn assign_share<B: HasBound>(share: &AssignShare<B>, buf: &mut AssignBuffers) {
     if share.runs {
-        assign_share_as::<true>(share, buf);
+        assign_share_as::<true, B>(share, buf);
     } else {
-        assign_share_as::<false>(share, buf);
+        assign_share_as::<false, B>(share, buf);
     }
 }
 
-fn assign_share_as<const RUNS: bool>(share: &AssignShare, buf: &mut AssignBuffers) {
+fn assign_share_as<const RUNS: bool, B: HasBound>(share: &AssignShare<B>, buf: &mut AssignBuffers) {
     let AssignShare {
         layout,
         bounds,
@@ -552,7 +567,7 @@ fn assign_share_as<const RUNS: bool>(share: &AssignShare, buf: &mut AssignBuffer
         let start = k * block;
         let end = (start + block).min(bounds.len());
         for (j, b) in bounds[start..end].iter().enumerate() {
-            let light = index_base + (start + j) as u32;
+            let (light, b) = (index_base + (start + j) as u32, b.bound());
             if RUNS {
                 layout.for_each_run(b, exact, |c, n| {
                     counts[c..c + n].iter_mut().for_each(|k| *k += 1);
@@ -573,7 +588,7 @@ fn assign_share_as<const RUNS: bool>(share: &AssignShare, buf: &mut AssignBuffer
 /// Joins the shares of the assignment `share` describes into `out`: the
 /// counts summed, the offsets, and the pairs filled in block order,
 /// whichever share claimed each block.
-pub fn join_shares(share: &AssignShare, shares: &mut [AssignBuffers], out: &mut ClusterLists) {
+pub fn join_shares<B: HasBound>(share: &AssignShare<B>, shares: &mut [AssignBuffers], out: &mut ClusterLists) {
     let layout = share.layout;
     let blocks = share.bounds.len().div_ceil(share.block.max(1));
     // The first share's counts become the totals (summed slice by slice), then the offsets.
@@ -688,9 +703,9 @@ impl OutsideGrid {
 /// holds its cell, and over none outside the grid. Each light's box is
 /// padded for rounding, so the shader's f32 cell of any point within the
 /// bound lists the light (`the_outside_grid_lists_every_light_reaching_a_point`).
-pub fn append_outside_grid(
+pub fn append_outside_grid<B: HasBound>(
     layout: &ClusterLayout,
-    bounds: &[LightBound],
+    bounds: &[B],
     base: u32,
     to_world: Mat3,
     lists: &mut ClusterLists,
@@ -703,6 +718,7 @@ pub fn append_outside_grid(
     const FAR: f32 = 1e18;
     let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
     for (i, b) in bounds.iter().enumerate() {
+        let b = b.bound();
         if layout.sphere_inside(b.center, b.radius) {
             continue;
         }

@@ -1,11 +1,13 @@
 //! `LanternSystems::Assign`: the per-cluster light lists of the kept lights
 //! ([`cluster::assign_lights_threaded`]'s shares, on helper threads kept
-//! between frames) and, for per-vertex shading, the
+//! between frames), the light array ([`pack::pack_light_arrays`], on the
+//! calling thread while the helpers start) and, for per-vertex shading, the
 //! outside lights in their world-space grid ([`cluster::append_outside_grid`]). Input: the ranked
-//! [`VisibleLights`] and the view's cluster grid; output: [`PackedLights::lists`].
+//! [`VisibleLights`] and the view's cluster grid; output: [`PackedLights::lists`],
+//! `lights`, `bounds`, `entities` and `kinds`.
 
-use super::{PackedLights, VisibleLights};
-use crate::cluster::{self, ClusterLayout, ClusterLists, LightBound};
+use super::{Candidate, PackedLights, VisibleLights, pack};
+use crate::cluster::{self, ClusterLayout, ClusterLists, HasBound, LightBound};
 use crate::settings::{LightingSettings, LightingStats, ShadingMode};
 use bevy_ecs::prelude::*;
 use crossbeam::channel::{Receiver, Sender, TryRecvError};
@@ -16,8 +18,13 @@ use std::time::{Duration, Instant};
 /// Scratch buffers for [`assign_clusters`], kept between frames, and its helper threads.
 #[derive(Default)]
 pub struct AssignScratch {
-    /// The kept lights' bounds, shared with the helpers while they work.
-    bounds: Arc<Vec<LightBound>>,
+    /// The kept lights themselves while the shares read their bounds: the
+    /// candidates are moved out of [`VisibleLights`] into this `Arc` (the
+    /// `Vec`s swapped, no copy), shared with the helpers, and moved back
+    /// once every helper has handed its clone back. (A copy of the bounds
+    /// gathered first cost about 60 µs at 10,000 kept lights, on the calling
+    /// thread before any share started.)
+    candidates: Arc<Vec<Candidate>>,
     /// The view's cluster grid as the helpers read it (copied when the projection changes).
     layout: Option<Arc<ClusterLayout>>,
     /// One buffer per share: the calling thread's first, then one per helper.
@@ -34,7 +41,7 @@ pub struct AssignScratch {
 /// One helper's job: a share of an assignment.
 struct Job {
     layout: Arc<ClusterLayout>,
-    bounds: Arc<Vec<LightBound>>,
+    candidates: Arc<Vec<Candidate>>,
     next: Arc<AtomicUsize>,
     index_base: u32,
     exact: bool,
@@ -45,10 +52,10 @@ struct Job {
 
 impl Job {
     /// The share this job runs, as the calling thread runs its own.
-    fn share(&self) -> cluster::AssignShare<'_> {
+    fn share(&self) -> cluster::AssignShare<'_, Candidate> {
         cluster::AssignShare {
             layout: &self.layout,
-            bounds: &self.bounds,
+            bounds: &self.candidates,
             index_base: self.index_base,
             exact: self.exact,
             block: self.block,
@@ -63,8 +70,8 @@ impl Job {
 /// (the job channel closes).
 struct Helper {
     jobs: Sender<Job>,
-    /// The finished share, with the job's `Arc`s handed back so the bounds
-    /// buffer can be reused once every helper is done with it.
+    /// The finished share, with the job's `Arc`s handed back so the
+    /// candidates can go back to [`VisibleLights`] once every helper is done with them.
     done: Receiver<Job>,
 }
 
@@ -124,14 +131,19 @@ const SPIN_WAIT: Duration = Duration::from_micros(500);
 /// helpers (started on first use and kept); a share whose helper cannot
 /// start or has died runs on the calling thread. The same shares and join
 /// as [`cluster::assign_lights_threaded`], so the same lists for every thread count.
+///
+/// `meanwhile` runs on the calling thread after the helpers got their jobs
+/// and before its own share: the helpers claim blocks while it runs, so its
+/// cost is spread over the threads.
 fn assign_with_helpers(
     scratch: &mut AssignScratch,
     layout: &ClusterLayout,
     index_base: u32,
     settings: &LightingSettings,
     out: &mut ClusterLists,
+    meanwhile: impl FnOnce(&[Candidate]),
 ) {
-    let lights = scratch.bounds.len();
+    let lights = scratch.candidates.len();
     let threads = cluster::assign_thread_count(lights, out.pair_count(), settings.threads);
     scratch.shares.resize_with(threads, Default::default);
     while scratch.helpers.len() < threads - 1 && !scratch.no_more_helpers {
@@ -158,7 +170,7 @@ fn assign_with_helpers(
     for ((buf, h), sent) in rest.iter_mut().zip(&scratch.helpers).zip(&mut sent) {
         let job = Job {
             layout: layout_arc.clone(),
-            bounds: scratch.bounds.clone(),
+            candidates: scratch.candidates.clone(),
             next: scratch.next.clone(),
             index_base,
             exact: settings.exact_cells,
@@ -171,9 +183,10 @@ fn assign_with_helpers(
             Err(back) => *buf = back.into_inner().buf,
         }
     }
+    meanwhile(&scratch.candidates);
     let share = cluster::AssignShare {
         layout,
-        bounds: &scratch.bounds,
+        bounds: &scratch.candidates,
         index_base,
         exact: settings.exact_cells,
         block,
@@ -218,7 +231,7 @@ pub fn assign_clusters(
     settings: Res<LightingSettings>,
     mut stats: ResMut<LightingStats>,
     mut packed: ResMut<PackedLights>,
-    visible: Res<VisibleLights>,
+    mut visible: ResMut<VisibleLights>,
     mut scratch: Local<AssignScratch>,
 ) {
     let start = Instant::now();
@@ -227,38 +240,84 @@ pub fn assign_clusters(
         stats.timings.assign = start.elapsed();
         return;
     }
-    let packed = &mut *packed;
-    let Some(view) = &packed.view else {
-        packed.lists = ClusterLists::default();
+    let PackedLights {
+        view,
+        lists,
+        lights,
+        bounds,
+        entities,
+        kinds,
+        ..
+    } = &mut *packed;
+    let Some(view) = view else {
+        *lists = ClusterLists::default();
         return;
     };
     let scratch = &mut *scratch;
-    // Every helper has handed its clone back, so the buffer is ours to refill.
-    let bounds = match Arc::get_mut(&mut scratch.bounds) {
-        Some(b) => b,
-        None => {
-            scratch.bounds = Arc::default();
-            Arc::get_mut(&mut scratch.bounds).expect("a fresh Arc")
-        }
-    };
-    bounds.clear();
-    bounds.extend(visible.candidates.iter().map(|c| c.bound));
+    // The candidates go into the shared `Arc` for the shares and come back
+    // unchanged below, so `VisibleLights` is not marked changed.
+    let visible = visible.bypass_change_detection();
+    lend_candidates(&mut scratch.candidates, &mut visible.candidates);
     let base = visible.directional.len() as u32;
-    assign_with_helpers(scratch, &view.layout, base, &settings, &mut packed.lists);
+    let to_world = view.view_rotation.transpose();
+    let (directional, directional_entities) = (&visible.directional, &visible.directional_entities);
+    assign_with_helpers(scratch, &view.layout, base, &settings, lists, |candidates| {
+        *kinds = pack::pack_light_arrays(
+            directional,
+            directional_entities,
+            candidates,
+            to_world,
+            (lights, bounds, entities),
+        );
+    });
     if settings.shading == ShadingMode::PerVertex {
         cluster::append_outside_grid(
             &view.layout,
-            &scratch.bounds,
+            &scratch.candidates,
             base,
-            view.view_rotation.transpose(),
-            &mut packed.lists,
+            to_world,
+            lists,
             &mut scratch.outside,
         );
     }
+    return_candidates(&mut scratch.candidates, &mut visible.candidates);
     let n = view.layout.cluster_count();
     stats.clusters = n;
-    stats.cluster_light_pairs = packed.lists.pair_count();
-    stats.max_lights_per_cluster = packed.lists.max_count();
-    stats.mean_lights_per_cluster = packed.lists.pair_count() as f32 / n as f32;
+    stats.cluster_light_pairs = lists.pair_count();
+    stats.max_lights_per_cluster = lists.max_count();
+    stats.mean_lights_per_cluster = lists.pair_count() as f32 / n as f32;
     stats.timings.assign = start.elapsed();
+}
+
+/// Moves `candidates` into `shared` (swapping the two `Vec`s; `shared` is
+/// left holding an empty one with last frame's capacity).
+fn lend_candidates(shared: &mut Arc<Vec<Candidate>>, candidates: &mut Vec<Candidate>) {
+    if Arc::get_mut(shared).is_none() {
+        // A helper that stopped still holds last frame's clone: start afresh.
+        *shared = Arc::default();
+    }
+    let inner = Arc::get_mut(shared).expect("no other clone of the candidates");
+    inner.clear();
+    std::mem::swap(inner, candidates);
+}
+
+/// Moves the candidates back out of `shared` after the shares. Every helper
+/// has handed its clone back by now; should one still hold it, the
+/// candidates are copied out, so none is lost.
+fn return_candidates(shared: &mut Arc<Vec<Candidate>>, candidates: &mut Vec<Candidate>) {
+    match Arc::get_mut(shared) {
+        Some(inner) => std::mem::swap(inner, candidates),
+        None => {
+            candidates.clear();
+            candidates.extend_from_slice(shared);
+            *shared = Arc::default();
+        }
+    }
+}
+
+impl HasBound for Candidate {
+    #[inline(always)]
+    fn bound(&self) -> &LightBound {
+        &self.bound
+    }
 }

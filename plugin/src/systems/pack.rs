@@ -1,19 +1,23 @@
-//! `LanternSystems::Pack`: the light array the shader reads (directional
-//! lights first, then the kept point and spot lights in ranked order) and the
-//! per-frame constants. Input: [`VisibleLights`] and the view; output:
-//! [`PackedLights::lights`], `entities`, `kinds` and `frame`.
+//! `LanternSystems::Pack`: the per-frame constants, and [`pack_light_arrays`],
+//! the light array the shader reads (directional lights first, then the kept
+//! point and spot lights in ranked order), which `Assign` calls while its
+//! helper threads work. Input: [`VisibleLights`] and the view; output:
+//! [`PackedLights::lights`], `bounds`, `entities`, `kinds` and `frame`.
 
-use super::{PackedLights, ViewportSize, VisibleLights};
+use super::{Candidate, PackedLights, ViewportSize, VisibleLights};
 use crate::error;
-use crate::gpu::{GpuFrame, LIGHT_POINT, LIGHT_SPOT};
+use crate::gpu::{GpuFrame, GpuLight, LIGHT_POINT, LIGHT_SPOT};
 use crate::light::AmbientLight;
 use crate::render::LightKinds;
 use crate::settings::LightingStats;
 use bevy_ecs::prelude::*;
-use glam::Vec3;
+use glam::{Mat3, Vec3};
 use std::time::Instant;
 
-/// `Pack`: concatenate the light array and fill the frame constants.
+/// `Pack`: the frame constants. The light array itself (`lights`, `bounds`,
+/// `entities`, `kinds`) is written in `Assign` by [`pack_light_arrays`], on
+/// the calling thread while the assignment helpers take their first blocks,
+/// so its cost is shared between the threads instead of following theirs.
 pub fn pack_lights(
     ambient: Res<AmbientLight>,
     size: Res<ViewportSize>,
@@ -29,42 +33,12 @@ pub fn pack_lights(
         return;
     }
     let packed = &mut *packed;
-    packed.lights.clear();
-    packed.bounds.clear();
-    packed.entities.clear();
     let Some(view) = &packed.view else {
+        packed.lights.clear();
+        packed.bounds.clear();
+        packed.entities.clear();
         packed.kinds = LightKinds::default();
         return;
-    };
-    packed.lights.extend_from_slice(&visible.directional);
-    packed.bounds.resize(visible.directional.len(), [0.0, 0.0, 0.0, -1.0]);
-    packed.entities.extend_from_slice(&visible.directional_entities);
-    // In camera-relative world axes: the light's own position (exactly what
-    // the shader uses), plus the spot sphere's offset from its apex rotated
-    // back from view space (the rotation's transpose).
-    let to_world = view.view_rotation.transpose();
-    // One pass over the kept lights (each a 150-byte candidate) for all three arrays.
-    let (mut point, mut spot) = (false, false);
-    let n = visible.candidates.len();
-    packed.lights.reserve(n);
-    packed.bounds.reserve(n);
-    packed.entities.reserve(n);
-    for c in &visible.candidates {
-        // A point light's sphere is centred on the light itself.
-        let w = match &c.bound.cone {
-            None => Vec3::from(c.gpu.position),
-            Some(k) => Vec3::from(c.gpu.position) + to_world * (c.bound.center - k.apex),
-        };
-        packed.lights.push(c.gpu);
-        packed.bounds.push([w.x, w.y, w.z, c.bound.radius]);
-        packed.entities.push(c.entity);
-        point |= c.gpu.kind == LIGHT_POINT;
-        spot |= c.gpu.kind == LIGHT_SPOT;
-    }
-    packed.kinds = LightKinds {
-        directional: !visible.directional.is_empty(),
-        point,
-        spot,
     };
     stats.lights_kept = packed.lights.len();
     let l = &view.layout;
@@ -92,6 +66,50 @@ pub fn pack_lights(
         _pad2: 0,
     };
     stats.timings.pack = start.elapsed();
+}
+
+/// The light array the shader reads: the directional lights, then the kept
+/// point and spot lights in ranked order, with each light's bounding sphere
+/// in camera-relative world axes (`to_world`: the view rotation's
+/// transpose) and its entity. Returns the kinds present. One pass over the
+/// kept lights (each a 150-byte candidate) for all three arrays.
+pub(super) fn pack_light_arrays(
+    directional: &[GpuLight],
+    directional_entities: &[Entity],
+    candidates: &[Candidate],
+    to_world: Mat3,
+    (lights, bounds, entities): (&mut Vec<GpuLight>, &mut Vec<[f32; 4]>, &mut Vec<Entity>),
+) -> LightKinds {
+    lights.clear();
+    bounds.clear();
+    entities.clear();
+    lights.extend_from_slice(directional);
+    bounds.resize(directional.len(), [0.0, 0.0, 0.0, -1.0]);
+    entities.extend_from_slice(directional_entities);
+    let (mut point, mut spot) = (false, false);
+    let n = candidates.len();
+    lights.reserve(n);
+    bounds.reserve(n);
+    entities.reserve(n);
+    for c in candidates {
+        // In camera-relative world axes: the light's own position (exactly
+        // what the shader uses); a point light's sphere is centred on it, a
+        // spot's is offset from its apex, rotated back from view space.
+        let w = match &c.bound.cone {
+            None => Vec3::from(c.gpu.position),
+            Some(k) => Vec3::from(c.gpu.position) + to_world * (c.bound.center - k.apex),
+        };
+        lights.push(c.gpu);
+        bounds.push([w.x, w.y, w.z, c.bound.radius]);
+        entities.push(c.entity);
+        point |= c.gpu.kind == LIGHT_POINT;
+        spot |= c.gpu.kind == LIGHT_SPOT;
+    }
+    LightKinds {
+        directional: !directional.is_empty(),
+        point,
+        spot,
+    }
 }
 
 /// The ambient colour to shade with: `color` if it is finite, ≥ 0 and at most
