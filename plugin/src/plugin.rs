@@ -24,9 +24,11 @@ pub enum LanternSystems {
     Cull,
     /// Keep the best N visible lights under the budget.
     Rank,
-    /// Per-cluster light lists of the kept lights.
+    /// Per-cluster light lists of the kept lights, and the GPU light array
+    /// (directional, then kept lights), written while the assignment's
+    /// helper threads work.
     Assign,
-    /// The GPU light array (directional, then kept lights) and the per-frame constants.
+    /// The per-frame constants.
     Pack,
     /// Validate the drawables' materials and build their per-object constants.
     Objects,

@@ -382,9 +382,9 @@ pub struct StageTimings {
     pub cull: std::time::Duration,
     /// `Rank`: ranking under the budget.
     pub rank: std::time::Duration,
-    /// `Assign`: cluster assignment.
+    /// `Assign`: cluster assignment and the light array.
     pub assign: std::time::Duration,
-    /// `Pack`: the light array and the frame constants.
+    /// `Pack`: the frame constants.
     pub pack: std::time::Duration,
     /// `Objects`: material validation and per-object constants.
     pub objects: std::time::Duration,

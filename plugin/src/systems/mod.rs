@@ -13,9 +13,10 @@
 //! 2. [`rank`] (`Rank`): over the budget N, [`VisibleLights::candidates`] is
 //!    cut to the best N; the kept ones are put in an order both paths share;
 //! 3. [`assign`] (`Assign`): the per-cluster lists of the kept lights, into
-//!    [`PackedLights::lists`];
-//! 4. [`pack`] (`Pack`): the light array (directional first) and the frame
-//!    constants, into the rest of [`PackedLights`];
+//!    [`PackedLights::lists`], and the light array (directional first,
+//!    [`pack::pack_light_arrays`], written while the assignment's helper
+//!    threads take their first blocks);
+//! 4. [`pack`] (`Pack`): the frame constants, into the rest of [`PackedLights`];
 //! 5. [`objects`] (`Objects`): each drawable's material is validated and its
 //!    per-object constants built, into [`DrawList`];
 //! 6. [`render`](mod@render) (`Render`): uploads and draws [`PackedLights`] and
@@ -146,7 +147,7 @@ impl VisibleLights {
 }
 
 /// The frame as the GPU gets it: the view (`Cull`), the per-cluster lists
-/// (`Assign`), the light array and the frame constants (`Pack`). The render
+/// and the light array (`Assign`), the frame constants (`Pack`). The render
 /// stage uploads it; the light probe reads it.
 #[derive(Resource, Default, Debug)]
 pub struct PackedLights {
