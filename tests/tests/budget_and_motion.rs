@@ -205,3 +205,31 @@ fn moving_lights_match_a_rebuild_every_frame() {
     }
     assert_eq!(layout_rebuilds_seen, 4);
 }
+
+/// `Assign` lends the kept candidates to its helper threads and hands them
+/// back: after a frame, [`lantern::systems::VisibleLights`] still holds the
+/// kept lights, in the order of the packed light array, for one thread and two.
+#[test]
+fn the_kept_candidates_stay_in_visible_lights_after_assign() {
+    for threads in [1, 2] {
+        let mut a = app(10 * 1024, 4096, threads);
+        for _ in 0..2 {
+            a.update();
+            let v = a.world().resource::<lantern::systems::VisibleLights>();
+            let p = a.world().resource::<PackedLights>();
+            let kept: Vec<Entity> = v.candidates.iter().map(|c| c.entity).collect();
+            assert_eq!(kept.len(), 4096, "{threads} threads");
+            assert_eq!(
+                kept[..],
+                p.entities[p.frame.directional_count as usize..],
+                "{threads} threads"
+            );
+            let radii: Vec<f32> = v.candidates.iter().map(|c| c.bound.radius).collect();
+            let packed_radii: Vec<f32> = p.bounds[p.frame.directional_count as usize..]
+                .iter()
+                .map(|b| b[3])
+                .collect();
+            assert_eq!(radii, packed_radii, "{threads} threads");
+        }
+    }
+}
