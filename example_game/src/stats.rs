@@ -120,6 +120,7 @@ mod tests {
                 pack: d,
                 objects: d,
                 render: d,
+                ..Default::default()
             };
             t.push(stages, d * 10, [ms as usize; 3]);
         }

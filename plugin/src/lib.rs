@@ -94,8 +94,8 @@ pub use plugin::{LanternPlugin, LanternSystems};
 pub use probe::{LightProbe, LightReach, Probe, ProbeError, ProbeLookup};
 pub use render::{DeviceLoss, FrameImage, GpuContext, GpuMemory, LanternRenderer, RenderError, Renderer};
 pub use render::{OutputLoad, OutputView, TileListImage};
+pub use settings::{AssignSplit, CullPath, LightLists, SurfaceStats, ToneMapping};
 pub use settings::{ClusterGrid, LightingSettings, LightingStats, ShadingMode, StageTimings, exposure_from_ev100};
-pub use settings::{CullPath, LightLists, SurfaceStats, ToneMapping};
 pub use store::{Store, StoreHandle};
 pub use systems::{DrawList, LightStore, PackedLights, ViewportSize, VisibleLights};
 pub use texture::{

@@ -390,6 +390,47 @@ pub struct StageTimings {
     pub objects: std::time::Duration,
     /// `Render`: uploads and draw encoding (CPU side; the GPU runs asynchronously).
     pub render: std::time::Duration,
+    /// Where `assign`'s time went (all zero on a frame that reused last frame's lists).
+    pub assign_split: AssignSplit,
+}
+
+/// Where one frame's `Assign` time went, seen from the calling thread: its
+/// parts add up to [`StageTimings::assign`] less the bookkeeping around
+/// them. A profile for tuning the thread count and the block size on a
+/// machine (`lantern-peer-bevy` prints their medians).
+///
+/// ```
+/// # use lantern::LightingStats;
+/// # let stats = LightingStats::default();
+/// let s = stats.timings.assign_split;
+/// if s.threads > 1 {
+///     println!(
+///         "helpers started {:?} after their jobs; this thread took {} of {} blocks",
+///         s.helper_start, s.own_blocks, s.blocks
+///     );
+/// }
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AssignSplit {
+    /// Threads that built the lists: the calling thread and its helpers.
+    pub threads: usize,
+    /// Until every helper had its job (waking a sleeping helper is a system call).
+    pub start: std::time::Duration,
+    /// The light array, packed on the calling thread while the helpers start.
+    pub pack: std::time::Duration,
+    /// The calling thread's own share of the lists.
+    pub share: std::time::Duration,
+    /// Waiting for the helpers' shares after its own.
+    pub wait: std::time::Duration,
+    /// Joining the shares into the lists.
+    pub join: std::time::Duration,
+    /// The longest a helper took from its job being sent to starting on it
+    /// (0 with one thread): how late a sleeping thread wakes.
+    pub helper_start: std::time::Duration,
+    /// Blocks of lights the calling thread assigned...
+    pub own_blocks: usize,
+    /// ... of this many (the rest went to the helpers).
+    pub blocks: usize,
 }
 
 impl StageTimings {

@@ -233,3 +233,43 @@ fn the_kept_candidates_stay_in_visible_lights_after_assign() {
         }
     }
 }
+
+/// `StageTimings::assign_split` says how `Assign` shared its work: the
+/// threads, the blocks (all of them on one thread), parts that add up to no
+/// more than the stage, a helper that started before the frame's lists were
+/// joined; and all zero on a frame that reused last frame's lists.
+#[test]
+fn assign_reports_where_its_time_went() {
+    for threads in [1, 2] {
+        let mut a = app(10 * 1024, 4096, threads);
+        a.update();
+        let t = a.world().resource::<LightingStats>().timings;
+        let s = t.assign_split;
+        assert_eq!(s.threads, threads, "4,096 kept lights are worth {threads} threads");
+        let block = lantern::cluster::assign_block(4096, threads);
+        assert_eq!(s.blocks, 4096usize.div_ceil(block), "{threads} threads");
+        if threads == 1 {
+            assert_eq!(s.own_blocks, s.blocks, "one thread assigns every block");
+            assert_eq!(s.helper_start, std::time::Duration::ZERO);
+        } else {
+            assert!(s.own_blocks <= s.blocks, "{s:?}");
+            assert!(s.helper_start <= t.assign, "{s:?} within {:?}", t.assign);
+        }
+        assert!(
+            s.pack > std::time::Duration::ZERO && s.share > std::time::Duration::ZERO,
+            "{s:?}"
+        );
+        assert!(
+            s.start + s.pack + s.share + s.wait + s.join <= t.assign,
+            "{s:?} within {:?}",
+            t.assign
+        );
+        // Nothing moved: on the indexed path the next frame reuses the lists, and says so.
+        a.world_mut().resource_mut::<LightingSettings>().cull_path = lantern::CullPath::Indexed;
+        a.update();
+        a.update();
+        assert!(a.world().resource::<lantern::systems::VisibleLights>().reused);
+        let again = a.world().resource::<LightingStats>().timings.assign_split;
+        assert_eq!(again, lantern::AssignSplit::default(), "{threads} threads");
+    }
+}

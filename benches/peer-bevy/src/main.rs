@@ -60,6 +60,32 @@ fn ms(d: Duration) -> String {
     format!("{:.3}", d.as_secs_f64() * 1e3)
 }
 
+/// The medians of Lantern's `Assign` split ([`lantern::AssignSplit`]), one line.
+fn split_line(splits: &[lantern::AssignSplit]) -> String {
+    if splits.is_empty() {
+        return "no frames".into();
+    }
+    let med = |f: fn(&lantern::AssignSplit) -> Duration| ms(summarize(splits.iter().map(f).collect()).median);
+    let count = |f: fn(&lantern::AssignSplit) -> usize| {
+        let mut v: Vec<usize> = splits.iter().map(f).collect();
+        v.sort_unstable();
+        v[v.len() / 2]
+    };
+    format!(
+        "start {}, pack {}, own share {}, wait {}, join {} ms; helpers started {} ms after their jobs; \
+         this thread took {} of {} blocks; {} threads",
+        med(|s| s.start),
+        med(|s| s.pack),
+        med(|s| s.share),
+        med(|s| s.wait),
+        med(|s| s.join),
+        med(|s| s.helper_start),
+        count(|s| s.own_blocks),
+        count(|s| s.blocks),
+        count(|s| s.threads),
+    )
+}
+
 struct Args {
     frames: usize,
     warmup: usize,
@@ -152,6 +178,8 @@ struct Row {
     lantern_stage: Summary,
     /// Lantern's Cull, Rank, Assign and Pack, each summarized on its own.
     lantern_parts: [Summary; 4],
+    /// The medians of Assign's split ([`split_line`]).
+    assign_split: String,
     lantern_update: Summary,
     /// Whole updates of each engine's app without its lighting.
     bevy_bare: Summary,
@@ -241,6 +269,7 @@ fn run_apps(
     let mut bevy_bounds = Vec::with_capacity(args.frames);
     let mut lantern_stage = Vec::with_capacity(args.frames);
     let mut lantern_parts: [Vec<Duration>; 4] = Default::default();
+    let mut assign_split = Vec::with_capacity(args.frames);
     let mut lantern_update = Vec::with_capacity(args.frames);
     let (mut bevy_bare_update, mut lantern_bare_update) = (Vec::new(), Vec::new());
     let time_bare = |app: &mut bevy_app::App| {
@@ -294,6 +323,7 @@ fn run_apps(
             for (v, d) in lantern_parts.iter_mut().zip([st.cull, st.rank, st.assign, st.pack]) {
                 v.push(d);
             }
+            assign_split.push(st.assign_split);
             bevy_bare_update.push(bb);
             lantern_bare_update.push(lb);
         }
@@ -313,6 +343,7 @@ fn run_apps(
         bevy_bounds: summarize(bevy_bounds),
         lantern_stage: summarize(lantern_stage),
         lantern_parts: lantern_parts.map(summarize),
+        assign_split: split_line(&assign_split),
         lantern_update: summarize(lantern_update),
         bevy_bare: summarize(bevy_bare_update),
         lantern_bare: summarize(lantern_bare_update),
@@ -398,7 +429,11 @@ fn print_row(r: &Row) {
         ms(r.bevy_bounds.p90)
     );
     let [cull, rank, assign, pack] = r.lantern_parts.map(|p| ms(p.median));
-    println!("{:<20} Lantern's stages, medians: cull {cull}, rank {rank}, assign {assign}, pack {pack} ms", "");
+    println!(
+        "{:<20} Lantern's stages, medians: cull {cull}, rank {rank}, assign {assign}, pack {pack} ms",
+        ""
+    );
+    println!("{:<20} Lantern's Assign, medians: {}", "", r.assign_split);
     match &r.check {
         Some(c) => println!(
             "{:<20} pairs: both {}, only Bevy {}, only Lantern {}; point pairs vs exact sphere-cluster distance: \

@@ -414,6 +414,11 @@ pub struct AssignBuffers {
 }
 
 impl AssignBuffers {
+    /// The blocks this share claimed.
+    pub fn blocks_claimed(&self) -> usize {
+        self.blocks.len()
+    }
+
     /// Empties the buffers (a share that claimed no block).
     pub fn clear(&mut self) {
         self.pairs.clear();

@@ -8,7 +8,7 @@
 
 use super::{Candidate, PackedLights, VisibleLights, pack};
 use crate::cluster::{self, ClusterLayout, ClusterLists, HasBound, LightBound};
-use crate::settings::{LightingSettings, LightingStats, ShadingMode};
+use crate::settings::{AssignSplit, LightingSettings, LightingStats, ShadingMode};
 use bevy_ecs::prelude::*;
 use crossbeam::channel::{Receiver, Sender, TryRecvError};
 use std::sync::Arc;
@@ -48,6 +48,9 @@ struct Job {
     block: usize,
     runs: bool,
     buf: cluster::AssignBuffers,
+    /// When the job was sent, and how long after that the helper started on it.
+    sent: Instant,
+    started: Duration,
 }
 
 impl Job {
@@ -83,6 +86,7 @@ impl Helper {
             .name("lantern-assign".into())
             .spawn(move || {
                 for mut job in job_rx {
+                    job.started = job.sent.elapsed();
                     let mut buf = std::mem::take(&mut job.buf);
                     cluster::assign_share(&job.share(), &mut buf);
                     job.buf = buf;
@@ -134,7 +138,7 @@ const SPIN_WAIT: Duration = Duration::from_micros(500);
 ///
 /// `meanwhile` runs on the calling thread after the helpers got their jobs
 /// and before its own share: the helpers claim blocks while it runs, so its
-/// cost is spread over the threads.
+/// cost is spread over the threads. Returns where the time went.
 fn assign_with_helpers(
     scratch: &mut AssignScratch,
     layout: &ClusterLayout,
@@ -142,7 +146,8 @@ fn assign_with_helpers(
     settings: &LightingSettings,
     out: &mut ClusterLists,
     meanwhile: impl FnOnce(&[Candidate]),
-) {
+) -> AssignSplit {
+    let start = Instant::now();
     let lights = scratch.candidates.len();
     let threads = cluster::assign_thread_count(lights, out.pair_count(), settings.threads);
     scratch.shares.resize_with(threads, Default::default);
@@ -177,13 +182,17 @@ fn assign_with_helpers(
             block,
             runs,
             buf: std::mem::take(buf),
+            sent: Instant::now(),
+            started: Duration::ZERO,
         };
         match h.jobs.send(job) {
             Ok(()) => *sent = true,
             Err(back) => *buf = back.into_inner().buf,
         }
     }
+    let handed = Instant::now();
     meanwhile(&scratch.candidates);
+    let packed = Instant::now();
     let share = cluster::AssignShare {
         layout,
         bounds: &scratch.candidates,
@@ -194,11 +203,14 @@ fn assign_with_helpers(
         next: &scratch.next,
     };
     cluster::assign_share(&share, &mut first[0]);
+    let own = Instant::now();
+    let mut helper_start = Duration::ZERO;
     let (mut lost, mut redo) = (Vec::new(), false);
     for (t, (buf, sent)) in rest.iter_mut().zip(&sent).enumerate() {
         if *sent {
             match scratch.helpers[t].wait() {
                 Some(job) => {
+                    helper_start = helper_start.max(job.started);
                     *buf = job.buf;
                     continue;
                 }
@@ -221,7 +233,19 @@ fn assign_with_helpers(
         log::warn!("lantern: a cluster assignment thread stopped; starting another next frame");
         scratch.helpers.remove(i);
     }
+    let waited = Instant::now();
     cluster::join_shares(&share, &mut scratch.shares[..threads], out);
+    AssignSplit {
+        threads,
+        start: handed - start,
+        pack: packed - handed,
+        share: own - packed,
+        wait: waited - own,
+        join: waited.elapsed(),
+        helper_start,
+        own_blocks: scratch.shares[0].blocks_claimed(),
+        blocks: lights.div_ceil(block),
+    }
 }
 
 /// `Assign`: build the per-cluster light lists for the kept lights. Light
@@ -237,6 +261,7 @@ pub fn assign_clusters(
     let start = Instant::now();
     if visible.reused {
         // The kept lights and the view are last frame's: so are the lists.
+        stats.timings.assign_split = AssignSplit::default();
         stats.timings.assign = start.elapsed();
         return;
     }
@@ -251,6 +276,7 @@ pub fn assign_clusters(
     } = &mut *packed;
     let Some(view) = view else {
         *lists = ClusterLists::default();
+        stats.timings.assign_split = AssignSplit::default();
         return;
     };
     let scratch = &mut *scratch;
@@ -261,7 +287,7 @@ pub fn assign_clusters(
     let base = visible.directional.len() as u32;
     let to_world = view.view_rotation.transpose();
     let (directional, directional_entities) = (&visible.directional, &visible.directional_entities);
-    assign_with_helpers(scratch, &view.layout, base, &settings, lists, |candidates| {
+    let split = assign_with_helpers(scratch, &view.layout, base, &settings, lists, |candidates| {
         *kinds = pack::pack_light_arrays(
             directional,
             directional_entities,
@@ -286,6 +312,7 @@ pub fn assign_clusters(
     stats.cluster_light_pairs = lists.pair_count();
     stats.max_lights_per_cluster = lists.max_count();
     stats.mean_lights_per_cluster = lists.pair_count() as f32 / n as f32;
+    stats.timings.assign_split = split;
     stats.timings.assign = start.elapsed();
 }
 
