@@ -95,6 +95,7 @@ fn run_level(name: &str, level: Level, args: &Args) {
     let mut t = [(); 7].map(|_| Vec::with_capacity(args.frames));
     // Lantern's stages one by one: Cull, Rank, Assign, Pack.
     let mut parts = [(); 4].map(|_| Vec::with_capacity(args.frames));
+    let mut splits = Vec::with_capacity(args.frames);
     for frame in 0..args.warmup + args.frames {
         // A rotating order, so no app always runs right after another.
         let mut took = [Duration::ZERO; 4];
@@ -127,6 +128,7 @@ fn run_level(name: &str, level: Level, args: &Args) {
         for (v, d) in parts.iter_mut().zip([st.cull, st.rank, st.assign, st.pack]) {
             v.push(d);
         }
+        splits.push(st.assign_split);
     }
     let [l_upd, l_stage, l_bare, b_upd, b_stage, b_other, b_bare] = t.map(summarize);
 
@@ -177,6 +179,7 @@ fn run_level(name: &str, level: Level, args: &Args) {
         ms(assign.median),
         ms(pack.median)
     );
+    println!("{:<18} {:<8} Assign: {}", "", "lantern", crate::split_line(&splits));
     let ratio = |a: Duration, b: Duration| a.as_secs_f64() / b.as_secs_f64().max(1e-9);
     println!(
         "{:<18} {:<8} {:>9} {:>9} {:>9} {:>9} {:>9}   (stage: Bevy assign_objects_to_clusters, other: its CheckVisibility + UpdateBounds; Lantern Cull+Rank+Assign+Pack; positions agree to {worst:.0e})",
