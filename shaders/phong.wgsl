@@ -509,7 +509,8 @@ fn fs_vertex_aov(in: VertexVarying) -> AovOut {
 //    depth (inv_view_proj) and reduces them to a box (world axes), takes the
 //    clusters the tile's pixels can fall in (its columns x the slices between
 //    its nearest and farthest depth), merges their lists (each ascending) and
-//    keeps each light whose bounding sphere touches the box. The result is
+//    keeps each light whose bounding sphere touches the box (and, for a spot
+//    light, whose cone touches the box's bounding sphere). The result is
 //    ascending in light index, as the cluster lists are, so a pixel sums the
 //    same non-zero terms in the same order as with its cluster list.
 // 3. The shading pass tests depth GreaterEqual without writing it, so only
@@ -550,6 +551,32 @@ fn touches_box(l: u32, lo: vec3<f32>, hi: vec3<f32>) -> bool {
     let d = max(lo - b.xyz, vec3<f32>(0.0)) + max(b.xyz - hi, vec3<f32>(0.0));
     let r = b.w * (1.0 + 1e-5);
     return dot(d, d) <= r * r;
+}
+
+// Whether spot light `l`'s cone can touch the sphere (c, r): the CPU's
+// `cone_touches_sphere` without its reach test (the bounding sphere, tested
+// first, covers the reach). `sin φ` comes from `cos φ` here, which loses
+// precision for small angles: the slack of 1e-3 |c - apex| covers it, so the
+// test stays conservative.
+fn cone_touches(l: u32, c: vec3<f32>, r: f32) -> bool {
+    let v = c - lights[l].position;
+    let len_sq = dot(v, v);
+    let along = dot(v, lights[l].direction);
+    let across = sqrt(max(len_sq - along * along, 0.0));
+    let cos_o = lights[l].cos_outer;
+    let sin_o = sqrt(max(1.0 - cos_o * cos_o, 0.0));
+    let slack = r + 1e-3 * sqrt(len_sq);
+    return cos_o * across - along * sin_o <= slack && along >= -slack;
+}
+
+// Whether light `l` stays in a tile list: its bounding sphere touches the
+// tile's box [lo, hi] and, for a spot light, its cone touches the box's
+// bounding sphere (c, r).
+fn tile_keeps(l: u32, lo: vec3<f32>, hi: vec3<f32>, c: vec3<f32>, r: f32) -> bool {
+    if (!touches_box(l, lo, hi)) {
+        return false;
+    }
+    return !HAS_SPOT || lights[l].kind != LIGHT_SPOT || cone_touches(l, c, r);
 }
 
 @compute @workgroup_size(64, 1, 1)
@@ -605,6 +632,8 @@ fn cs_tile_lists(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let lo3 = lo.xyz - vec3<f32>(pad);
     let hi3 = hi.xyz + vec3<f32>(pad);
+    let box_c = 0.5 * (lo3 + hi3);
+    let box_r = 0.5 * length(hi3 - lo3);
     // The clusters the tile's pixels can fall in: the columns of its first
     // and last pixel centres, the slices of its (padded) depth extremes.
     let c0 = cluster_column(vec2<f32>(origin) + vec2<f32>(0.5));
@@ -651,7 +680,7 @@ fn cs_tile_lists(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (merged == 1u) {
         for (var i = offsets[0]; i < ends[0]; i = i + 1u) {
             let l = light_indices[i];
-            if (touches_box(l, lo3, hi3)) {
+            if (tile_keeps(l, lo3, hi3, box_c, box_r)) {
                 tile_indices_out[out + count] = l;
                 count = count + 1u;
             }
@@ -677,7 +706,7 @@ fn cs_tile_lists(@builtin(global_invocation_id) gid: vec3<u32>) {
                     heads[q] = select(0xffffffffu, light_indices[offsets[q]], offsets[q] < ends[q]);
                 }
             }
-            if (touches_box(next, lo3, hi3)) {
+            if (tile_keeps(next, lo3, hi3, box_c, box_r)) {
                 tile_indices_out[out + count] = next;
                 count = count + 1u;
             }

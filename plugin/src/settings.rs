@@ -91,7 +91,8 @@ pub enum LightLists {
     Auto,
     /// A depth pre-pass, then a compute pass that keeps, for every 4×4-pixel
     /// tile, the lights of its clusters whose bound touches the box of the
-    /// points actually drawn there.
+    /// points actually drawn there (a spot light also needs its cone to touch
+    /// the box's bounding sphere, as `Assign` tests it against each cluster).
     DepthAware,
     /// The cluster lists as the CPU built them (one per view-frustum cell,
     /// bounded by the whole slice). Per-vertex shading always uses these.

@@ -106,11 +106,12 @@ fn check_lists(app: &mut App, label: &str) -> Checked {
                 );
             }
         });
-        // Same culling radii: every listed light whose bound contains P.
+        // Same culling volumes: every listed light whose bound contains P
+        // and, for a spot light, whose cone does.
         for &l in cluster {
             let b = packed.bounds[l as usize];
             let d = p.distance(Vec3::new(b[0], b[1], b[2]));
-            if d <= b[3] {
+            if d <= b[3] && in_cone(&packed.lights[l as usize], p) {
                 assert!(
                     tile.binary_search(&l).is_ok(),
                     "{label}: pixel ({x}, {y}): light {l} reaches (d {d} <= r {}) but is not in the tile list",
@@ -145,6 +146,19 @@ fn check_lists(app: &mut App, label: &str) -> Checked {
     );
     assert!(c.pixels > 1000, "{label}: too few covered pixels");
     c
+}
+
+/// Whether `p` (camera-relative) lies in the cone of `light` if it is a spot
+/// light (`true` for any other), in f64: the half-angle from the apex along
+/// the axis is at most the outer angle.
+fn in_cone(light: &lantern::gpu::GpuLight, p: Vec3) -> bool {
+    if light.kind != lantern::gpu::LIGHT_SPOT {
+        return true;
+    }
+    let v = (p - Vec3::from(light.position)).as_dvec3();
+    let axis = Vec3::from(light.direction).as_dvec3();
+    let len = v.length();
+    len == 0.0 || v.dot(axis) >= len * f64::from(light.cos_outer)
 }
 
 /// Max relative difference between the tile-list and the cluster-list images.
@@ -233,7 +247,15 @@ fn tile_lists_hold_with_spot_lights_and_an_orthographic_camera() {
         Camera::default(),
         Transform::from_xyz(2.0, 5.0, 8.0).looking_at(Vec3::ZERO, Vec3::Y),
     );
-    check_lists(&mut app, "spots, perspective");
+    // The tile pass tests a spot light's cone against each tile, as `Assign`
+    // does against each cluster: the tile lists are the tighter ones here too.
+    let c = check_lists(&mut app, "spots, perspective");
+    assert!(
+        c.evaluated_tiles < c.evaluated_clusters,
+        "spots: the tile lists evaluate {} lights, the cluster lists {}",
+        c.evaluated_tiles,
+        c.evaluated_clusters
+    );
     compare_images(&mut app, "spots, perspective");
     set_camera(
         &mut app,

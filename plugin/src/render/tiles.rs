@@ -1,6 +1,7 @@
 //! Depth-aware tile lists ([`LightLists::DepthAware`](crate::LightLists)):
 //! a depth pre-pass, then a compute pass that gives every 4×4-pixel tile the
-//! lights of its clusters whose bound touches the box of what is drawn there
+//! lights of its clusters whose bound touches the box of what is drawn there,
+//! and for a spot light whose cone touches the box's bounding sphere
 //! (the algorithm and why it is conservative are in `shaders/phong.wgsl`,
 //! above `fs_prepass`). The CPU cluster lists stay the source: a tile list is
 //! always a subset of its pixels' cluster lists, so the probe, per-vertex
@@ -17,7 +18,7 @@
 use super::resources::{SyncedBuffer, buffer_entry, frame_uniform_entry, storage_entry};
 use super::timing::TimedPass;
 use super::{Faces, RenderError, Renderer, VERTEX_BUFFER, depth_state};
-use crate::gpu::GpuCluster;
+use crate::gpu::{GpuCluster, GpuLight};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -104,6 +105,8 @@ impl TileLists {
             label: Some("lantern tile lists in"),
             entries: &[
                 frame_uniform_entry(0, cs),
+                // The lights, for the spot lights' cone test.
+                storage_entry(1, true, size_of::<GpuLight>(), cs),
                 storage_entry(2, true, size_of::<GpuCluster>(), cs),
                 storage_entry(3, true, 4, cs),
                 storage_entry(7, true, 16, cs),
@@ -291,7 +294,7 @@ impl Renderer {
     pub(super) fn bind_tile_lists(&mut self, rebound_frame: bool) {
         let device = &self.ctx.device;
         let depth = &self.targets.depth;
-        let (frame, clusters, indices) = (&self.frame, &self.clusters, &self.indices);
+        let (frame, lights, clusters, indices) = (&self.frame, &self.lights, &self.clusters, &self.indices);
         let Some(t) = self.tiles.as_mut() else { return };
         if rebound_frame {
             t.input_group = None;
@@ -302,6 +305,7 @@ impl Renderer {
                 layout: &t.input_layout,
                 entries: &[
                     buffer_entry(0, &frame.buffer),
+                    buffer_entry(1, &lights.buffer),
                     buffer_entry(2, &clusters.buffer),
                     buffer_entry(3, &indices.buffer),
                     buffer_entry(7, &t.bounds.buffer),
