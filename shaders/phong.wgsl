@@ -149,6 +149,11 @@ fn local_terms(i: u32, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, obj: GpuObject)
     let x = d * lights[i].inv_range;
     let x2 = x * x;
     let window = clamp(1.0 - x2 * x2, 0.0, 1.0);
+    // Past its range a light adds exactly 0: skip the cone and the Phong
+    // terms (the same bits; faster on every path, benches/README).
+    if (window == 0.0) {
+        return LightTerms(0.0, vec3<f32>(0.0), vec3<f32>(0.0));
+    }
     var factor = window / max(d2, MIN_DIST_SQ);
     if (HAS_SPOT && lights[i].kind == LIGHT_SPOT) {
         let cd = dot(lights[i].direction, -l);
