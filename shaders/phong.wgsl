@@ -509,15 +509,17 @@ fn fs_vertex_aov(in: VertexVarying) -> AovOut {
 // Depth-aware tile lists (LightLists::DepthAware, per-pixel shading only).
 //
 // 1. A depth-only pre-pass through vs_pixel (no fragment stage).
-// 2. cs_tile_lists: one invocation per TILE_SIZE x TILE_SIZE tile rebuilds
-//    the camera-relative position of each covered pixel centre from the
-//    depth (inv_view_proj) and reduces them to a box (world axes), takes the
+// 2. cs_tile_lists: for each TILE_SIZE x TILE_SIZE tile, rebuilds the
+//    camera-relative position of each covered pixel centre from the depth
+//    (inv_view_proj) and reduces them to a box (world axes), takes the
 //    clusters the tile's pixels can fall in (its columns x the slices between
 //    its nearest and farthest depth), merges their lists (each ascending) and
 //    keeps each light whose bounding sphere touches the box (and, for a spot
-//    light, whose cone touches the box's bounding sphere). The result is
-//    ascending in light index, as the cluster lists are, so a pixel sums the
-//    same non-zero terms in the same order as with its cluster list.
+//    light, whose cone touches the box's bounding sphere). One invocation
+//    does this for a block of TILE_BLOCK x TILE_BLOCK tiles at once: the
+//    block's list first, then each tile's from it (cs_tile_lists). The result
+//    is ascending in light index, as the cluster lists are, so a pixel sums
+//    the same non-zero terms in the same order as with its cluster list.
 // 3. The shading pass tests depth GreaterEqual without writing it, so only
 //    the visible fragment of each pixel is shaded, with its tile's list.
 //
@@ -540,6 +542,8 @@ fn fs_vertex_aov(in: VertexVarying) -> AovOut {
 const TILE_THREADS: u32 = 64u;
 const TILE_MERGE: u32 = 16u;
 const TILE_WORK: u32 = 32768u;
+const TILE_BUDGET: u32 = 61440u;
+const TILE_BLOCK: u32 = 2u;
 const TILE_BIG: f32 = 3.0e38;
 
 // Cluster `q` of the box of clusters from column `c0`, slice `k0`, `span` wide (x fastest).
@@ -584,16 +588,14 @@ fn tile_keeps(l: u32, lo: vec3<f32>, hi: vec3<f32>, c: vec3<f32>, r: f32) -> boo
     return !HAS_SPOT || lights[l].kind != LIGHT_SPOT || cone_touches(l, c, r);
 }
 
-@compute @workgroup_size(64, 1, 1)
-fn cs_tile_lists(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let size = textureDimensions(prepass_depth);
-    let rows = (size.y + TILE_SIZE - 1u) / TILE_SIZE;
-    let tile = gid.x;
-    if (tile >= frame.tile_columns * rows) {
-        return;
-    }
-    let origin = vec2<u32>(tile % frame.tile_columns, tile / frame.tile_columns) * TILE_SIZE;
-    let end = min(origin + vec2<u32>(TILE_SIZE), size);
+// The camera-relative box of the covered pixel centres in [origin, end),
+// with their view depths in w. lo.w > hi.w if nothing is drawn there.
+struct TileBox {
+    lo: vec4<f32>,
+    hi: vec4<f32>,
+}
+
+fn tile_box(origin: vec2<u32>, end: vec2<u32>) -> TileBox {
     var lo = vec4<f32>(TILE_BIG);
     var hi = vec4<f32>(-TILE_BIG);
     // inv_view_proj * (ndc, z, 1), with the ndc terms stepped pixel by pixel.
@@ -621,71 +623,106 @@ fn cs_tile_lists(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         row = row + step_y;
     }
-    if (lo.w > hi.w) {
-        // Nothing drawn in this tile.
-        tile_ranges_out[tile] = GpuCluster(0u, 0u);
-        return;
-    }
-    // Pad the box: the shading pass interpolates each position from the
-    // vertices while this pass rebuilds it from a 32-bit depth. Reversed Z
-    // keeps the depth's relative error near 2^-24 (perspective); an
-    // orthographic depth errs by about 2^-24 of the depth range instead.
-    let m = 1e-4 * max(max(abs(lo.xyz), abs(hi.xyz)), vec3<f32>(1e-30));
+    return TileBox(lo, hi);
+}
+
+// A tile box padded for the culling tests, with its bounding sphere (c, r).
+struct PaddedBox {
+    lo: vec3<f32>,
+    hi: vec3<f32>,
+    c: vec3<f32>,
+    r: f32,
+    // The view depths the box's clusters are taken between.
+    near: f32,
+    far: f32,
+}
+
+// Pad the box: the shading pass interpolates each position from the
+// vertices while this pass rebuilds it from a 32-bit depth. Reversed Z keeps
+// the depth's relative error near 2^-24 (perspective); an orthographic depth
+// errs by about 2^-24 of the depth range instead.
+fn padded_box(b: TileBox) -> PaddedBox {
+    let m = 1e-4 * max(max(abs(b.lo.xyz), abs(b.hi.xyz)), vec3<f32>(1e-30));
     var pad = max(max(m.x, m.y), m.z);
     if (frame.orthographic != 0u) {
         pad = pad + 1e-6 * f32(frame.grid.z) / frame.slice_scale;
     }
-    let lo3 = lo.xyz - vec3<f32>(pad);
-    let hi3 = hi.xyz + vec3<f32>(pad);
-    let box_c = 0.5 * (lo3 + hi3);
-    let box_r = 0.5 * length(hi3 - lo3);
-    // The clusters the tile's pixels can fall in: the columns of its first
-    // and last pixel centres, the slices of its (padded) depth extremes.
+    let lo3 = b.lo.xyz - vec3<f32>(pad);
+    let hi3 = b.hi.xyz + vec3<f32>(pad);
+    return PaddedBox(lo3, hi3, 0.5 * (lo3 + hi3), 0.5 * length(hi3 - lo3), b.lo.w - pad, b.hi.w + pad);
+}
+
+// The box of clusters the pixels of [origin, end) at the padded box's depths
+// can fall in: the columns of the first and last pixel centres, the slices
+// of the depth extremes.
+struct ClusterSpan {
+    c0: vec2<u32>,
+    k0: u32,
+    span: vec3<u32>,
+}
+
+fn cluster_span(origin: vec2<u32>, end: vec2<u32>, b: PaddedBox) -> ClusterSpan {
     let c0 = cluster_column(vec2<f32>(origin) + vec2<f32>(0.5));
     let c1 = cluster_column(vec2<f32>(end - vec2<u32>(1u)) + vec2<f32>(0.5));
-    let k0 = cluster_slice(lo.w - pad);
-    let k1 = cluster_slice(hi.w + pad);
-    let span = vec3<u32>(c1.x - c0.x + 1u, c1.y - c0.y + 1u, k1 - k0 + 1u);
-    let merged = span.x * span.y * span.z;
+    let k0 = cluster_slice(b.near);
+    let k1 = cluster_slice(b.far);
+    return ClusterSpan(c0, k0, vec3<u32>(c1.x - c0.x + 1u, c1.y - c0.y + 1u, k1 - k0 + 1u));
+}
+
+// A list built into tile_indices_out, the loop iterations it took, and
+// where its masks start (TILE_FALLBACK: every light is in bit 0's list).
+struct BuiltList {
+    range: GpuCluster,
+    work: u32,
+    masks: u32,
+}
+
+// The list of the pixels in [origin, end) with box `b`: the lights of the
+// clusters they can fall in (their lists merged, each light once, ascending)
+// that `tile_keeps` keeps. With `masks`, the bits of the merged lists that
+// hold each kept light (bit q: cluster q of the span) are written too, at
+// `masks` on. Falls back if it would take more than
+// `budget` loop iterations or does not fit the output buffer.
+fn build_list(origin: vec2<u32>, end: vec2<u32>, b: PaddedBox, budget: u32, masks: bool) -> BuiltList {
+    let fallback = BuiltList(GpuCluster(0u, TILE_FALLBACK), 0u, TILE_FALLBACK);
+    let cs = cluster_span(origin, end, b);
+    let merged = cs.span.x * cs.span.y * cs.span.z;
     if (merged > TILE_MERGE) {
-        tile_ranges_out[tile] = GpuCluster(0u, TILE_FALLBACK);
-        return;
+        return fallback;
     }
     // Reserve room for every listed light (the kept ones are fewer).
     var offsets: array<u32, 16>;
     var ends: array<u32, 16>;
     var room = 0u;
     for (var q = 0u; q < merged; q = q + 1u) {
-        let r = clusters[range_cluster(q, c0, k0, span)];
+        let r = clusters[range_cluster(q, cs.c0, cs.k0, cs.span)];
         offsets[q] = r.offset;
         ends[q] = r.offset + r.count;
         room = room + r.count;
     }
     if (room == 0u) {
-        tile_ranges_out[tile] = GpuCluster(0u, 0u);
-        return;
+        return BuiltList(GpuCluster(0u, 0u), 0u, TILE_FALLBACK);
     }
-    // Loop iterations the list building takes at most. Past TILE_WORK the
-    // tile falls back: llvmpipe (lavapipe) stops any shader invocation's
+    // Loop iterations the list building takes at most. Past the budget the
+    // list falls back: llvmpipe (lavapipe) stops any shader invocation's
     // loops after 65,535 iterations in all, which would cut a list short.
     var work = room;
     if (merged > 1u) {
         work = room * (1u + 2u * merged);
     }
-    if (work > TILE_WORK) {
-        tile_ranges_out[tile] = GpuCluster(0u, TILE_FALLBACK);
-        return;
+    if (work > min(TILE_WORK, budget)) {
+        return fallback;
     }
-    let out = atomicAdd(&tile_alloc[0], room);
-    if (out + room > atomicLoad(&tile_alloc[1])) {
-        tile_ranges_out[tile] = GpuCluster(0u, TILE_FALLBACK);
-        return;
+    let entries = select(room, 2u * room, masks && merged > 1u);
+    let out = atomicAdd(&tile_alloc[0], entries);
+    if (out + entries > atomicLoad(&tile_alloc[1])) {
+        return fallback;
     }
     var count = 0u;
     if (merged == 1u) {
         for (var i = offsets[0]; i < ends[0]; i = i + 1u) {
             let l = light_indices[i];
-            if (tile_keeps(l, lo3, hi3, box_c, box_r)) {
+            if (tile_keeps(l, b.lo, b.hi, b.c, b.r)) {
                 tile_indices_out[out + count] = l;
                 count = count + 1u;
             }
@@ -705,17 +742,132 @@ fn cs_tile_lists(@builtin(global_invocation_id) gid: vec3<u32>) {
             if (next == 0xffffffffu) {
                 break;
             }
+            var holds = 0u;
             for (var q = 0u; q < merged; q = q + 1u) {
                 if (heads[q] == next) {
+                    holds = holds | (1u << q);
                     offsets[q] = offsets[q] + 1u;
                     heads[q] = select(0xffffffffu, light_indices[offsets[q]], offsets[q] < ends[q]);
                 }
             }
-            if (tile_keeps(next, lo3, hi3, box_c, box_r)) {
+            if (tile_keeps(next, b.lo, b.hi, b.c, b.r)) {
                 tile_indices_out[out + count] = next;
+                if (masks) {
+                    tile_indices_out[out + room + count] = holds;
+                }
                 count = count + 1u;
             }
         }
+        if (masks) {
+            return BuiltList(GpuCluster(out, count), work, out + room);
+        }
     }
-    tile_ranges_out[tile] = GpuCluster(out, count);
+    return BuiltList(GpuCluster(out, count), work, TILE_FALLBACK);
+}
+
+// The bits of the clusters of `inner` within the span `outer` (cluster q of
+// `outer` is bit q).
+fn span_bits(outer: ClusterSpan, inner: ClusterSpan) -> u32 {
+    var bits = 0u;
+    let merged = outer.span.x * outer.span.y * outer.span.z;
+    let lo = vec3<u32>(inner.c0, inner.k0);
+    let hi = lo + inner.span;
+    for (var q = 0u; q < merged; q = q + 1u) {
+        let c = vec3<u32>(outer.c0, outer.k0)
+            + vec3<u32>(q % outer.span.x, (q / outer.span.x) % outer.span.y, q / (outer.span.x * outer.span.y));
+        if (all(c >= lo) && all(c < hi)) {
+            bits = bits | (1u << q);
+        }
+    }
+    return bits;
+}
+
+// One invocation per block of TILE_BLOCK x TILE_BLOCK tiles. The block's
+// list is built once from its clusters (with, for each light, the clusters
+// that hold it); each tile then keeps the block's lights that its own
+// clusters hold and that `tile_keeps` keeps for its own box. That is the
+// list a tile would build alone, less lights that touch no point of the
+// block's box, which reach none of its pixels. A block whose list falls back
+// builds each tile's list alone.
+@compute @workgroup_size(64, 1, 1)
+fn cs_tile_lists(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let size = textureDimensions(prepass_depth);
+    let tiles = vec2<u32>(frame.tile_columns, (size.y + TILE_SIZE - 1u) / TILE_SIZE);
+    let blocks = (tiles + vec2<u32>(TILE_BLOCK - 1u)) / TILE_BLOCK;
+    if (gid.x >= blocks.x * blocks.y) {
+        return;
+    }
+    let first = vec2<u32>(gid.x % blocks.x, gid.x / blocks.x) * TILE_BLOCK;
+    let last = min(first + vec2<u32>(TILE_BLOCK), tiles);
+    var boxes: array<TileBox, TILE_BLOCK * TILE_BLOCK>;
+    var block = TileBox(vec4<f32>(TILE_BIG), vec4<f32>(-TILE_BIG));
+    var covered = 0u;
+    for (var s = 0u; s < TILE_BLOCK * TILE_BLOCK; s = s + 1u) {
+        let t = first + vec2<u32>(s % TILE_BLOCK, s / TILE_BLOCK);
+        if (all(t < last)) {
+            let origin = t * TILE_SIZE;
+            let b = tile_box(origin, min(origin + vec2<u32>(TILE_SIZE), size));
+            boxes[s] = b;
+            if (b.lo.w <= b.hi.w) {
+                block = TileBox(min(block.lo, b.lo), max(block.hi, b.hi));
+                covered = covered + 1u;
+            }
+        }
+    }
+    let block_origin = first * TILE_SIZE;
+    let block_end = min(last * TILE_SIZE, size);
+    var built = BuiltList(GpuCluster(0u, 0u), 0u, TILE_FALLBACK);
+    var block_box: PaddedBox;
+    if (covered > 1u) {
+        block_box = padded_box(block);
+        built = build_list(block_origin, block_end, block_box, TILE_WORK, true);
+    }
+    var spent = built.work;
+    let list = built.range;
+    for (var s = 0u; s < TILE_BLOCK * TILE_BLOCK; s = s + 1u) {
+        let t = first + vec2<u32>(s % TILE_BLOCK, s / TILE_BLOCK);
+        if (!all(t < last)) {
+            continue;
+        }
+        let tile = t.y * tiles.x + t.x;
+        let b = boxes[s];
+        if (b.lo.w > b.hi.w) {
+            // Nothing drawn in this tile.
+            tile_ranges_out[tile] = GpuCluster(0u, 0u);
+            continue;
+        }
+        let origin = t * TILE_SIZE;
+        let end = min(origin + vec2<u32>(TILE_SIZE), size);
+        let pb = padded_box(b);
+        if (covered == 1u || list.count == TILE_FALLBACK) {
+            let own = build_list(origin, end, pb, TILE_BUDGET - spent, false);
+            spent = spent + own.work;
+            tile_ranges_out[tile] = own.range;
+            continue;
+        }
+        if (list.count == 0u) {
+            tile_ranges_out[tile] = GpuCluster(0u, 0u);
+            continue;
+        }
+        let out = atomicAdd(&tile_alloc[0], list.count);
+        if (spent + list.count > TILE_BUDGET || out + list.count > atomicLoad(&tile_alloc[1])) {
+            tile_ranges_out[tile] = GpuCluster(0u, TILE_FALLBACK);
+            continue;
+        }
+        spent = spent + list.count;
+        let bits = span_bits(cluster_span(block_origin, block_end, block_box), cluster_span(origin, end, pb));
+        var count = 0u;
+        for (var i = 0u; i < list.count; i = i + 1u) {
+            let l = tile_indices_out[list.offset + i];
+            var held = 1u;
+            if (built.masks != TILE_FALLBACK) {
+                held = tile_indices_out[built.masks + i];
+            }
+            if ((held & bits) != 0u && tile_keeps(l, pb.lo, pb.hi, pb.c, pb.r)) {
+                tile_indices_out[out + count] = l;
+                count = count + 1u;
+            }
+        }
+        tile_ranges_out[tile] = GpuCluster(out, count);
+    }
 }

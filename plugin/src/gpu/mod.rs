@@ -30,14 +30,21 @@ pub const MIN_LIGHT_DIST: f32 = 1e-12;
 pub const TILE_SIZE: u32 = 4;
 /// `count` of a tile whose pixels use their cluster lists instead of a tile list.
 pub const TILE_FALLBACK: u32 = u32::MAX;
-/// Invocations of one tile-list workgroup (one tile each).
+/// Invocations of one tile-list workgroup (one block of tiles each).
 pub const TILE_THREADS: u32 = 64;
+/// Tile-list blocks are `TILE_BLOCK` × `TILE_BLOCK` tiles: a block's list is
+/// built once from its clusters, and its tiles keep from it what reaches
+/// their own boxes.
+pub const TILE_BLOCK: u32 = 2;
 /// The most clusters one tile list is merged from; a tile spanning more falls back.
 pub const TILE_MERGE: u32 = 16;
 /// The most loop iterations one tile's list building may take; a tile that
 /// needs more falls back. llvmpipe (lavapipe) ends a shader invocation's
 /// loops after 65,535 iterations in all, which would cut a long list short.
 pub const TILE_WORK: u32 = 32768;
+/// The most loop iterations one block's lists may take in all (below
+/// llvmpipe's 65,535); a tile past it falls back.
+pub const TILE_BUDGET: u32 = 61440;
 /// The empty bound of the tile-box reduction.
 pub const TILE_BIG: f32 = 3.0e38;
 
@@ -56,6 +63,8 @@ pub const SHADER_CONSTANTS: &[(&str, f64)] = &[
     ("TILE_THREADS", TILE_THREADS as f64),
     ("TILE_MERGE", TILE_MERGE as f64),
     ("TILE_WORK", TILE_WORK as f64),
+    ("TILE_BUDGET", TILE_BUDGET as f64),
+    ("TILE_BLOCK", TILE_BLOCK as f64),
     ("TILE_BIG", TILE_BIG as f64),
 ];
 

@@ -7,13 +7,15 @@
 //! always a subset of its pixels' cluster lists, so the probe, per-vertex
 //! shading and the stats keep reading the CPU data.
 //!
-//! Each tile reserves room for every light its clusters list (the kept ones
-//! are fewer), in an output buffer that starts at 64 entries per tile. A tile
-//! that does not fit falls back to its pixels' cluster lists, and the next
-//! frames grow the buffer: every frame copies the entry count back without
-//! waiting, and a count over the capacity reallocates it, so the fallback
-//! lasts a frame or two. Tiles spanning more than 16 clusters, or whose merge
-//! would run past lavapipe's loop limit (see `TILE_WORK`), fall back too.
+//! One invocation builds the lists of a block of 2×2 tiles: the block's list
+//! once from its clusters, then each tile's from the block's. Each list
+//! reserves room for every light it reads (the kept ones are fewer), in an
+//! output buffer that starts at 64 entries per tile. A tile that does not fit
+//! falls back to its pixels' cluster lists, and the next frames grow the
+//! buffer: every frame copies the entry count back without waiting, and a
+//! count over the capacity reallocates it, so the fallback lasts a frame or
+//! two. Tiles spanning more than 16 clusters, or whose merge would run past
+//! lavapipe's loop limit (see `TILE_WORK` and `TILE_BUDGET`), fall back too.
 
 use super::resources::{SyncedBuffer, buffer_entry, frame_uniform_entry, storage_entry};
 use super::timing::TimedPass;
@@ -22,7 +24,7 @@ use crate::gpu::{GpuCluster, GpuLight};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use crate::gpu::TILE_THREADS;
+use crate::gpu::{TILE_BLOCK, TILE_THREADS};
 pub use crate::gpu::{TILE_FALLBACK, TILE_SIZE};
 /// Initial output entries per tile.
 const ENTRIES_PER_TILE: u64 = 64;
@@ -386,7 +388,7 @@ impl Renderer {
             pass.dispatch_workgroups(
                 {
                     let (columns, rows) = tile_grid(t.size);
-                    (columns * rows).div_ceil(TILE_THREADS)
+                    (columns.div_ceil(TILE_BLOCK) * rows.div_ceil(TILE_BLOCK)).div_ceil(TILE_THREADS)
                 },
                 1,
                 1,
