@@ -158,6 +158,10 @@ fn local_terms(i: u32, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, obj: GpuObject)
     if (HAS_SPOT && lights[i].kind == LIGHT_SPOT) {
         let cd = dot(lights[i].direction, -l);
         let t = clamp((cd - lights[i].cos_outer) * lights[i].inv_cone_span, 0.0, 1.0);
+        // Outside its cone a spot light adds exactly 0 too.
+        if (t == 0.0) {
+            return LightTerms(0.0, vec3<f32>(0.0), vec3<f32>(0.0));
+        }
         factor = factor * t * t;
     }
     return phong_terms(l, factor, lights[i].diffuse, lights[i].specular, n, v, obj);
