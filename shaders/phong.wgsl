@@ -681,15 +681,14 @@ struct BuiltList {
     masks: u32,
 }
 
-// The list of the pixels in [origin, end) with box `b`: the lights of the
-// clusters they can fall in (their lists merged, each light once, ascending)
-// that `tile_keeps` keeps. With `masks`, the bits of the merged lists that
+// The list of pixels with box `b` that can fall in the clusters `cs`
+// (`cluster_span`): the lights of those clusters (their lists merged, each
+// light once, ascending) that `tile_keeps` keeps. With `masks`, the bits of the merged lists that
 // hold each kept light (bit q: cluster q of the span) are written too, at
 // `masks` on. Falls back if it would take more than
 // `budget` loop iterations or does not fit the output buffer.
-fn build_list(origin: vec2<u32>, end: vec2<u32>, b: PaddedBox, budget: u32, masks: bool) -> BuiltList {
+fn build_list(cs: ClusterSpan, b: PaddedBox, budget: u32, masks: bool) -> BuiltList {
     let fallback = BuiltList(GpuCluster(0u, TILE_FALLBACK), 0u, TILE_FALLBACK);
-    let cs = cluster_span(origin, end, b);
     let merged = cs.span.x * cs.span.y * cs.span.z;
     if (merged > TILE_MERGE) {
         return fallback;
@@ -821,10 +820,11 @@ fn cs_tile_lists(@builtin(global_invocation_id) gid: vec3<u32>) {
     let block_origin = first * TILE_SIZE;
     let block_end = min(last * TILE_SIZE, size);
     var built = BuiltList(GpuCluster(0u, 0u), 0u, TILE_FALLBACK);
-    var block_box: PaddedBox;
+    var block_span: ClusterSpan;
     if (covered > 1u) {
-        block_box = padded_box(block);
-        built = build_list(block_origin, block_end, block_box, TILE_WORK, true);
+        let block_box = padded_box(block);
+        block_span = cluster_span(block_origin, block_end, block_box);
+        built = build_list(block_span, block_box, TILE_WORK, true);
     }
     var spent = built.work;
     let list = built.range;
@@ -840,17 +840,19 @@ fn cs_tile_lists(@builtin(global_invocation_id) gid: vec3<u32>) {
             tile_ranges_out[tile] = GpuCluster(0u, 0u);
             continue;
         }
+        if (covered > 1u && list.count == 0u) {
+            // The block's list is empty, so is the tile's.
+            tile_ranges_out[tile] = GpuCluster(0u, 0u);
+            continue;
+        }
         let origin = t * TILE_SIZE;
         let end = min(origin + vec2<u32>(TILE_SIZE), size);
         let pb = padded_box(b);
+        let span = cluster_span(origin, end, pb);
         if (covered == 1u || list.count == TILE_FALLBACK) {
-            let own = build_list(origin, end, pb, TILE_BUDGET - spent, false);
+            let own = build_list(span, pb, TILE_BUDGET - spent, false);
             spent = spent + own.work;
             tile_ranges_out[tile] = own.range;
-            continue;
-        }
-        if (list.count == 0u) {
-            tile_ranges_out[tile] = GpuCluster(0u, 0u);
             continue;
         }
         let out = atomicAdd(&tile_alloc[0], list.count);
@@ -859,7 +861,7 @@ fn cs_tile_lists(@builtin(global_invocation_id) gid: vec3<u32>) {
             continue;
         }
         spent = spent + list.count;
-        let bits = span_bits(cluster_span(block_origin, block_end, block_box), cluster_span(origin, end, pb));
+        let bits = span_bits(block_span, span);
         var count = 0u;
         for (var i = 0u; i < list.count; i = i + 1u) {
             let l = tile_indices_out[list.offset + i];
