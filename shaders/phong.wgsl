@@ -531,8 +531,9 @@ fn fs_vertex_aov(in: VertexVarying) -> AovOut {
 // of that point's cluster, whose slice lies between the tile's extremes, and
 // the point lies in the (padded) box, so the light is kept. A tile that
 // spans more than TILE_MERGE clusters, whose merge would take more than
-// TILE_WORK loop iterations, or whose list does not fit the output buffer, is
-// marked TILE_FALLBACK and its pixels use their cluster lists.
+// TILE_WORK loop iterations or more than its lane group has left of
+// TILE_BUDGET, or whose list does not fit the output buffer, is marked
+// TILE_FALLBACK and its pixels use their cluster lists.
 // No barriers: on a CPU rasterizer such as lavapipe, workgroup barriers cost
 // more than the whole list building.
 
@@ -542,12 +543,26 @@ fn fs_vertex_aov(in: VertexVarying) -> AovOut {
 @group(2) @binding(2) var<storage, read_write> tile_indices_out: array<u32>;
 // [0]: entries allocated so far this frame; [1]: the capacity of tile_indices_out.
 @group(2) @binding(3) var<storage, read_write> tile_alloc: array<atomic<u32>, 2>;
+// Loop iterations reserved so far by each group of TILE_LANES invocations.
+// llvmpipe runs a compute shader's invocations as SIMD batches of
+// consecutive local indices (8 lanes at 256 bits, 4 at 128), and its loop
+// limit counts a batch's iterations, so the invocations of a batch share one
+// budget: each reserves its worst case here before it loops, and the sum of
+// the reservations bounds what the batch can spend.
+var<workgroup> tile_spent: array<atomic<u32>, TILE_THREADS / TILE_LANES>;
+
+// Reserves `work` loop iterations of lane group `g`'s TILE_BUDGET; false
+// (the reservation kept, so later ones stay conservative) past it.
+fn reserve(g: u32, work: u32) -> bool {
+    return atomicAdd(&tile_spent[g], work) + work <= TILE_BUDGET;
+}
 
 const TILE_THREADS: u32 = 64u;
 const TILE_MERGE: u32 = 16u;
 const TILE_WORK: u32 = 32768u;
 const TILE_BUDGET: u32 = 61440u;
-const TILE_BLOCK: u32 = 2u;
+const TILE_LANES: u32 = 8u;
+const TILE_BLOCK: u32 = 4u;
 const TILE_BIG: f32 = 3.0e38;
 
 // Cluster `q` of the box of clusters from column `c0`, slice `k0`, `span` wide (x fastest).
@@ -558,28 +573,36 @@ fn range_cluster(q: u32, c0: vec2<u32>, k0: u32, span: vec3<u32>) -> u32 {
     return (z * frame.grid.y + y) * frame.grid.x + x;
 }
 
-// Whether light `l`'s bounding sphere touches the box [lo, hi].
-fn touches_box(l: u32, lo: vec3<f32>, hi: vec3<f32>) -> bool {
-    let b = light_bounds[l];
+// Whether the bounding sphere `b` (centre xyz, radius w) touches the box [lo, hi].
+fn sphere_touches_box(b: vec4<f32>, lo: vec3<f32>, hi: vec3<f32>) -> bool {
     let d = max(lo - b.xyz, vec3<f32>(0.0)) + max(b.xyz - hi, vec3<f32>(0.0));
     let r = b.w * (1.0 + 1e-5);
     return dot(d, d) <= r * r;
 }
 
-// Whether spot light `l`'s cone can touch the sphere (c, r): the CPU's
-// `cone_touches_sphere` without its reach test (the bounding sphere, tested
-// first, covers the reach). `sin φ` comes from `cos φ` here, which loses
-// precision for small angles: the slack of 1e-3 |c - apex| covers it, so the
-// test stays conservative.
-fn cone_touches(l: u32, c: vec3<f32>, r: f32) -> bool {
-    let v = c - lights[l].position;
+// Whether light `l`'s bounding sphere touches the box [lo, hi].
+fn touches_box(l: u32, lo: vec3<f32>, hi: vec3<f32>) -> bool {
+    return sphere_touches_box(light_bounds[l], lo, hi);
+}
+
+// Whether a cone (apex, unit axis, cos φ) can touch the sphere (c, r): the
+// CPU's `cone_touches_sphere` without its reach test (the bounding sphere,
+// tested first, covers the reach). `sin φ` comes from `cos φ` here, which
+// loses precision for small angles: the slack of 1e-3 |c - apex| covers it,
+// so the test stays conservative.
+fn cone_touches_sphere(apex: vec3<f32>, axis: vec3<f32>, cos_o: f32, c: vec3<f32>, r: f32) -> bool {
+    let v = c - apex;
     let len_sq = dot(v, v);
-    let along = dot(v, lights[l].direction);
+    let along = dot(v, axis);
     let across = sqrt(max(len_sq - along * along, 0.0));
-    let cos_o = lights[l].cos_outer;
     let sin_o = sqrt(max(1.0 - cos_o * cos_o, 0.0));
     let slack = r + 1e-3 * sqrt(len_sq);
     return cos_o * across - along * sin_o <= slack && along >= -slack;
+}
+
+// Whether spot light `l`'s cone can touch the sphere (c, r).
+fn cone_touches(l: u32, c: vec3<f32>, r: f32) -> bool {
+    return cone_touches_sphere(lights[l].position, lights[l].direction, lights[l].cos_outer, c, r);
 }
 
 // Whether light `l` stays in a tile list: its bounding sphere touches the
@@ -673,11 +696,10 @@ fn cluster_span(origin: vec2<u32>, end: vec2<u32>, b: PaddedBox) -> ClusterSpan 
     return ClusterSpan(c0, k0, vec3<u32>(c1.x - c0.x + 1u, c1.y - c0.y + 1u, k1 - k0 + 1u));
 }
 
-// A list built into tile_indices_out, the loop iterations it took, and
+// A list built into tile_indices_out and
 // where its masks start (TILE_FALLBACK: every light is in bit 0's list).
 struct BuiltList {
     range: GpuCluster,
-    work: u32,
     masks: u32,
 }
 
@@ -685,10 +707,11 @@ struct BuiltList {
 // (`cluster_span`): the lights of those clusters (their lists merged, each
 // light once, ascending) that `tile_keeps` keeps. With `masks`, the bits of the merged lists that
 // hold each kept light (bit q: cluster q of the span) are written too, at
-// `masks` on. Falls back if it would take more than
-// `budget` loop iterations or does not fit the output buffer.
-fn build_list(cs: ClusterSpan, b: PaddedBox, budget: u32, masks: bool) -> BuiltList {
-    let fallback = BuiltList(GpuCluster(0u, TILE_FALLBACK), 0u, TILE_FALLBACK);
+// `masks` on. Falls back if it would take more than TILE_WORK loop
+// iterations or more than lane group `g` has left, or does not fit the
+// output buffer.
+fn build_list(cs: ClusterSpan, b: PaddedBox, g: u32, masks: bool) -> BuiltList {
+    let fallback = BuiltList(GpuCluster(0u, TILE_FALLBACK), TILE_FALLBACK);
     let merged = cs.span.x * cs.span.y * cs.span.z;
     if (merged > TILE_MERGE) {
         return fallback;
@@ -704,7 +727,7 @@ fn build_list(cs: ClusterSpan, b: PaddedBox, budget: u32, masks: bool) -> BuiltL
         room = room + r.count;
     }
     if (room == 0u) {
-        return BuiltList(GpuCluster(0u, 0u), 0u, TILE_FALLBACK);
+        return BuiltList(GpuCluster(0u, 0u), TILE_FALLBACK);
     }
     // Loop iterations the list building takes at most. Past the budget the
     // list falls back: llvmpipe (lavapipe) stops any shader invocation's
@@ -713,10 +736,10 @@ fn build_list(cs: ClusterSpan, b: PaddedBox, budget: u32, masks: bool) -> BuiltL
     if (merged > 1u) {
         work = room * (1u + 2u * merged);
     }
-    if (work > min(TILE_WORK, budget)) {
+    if (work > TILE_WORK || !reserve(g, work)) {
         return fallback;
     }
-    let entries = select(room, 2u * room, masks && merged > 1u);
+    let entries = select(room, 2u * room, masks);
     let out = atomicAdd(&tile_alloc[0], entries);
     if (out + entries > atomicLoad(&tile_alloc[1])) {
         return fallback;
@@ -727,6 +750,9 @@ fn build_list(cs: ClusterSpan, b: PaddedBox, budget: u32, masks: bool) -> BuiltL
             let l = light_indices[i];
             if (tile_keeps(l, b.lo, b.hi, b.c, b.r)) {
                 tile_indices_out[out + count] = l;
+                if (masks) {
+                    tile_indices_out[out + room + count] = 1u;
+                }
                 count = count + 1u;
             }
         }
@@ -761,11 +787,8 @@ fn build_list(cs: ClusterSpan, b: PaddedBox, budget: u32, masks: bool) -> BuiltL
                 count = count + 1u;
             }
         }
-        if (masks) {
-            return BuiltList(GpuCluster(out, count), work, out + room);
-        }
     }
-    return BuiltList(GpuCluster(out, count), work, TILE_FALLBACK);
+    return BuiltList(GpuCluster(out, count), select(TILE_FALLBACK, out + room, masks));
 }
 
 // The bits of the clusters of `inner` within the span `outer` (cluster q of
@@ -791,9 +814,11 @@ fn span_bits(outer: ClusterSpan, inner: ClusterSpan) -> u32 {
 // clusters hold and that `tile_keeps` keeps for its own box. That is the
 // list a tile would build alone, less lights that touch no point of the
 // block's box, which reach none of its pixels. A block whose list falls back
-// builds each tile's list alone.
+// builds each tile's list alone. Every list reserves its loop iterations
+// from its lane group's TILE_BUDGET first (`reserve`) and falls back past it.
 @compute @workgroup_size(64, 1, 1)
-fn cs_tile_lists(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn cs_tile_lists(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) li: u32) {
+    let g = li / TILE_LANES;
     let size = textureDimensions(prepass_depth);
     let tiles = vec2<u32>(frame.tile_columns, (size.y + TILE_SIZE - 1u) / TILE_SIZE);
     let blocks = (tiles + vec2<u32>(TILE_BLOCK - 1u)) / TILE_BLOCK;
@@ -819,61 +844,126 @@ fn cs_tile_lists(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let block_origin = first * TILE_SIZE;
     let block_end = min(last * TILE_SIZE, size);
-    var built = BuiltList(GpuCluster(0u, 0u), 0u, TILE_FALLBACK);
+    var built = BuiltList(GpuCluster(0u, 0u), TILE_FALLBACK);
     var block_span: ClusterSpan;
     if (covered > 1u) {
         let block_box = padded_box(block);
         block_span = cluster_span(block_origin, block_end, block_box);
-        built = build_list(block_span, block_box, TILE_WORK, true);
+        built = build_list(block_span, block_box, g, true);
     }
-    var spent = built.work;
     let list = built.range;
-    for (var s = 0u; s < TILE_BLOCK * TILE_BLOCK; s = s + 1u) {
+    let n = TILE_BLOCK * TILE_BLOCK;
+    if (covered == 1u || list.count == TILE_FALLBACK) {
+        // Each tile alone.
+        for (var s = 0u; s < n; s = s + 1u) {
+            let t = first + vec2<u32>(s % TILE_BLOCK, s / TILE_BLOCK);
+            if (!all(t < last)) {
+                continue;
+            }
+            let tile = t.y * tiles.x + t.x;
+            let b = boxes[s];
+            if (b.lo.w > b.hi.w) {
+                // Nothing drawn in this tile.
+                tile_ranges_out[tile] = GpuCluster(0u, 0u);
+                continue;
+            }
+            let origin = t * TILE_SIZE;
+            let pb = padded_box(b);
+            let span = cluster_span(origin, min(origin + vec2<u32>(TILE_SIZE), size), pb);
+            tile_ranges_out[tile] = build_list(span, pb, g, false).range;
+        }
+        return;
+    }
+    // From the block's list: each light tested against every tile of the
+    // block at once (its bound and cone read once), its tiles noted in a
+    // mask over its cluster bits; then one allocation for the block, and
+    // each light written to the lists of its tiles, in list order.
+    var pbs: array<PaddedBox, TILE_BLOCK * TILE_BLOCK>;
+    var bits: array<u32, TILE_BLOCK * TILE_BLOCK>;
+    var counts: array<u32, TILE_BLOCK * TILE_BLOCK>;
+    for (var s = 0u; s < n; s = s + 1u) {
+        bits[s] = 0u;
+        counts[s] = 0u;
+        let t = first + vec2<u32>(s % TILE_BLOCK, s / TILE_BLOCK);
+        if (all(t < last) && boxes[s].lo.w <= boxes[s].hi.w && list.count != 0u) {
+            let origin = t * TILE_SIZE;
+            pbs[s] = padded_box(boxes[s]);
+            bits[s] = span_bits(block_span, cluster_span(origin, min(origin + vec2<u32>(TILE_SIZE), size), pbs[s]));
+        }
+    }
+    // Loop iterations: each light's tile tests, then its writes.
+    var fallback = !reserve(g, list.count * (n + 1u));
+    var total = 0u;
+    if (!fallback) {
+        for (var i = 0u; i < list.count; i = i + 1u) {
+            let l = tile_indices_out[list.offset + i];
+            let held = tile_indices_out[built.masks + i];
+            let bound = light_bounds[l];
+            let spot = HAS_SPOT && lights[l].kind == LIGHT_SPOT;
+            var apex = vec3<f32>(0.0);
+            var axis = vec3<f32>(0.0);
+            var cos_o = 0.0;
+            if (spot) {
+                apex = lights[l].position;
+                axis = lights[l].direction;
+                cos_o = lights[l].cos_outer;
+            }
+            var keep = 0u;
+            for (var s = 0u; s < n; s = s + 1u) {
+                let pb = pbs[s];
+                if ((held & bits[s]) != 0u && sphere_touches_box(bound, pb.lo, pb.hi)
+                    && (!spot || cone_touches_sphere(apex, axis, cos_o, pb.c, pb.r))) {
+                    keep = keep | (1u << s);
+                    counts[s] = counts[s] + 1u;
+                }
+            }
+            tile_indices_out[built.masks + i] = keep;
+            total = total + countOneBits(keep);
+        }
+        fallback = !reserve(g, list.count + total);
+    }
+    var out = 0u;
+    if (!fallback && total != 0u) {
+        out = atomicAdd(&tile_alloc[0], total);
+        fallback = out + total > atomicLoad(&tile_alloc[1]);
+    }
+    var cursor: array<u32, TILE_BLOCK * TILE_BLOCK>;
+    var at = out;
+    for (var s = 0u; s < n; s = s + 1u) {
+        cursor[s] = at;
+        at = at + counts[s];
+    }
+    if (!fallback) {
+        for (var i = 0u; i < list.count; i = i + 1u) {
+            var keep = tile_indices_out[built.masks + i];
+            if (keep == 0u) {
+                continue;
+            }
+            let l = tile_indices_out[list.offset + i];
+            loop {
+                let s = firstTrailingBit(keep);
+                tile_indices_out[cursor[s]] = l;
+                cursor[s] = cursor[s] + 1u;
+                keep = keep & (keep - 1u);
+                if (keep == 0u) {
+                    break;
+                }
+            }
+        }
+    }
+    for (var s = 0u; s < n; s = s + 1u) {
         let t = first + vec2<u32>(s % TILE_BLOCK, s / TILE_BLOCK);
         if (!all(t < last)) {
             continue;
         }
-        let tile = t.y * tiles.x + t.x;
-        let b = boxes[s];
-        if (b.lo.w > b.hi.w) {
-            // Nothing drawn in this tile.
-            tile_ranges_out[tile] = GpuCluster(0u, 0u);
-            continue;
-        }
-        if (covered > 1u && list.count == 0u) {
-            // The block's list is empty, so is the tile's.
-            tile_ranges_out[tile] = GpuCluster(0u, 0u);
-            continue;
-        }
-        let origin = t * TILE_SIZE;
-        let end = min(origin + vec2<u32>(TILE_SIZE), size);
-        let pb = padded_box(b);
-        let span = cluster_span(origin, end, pb);
-        if (covered == 1u || list.count == TILE_FALLBACK) {
-            let own = build_list(span, pb, TILE_BUDGET - spent, false);
-            spent = spent + own.work;
-            tile_ranges_out[tile] = own.range;
-            continue;
-        }
-        let out = atomicAdd(&tile_alloc[0], list.count);
-        if (spent + list.count > TILE_BUDGET || out + list.count > atomicLoad(&tile_alloc[1])) {
-            tile_ranges_out[tile] = GpuCluster(0u, TILE_FALLBACK);
-            continue;
-        }
-        spent = spent + list.count;
-        let bits = span_bits(block_span, span);
-        var count = 0u;
-        for (var i = 0u; i < list.count; i = i + 1u) {
-            let l = tile_indices_out[list.offset + i];
-            var held = 1u;
-            if (built.masks != TILE_FALLBACK) {
-                held = tile_indices_out[built.masks + i];
-            }
-            if ((held & bits) != 0u && tile_keeps(l, pb.lo, pb.hi, pb.c, pb.r)) {
-                tile_indices_out[out + count] = l;
-                count = count + 1u;
+        var range = GpuCluster(0u, 0u);
+        if (boxes[s].lo.w <= boxes[s].hi.w && list.count != 0u) {
+            if (fallback) {
+                range = GpuCluster(0u, TILE_FALLBACK);
+            } else {
+                range = GpuCluster(cursor[s] - counts[s], counts[s]);
             }
         }
-        tile_ranges_out[tile] = GpuCluster(out, count);
+        tile_ranges_out[t.y * tiles.x + t.x] = range;
     }
 }

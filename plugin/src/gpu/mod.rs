@@ -35,16 +35,20 @@ pub const TILE_THREADS: u32 = 64;
 /// Tile-list blocks are `TILE_BLOCK` × `TILE_BLOCK` tiles: a block's list is
 /// built once from its clusters, and its tiles keep from it what reaches
 /// their own boxes.
-pub const TILE_BLOCK: u32 = 2;
+pub const TILE_BLOCK: u32 = 4;
 /// The most clusters one tile list is merged from; a tile spanning more falls back.
 pub const TILE_MERGE: u32 = 16;
 /// The most loop iterations one tile's list building may take; a tile that
 /// needs more falls back. llvmpipe (lavapipe) ends a shader invocation's
 /// loops after 65,535 iterations in all, which would cut a long list short.
 pub const TILE_WORK: u32 = 32768;
-/// The most loop iterations one block's lists may take in all (below
-/// llvmpipe's 65,535); a tile past it falls back.
+/// The most loop iterations the lists of one SIMD batch of tile-list
+/// invocations may take in all (below llvmpipe's 65,535, which counts a
+/// batch's iterations); a tile past it falls back.
 pub const TILE_BUDGET: u32 = 61440;
+/// Invocations that share one [`TILE_BUDGET`]: llvmpipe's widest SIMD batch
+/// (8 lanes of 32 bits at 256 bits; a narrower batch is a subset).
+pub const TILE_LANES: u32 = 8;
 /// The empty bound of the tile-box reduction.
 pub const TILE_BIG: f32 = 3.0e38;
 
@@ -64,6 +68,7 @@ pub const SHADER_CONSTANTS: &[(&str, f64)] = &[
     ("TILE_MERGE", TILE_MERGE as f64),
     ("TILE_WORK", TILE_WORK as f64),
     ("TILE_BUDGET", TILE_BUDGET as f64),
+    ("TILE_LANES", TILE_LANES as f64),
     ("TILE_BLOCK", TILE_BLOCK as f64),
     ("TILE_BIG", TILE_BIG as f64),
 ];

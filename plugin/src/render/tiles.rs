@@ -7,15 +7,20 @@
 //! always a subset of its pixels' cluster lists, so the probe, per-vertex
 //! shading and the stats keep reading the CPU data.
 //!
-//! One invocation builds the lists of a block of 2×2 tiles: the block's list
-//! once from its clusters, then each tile's from the block's. Each list
-//! reserves room for every light it reads (the kept ones are fewer), in an
-//! output buffer that starts at 64 entries per tile. A tile that does not fit
+//! One invocation builds the lists of a block of 4×4 tiles
+//! ([`TILE_BLOCK`](crate::gpu::TILE_BLOCK)): the block's list once from its
+//! clusters, then each of its lights is tested against all 16 tile boxes at
+//! once and written to the lists of the tiles it touches. The block's list
+//! reserves room for every light it reads (the kept ones are fewer), and its
+//! tiles' lists exactly what they keep, in an output buffer that starts at
+//! 64 entries per tile. A tile that does not fit
 //! falls back to its pixels' cluster lists, and the next frames grow the
 //! buffer: every frame copies the entry count back without waiting, and a
 //! count over the capacity reallocates it, so the fallback lasts a frame or
 //! two. Tiles spanning more than 16 clusters, or whose merge would run past
-//! lavapipe's loop limit (see `TILE_WORK` and `TILE_BUDGET`), fall back too.
+//! lavapipe's loop limit (see `TILE_WORK`, `TILE_BUDGET` and `TILE_LANES`:
+//! the limit counts a SIMD batch's iterations, so the invocations of a batch
+//! share one budget), fall back too.
 
 use super::resources::{SyncedBuffer, buffer_entry, frame_uniform_entry, storage_entry};
 use super::timing::TimedPass;
