@@ -5,16 +5,21 @@
 //! reaching), the per-pixel excess, and the lights missed against brute force
 //! with the same culling radii.
 //!
-//! `cargo run --release -p lantern-benches --bin shading_cost -- [--frames 3] [--counts 256,1000,10000] [--grid 16x9x24] [--heat-map docs/light-lists-heatmap.png] [--single-sided]`
+//! `cargo run --release -p lantern-benches --bin shading_cost -- [--frames 3] [--counts 256,1000,10000] [--grid 16x9x24] [--heat-map docs/light-lists-heatmap.png] [--single-sided] [--light-order grid|distance|shuffled]`
 //!
 //! `--single-sided`: every drawable is [`SingleSided`](lantern::SingleSided)
 //! (back faces culled; the scene shows none).
+//!
+//! `--light-order`: the order the lights take in the packed array, and so in
+//! every cluster and tile list (ascending in light index): `grid` (the
+//! default, row by row over the floor), `distance` (nearest the camera
+//! first) or `shuffled` (a fixed random permutation). The scene is the same.
 //!
 //! Brute force is skipped above 1,000 lights (on lavapipe it would take
 //! minutes per frame).
 
 /// The command line, for `--help`.
-const USAGE: &str = "cargo run --release -p lantern-benches --bin shading_cost -- [--frames 3] [--counts 256,1000,10000] [--grid 16x9x24] [--heat-map docs/light-lists-heatmap.png] [--single-sided]";
+const USAGE: &str = "cargo run --release -p lantern-benches --bin shading_cost -- [--frames 3] [--counts 256,1000,10000] [--grid 16x9x24] [--heat-map docs/light-lists-heatmap.png] [--single-sided] [--light-order grid|distance|shuffled]";
 
 use bevy_app::App;
 use glam::{DVec3, Vec3};
@@ -23,6 +28,58 @@ use lantern::reference::{self, RefLight};
 use lantern::{GpuContext, LightLists, PackedLights};
 use lantern_benches::{floor_scene, frame_renderer, median_frame_time, read_frame};
 use std::time::Duration;
+
+/// `--light-order`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum LightOrder {
+    Grid,
+    Distance,
+    Shuffled,
+}
+
+/// Hands the scene's point lights (each light with its transform) to its
+/// light entities in `order`. The kept lights are packed in entity order, so
+/// this sets the order of every list without changing the scene. Call it
+/// before the first update.
+fn reorder_lights(app: &mut App, order: LightOrder) {
+    if order == LightOrder::Grid {
+        return;
+    }
+    let world = app.world_mut();
+    let eye = world
+        .query_filtered::<&Transform, bevy_ecs::query::With<Camera>>()
+        .single(world)
+        .expect("one camera")
+        .translation;
+    let mut lights: Vec<(bevy_ecs::entity::Entity, PointLight, Transform)> = world
+        .query::<(bevy_ecs::entity::Entity, &PointLight, &Transform)>()
+        .iter(world)
+        .map(|(e, l, t)| (e, *l, *t))
+        .collect();
+    lights.sort_by_key(|l| l.0);
+    let entities: Vec<_> = lights.iter().map(|l| l.0).collect();
+    let mut pairs: Vec<(PointLight, Transform)> = lights.into_iter().map(|(_, l, t)| (l, t)).collect();
+    match order {
+        LightOrder::Grid => {}
+        LightOrder::Distance => pairs.sort_by(|a, b| {
+            let d = |t: &Transform| t.translation.distance_squared(eye);
+            d(&a.1).total_cmp(&d(&b.1))
+        }),
+        LightOrder::Shuffled => {
+            // Fisher–Yates with a fixed LCG: the same permutation every run.
+            let mut state = 0x9e37_79b9_7f4a_7c15u64;
+            for i in (1..pairs.len()).rev() {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                pairs.swap(i, ((state >> 33) % (i as u64 + 1)) as usize);
+            }
+        }
+    }
+    for (e, pair) in entities.into_iter().zip(pairs) {
+        world.entity_mut(e).insert(pair);
+    }
+}
 
 const W: u32 = 1280;
 const H: u32 = 720;
@@ -196,6 +253,7 @@ fn main() {
     let mut grid = ClusterGrid::default();
     let mut heat_map: Option<std::path::PathBuf> = None;
     let mut single_sided = false;
+    let mut order = LightOrder::Grid;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -211,6 +269,14 @@ fn main() {
             "--grid" => grid = parse_grid(&args.next().expect("--grid XxYxZ")),
             "--heat-map" => heat_map = Some(args.next().expect("--heat-map FILE").into()),
             "--single-sided" => single_sided = true,
+            "--light-order" => {
+                order = match args.next().as_deref() {
+                    Some("grid") => LightOrder::Grid,
+                    Some("distance") => LightOrder::Distance,
+                    Some("shuffled") => LightOrder::Shuffled,
+                    _ => lantern_benches::usage_exit(USAGE, "--light-order"),
+                }
+            }
             other => lantern_benches::usage_exit(USAGE, other),
         }
     }
@@ -222,12 +288,13 @@ fn main() {
         }
     };
     println!(
-        "adapter: {}; {W}x{H}; median of {frames} frames (update + GPU wait){}",
+        "adapter: {}; {W}x{H}; median of {frames} frames (update + GPU wait){}; light order {order:?}",
         ctx.describe(),
         if single_sided { "; single-sided drawables" } else { "" }
     );
     let floor_scene = |ctx: &GpuContext, w, h, n, grid, aov, range| {
         let mut app = floor_scene(ctx, w, h, n, grid, aov, range);
+        reorder_lights(&mut app, order);
         if single_sided {
             lantern_benches::make_single_sided(&mut app);
         }
