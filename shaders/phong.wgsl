@@ -580,11 +580,6 @@ fn sphere_touches_box(b: vec4<f32>, lo: vec3<f32>, hi: vec3<f32>) -> bool {
     return dot(d, d) <= r * r;
 }
 
-// Whether light `l`'s bounding sphere touches the box [lo, hi].
-fn touches_box(l: u32, lo: vec3<f32>, hi: vec3<f32>) -> bool {
-    return sphere_touches_box(light_bounds[l], lo, hi);
-}
-
 // Whether a cone (apex, unit axis, cos φ) can touch the sphere (c, r): the
 // CPU's `cone_touches_sphere` without its reach test (the bounding sphere,
 // tested first, covers the reach). `sin φ` comes from `cos φ` here, which
@@ -600,19 +595,15 @@ fn cone_touches_sphere(apex: vec3<f32>, axis: vec3<f32>, cos_o: f32, c: vec3<f32
     return cos_o * across - along * sin_o <= slack && along >= -slack;
 }
 
-// Whether spot light `l`'s cone can touch the sphere (c, r).
-fn cone_touches(l: u32, c: vec3<f32>, r: f32) -> bool {
-    return cone_touches_sphere(lights[l].position, lights[l].direction, lights[l].cos_outer, c, r);
-}
-
 // Whether light `l` stays in a tile list: its bounding sphere touches the
 // tile's box [lo, hi] and, for a spot light, its cone touches the box's
 // bounding sphere (c, r).
 fn tile_keeps(l: u32, lo: vec3<f32>, hi: vec3<f32>, c: vec3<f32>, r: f32) -> bool {
-    if (!touches_box(l, lo, hi)) {
+    if (!sphere_touches_box(light_bounds[l], lo, hi)) {
         return false;
     }
-    return !HAS_SPOT || lights[l].kind != LIGHT_SPOT || cone_touches(l, c, r);
+    return !HAS_SPOT || lights[l].kind != LIGHT_SPOT
+        || cone_touches_sphere(lights[l].position, lights[l].direction, lights[l].cos_outer, c, r);
 }
 
 // The camera-relative box of the covered pixel centres in [origin, end),
@@ -696,8 +687,8 @@ fn cluster_span(origin: vec2<u32>, end: vec2<u32>, b: PaddedBox) -> ClusterSpan 
     return ClusterSpan(c0, k0, vec3<u32>(c1.x - c0.x + 1u, c1.y - c0.y + 1u, k1 - k0 + 1u));
 }
 
-// A list built into tile_indices_out and
-// where its masks start (TILE_FALLBACK: every light is in bit 0's list).
+// A list built into tile_indices_out and where its mask slot starts (one
+// entry per listed light; TILE_FALLBACK when none was reserved).
 struct BuiltList {
     range: GpuCluster,
     masks: u32,
@@ -705,9 +696,11 @@ struct BuiltList {
 
 // The list of pixels with box `b` that can fall in the clusters `cs`
 // (`cluster_span`): the lights of those clusters (their lists merged, each
-// light once, ascending) that `tile_keeps` keeps. With `masks`, the bits of the merged lists that
-// hold each kept light (bit q: cluster q of the span) are written too, at
-// `masks` on. Falls back if it would take more than TILE_WORK loop
+// light once, ascending) that `tile_keeps` keeps. With `masks`, a mask slot
+// is reserved after the list, and a list merged from more than one cluster
+// writes there the bits of the merged lists that hold each kept light (bit
+// q: cluster q of the span); a list from one cluster writes none (every
+// light is in bit 0's list). Falls back if it would take more than TILE_WORK loop
 // iterations or more than lane group `g` has left, or does not fit the
 // output buffer.
 fn build_list(cs: ClusterSpan, b: PaddedBox, g: u32, masks: bool) -> BuiltList {
@@ -750,9 +743,6 @@ fn build_list(cs: ClusterSpan, b: PaddedBox, g: u32, masks: bool) -> BuiltList {
             let l = light_indices[i];
             if (tile_keeps(l, b.lo, b.hi, b.c, b.r)) {
                 tile_indices_out[out + count] = l;
-                if (masks) {
-                    tile_indices_out[out + room + count] = 1u;
-                }
                 count = count + 1u;
             }
         }
@@ -891,13 +881,18 @@ fn cs_tile_lists(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_i
             bits[s] = span_bits(block_span, cluster_span(origin, min(origin + vec2<u32>(TILE_SIZE), size), pbs[s]));
         }
     }
+    // A list from one cluster wrote no masks: every light is in bit 0's list.
+    let one = block_span.span.x * block_span.span.y * block_span.span.z == 1u;
     // Loop iterations: each light's tile tests, then its writes.
     var fallback = !reserve(g, list.count * (n + 1u));
     var total = 0u;
     if (!fallback) {
         for (var i = 0u; i < list.count; i = i + 1u) {
             let l = tile_indices_out[list.offset + i];
-            let held = tile_indices_out[built.masks + i];
+            var held = 1u;
+            if (!one) {
+                held = tile_indices_out[built.masks + i];
+            }
             let bound = light_bounds[l];
             let spot = HAS_SPOT && lights[l].kind == LIGHT_SPOT;
             var apex = vec3<f32>(0.0);
