@@ -459,14 +459,28 @@ impl ClusterLayout {
         let (zn, zf) = self.slice_depths(z);
         let (zn, zf) = self.pad_depths(zn, zf);
         // Row 0 is the top of the screen.
-        let ([sx0, sx1], [sy0, sy1]) = (self.col_slopes[x as usize], self.row_slopes[y as usize]);
-        if self.orthographic {
-            // A box: the tile's extent at every depth.
-            return (Vec3::new(sx0, sy0, -zf), Vec3::new(sx1, sy1, -zn));
+        let (cols, rows) = (self.col_slopes[x as usize], self.row_slopes[y as usize]);
+        let extent = if self.orthographic {
+            Self::slab_extent::<true>
+        } else {
+            Self::slab_extent::<false>
+        };
+        let ((x0, x1), (y0, y1)) = (extent(cols, zn, zf), extent(rows, zn, zf));
+        (Vec3::new(x0, y0, -zf), Vec3::new(x1, y1, -zn))
+    }
+
+    /// A cluster box's extent along one axis, from its column's (or row's)
+    /// padded slopes `[s0, s1]` and its padded slab `[zn, zf]`: the box of
+    /// the cell over the slab. Orthographic: the slopes are the extent at
+    /// every depth. The walk rebuilds boxes with it, so they equal the stored ones.
+    #[inline(always)]
+    fn slab_extent<const ORTHO: bool>([s0, s1]: [f32; 2], zn: f32, zf: f32) -> (f32, f32) {
+        if ORTHO {
+            return (s0, s1);
         }
-        let lo = |s: f32| if s < 0.0 { s * zf } else { s * zn };
-        let hi = |s: f32| if s > 0.0 { s * zf } else { s * zn };
-        (Vec3::new(lo(sx0), lo(sy0), -zf), Vec3::new(hi(sx1), hi(sy1), -zn))
+        let lo = if s0 < 0.0 { s0 * zf } else { s0 * zn };
+        let hi = if s1 > 0.0 { s1 * zf } else { s1 * zn };
+        (lo, hi)
     }
 
     /// The view-space AABB of cluster `(x, y, z)`, inflated for rounding.

@@ -250,6 +250,11 @@ impl ClusterLayout {
             }
             for y in y0..=y1 {
                 let row = self.index(0, y, z);
+                // The cluster boxes are rebuilt from the small slope tables
+                // (`slab_extent`, as `compute_aabb` builds them, so the same
+                // numbers) instead of read from the per-cluster array, whose
+                // lines a walk mostly misses in cache.
+                let (row_lo, row_hi) = Self::slab_extent::<ORTHO>(self.row_slopes[y as usize], zn, zf);
                 // The row's and the slab's parts of the squared distance from the
                 // centre to the cell's cross-section at depth `dc`.
                 let row_part = if EXACT {
@@ -271,7 +276,8 @@ impl ClusterLayout {
                             return true;
                         }
                     }
-                    let (lo, hi) = self.aabbs[row + x as usize];
+                    let (col_lo, col_hi) = Self::slab_extent::<ORTHO>(self.col_slopes[x as usize], zn, zf);
+                    let (lo, hi) = (Vec3::new(col_lo, row_lo, -zf), Vec3::new(col_hi, row_hi, -zn));
                     c.clamp(lo, hi).distance_squared(c) <= r2
                         && (!EXACT || self.sphere_reaches_cell(c, r, reach2, [x, y], [zn, zf]))
                 };
