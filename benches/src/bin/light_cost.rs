@@ -1,8 +1,12 @@
 //! Per-stage CPU cost of Lantern's lights with every light moving: a table of
 //! median times per stage over many frames, for both benchmark layouts.
 //! `read-only` is a floor: one query pass that only reads each light's
-//! translation and range. `update` is the whole `App::update()`: the bench's
-//! own motion system, transform propagation and Lantern's stages.
+//! translation and range, repeated on the same data (so the lights are in
+//! cache). `in-frame` is the same pass run inside the frame where `Cull`
+//! runs, on extra frames interleaved with the kept ones: it finds the lights
+//! just written by the motion system and the propagation, as `Cull` does.
+//! `update` is the whole `App::update()`: the bench's own motion system,
+//! transform propagation and Lantern's stages.
 //!
 //! The level scenes follow (5: a static level of 100k lights with 1k moving
 //! near a walking camera; 6: the same with nothing moving; 7: a million
@@ -23,6 +27,7 @@
 /// The command line, for `--help`.
 const USAGE: &str = "cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--layout a|b] [--count N] [--crossover]";
 
+use bevy_ecs::prelude::*;
 use lantern::prelude::*;
 use lantern::{CullPath, LightStore, PackedLights};
 use lantern_benches::{Layout, Level, app, level_app};
@@ -56,6 +61,30 @@ fn changed_bytes(now: &Arrays, last: Option<&Arrays>) -> usize {
         now.2.indices == l.2.indices,
     ];
     sizes.iter().zip(same).filter(|(_, s)| !s).map(|(n, _)| n).sum()
+}
+
+/// The in-frame floor: on the frames it is switched on, one pass that only
+/// reads every point light's translation and range, run where `Cull` runs
+/// (after transform propagation, before Lantern's stages), so it finds the
+/// lights in the cache state `Cull` finds them in: just written by the motion
+/// system and the propagation. Those frames' own stage times are not kept.
+#[derive(Resource, Default)]
+struct InFrameFloor {
+    on: bool,
+    times: Vec<Duration>,
+}
+
+fn in_frame_floor(mut floor: ResMut<InFrameFloor>, lights: Query<(&PointLight, &GlobalTransform)>) {
+    if !floor.on {
+        return;
+    }
+    let t0 = std::time::Instant::now();
+    let sum: f32 = lights
+        .iter()
+        .map(|(l, t)| t.translation().x + l.range.unwrap_or(0.0))
+        .sum();
+    std::hint::black_box(sum);
+    floor.times.push(t0.elapsed());
 }
 
 fn median(mut v: Vec<Duration>) -> Duration {
@@ -278,7 +307,7 @@ fn main() {
         return;
     }
     println!(
-        "{:<14} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>10}",
+        "{:<14} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>10} {:>10}",
         "layout",
         "lights",
         "visible",
@@ -290,6 +319,7 @@ fn main() {
         "total",
         "ns/light",
         "read-only",
+        "in-frame",
         "update"
     );
     // Last column: the whole `App::update()` (the bench's motion system, transform propagation if any, Lantern).
@@ -303,9 +333,21 @@ fn main() {
             }
             let mut a = app(layout, count, grid);
             tune.apply(&mut a);
+            a.init_resource::<InFrameFloor>().add_systems(
+                bevy_app::PostUpdate,
+                in_frame_floor
+                    .after(bevy_transform::TransformSystems::Propagate)
+                    .before(LanternSystems::Cull),
+            );
             let mut per = [Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new()];
             let mut updates = Vec::new();
             for i in 0..frames + 10 {
+                // After each kept frame, one more with the in-frame floor switched on (its times not kept).
+                if i >= 10 {
+                    a.world_mut().resource_mut::<InFrameFloor>().on = true;
+                    a.update();
+                    a.world_mut().resource_mut::<InFrameFloor>().on = false;
+                }
                 let t0 = std::time::Instant::now();
                 a.update();
                 if i >= 10 {
@@ -332,11 +374,12 @@ fn main() {
                 reads.push(t0.elapsed());
             }
             let read_floor = median(reads);
+            let in_frame = median(std::mem::take(&mut a.world_mut().resource_mut::<InFrameFloor>().times));
             let s = *a.world().resource::<LightingStats>();
             let m: Vec<Duration> = per.into_iter().map(median).collect();
             let us = |d: Duration| format!("{:.1}us", d.as_secs_f64() * 1e6);
             println!(
-                "{:<14} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10.1} {:>10} {:>10}",
+                "{:<14} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10.1} {:>10} {:>10} {:>10}",
                 name,
                 count,
                 s.lights_visible,
@@ -348,6 +391,7 @@ fn main() {
                 us(m[4]),
                 m[4].as_secs_f64() * 1e9 / count as f64,
                 us(read_floor),
+                us(in_frame),
                 us(median(updates))
             );
         }
