@@ -149,7 +149,10 @@ pub fn cull_lights(
         Some(indexed.cull(&inputs, lights, &mut visible, &mut errors, &mut stats))
     } else {
         indexed.stand_down();
-        let pass = (view, exposure, &*settings, &directional);
+        // The batched test pays where most lights are out of view; where most
+        // are in view it only adds work (`visit` runs for them anyway).
+        let batch = previous_stats.lights_visible * 2 < previous_stats.lights_seen;
+        let pass = (view, exposure, batch, &*settings, &directional);
         let out = (&mut *visible, &mut *errors, &mut *stats);
         if settings.cull_path == CullPath::Auto && choice.counts() {
             Some(fused_pass::<true>(pass, (&points, &spots), out))
@@ -173,7 +176,7 @@ pub fn cull_lights(
 /// of entities, components and change ticks, walked in query order (12%
 /// faster than the query's own iterator on `light_cost`'s many_lights layout).
 fn fused_pass<const COUNT: bool>(
-    (view, exposure, settings, directional): (&ViewState, f32, &LightingSettings, &DirectionalQuery),
+    (view, exposure, batch, settings, directional): (&ViewState, f32, bool, &LightingSettings, &DirectionalQuery),
     (points, spots): (&PointQuery, &SpotQuery),
     (visible, errors, stats): (&mut VisibleLights, &mut LightingErrors, &mut LightingStats),
 ) -> usize {
@@ -199,6 +202,7 @@ fn fused_pass<const COUNT: bool>(
         frustum: view.layout.frustum_test(),
         exposure,
         e_min: settings.min_irradiance,
+        batch,
         errors,
     };
     walk_lights::<PointLight, COUNT>(&ctx, points, &mut sink);
@@ -269,6 +273,9 @@ struct PassCtx<'a> {
     frustum: FrustumTest,
     exposure: f32,
     e_min: f32,
+    /// Whether the batched out-of-view test runs ([`PassLight::out_of_view`]):
+    /// when under half of the lights were visible last frame.
+    batch: bool,
     /// The standing errors (read only: a light with one is validated in full).
     errors: &'a LightingErrors,
 }
@@ -491,7 +498,8 @@ fn walk_lights<L: PassLight, const COUNT: bool>(ctx: &PassCtx, query: &LightQuer
 /// Walks one table's lights into `sink`. Batch by batch, the kind's
 /// batched test ([`PassLight::out_of_view`]) first marks the lights that are
 /// valid and out of view; those whose component is unchanged and that have
-/// no standing error are passed over, and `visit` sees the rest. (Measured
+/// no standing error are passed over, and `visit` sees the rest. The test
+/// runs only when `ctx.batch` says most lights were out of view. (Measured
 /// on `light_cost`'s many_lights 100k, in one process with the test switched
 /// on and off frame by frame: `Cull` 12–14% faster.)
 #[inline(never)]
@@ -510,7 +518,7 @@ fn walk_rows<L: PassLight, const COUNT: bool>(ctx: &PassCtx, rows: &Rows<L>, sin
     let mut batches = light_batches.zip(transform_batches);
     for (i, ((((&entity, light), light_tick), t), t_tick)) in lights.enumerate() {
         let j = i % LANES;
-        if j == 0 {
+        if j == 0 && ctx.batch {
             // A batch's lights that `visit` would pass over: skipped below
             // unless changed (or a standing error says otherwise).
             skip = match batches.next() {
