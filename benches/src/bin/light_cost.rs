@@ -79,12 +79,13 @@ fn in_frame_floor(mut floor: ResMut<InFrameFloor>, lights: Query<(&PointLight, &
         return;
     }
     let t0 = std::time::Instant::now();
-    let sum: f32 = lights
-        .iter()
-        .map(|(l, t)| t.translation().x + l.range.unwrap_or(0.0))
-        .sum();
-    std::hint::black_box(sum);
+    std::hint::black_box(read_lights(lights.iter()));
     floor.times.push(t0.elapsed());
+}
+
+/// Both floors' pass: every light's translation and range read, and summed.
+fn read_lights<'a>(lights: impl Iterator<Item = (&'a PointLight, &'a GlobalTransform)>) -> f32 {
+    lights.map(|(l, t)| t.translation().x + l.range.unwrap_or(0.0)).sum()
 }
 
 fn median(mut v: Vec<Duration>) -> Duration {
@@ -366,11 +367,7 @@ fn main() {
             let mut reads = Vec::new();
             for _ in 0..20 {
                 let t0 = std::time::Instant::now();
-                let sum: f32 = q
-                    .iter(world)
-                    .map(|(l, t)| t.translation().x + l.range.unwrap_or(0.0))
-                    .sum();
-                std::hint::black_box(sum);
+                std::hint::black_box(read_lights(q.iter(world)));
                 reads.push(t0.elapsed());
             }
             let read_floor = median(reads);

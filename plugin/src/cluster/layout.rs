@@ -25,25 +25,15 @@ pub struct FrustumTest {
 }
 
 impl FrustumTest {
-    /// [`ClusterLayout::sphere_visible`], with the same arithmetic.
+    /// [`ClusterLayout::sphere_visible`], with the same arithmetic. Without
+    /// branches, so the fused `Cull`'s batched test, which calls it lane by
+    /// lane, compiles to vector instructions.
     #[inline(always)]
     pub fn sphere_visible(&self, center: Vec3, radius: f32) -> bool {
         let depth = -center.z;
-        if depth + radius < self.near || depth - radius > self.far {
-            return false;
-        }
-        (0..4).all(|i| self.planes[i].dot(center) + self.offsets[i] <= radius)
-    }
-
-    /// [`Self::sphere_visible`] for the centre `(x, y, z)`, with the same
-    /// arithmetic (`Vec3::dot`'s order) and without branches, for a loop
-    /// over lanes that compiles to vector instructions.
-    #[inline(always)]
-    pub fn sphere_visible_lanes(&self, x: f32, y: f32, z: f32, radius: f32) -> bool {
-        let depth = -z;
         let mut visible = !((depth + radius < self.near) | (depth - radius > self.far));
         for (p, offset) in self.planes.iter().zip(self.offsets) {
-            visible &= (p.x * x) + (p.y * y) + (p.z * z) + offset <= radius;
+            visible &= p.dot(center) + offset <= radius;
         }
         visible
     }

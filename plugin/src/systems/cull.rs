@@ -364,44 +364,30 @@ impl PassLight for PointLight {
     }
 
     /// `visit`'s arithmetic for an unchanged light (position check, exposed
-    /// intensity, reach, view-space centre, frustum test), written lane by
-    /// lane over arrays so it compiles to vector instructions. Each lane does
-    /// the same f32 operations in the same order as `visit` (glam's `Mat3 *
-    /// Vec3` and `Vec3::dot`, `FrustumTest::sphere_visible`), so a light is
-    /// passed over exactly when `visit` would find it valid and out of view.
+    /// intensity, reach, view-space centre, frustum test), lane by lane over
+    /// arrays so it compiles to vector instructions. It calls the functions
+    /// `visit` calls (`reach`, glam's `Mat3 * Vec3`,
+    /// `FrustumTest::sphere_visible`), so a light is passed over exactly when
+    /// `visit` would find it valid and out of view.
     #[inline(always)]
     fn out_of_view(ctx: &PassCtx, lights: &[Self; LANES], t: &[GlobalTransform; LANES]) -> u32 {
-        let (mut x, mut y, mut z, mut peak, mut range) = (
-            [0f32; LANES],
-            [0f32; LANES],
-            [0f32; LANES],
-            [0f32; LANES],
-            [0f32; LANES],
-        );
-        let mut ranged = [false; LANES];
+        // Gathered into arrays first: over arrays the second loop vectorizes.
+        let (mut x, mut y, mut z, mut peak) = ([0f32; LANES], [0f32; LANES], [0f32; LANES], [0f32; LANES]);
+        let mut range = [None; LANES];
         for j in 0..LANES {
-            let p = t[j].translation();
-            (x[j], y[j], z[j]) = (p.x, p.y, p.z);
+            (x[j], y[j], z[j]) = t[j].translation().into();
             peak[j] = peak_intensity(lights[j].diffuse, lights[j].specular);
-            (ranged[j], range[j]) = (lights[j].range.is_some(), lights[j].range.unwrap_or(0.0));
+            range[j] = lights[j].range;
         }
-        let (o, m, f) = (ctx.origin, &ctx.view_rotation, &ctx.frustum);
-        let e_min = ctx.e_min.max(f32::MIN_POSITIVE);
         let mut skip = 0u32;
         for j in 0..LANES {
-            let finite = x[j].is_finite() & y[j].is_finite() & z[j].is_finite();
+            let p = Vec3::new(x[j], y[j], z[j]);
             let intensity = peak[j] * ctx.exposure;
-            let r = if ranged[j] {
-                range[j]
-            } else {
-                (intensity / e_min).sqrt()
-            };
-            let (px, py, pz) = (x[j] - o.x, y[j] - o.y, z[j] - o.z);
-            let cx = m.x_axis.x * px + m.y_axis.x * py + m.z_axis.x * pz;
-            let cy = m.x_axis.y * px + m.y_axis.y * py + m.z_axis.y * pz;
-            let cz = m.x_axis.z * px + m.y_axis.z * py + m.z_axis.z * pz;
-            let visible = f.sphere_visible_lanes(cx, cy, cz, r);
-            skip |= u32::from(finite & error::exposed_ok(intensity) & !visible) << j;
+            let center = ctx.view_rotation * (p - ctx.origin);
+            let visible = ctx
+                .frustum
+                .sphere_visible(center, reach(range[j], intensity, ctx.e_min));
+            skip |= u32::from(p.is_finite() & error::exposed_ok(intensity) & !visible) << j;
         }
         skip
     }
