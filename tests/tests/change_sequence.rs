@@ -328,3 +328,91 @@ fn both_paths_equal_a_rebuild_every_frame() {
         "{seen:?}"
     );
 }
+
+/// The fused pass where its batched test pays: most lights out of view, all
+/// valid, and only their transforms moving, so the summary tick says no light
+/// component changed and whole batches are passed over from the test's mask.
+/// Now and then a range edit, a light made invalid (and later valid again), a
+/// despawn and a spawn break that up. Every frame the fused app must equal the
+/// indexed app (which has no batched test), and most frames must have run the
+/// mask path's conditions.
+#[test]
+fn the_fused_pass_passing_batches_over_equals_the_indexed_path() {
+    let mut apps = [app(CullPath::Fused, 1), app(CullPath::Indexed, 1)];
+    let mut rngs = [Rng(0xba7c), Rng(0xba7c)];
+    let mut lights: [Vec<Entity>; 2] = Default::default();
+    let mut rests: [Vec<Vec3>; 2] = Default::default();
+    for i in 0..2 {
+        apps[i].world_mut().resource_mut::<LightingSettings>().max_lights = 5000;
+        for _ in 0..2000 {
+            spawn(apps[i].world_mut(), &mut rngs[i], &mut lights[i]);
+        }
+        let world = apps[i].world_mut();
+        rests[i] = lights[i]
+            .iter()
+            .map(|&e| world.get::<Transform>(e).unwrap().translation)
+            .collect();
+    }
+    let (mut masked, mut invalid) = (0, None);
+    for frame in 0..120 {
+        // What changes besides the transforms this frame (the same in both apps).
+        let edit = frame % 7 == 3;
+        let toggle = frame % 29 == 11;
+        let swap = frame % 17 == 8;
+        for i in 0..2 {
+            let world = apps[i].world_mut();
+            let rng = &mut rngs[i];
+            let t = frame as f32 * 0.1;
+            for (k, (&e, &rest)) in lights[i].iter().zip(&rests[i]).enumerate() {
+                let a = t + k as f32;
+                world.get_mut::<Transform>(e).unwrap().translation =
+                    rest + Vec3::new(a.sin(), (a * 1.3).cos(), (a * 0.7).sin()) * 0.5;
+            }
+            if edit {
+                let e = lights[i][rng.below(lights[i].len())];
+                if let Some(mut l) = world.get_mut::<PointLight>(e) {
+                    l.range = Some(0.3 + rng.f() * 6.0);
+                } else if let Some(mut s) = world.get_mut::<SpotLight>(e) {
+                    s.range = Some(0.3 + rng.f() * 6.0);
+                }
+            }
+            if toggle {
+                // A point light made invalid, and valid again at the next toggle.
+                let e = *invalid.get_or_insert_with(|| {
+                    *lights[i]
+                        .iter()
+                        .find(|&&e| world.get::<PointLight>(e).is_some())
+                        .unwrap()
+                });
+                let mut l = world.get_mut::<PointLight>(e).unwrap();
+                l.diffuse.x = if l.diffuse.x.is_finite() { f32::NAN } else { 1.0 };
+                if i == 1 && l.diffuse.x.is_finite() {
+                    invalid = None;
+                }
+            }
+            if swap {
+                let k = rng.below(lights[i].len());
+                world.despawn(lights[i].swap_remove(k));
+                rests[i].swap_remove(k);
+                spawn(world, rng, &mut lights[i]);
+                rests[i].push(world.get::<Transform>(*lights[i].last().unwrap()).unwrap().translation);
+            }
+            move_camera(world, frame);
+        }
+        let before = *apps[0].world().resource::<LightingStats>();
+        let errors_before = apps[0].world().resource::<LightingErrors>().iter().count();
+        let snaps: Vec<Snapshot> = apps
+            .iter_mut()
+            .map(|a| {
+                a.update();
+                snapshot(a)
+            })
+            .collect();
+        same(&snaps[1], &snaps[0], &format!("frame {frame}: the fused app"));
+        // The batched test ran (under half visible last frame), no light component
+        // changed and no light had a standing error: the mask path ran.
+        let batch = before.lights_visible * 2 < before.lights_seen;
+        masked += usize::from(frame > 0 && batch && !edit && !toggle && !swap && errors_before == 0);
+    }
+    assert!(masked > 40, "the mask path ran on {masked} frames");
+}

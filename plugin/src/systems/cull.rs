@@ -35,7 +35,7 @@ use crate::gpu::{GpuLight, LIGHT_DIRECTIONAL};
 use crate::light::{DirectionalLight, PointLight, SpotLight, peak_intensity};
 use crate::settings::{CullPath, LightingSettings, LightingStats};
 use crate::transform::{Camera, GlobalTransform};
-use bevy_ecs::change_detection::Tick;
+use bevy_ecs::change_detection::{ContiguousRef, Tick};
 use bevy_ecs::prelude::*;
 use glam::{DVec3, Mat3, Mat4, Vec3};
 use std::time::Instant;
@@ -454,6 +454,8 @@ struct Rows<'w, L> {
     ticks: (Tick, Tick),
     transforms: &'w [GlobalTransform],
     transform_ticks: &'w [Tick],
+    /// The table's summary tick says no light component of it changed since the last run.
+    lights_unchanged: bool,
 }
 
 /// Walks every light of kind `L` into `sink`, table by table.
@@ -469,11 +471,14 @@ fn walk_lights<L: PassLight, const COUNT: bool>(ctx: &PassCtx, query: &LightQuer
         return;
     };
     for (entities, l, t) in tables {
+        let ticks = (l.last_run_tick(), l.this_run_tick());
+        let (lights, light_ticks) = ContiguousRef::split(l);
         let rows = Rows {
             entities,
-            light_ticks: l.changed_ticks_slice(),
-            ticks: (l.last_run_tick(), l.this_run_tick()),
-            lights: l.into_inner(),
+            lights_unchanged: light_ticks.summary_tick_is_changed() == Some(false),
+            light_ticks: light_ticks.changed(),
+            ticks,
+            lights,
             transform_ticks: t.changed_ticks_slice(),
             transforms: t.into_inner(),
         };
@@ -488,38 +493,76 @@ fn walk_lights<L: PassLight, const COUNT: bool>(ctx: &PassCtx, query: &LightQuer
 /// runs only when `ctx.batch` says most lights were out of view. (Measured
 /// on `light_cost`'s many_lights 100k, in one process with the test switched
 /// on and off frame by frame: `Cull` 12–14% faster.)
+///
+/// When the table's summary tick says none of its light components changed
+/// and no light has a standing error, a batch's unmarked lights are found
+/// from the mask and only they are read further: the entity, the change
+/// ticks and the per-light loop are skipped for the rest. (Measured in one
+/// process against the per-light loop over every light, switched frame by
+/// frame: `Cull` 11–20% faster on `light_cost`'s many_lights 100k, 13–16%
+/// on `peer-bevy` scene 1.) Otherwise, and for the lights after the last
+/// full batch, every light goes through [`visit_each`]; that loop too skips
+/// the light ticks when the summary tick allows.
 #[inline(never)]
 fn walk_rows<L: PassLight, const COUNT: bool>(ctx: &PassCtx, rows: &Rows<L>, sink: &mut PassSink) {
     let (last_run, this_run) = rows.ticks;
-    let lights = rows
-        .entities
-        .iter()
-        .zip(rows.lights)
-        .zip(rows.light_ticks)
-        .zip(rows.transforms)
-        .zip(rows.transform_ticks);
     let no_errors = ctx.errors.is_empty();
-    let (light_batches, transform_batches) = (rows.lights.chunks_exact(LANES), rows.transforms.chunks_exact(LANES));
-    let mut skip = 0u32;
-    let mut batches = light_batches.zip(transform_batches);
-    for (i, ((((&entity, light), light_tick), t), t_tick)) in lights.enumerate() {
-        let j = i % LANES;
-        if j == 0 && ctx.batch {
-            // A batch's lights that `visit` would pass over: skipped below
-            // unless changed (or a standing error says otherwise).
-            skip = match batches.next() {
-                Some((l, t)) => {
-                    let (l, t) = (l.try_into().expect("a full batch"), t.try_into().expect("a full batch"));
-                    L::out_of_view(ctx, l, t)
+    let mut i = 0;
+    if ctx.batch {
+        const ALL: u32 = (1 << LANES) - 1;
+        let batches = rows.lights.chunks_exact(LANES).zip(rows.transforms.chunks_exact(LANES));
+        for (l, t) in batches {
+            let (l, t) = (l.try_into().expect("a full batch"), t.try_into().expect("a full batch"));
+            let skip = L::out_of_view(ctx, l, t);
+            if rows.lights_unchanged && no_errors {
+                // No light of the table changed and none has a standing
+                // error: only the lights the batch did not pass over are
+                // visited, and the batch's other columns are not read.
+                if COUNT {
+                    let ticks = &rows.transform_ticks[i..i + LANES];
+                    sink.changed += ticks.iter().filter(|k| k.is_newer_than(last_run, this_run)).count();
                 }
-                None => 0,
-            };
+                let mut left = !skip & ALL;
+                while left != 0 {
+                    let k = i + left.trailing_zeros() as usize;
+                    left &= left - 1;
+                    L::visit(ctx, rows.entities[k], &rows.lights[k], false, &rows.transforms[k], sink);
+                }
+            } else {
+                visit_each::<L, COUNT>(ctx, rows, i..i + LANES, skip, sink);
+            }
+            i += LANES;
         }
-        let light_changed = light_tick.is_newer_than(last_run, this_run);
+    }
+    visit_each::<L, COUNT>(ctx, rows, i..rows.entities.len(), 0, sink);
+}
+
+/// The lights `range` of one table, each through `visit` unless bit `j` of
+/// `skip` marks the range's `j`th light as out of view and it is unchanged
+/// with no standing error (`skip` is 0 for ranges over 32 lights).
+#[inline(always)]
+fn visit_each<L: PassLight, const COUNT: bool>(
+    ctx: &PassCtx,
+    rows: &Rows<L>,
+    range: std::ops::Range<usize>,
+    skip: u32,
+    sink: &mut PassSink,
+) {
+    let (last_run, this_run) = rows.ticks;
+    let no_errors = ctx.errors.is_empty();
+    let lights = rows.entities[range.clone()]
+        .iter()
+        .zip(&rows.lights[range.clone()])
+        .zip(&rows.light_ticks[range.clone()])
+        .zip(&rows.transforms[range.clone()])
+        .zip(&rows.transform_ticks[range]);
+    for (j, ((((&entity, light), light_tick), t), t_tick)) in lights.enumerate() {
+        let light_changed = !rows.lights_unchanged && light_tick.is_newer_than(last_run, this_run);
         if COUNT {
             sink.changed += usize::from(light_changed | t_tick.is_newer_than(last_run, this_run));
         }
-        if (skip >> j) & 1 == 1 && !light_changed && (no_errors || ctx.errors.get(entity).is_none()) {
+        let passed_over = skip != 0 && (skip >> (j % 32)) & 1 == 1;
+        if passed_over && !light_changed && (no_errors || ctx.errors.get(entity).is_none()) {
             continue;
         }
         L::visit(ctx, entity, light, light_changed, t, sink);
