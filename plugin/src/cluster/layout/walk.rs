@@ -19,13 +19,6 @@ impl ClusterLayout {
     /// `[lo, hi]` over depths with reciprocals `inv_d0 ≥ inv_d1 > 0`, where
     /// `tiles_per_slope = n / (2 tan_half)` and the axis has `n` tiles.
     /// (Orthographic: both reciprocals are 1 and `tan_half` is the half-extent.)
-    ///
-    /// Inlined and without branches: out of line, with `f32::clamp` (which
-    /// LLVM compiled to a branch the walk mispredicted often), it took 22% of
-    /// the walk's samples on scene-2-like bounds; inlined with `max`/`min`
-    /// the walk alone measured 6–7% faster, `peer-bevy`'s `Assign` 0–2.4%
-    /// (both within one process, switched; the same pairs).
-    #[inline(always)]
     fn tile_range(lo: f32, hi: f32, inv_d0: f32, inv_d1: f32, tiles_per_slope: f32, n: u32, flip: bool) -> (u32, u32) {
         let s_lo = lo * if lo < 0.0 { inv_d0 } else { inv_d1 };
         let s_hi = hi * if hi > 0.0 { inv_d0 } else { inv_d1 };
@@ -35,9 +28,8 @@ impl ClusterLayout {
         // `as i32` truncates instead of flooring; after clamping to [0, n − 1] the result is the same
         // (and avoids a libm call on baseline x86-64).
         // Clamping to [−1, n] before the cast changes nothing after the final clamp to
-        // [0, n − 1], and keeps a huge bound's `last − b` from overflowing. (A NaN
-        // becomes −1 here where `clamp` gave 0; both end as the same tile below.)
-        let edge = |s: f32| s.max(-1.0).min(n as f32) as i32;
+        // [0, n − 1], and keeps a huge bound's `last − b` from overflowing.
+        let edge = |s: f32| s.clamp(-1.0, n as f32) as i32;
         let (mut a, mut b) = (
             edge(s_lo * tiles_per_slope + half - pad),
             edge(s_hi * tiles_per_slope + half + pad),
