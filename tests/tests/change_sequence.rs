@@ -212,6 +212,16 @@ fn snapshot(app: &App) -> Snapshot {
     }
 }
 
+/// Runs one frame of every app and snapshots each.
+fn update_all(apps: &mut [App]) -> Vec<Snapshot> {
+    apps.iter_mut()
+        .map(|a| {
+            a.update();
+            snapshot(a)
+        })
+        .collect()
+}
+
 /// Asserts two snapshots equal, naming the first part that differs (the arrays are too long to print).
 fn same(want: &Snapshot, got: &Snapshot, who: &str) {
     assert_eq!(want.counts, got.counts, "{who}: counters differ from the rebuild");
@@ -278,13 +288,7 @@ fn both_paths_equal_a_rebuild_every_frame() {
             lights[0] == lights[1] && lights[1] == lights[2],
             "the worlds hold the same entities"
         );
-        let snaps: Vec<Snapshot> = apps
-            .iter_mut()
-            .map(|a| {
-                a.update();
-                snapshot(a)
-            })
-            .collect();
+        let snaps = update_all(&mut apps);
         same(&snaps[0], &snaps[1], &format!("frame {frame}: the auto app"));
         same(&snaps[0], &snaps[2], &format!("frame {frame}: the indexed app"));
         let s = *apps[1].world().resource::<LightingStats>();
@@ -401,13 +405,7 @@ fn the_fused_pass_passing_batches_over_equals_the_indexed_path() {
         }
         let before = *apps[0].world().resource::<LightingStats>();
         let errors_before = apps[0].world().resource::<LightingErrors>().iter().count();
-        let snaps: Vec<Snapshot> = apps
-            .iter_mut()
-            .map(|a| {
-                a.update();
-                snapshot(a)
-            })
-            .collect();
+        let snaps = update_all(&mut apps);
         same(&snaps[1], &snaps[0], &format!("frame {frame}: the fused app"));
         // The batched test ran (under half visible last frame), no light component
         // changed and no light had a standing error: the mask path ran.
