@@ -26,7 +26,7 @@
 //!
 //! [`LightStore`]: super::light_store::LightStore
 
-use super::cull_indexed::{FrameInputs, IndexedLights, LightQuery, PointQuery, SpotQuery};
+use super::cull_indexed::{FrameInputs, IndexedLights, LightQuery, PointQuery, Rows, SpotQuery};
 use super::light_store::{point_gpu, reach, spot_gpu};
 use super::{Candidate, PackedLights, ViewState, ViewportSize, VisibleLights};
 use crate::cluster::{self, ClusterLayout, FrustumTest, LightBound};
@@ -35,7 +35,7 @@ use crate::gpu::{GpuLight, LIGHT_DIRECTIONAL};
 use crate::light::{DirectionalLight, PointLight, SpotLight, peak_intensity};
 use crate::settings::{CullPath, LightingSettings, LightingStats};
 use crate::transform::{Camera, GlobalTransform};
-use bevy_ecs::change_detection::{ContiguousRef, Tick};
+
 use bevy_ecs::prelude::*;
 use glam::{DVec3, Mat3, Mat4, Vec3};
 use std::time::Instant;
@@ -453,19 +453,6 @@ fn consider(
     Ok(())
 }
 
-/// One table's lights of a kind, as contiguous iteration gives them.
-struct Rows<'w, L> {
-    entities: &'w [Entity],
-    lights: &'w [L],
-    light_ticks: &'w [Tick],
-    /// The query's last and this run, against which the ticks are read.
-    ticks: (Tick, Tick),
-    transforms: &'w [GlobalTransform],
-    transform_ticks: &'w [Tick],
-    /// The table's summary tick says no light component of it changed since the last run.
-    lights_unchanged: bool,
-}
-
 /// Walks every light of kind `L` into `sink`, table by table.
 fn walk_lights<L: PassLight, const COUNT: bool>(ctx: &PassCtx, query: &LightQuery<L>, sink: &mut PassSink) {
     let Ok(tables) = query.contiguous_iter() else {
@@ -479,18 +466,7 @@ fn walk_lights<L: PassLight, const COUNT: bool>(ctx: &PassCtx, query: &LightQuer
         return;
     };
     for (entities, l, t) in tables {
-        let ticks = (l.last_run_tick(), l.this_run_tick());
-        let (lights, light_ticks) = ContiguousRef::split(l);
-        let rows = Rows {
-            entities,
-            lights_unchanged: light_ticks.summary_tick_is_changed() == Some(false),
-            light_ticks: light_ticks.changed(),
-            ticks,
-            lights,
-            transform_ticks: t.changed_ticks_slice(),
-            transforms: t.into_inner(),
-        };
-        walk_rows::<L, COUNT>(ctx, &rows, sink);
+        walk_rows::<L, COUNT>(ctx, &Rows::open(entities, l, t), sink);
     }
 }
 
@@ -507,8 +483,8 @@ fn walk_lights<L: PassLight, const COUNT: bool>(ctx: &PassCtx, query: &LightQuer
 /// from the mask and only they are read further: the entity, the change
 /// ticks and the per-light loop are skipped for the rest. (Measured in one
 /// process against the per-light loop over every light, switched frame by
-/// frame: `Cull` 11–20% faster on `light_cost`'s many_lights 100k, 13–16%
-/// on `peer-bevy` scene 1.) Otherwise, and for the lights after the last
+/// frame: `Cull` 9–20% faster over six runs on `light_cost`'s many_lights
+/// 100k, 13–15% on `peer-bevy` scene 1.) Otherwise, and for the lights after the last
 /// full batch, every light goes through [`visit_each`]; that loop too skips
 /// the light ticks when the summary tick allows.
 #[inline(never)]

@@ -72,15 +72,19 @@ pub(super) fn for_each_changed<L: Component>(
         return changed;
     };
     for (entities, l, t) in tables {
-        let (last, this) = (l.last_run_tick(), l.this_run_tick());
+        let rows = Rows::open(entities, l, t);
+        let (last, this) = rows.ticks;
         let new = |k: &Tick| k.is_newer_than(last, this);
-        let (lights, light_ticks) = ContiguousRef::split(l);
-        // The light components' summary tick (`#[component(summary_tick)]`)
-        // says whether any of this table's lights changed; if none did, only
+        // If the summary tick says none of this table's lights changed, only
         // the transforms' ticks are read.
-        let lights_changed = light_ticks.summary_tick_is_changed() != Some(false);
-        let (light_ticks, transform_ticks) = (light_ticks.changed(), t.changed_ticks_slice());
-        let transforms = t.into_inner();
+        let lights_changed = !rows.lights_unchanged;
+        let Rows {
+            lights,
+            light_ticks,
+            transforms,
+            transform_ticks,
+            ..
+        } = rows;
         let mut visit = |i: usize| {
             f(entities[i], &lights[i], &transforms[i]);
             changed += 1;
@@ -113,6 +117,38 @@ pub(super) fn for_each_changed<L: Component>(
         }
     }
     changed
+}
+
+/// One table's lights of a kind, as contiguous iteration gives them (both
+/// `Cull` paths read them so).
+pub(super) struct Rows<'w, L> {
+    pub entities: &'w [Entity],
+    pub lights: &'w [L],
+    pub light_ticks: &'w [Tick],
+    /// The query's last and this run, against which the ticks are read.
+    pub ticks: (Tick, Tick),
+    pub transforms: &'w [GlobalTransform],
+    pub transform_ticks: &'w [Tick],
+    /// The light components' summary tick (`#[component(summary_tick)]`)
+    /// says none of this table's lights changed since the last run.
+    pub lights_unchanged: bool,
+}
+
+impl<'w, L> Rows<'w, L> {
+    /// One table of a [`LightQuery`]'s contiguous iteration.
+    pub fn open(entities: &'w [Entity], l: ContiguousRef<'w, L>, t: ContiguousRef<'w, GlobalTransform>) -> Self {
+        let ticks = (l.last_run_tick(), l.this_run_tick());
+        let (lights, light_ticks) = ContiguousRef::split(l);
+        Self {
+            entities,
+            lights,
+            lights_unchanged: light_ticks.summary_tick_is_changed() == Some(false),
+            light_ticks: light_ticks.changed(),
+            ticks,
+            transform_ticks: t.changed_ticks_slice(),
+            transforms: t.into_inner(),
+        }
+    }
 }
 
 /// What the indexed path reads besides the light queries (whose change ticks
