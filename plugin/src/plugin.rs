@@ -92,6 +92,7 @@ impl Plugin for LanternPlugin {
             .init_resource::<Meshes>()
             .init_resource::<PackedLights>()
             .init_resource::<VisibleLights>()
+            .init_resource::<systems::AssignScratch>()
             .init_resource::<LightStore>()
             .init_resource::<DrawList>()
             .init_resource::<OutputTarget>()

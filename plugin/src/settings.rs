@@ -147,6 +147,18 @@ pub struct LightingSettings {
     /// (`light_cost --threads N`; numbers in `benches/README.md`,
     /// "Defaults and why"). Set 1 to keep Lantern on the calling thread.
     pub threads: usize,
+    /// Whether `Assign`'s helper thread starts on the cluster lists while
+    /// `Cull` is still walking the lights, taking the visible lights' bounds
+    /// in chunks as `Cull` finds them (the `assign` module's docs). It does
+    /// on frames after one whose kept lights were `Cull`'s own candidates,
+    /// in `Cull`'s order (under the budget, and in the fused pass), and
+    /// enough for two threads. The lists are identical either way; a frame
+    /// that turns out otherwise drops the helper's work and assigns as
+    /// usual. Default on; needs `threads ≥ 2`. Within one process on the
+    /// 2-vCPU machine this project is measured on, it took `peer-bevy`'s
+    /// scenes 1, 2 and 4 (100,000, 10,000 and 5,500 moving lights) 8–16%,
+    /// 7–14% and 9–12% faster (`benches/README.md`).
+    pub assign_during_cull: bool,
     /// List a light in a cluster only when its bounding sphere truly reaches
     /// the cluster's cell (the piece of the view frustum between two column
     /// planes, two row planes and two depths), instead of the cell's
@@ -283,6 +295,7 @@ impl Default for LightingSettings {
             shading: ShadingMode::PerPixel,
             exposure: 1.0,
             threads: default_threads(),
+            assign_during_cull: true,
             exact_cells: false,
             cull_path: CullPath::Auto,
             cull_objects: true,
@@ -432,6 +445,15 @@ pub struct AssignSplit {
     pub own_blocks: usize,
     /// ... of this many (the rest went to the helpers).
     pub blocks: usize,
+    /// Whether a helper assigned lights while `Cull` ran
+    /// ([`LightingSettings::assign_during_cull`]): the blocks are then the
+    /// chunks `Cull` sent, `start` is 0 and `helper_start` counts from the
+    /// job's sending in `Cull`.
+    pub ahead: bool,
+    /// A helper started on the lists during `Cull`, but the kept lights were
+    /// not `Cull`'s candidates as sent (`Rank` reordered or dropped some):
+    /// its work was dropped and the lists built as usual.
+    pub ahead_dropped: bool,
 }
 
 impl StageTimings {

@@ -212,6 +212,25 @@ fn snapshot(app: &App) -> Snapshot {
     }
 }
 
+/// Moves every light of `lights` a little around its rest position, differently each frame.
+fn wobble(world: &mut World, lights: &[Entity], rests: &[Vec3], frame: usize) {
+    let t = frame as f32 * 0.1;
+    for (k, (&e, &rest)) in lights.iter().zip(rests).enumerate() {
+        let a = t + k as f32;
+        world.get_mut::<Transform>(e).unwrap().translation =
+            rest + Vec3::new(a.sin(), (a * 1.3).cos(), (a * 0.7).sin()) * 0.5;
+    }
+}
+
+/// Despawns a random light of `lights` and spawns a random one, with its rest position.
+fn replace_one(world: &mut World, rng: &mut Rng, lights: &mut Vec<Entity>, rests: &mut Vec<Vec3>) {
+    let k = rng.below(lights.len());
+    world.despawn(lights.swap_remove(k));
+    rests.swap_remove(k);
+    spawn(world, rng, lights);
+    rests.push(world.get::<Transform>(*lights.last().unwrap()).unwrap().translation);
+}
+
 /// Runs one frame of every app and snapshots each.
 fn update_all(apps: &mut [App]) -> Vec<Snapshot> {
     apps.iter_mut()
@@ -366,12 +385,7 @@ fn the_fused_pass_passing_batches_over_equals_the_indexed_path() {
         for i in 0..2 {
             let world = apps[i].world_mut();
             let rng = &mut rngs[i];
-            let t = frame as f32 * 0.1;
-            for (k, (&e, &rest)) in lights[i].iter().zip(&rests[i]).enumerate() {
-                let a = t + k as f32;
-                world.get_mut::<Transform>(e).unwrap().translation =
-                    rest + Vec3::new(a.sin(), (a * 1.3).cos(), (a * 0.7).sin()) * 0.5;
-            }
+            wobble(world, &lights[i], &rests[i], frame);
             if edit {
                 let e = lights[i][rng.below(lights[i].len())];
                 if let Some(mut l) = world.get_mut::<PointLight>(e) {
@@ -395,11 +409,7 @@ fn the_fused_pass_passing_batches_over_equals_the_indexed_path() {
                 }
             }
             if swap {
-                let k = rng.below(lights[i].len());
-                world.despawn(lights[i].swap_remove(k));
-                rests[i].swap_remove(k);
-                spawn(world, rng, &mut lights[i]);
-                rests[i].push(world.get::<Transform>(*lights[i].last().unwrap()).unwrap().translation);
+                replace_one(world, rng, &mut lights[i], &mut rests[i]);
             }
             move_camera(world, frame);
         }
@@ -413,4 +423,89 @@ fn the_fused_pass_passing_batches_over_equals_the_indexed_path() {
         masked += usize::from(frame > 0 && batch && !edit && !toggle && !swap && errors_before == 0);
     }
     assert!(masked > 40, "the mask path ran on {masked} frames");
+}
+
+/// `Assign`'s helper starting on the cluster lists while `Cull` runs
+/// (`LightingSettings::assign_during_cull`) against one thread, every frame:
+/// 6,000 lights around the camera's path, all moving, 30% spots and 10%
+/// without a range, through frames that use the helper's work and frames
+/// that must drop it (over the budget for one frame; 300 despawns and spawns
+/// that leave the kept lights out of `Cull`'s order), with exact cells and
+/// per-vertex shading switched on for a while.
+#[test]
+fn assigning_during_cull_equals_one_thread_every_frame() {
+    let mut apps = [app(CullPath::Fused, 1), app(CullPath::Fused, 2)];
+    let mut rngs = [Rng(0xa4ead), Rng(0xa4ead)];
+    let mut lights: [Vec<Entity>; 2] = Default::default();
+    let mut rests: [Vec<Vec3>; 2] = Default::default();
+    for i in 0..2 {
+        let world = apps[i].world_mut();
+        world.resource_mut::<LightingSettings>().max_lights = 20_000;
+        for _ in 0..6000 {
+            let p = around(&mut rngs[i], Vec3::new(0.0, 2.0, -20.0), 24.0);
+            let mut e = world.spawn(Transform::from_translation(p));
+            random_light(&mut rngs[i], &mut e);
+            lights[i].push(e.id());
+            rests[i].push(p);
+        }
+    }
+    let (mut used, mut dropped) = (0, 0);
+    for frame in 0..90 {
+        let over = frame % 11 == 5;
+        let swap = frame == 70;
+        for i in 0..2 {
+            let world = apps[i].world_mut();
+            {
+                let mut s = world.resource_mut::<LightingSettings>();
+                s.max_lights = if over { 500 } else { 20_000 };
+                s.exact_cells = (30..40).contains(&frame);
+                s.shading = if (45..55).contains(&frame) {
+                    lantern::ShadingMode::PerVertex
+                } else {
+                    lantern::ShadingMode::PerPixel
+                };
+            }
+            wobble(world, &lights[i], &rests[i], frame);
+            if swap {
+                for _ in 0..300 {
+                    replace_one(world, &mut rngs[i], &mut lights[i], &mut rests[i]);
+                }
+            }
+            move_camera(world, frame);
+        }
+        let snaps = update_all(&mut apps);
+        same(
+            &snaps[0],
+            &snaps[1],
+            &format!("frame {frame}: two threads, assigning during Cull"),
+        );
+        let stats = apps[1].world().resource::<LightingStats>();
+        let split = stats.timings.assign_split;
+        used += usize::from(split.ahead);
+        dropped += usize::from(split.ahead_dropped);
+        assert!(
+            !(split.ahead && split.ahead_dropped),
+            "frame {frame}: both used and dropped"
+        );
+        assert_eq!(
+            stats.lights_dropped > 0,
+            over,
+            "frame {frame}: {} dropped",
+            stats.lights_dropped
+        );
+        if (over && frame < 70) || swap {
+            // The helper was started (the frame before kept `Cull`'s order), and its work must go.
+            assert!(
+                split.ahead_dropped,
+                "frame {frame}: the kept lights were reordered, but the helper's work was not dropped: {split:?}"
+            );
+        }
+        if frame > 71 {
+            // The despawn and the spawn left the table out of key order: `Rank`
+            // reorders every frame since, so the helper is no longer started.
+            assert!(!split.ahead && !split.ahead_dropped, "frame {frame}: {split:?}");
+        }
+    }
+    assert!(used >= 50, "the helper's work was used on {used} frames");
+    assert!(dropped >= 6, "the helper's work was dropped on {dropped} frames");
 }

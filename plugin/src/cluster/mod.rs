@@ -550,20 +550,7 @@ fn assign_share_as<const RUNS: bool, B: HasBound>(share: &AssignShare<B>, buf: &
         ..
     } = *share;
     let blocks = bounds.len().div_ceil(block);
-    // Pushed through Vecs on this thread's own stack: the scratch
-    // buffers' headers sit side by side, and each push writes a length,
-    // so two threads pushing through them would share a cache line.
-    let (mut pairs, mut runs, mut claimed, mut counts) = (
-        std::mem::take(&mut buf.pairs),
-        std::mem::take(&mut buf.runs),
-        std::mem::take(&mut buf.blocks),
-        std::mem::take(&mut buf.counts),
-    );
-    pairs.clear();
-    runs.clear();
-    claimed.clear();
-    counts.clear();
-    counts.resize(layout.cluster_count(), 0);
+    let mut own = buf.begin(layout.cluster_count());
     loop {
         let k = next.fetch_add(1, Ordering::Relaxed);
         if k >= blocks {
@@ -571,8 +558,64 @@ fn assign_share_as<const RUNS: bool, B: HasBound>(share: &AssignShare<B>, buf: &
         }
         let start = k * block;
         let end = (start + block).min(bounds.len());
-        for (j, b) in bounds[start..end].iter().enumerate() {
-            let (light, b) = (index_base + (start + j) as u32, b.bound());
+        let lights = bounds[start..end].iter().map(HasBound::bound);
+        own.add_block::<RUNS>(layout, exact, k, lights, index_base + start as u32);
+    }
+    own.end(buf);
+}
+
+/// An [`AssignBuffers`] taken onto the assigning thread's own stack
+/// ([`AssignBuffers::begin`]) while it assigns blocks, and put back after
+/// ([`OwnBuffers::end`]): the scratch buffers' headers sit side by side, and
+/// each push writes a length, so two threads pushing through them in place
+/// would share a cache line.
+pub struct OwnBuffers {
+    pairs: Vec<(u32, u32)>,
+    runs: Vec<(u32, u32, u32)>,
+    claimed: Vec<(u32, u32)>,
+    counts: Vec<u32>,
+}
+
+impl AssignBuffers {
+    /// Empties the buffers for an assignment over `clusters` clusters and
+    /// takes them for one thread's blocks.
+    pub fn begin(&mut self, clusters: usize) -> OwnBuffers {
+        let mut own = OwnBuffers {
+            pairs: std::mem::take(&mut self.pairs),
+            runs: std::mem::take(&mut self.runs),
+            claimed: std::mem::take(&mut self.blocks),
+            counts: std::mem::take(&mut self.counts),
+        };
+        own.pairs.clear();
+        own.runs.clear();
+        own.claimed.clear();
+        own.counts.clear();
+        own.counts.resize(clusters, 0);
+        own
+    }
+}
+
+impl OwnBuffers {
+    /// Assigns block `k`, the lights `lights` (their bounds), the first
+    /// written as light `first`: their pairs (or runs, with `RUNS`) and their
+    /// counts per cluster.
+    #[inline(always)]
+    pub fn add_block<const RUNS: bool>(
+        &mut self,
+        layout: &ClusterLayout,
+        exact: bool,
+        k: usize,
+        lights: impl Iterator<Item = impl std::borrow::Borrow<LightBound>>,
+        first: u32,
+    ) {
+        let Self {
+            pairs,
+            runs,
+            claimed,
+            counts,
+        } = self;
+        for (light, b) in (first..).zip(lights) {
+            let b = b.borrow();
             if RUNS {
                 layout.for_each_run(b, exact, |c, n| {
                     counts[c..c + n].iter_mut().for_each(|k| *k += 1);
@@ -587,7 +630,11 @@ fn assign_share_as<const RUNS: bool, B: HasBound>(share: &AssignShare<B>, buf: &
         }
         claimed.push((k as u32, if RUNS { runs.len() } else { pairs.len() } as u32));
     }
-    (buf.pairs, buf.runs, buf.blocks, buf.counts) = (pairs, runs, claimed, counts);
+
+    /// Puts the buffers back into `buf`.
+    pub fn end(self, buf: &mut AssignBuffers) {
+        (buf.pairs, buf.runs, buf.blocks, buf.counts) = (self.pairs, self.runs, self.claimed, self.counts);
+    }
 }
 
 /// Joins the shares of the assignment `share` describes into `out`: the

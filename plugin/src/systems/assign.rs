@@ -5,18 +5,97 @@
 //! outside lights in their world-space grid ([`cluster::append_outside_grid`]). Input: the ranked
 //! [`VisibleLights`] and the view's cluster grid; output: [`PackedLights::lists`],
 //! `lights`, `bounds`, `entities` and `kinds`.
+//!
+//! **Assigning while `Cull` runs.** The calling thread walks the lights in
+//! `Cull` while the helpers would sleep. So, on a frame that follows one
+//! whose kept lights were `Cull`'s own candidates in `Cull`'s order (under
+//! the budget, already in `Rank`'s order: `Rank` left them untouched), the
+//! fused `Cull` sends every [`AHEAD_CHUNK`] candidates' bounds to a helper
+//! as it finds them ([`AssignScratch::begin_ahead`]), and the helper assigns
+//! them then. `Assign` checks that the kept lights are still exactly what
+//! `Cull` sent (`VisibleLights` unchanged since `Cull`: `Rank` did not
+//! reorder or drop any), assigns the chunks left, and joins the shares as it
+//! joins its own (the same lists, so the result does not depend on the path
+//! or the thread count). Otherwise the helper's work is dropped and the
+//! lists are built as on any other frame.
+//!
+//! `Cull`'s order is `Rank`'s for lights spawned in order (see
+//! [`cluster::rank_lights`]). Once a light is despawned (its table moves
+//! the last light into the gap) or one is spawned into a reused entity
+//! slot, the visible lights usually come out of key order: `Rank` then sorts
+//! them every frame, and the helper waits for `Assign` as it did before
+//! (measured: `peer-bevy --alternate-ahead`, `benches/README.md`).
 
 use super::{Candidate, PackedLights, VisibleLights, pack};
-use crate::cluster::{self, ClusterLayout, ClusterLists, HasBound, LightBound};
+use crate::cluster::{self, AssignBuffers, ClusterLayout, ClusterLists, ConeBound, HasBound, LightBound, OwnBuffers};
 use crate::settings::{AssignSplit, LightingSettings, LightingStats, ShadingMode};
+use bevy_ecs::change_detection::Tick;
 use bevy_ecs::prelude::*;
 use crossbeam::channel::{Receiver, Sender, TryRecvError};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-/// Scratch buffers for [`assign_clusters`], kept between frames, and its helper threads.
+/// Lights per chunk that the fused `Cull` hands a helper while it runs (see the module docs).
+pub const AHEAD_CHUNK: usize = 128;
+
+/// How long a helper assigning during `Cull` sleeps when it has caught up
+/// with the chunks sent (polling: a helper blocked on the channel would make
+/// every send a system call on `Cull`'s thread).
+const AHEAD_POLL: Duration = Duration::from_micros(30);
+
+/// A chunk of candidates' bounds: its number and the bounds.
+type Chunk = (u32, ChunkBounds);
+
+/// Candidates' bounds as `Cull` sends them: 16 bytes a point light, and the
+/// cone besides for a spot (every byte is written once more on `Cull`'s
+/// thread; the whole 56-byte [`LightBound`] cost `Cull` about twice as much).
 #[derive(Default)]
+pub struct ChunkBounds {
+    /// Each light's bounding sphere: centre and radius.
+    spheres: Vec<[f32; 4]>,
+    /// The spot lights' cones, each with its light's place in `spheres`.
+    cones: Vec<(u32, ConeBound)>,
+}
+
+impl ChunkBounds {
+    fn with_capacity() -> Self {
+        Self {
+            spheres: Vec::with_capacity(AHEAD_CHUNK),
+            cones: Vec::new(),
+        }
+    }
+
+    fn clear(&mut self) {
+        self.spheres.clear();
+        self.cones.clear();
+    }
+
+    #[inline(always)]
+    fn push(&mut self, b: &LightBound) {
+        if let Some(cone) = &b.cone {
+            self.cones.push((self.spheres.len() as u32, *cone));
+        }
+        self.spheres.push(b.center.extend(b.radius).to_array());
+    }
+
+    /// The bounds again, in order.
+    fn bounds(&self) -> impl Iterator<Item = LightBound> + '_ {
+        let mut cones = self.cones.iter().peekable();
+        (0u32..)
+            .zip(&self.spheres)
+            .map(move |(j, &[x, y, z, radius])| LightBound {
+                center: glam::Vec3::new(x, y, z),
+                radius,
+                cone: cones.next_if(|(at, _)| *at == j).map(|(_, c)| *c),
+            })
+    }
+}
+
+/// `Assign`'s buffers, kept between frames, and its helper threads. A
+/// resource, because the fused `Cull` starts the assignment early on a helper
+/// (see the module docs).
+#[derive(Resource, Default)]
 pub struct AssignScratch {
     /// The kept lights themselves while the shares read their bounds: the
     /// candidates are moved out of [`VisibleLights`] into this `Arc` (the
@@ -36,6 +115,130 @@ pub struct AssignScratch {
     no_more_helpers: bool,
     /// The outside lights' boxes, while their grid is built (per-vertex shading).
     outside: Vec<(u32, glam::Vec3, glam::Vec3)>,
+    /// The assignment `Cull` started this frame, for `Assign` to finish.
+    ahead: Option<AheadState>,
+    /// `VisibleLights`' change tick when the fused `Cull` ended this frame
+    /// (`None` after the indexed path, whose candidates `Rank` reorders).
+    cull_tick: Option<Tick>,
+    /// Whether next frame's `Cull` starts the assignment: this frame's kept
+    /// lights were `Cull`'s candidates untouched, enough for two threads.
+    ahead_next: bool,
+    /// Whether the next assignment records runs ([`cluster::assign_in_runs`] of this frame's lists).
+    last_runs: bool,
+    /// Emptied chunks, back from the threads that assigned them, for the next `Cull` to fill.
+    spare_chunks: Option<(Sender<ChunkBounds>, Receiver<ChunkBounds>)>,
+}
+
+/// What `Assign` needs of the assignment `Cull` started.
+struct AheadState {
+    /// The chunks the helper has not taken yet (the channel is closed when `Cull` ends).
+    chunks: Receiver<Chunk>,
+    /// Set to stop the helper (the kept lights are not what `Cull` sent).
+    cancel: Arc<AtomicBool>,
+    /// Candidates sent.
+    lights: usize,
+    layout: Arc<ClusterLayout>,
+    index_base: u32,
+    exact: bool,
+    runs: bool,
+}
+
+/// The fused `Cull`'s end of an assignment started during it: it collects
+/// the candidates' bounds into chunks and sends each full one.
+pub struct AheadSink {
+    chunks: Sender<Chunk>,
+    spare: Receiver<ChunkBounds>,
+    current: ChunkBounds,
+    next: u32,
+    sent: usize,
+}
+
+impl AheadSink {
+    /// One more candidate's bound (candidates in `Cull`'s order).
+    #[inline]
+    pub fn push(&mut self, bound: &LightBound) {
+        self.current.push(bound);
+        if self.current.spheres.len() == AHEAD_CHUNK {
+            self.send();
+        }
+    }
+
+    #[inline(never)]
+    fn send(&mut self) {
+        let next = self.spare.try_recv().unwrap_or_else(|_| ChunkBounds::with_capacity());
+        self.send_and_refill(next);
+    }
+
+    /// Sends the current chunk, and starts `next`.
+    fn send_and_refill(&mut self, next: ChunkBounds) {
+        let chunk = std::mem::replace(&mut self.current, next);
+        self.sent += chunk.spheres.len();
+        // The receivers live in `AssignScratch` until `Assign` has taken every chunk.
+        let _ = self.chunks.send((self.next, chunk));
+        self.next += 1;
+    }
+}
+
+/// What a helper is sent: a share of an assignment, or the chunks of one
+/// that `Cull` started.
+enum Work {
+    Share(Job),
+    Ahead(AheadJob),
+}
+
+/// A helper's job during `Cull`: the chunks, as they come.
+struct AheadJob {
+    layout: Arc<ClusterLayout>,
+    chunks: Receiver<Chunk>,
+    spare: Sender<ChunkBounds>,
+    cancel: Arc<AtomicBool>,
+    index_base: u32,
+    exact: bool,
+    runs: bool,
+    buf: AssignBuffers,
+    sent: Instant,
+    started: Duration,
+}
+
+/// Assigns chunks from `chunks` into `own` until the channel is closed and
+/// empty, or (`cancel`) until told to stop; an empty open channel is polled
+/// every [`AHEAD_POLL`] (the helper, while `Cull` still finds lights).
+/// Emptied chunks go back to `spare`.
+fn take_chunks<const RUNS: bool>(
+    (layout, exact, index_base): (&ClusterLayout, bool, u32),
+    chunks: &Receiver<Chunk>,
+    spare: &Sender<ChunkBounds>,
+    cancel: Option<&AtomicBool>,
+    own: &mut OwnBuffers,
+) {
+    loop {
+        if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            return;
+        }
+        match chunks.try_recv() {
+            Ok((k, mut bounds)) => {
+                let first = index_base + k * AHEAD_CHUNK as u32;
+                own.add_block::<RUNS>(layout, exact, k as usize, bounds.bounds(), first);
+                bounds.clear();
+                let _ = spare.send(bounds);
+            }
+            Err(TryRecvError::Disconnected) => return,
+            Err(TryRecvError::Empty) => std::thread::park_timeout(AHEAD_POLL),
+        }
+    }
+}
+
+impl AheadJob {
+    fn run(&mut self) {
+        let mut own = self.buf.begin(self.layout.cluster_count());
+        let at = (&*self.layout, self.exact, self.index_base);
+        if self.runs {
+            take_chunks::<true>(at, &self.chunks, &self.spare, Some(&self.cancel), &mut own);
+        } else {
+            take_chunks::<false>(at, &self.chunks, &self.spare, Some(&self.cancel), &mut own);
+        }
+        own.end(&mut self.buf);
+    }
 }
 
 /// One helper's job: a share of an assignment.
@@ -72,31 +275,45 @@ impl Job {
 /// It waits on a crossbeam channel; it ends when its `AssignScratch` is dropped
 /// (the job channel closes).
 struct Helper {
-    jobs: Sender<Job>,
-    /// The finished share, with the job's `Arc`s handed back so the
+    jobs: Sender<Work>,
+    /// The finished work, with the job's `Arc`s handed back so the
     /// candidates can go back to [`VisibleLights`] once every helper is done with them.
-    done: Receiver<Job>,
+    done: Receiver<Work>,
+    /// The thread, to wake it when `Cull` has sent its last chunk.
+    thread: std::thread::Thread,
 }
 
 impl Helper {
     fn spawn() -> Option<Self> {
-        let (jobs, job_rx) = crossbeam::channel::bounded::<Job>(1);
-        let (done_tx, done) = crossbeam::channel::bounded::<Job>(1);
+        let (jobs, job_rx) = crossbeam::channel::bounded::<Work>(1);
+        let (done_tx, done) = crossbeam::channel::bounded::<Work>(1);
         let spawned = std::thread::Builder::new()
             .name("lantern-assign".into())
             .spawn(move || {
-                for mut job in job_rx {
-                    job.started = job.sent.elapsed();
-                    let mut buf = std::mem::take(&mut job.buf);
-                    cluster::assign_share(&job.share(), &mut buf);
-                    job.buf = buf;
-                    if done_tx.send(job).is_err() {
+                for mut work in job_rx {
+                    match &mut work {
+                        Work::Share(job) => {
+                            job.started = job.sent.elapsed();
+                            let mut buf = std::mem::take(&mut job.buf);
+                            cluster::assign_share(&job.share(), &mut buf);
+                            job.buf = buf;
+                        }
+                        Work::Ahead(job) => {
+                            job.started = job.sent.elapsed();
+                            job.run();
+                        }
+                    }
+                    if done_tx.send(work).is_err() {
                         return;
                     }
                 }
             });
         match spawned {
-            Ok(_) => Some(Self { jobs, done }),
+            Ok(handle) => Some(Self {
+                jobs,
+                done,
+                thread: handle.thread().clone(),
+            }),
             Err(e) => {
                 log::warn!(
                     "lantern: could not start a cluster assignment thread ({e}); assigning on the threads there are"
@@ -110,7 +327,7 @@ impl Helper {
     /// spins for up to [`SPIN_WAIT`] before it sleeps: a sleeping thread
     /// wakes about 10 µs after the reply on the machine this project is
     /// measured on. `None`: the helper is gone (it panicked).
-    fn wait(&self) -> Option<Job> {
+    fn wait(&self) -> Option<Work> {
         let start = Instant::now();
         let mut spins = 0u32;
         loop {
@@ -130,6 +347,193 @@ impl Helper {
 
 /// How long the calling thread spins for a helper's share before it sleeps.
 const SPIN_WAIT: Duration = Duration::from_micros(500);
+
+impl AssignScratch {
+    /// The view's cluster grid as the helpers read it (copied when the projection changes).
+    fn shared_layout(&mut self, layout: &ClusterLayout) -> Arc<ClusterLayout> {
+        match &self.layout {
+            Some(l) if l.same_projection(layout) => l.clone(),
+            _ => {
+                let l = Arc::new(layout.clone());
+                self.layout = Some(l.clone());
+                l
+            }
+        }
+    }
+
+    /// Starts this frame's assignment on a helper while the fused `Cull`
+    /// runs (see the module docs), if last frame's kept lights were `Cull`'s
+    /// candidates untouched and enough for two threads: the sink `Cull`
+    /// pushes every candidate's bound into, in order, and hands back to
+    /// [`Self::end_ahead`]. `index_base`: the directional light count.
+    pub fn begin_ahead(
+        &mut self,
+        layout: &ClusterLayout,
+        settings: &LightingSettings,
+        index_base: u32,
+    ) -> Option<AheadSink> {
+        if let Some(stale) = self.ahead.take() {
+            // `Assign` did not run after last frame's `Cull`.
+            self.cancel_ahead(stale);
+        }
+        if !self.ahead_next || settings.threads < 2 || !settings.assign_during_cull {
+            return None;
+        }
+        if self.helpers.is_empty() && !self.no_more_helpers {
+            match Helper::spawn() {
+                Some(h) => self.helpers.push(h),
+                None => self.no_more_helpers = true,
+            }
+        }
+        self.helpers.first()?;
+        self.shares.resize_with(self.shares.len().max(2), Default::default);
+        let (spare_tx, spare_rx) = self
+            .spare_chunks
+            .get_or_insert_with(crossbeam::channel::unbounded)
+            .clone();
+        let (chunks_tx, chunks) = crossbeam::channel::unbounded();
+        let layout = self.shared_layout(layout);
+        let cancel = Arc::new(AtomicBool::new(false));
+        let (exact, runs) = (settings.exact_cells, self.last_runs);
+        let job = AheadJob {
+            layout: layout.clone(),
+            chunks: chunks.clone(),
+            spare: spare_tx,
+            cancel: cancel.clone(),
+            index_base,
+            exact,
+            runs,
+            buf: std::mem::take(&mut self.shares[1]),
+            sent: Instant::now(),
+            started: Duration::ZERO,
+        };
+        if let Err(back) = self.helpers[0].jobs.send(Work::Ahead(job)) {
+            if let Work::Ahead(job) = back.into_inner() {
+                self.shares[1] = job.buf;
+            }
+            return None;
+        }
+        self.ahead = Some(AheadState {
+            chunks,
+            cancel,
+            lights: 0,
+            layout,
+            index_base,
+            exact,
+            runs,
+        });
+        let current = spare_rx.try_recv().unwrap_or_else(|_| ChunkBounds::with_capacity());
+        Some(AheadSink {
+            chunks: chunks_tx,
+            spare: spare_rx,
+            current,
+            next: 0,
+            sent: 0,
+        })
+    }
+
+    /// `Cull` found its last candidate: the last chunk is sent, the channel
+    /// closed, and the helper woken should it be waiting for more.
+    pub fn end_ahead(&mut self, mut sink: AheadSink) {
+        if !sink.current.spheres.is_empty() {
+            sink.send_and_refill(ChunkBounds::default());
+        }
+        if let Some(a) = &mut self.ahead {
+            a.lights = sink.sent;
+        }
+        drop(sink);
+        if let Some(h) = self.helpers.first() {
+            h.thread.unpark();
+        }
+    }
+
+    /// `Cull` ends: `tick` is `VisibleLights`' change tick after the fused
+    /// pass (`None`: the indexed path or no view).
+    pub fn end_cull(&mut self, tick: Option<Tick>) {
+        self.cull_tick = tick;
+    }
+
+    /// Stops the helper's assignment during `Cull` and takes its buffers back.
+    fn cancel_ahead(&mut self, a: AheadState) {
+        a.cancel.store(true, Ordering::Relaxed);
+        self.take_back_ahead();
+        if let Some((spare, _)) = &self.spare_chunks {
+            while let Ok((_, mut chunk)) = a.chunks.try_recv() {
+                chunk.clear();
+                let _ = spare.send(chunk);
+            }
+        }
+    }
+
+    /// Waits for the helper's assignment during `Cull`: its start delay, or
+    /// `None` where the helper is gone (then removed; its chunks are lost).
+    fn take_back_ahead(&mut self) -> Option<Duration> {
+        match self.helpers.first().map(Helper::wait) {
+            Some(Some(Work::Ahead(job))) => {
+                self.shares[1] = job.buf;
+                Some(job.started)
+            }
+            Some(_) => {
+                log::warn!("lantern: a cluster assignment thread stopped; starting another next frame");
+                self.helpers.remove(0);
+                self.shares[1].clear();
+                None
+            }
+            None => None,
+        }
+    }
+
+    /// Finishes the assignment `Cull` started: `meanwhile` (the light
+    /// array) first, while the helper goes on, then the chunks left, the
+    /// helper's share and the join. `None`: the helper is gone, and the
+    /// lists are to be built again.
+    fn finish_ahead(
+        &mut self,
+        a: AheadState,
+        candidates: &[Candidate],
+        out: &mut ClusterLists,
+        meanwhile: impl FnOnce(&[Candidate]),
+    ) -> Option<AssignSplit> {
+        let start = Instant::now();
+        meanwhile(candidates);
+        let packed = Instant::now();
+        let mut own = self.shares[0].begin(a.layout.cluster_count());
+        let spare = &self.spare_chunks.as_ref().expect("made with the chunks").0;
+        let at = (&*a.layout, a.exact, a.index_base);
+        if a.runs {
+            take_chunks::<true>(at, &a.chunks, spare, None, &mut own);
+        } else {
+            take_chunks::<false>(at, &a.chunks, spare, None, &mut own);
+        }
+        own.end(&mut self.shares[0]);
+        let own_done = Instant::now();
+        let helper_start = self.take_back_ahead()?;
+        let waited = Instant::now();
+        let share = cluster::AssignShare {
+            layout: &a.layout,
+            bounds: candidates,
+            index_base: a.index_base,
+            exact: a.exact,
+            block: AHEAD_CHUNK,
+            runs: a.runs,
+            next: &self.next,
+        };
+        cluster::join_shares(&share, &mut self.shares[..2], out);
+        Some(AssignSplit {
+            threads: 2,
+            start: Duration::ZERO,
+            pack: packed - start,
+            share: own_done - packed,
+            wait: waited - own_done,
+            join: waited.elapsed(),
+            helper_start,
+            own_blocks: self.shares[0].blocks_claimed(),
+            blocks: candidates.len().div_ceil(AHEAD_CHUNK),
+            ahead: true,
+            ahead_dropped: false,
+        })
+    }
+}
 
 /// The kept lights' lists: share 0 on the calling thread, the others on
 /// helpers (started on first use and kept); a share whose helper cannot
@@ -157,14 +561,7 @@ fn assign_with_helpers(
             None => scratch.no_more_helpers = true,
         }
     }
-    let layout_arc = match &scratch.layout {
-        Some(l) if l.same_projection(layout) => l.clone(),
-        _ => {
-            let l = Arc::new(layout.clone());
-            scratch.layout = Some(l.clone());
-            l
-        }
-    };
+    let layout_arc = scratch.shared_layout(layout);
     // The calling thread and the helpers claim blocks from one counter; a
     // helper that cannot take its share (it is gone) leaves the blocks to the others.
     let block = cluster::assign_block(lights, threads);
@@ -185,9 +582,13 @@ fn assign_with_helpers(
             sent: Instant::now(),
             started: Duration::ZERO,
         };
-        match h.jobs.send(job) {
+        match h.jobs.send(Work::Share(job)) {
             Ok(()) => *sent = true,
-            Err(back) => *buf = back.into_inner().buf,
+            Err(back) => {
+                if let Work::Share(job) = back.into_inner() {
+                    *buf = job.buf;
+                }
+            }
         }
     }
     let handed = Instant::now();
@@ -209,13 +610,13 @@ fn assign_with_helpers(
     for (t, (buf, sent)) in rest.iter_mut().zip(&sent).enumerate() {
         if *sent {
             match scratch.helpers[t].wait() {
-                Some(job) => {
+                Some(Work::Share(job)) => {
                     helper_start = helper_start.max(job.started);
                     *buf = job.buf;
                     continue;
                 }
                 // It stopped while it worked: the blocks it claimed are lost with it.
-                None => redo = true,
+                _ => redo = true,
             }
         }
         if t < scratch.helpers.len() {
@@ -245,6 +646,8 @@ fn assign_with_helpers(
         helper_start,
         own_blocks: scratch.shares[0].blocks_claimed(),
         blocks: lights.div_ceil(block),
+        ahead: false,
+        ahead_dropped: false,
     }
 }
 
@@ -256,11 +659,20 @@ pub fn assign_clusters(
     mut stats: ResMut<LightingStats>,
     mut packed: ResMut<PackedLights>,
     mut visible: ResMut<VisibleLights>,
-    mut scratch: Local<AssignScratch>,
+    mut scratch: ResMut<AssignScratch>,
 ) {
     let start = Instant::now();
+    let scratch = &mut *scratch;
+    // Whether the kept lights are `Cull`'s candidates as it left them (`Rank`
+    // reordered or dropped none): the condition for assigning during `Cull`.
+    let untouched = scratch.cull_tick.take() == Some(visible.last_changed());
+    let ahead = scratch.ahead.take();
+    scratch.ahead_next = false;
     if visible.reused {
         // The kept lights and the view are last frame's: so are the lists.
+        if let Some(a) = ahead {
+            scratch.cancel_ahead(a);
+        }
         stats.timings.assign_split = AssignSplit::default();
         stats.timings.assign = start.elapsed();
         return;
@@ -275,19 +687,20 @@ pub fn assign_clusters(
         ..
     } = &mut *packed;
     let Some(view) = view else {
+        if let Some(a) = ahead {
+            scratch.cancel_ahead(a);
+        }
         *lists = ClusterLists::default();
         stats.timings.assign_split = AssignSplit::default();
         return;
     };
-    let scratch = &mut *scratch;
     // The candidates go into the shared `Arc` for the shares and come back
     // unchanged below, so `VisibleLights` is not marked changed.
     let visible = visible.bypass_change_detection();
-    lend_candidates(&mut scratch.candidates, &mut visible.candidates);
     let base = visible.directional.len() as u32;
     let to_world = view.view_rotation.transpose();
     let (directional, directional_entities) = (&visible.directional, &visible.directional_entities);
-    let split = assign_with_helpers(scratch, &view.layout, base, &settings, lists, |candidates| {
+    let mut pack = Some(|candidates: &[Candidate]| {
         *kinds = pack::pack_light_arrays(
             directional,
             directional_entities,
@@ -296,17 +709,52 @@ pub fn assign_clusters(
             (lights, bounds, entities),
         );
     });
+    // Packed once, whichever path runs it.
+    let mut pack_once = |candidates: &[Candidate]| {
+        if let Some(mut p) = pack.take() {
+            p(candidates);
+        }
+    };
+    let mut dropped = false;
+    let split = match ahead {
+        Some(a)
+            if untouched
+                && a.lights == visible.candidates.len()
+                && a.index_base == base
+                && a.exact == settings.exact_cells
+                && a.layout.same_projection(&view.layout) =>
+        {
+            scratch.finish_ahead(a, &visible.candidates, lists, &mut pack_once)
+        }
+        Some(a) => {
+            scratch.cancel_ahead(a);
+            dropped = true;
+            None
+        }
+        None => None,
+    };
+    let split = split.unwrap_or_else(|| {
+        lend_candidates(&mut scratch.candidates, &mut visible.candidates);
+        let split = assign_with_helpers(scratch, &view.layout, base, &settings, lists, &mut pack_once);
+        return_candidates(&mut scratch.candidates, &mut visible.candidates);
+        AssignSplit {
+            ahead_dropped: dropped,
+            ..split
+        }
+    });
     if settings.shading == ShadingMode::PerVertex {
         cluster::append_outside_grid(
             &view.layout,
-            &scratch.candidates,
+            &visible.candidates,
             base,
             to_world,
             lists,
             &mut scratch.outside,
         );
     }
-    return_candidates(&mut scratch.candidates, &mut visible.candidates);
+    let kept = visible.candidates.len();
+    scratch.ahead_next = untouched && cluster::assign_thread_count(kept, lists.pair_count(), settings.threads) > 1;
+    scratch.last_runs = cluster::assign_in_runs(kept, lists.pair_count());
     let n = view.layout.cluster_count();
     stats.clusters = n;
     stats.cluster_light_pairs = lists.pair_count();

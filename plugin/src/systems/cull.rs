@@ -26,6 +26,7 @@
 //!
 //! [`LightStore`]: super::light_store::LightStore
 
+use super::assign::{AheadSink, AssignScratch};
 use super::cull_indexed::{FrameInputs, IndexedLights, LightQuery, PointQuery, Rows, SpotQuery};
 use super::light_store::{point_gpu, reach, spot_gpu};
 use super::{Candidate, PackedLights, ViewState, ViewportSize, VisibleLights};
@@ -107,6 +108,7 @@ pub fn cull_lights(
     points: PointQuery,
     spots: SpotQuery,
     mut indexed: IndexedLights,
+    mut assign: ResMut<AssignScratch>,
     mut bad_exposure: Local<Option<u32>>,
     mut choice: Local<PathChoice>,
 ) {
@@ -128,6 +130,7 @@ pub fn cull_lights(
         visible.clear();
         indexed.stand_down();
         *choice = PathChoice::default();
+        assign.end_cull(None);
         return;
     };
     let exposure = checked_exposure(settings.exposure, &mut bad_exposure).0;
@@ -153,7 +156,7 @@ pub fn cull_lights(
         // are in view it only adds work (`visit` runs for them anyway).
         let batch = previous_stats.lights_visible * 2 < previous_stats.lights_seen;
         let pass = (view, exposure, batch, &*settings, &directional);
-        let out = (&mut *visible, &mut *errors, &mut *stats);
+        let out = (&mut *visible, &mut *errors, &mut *stats, &mut *assign);
         if settings.cull_path == CullPath::Auto && choice.counts() {
             Some(fused_pass::<true>(pass, (&points, &spots), out))
         } else {
@@ -166,6 +169,8 @@ pub fn cull_lights(
     }
     stats.lights_changed = changed;
     stats.indexed = use_index;
+    // The fused pass's candidates come in the kept order when `Rank` leaves them (`Assign` checks).
+    assign.end_cull((!use_index).then(|| visible.last_changed()));
     stats.timings.cull = start.elapsed();
 }
 
@@ -178,7 +183,12 @@ pub fn cull_lights(
 fn fused_pass<const COUNT: bool>(
     (view, exposure, batch, settings, directional): (&ViewState, f32, bool, &LightingSettings, &DirectionalQuery),
     (points, spots): (&PointQuery, &SpotQuery),
-    (visible, errors, stats): (&mut VisibleLights, &mut LightingErrors, &mut LightingStats),
+    (visible, errors, stats, assign): (
+        &mut VisibleLights,
+        &mut LightingErrors,
+        &mut LightingStats,
+        &mut AssignScratch,
+    ),
 ) -> usize {
     visible.clear();
     visible.reused = false;
@@ -195,6 +205,7 @@ fn fused_pass<const COUNT: bool>(
         changed: 0,
         descending: true,
         last: None,
+        ahead: assign.begin_ahead(&view.layout, settings, dir_lights.len() as u32),
     };
     let ctx = PassCtx {
         origin: view.origin.as_vec3(),
@@ -211,8 +222,12 @@ fn fused_pass<const COUNT: bool>(
         errors: rejected,
         changed,
         descending,
+        ahead,
         ..
     } = sink;
+    if let Some(ahead) = ahead {
+        assign.end_ahead(ahead);
+    }
     let invalid = dir_invalid + rejected.len();
     // In walk order: points, then spots.
     for e in rejected {
@@ -291,6 +306,8 @@ struct PassSink<'a> {
     /// Whether the candidates so far are in descending key order (`Rank` then needs no sort).
     descending: bool,
     last: Option<(u32, u64)>,
+    /// Where the candidates' bounds go for the assignment started during `Cull` (`assign`'s docs).
+    ahead: Option<AheadSink>,
 }
 
 impl PassSink<'_> {
@@ -299,6 +316,9 @@ impl PassSink<'_> {
         let key = c.order_key();
         self.descending &= self.last.is_none_or(|last| last > key);
         self.last = Some(key);
+        if let Some(ahead) = &mut self.ahead {
+            ahead.push(&c.bound);
+        }
         self.candidates.push(c);
     }
 }

@@ -15,7 +15,11 @@
 //! 3. [`assign`] (`Assign`): the per-cluster lists of the kept lights, into
 //!    [`PackedLights::lists`], and the light array (directional first,
 //!    [`pack::pack_light_arrays`], written while the assignment's helper
-//!    threads take their first blocks);
+//!    threads take their first blocks). When last frame's kept lights were
+//!    the fused `Cull`'s candidates as it found them, a helper starts on the
+//!    lists during `Cull`, from chunks of bounds `Cull` sends it, and
+//!    `Assign` finishes them (or drops that work, should `Rank` have
+//!    reordered);
 //! 4. [`pack`] (`Pack`): the frame constants, into the rest of [`PackedLights`];
 //! 5. [`objects`] (`Objects`): each drawable's material is validated and its
 //!    per-object constants built, into [`DrawList`];

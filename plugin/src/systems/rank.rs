@@ -51,8 +51,14 @@ pub fn rank_visible_lights(
         }
     }
     let descending = visible.descending;
-    stats.lights_dropped =
-        cluster::rank_lights_with(&mut visible.candidates, settings.max_lights, descending, &mut spare);
+    stats.lights_dropped = if count <= settings.max_lights && descending {
+        // Already the kept order: `VisibleLights` is left unmarked, which
+        // tells `Assign` the kept lights are `Cull`'s own candidates (the
+        // condition for assigning them while `Cull` runs, `assign`'s docs).
+        0
+    } else {
+        cluster::rank_lights_with(&mut visible.candidates, settings.max_lights, descending, &mut spare)
+    };
     let over = stats.lights_dropped > 0;
     if over != *was_over {
         if over {
