@@ -73,7 +73,7 @@ fn split_line(splits: &[lantern::AssignSplit]) -> String {
     };
     format!(
         "start {}, pack {}, own share {}, wait {}, join {} ms; helpers started {} ms after their jobs; \
-         this thread took {} of {} blocks; {} threads",
+         this thread took {} of {} blocks; {} threads; assigned during Cull on {} of {} frames ({} dropped)",
         med(|s| s.start),
         med(|s| s.pack),
         med(|s| s.share),
@@ -83,6 +83,9 @@ fn split_line(splits: &[lantern::AssignSplit]) -> String {
         count(|s| s.own_blocks),
         count(|s| s.blocks),
         count(|s| s.threads),
+        splits.iter().filter(|s| s.ahead).count(),
+        splits.len(),
+        splits.iter().filter(|s| s.ahead_dropped).count(),
     )
 }
 
@@ -101,6 +104,10 @@ struct Args {
     sweep_counts: Vec<usize>,
     /// `--levels`: scenes 5 and 6 instead of the scenes.
     levels: bool,
+    /// `--alternate-ahead`: `LightingSettings::assign_during_cull` switched
+    /// on and off every two frames, and Lantern's medians printed for each
+    /// (a comparison within one process, where this machine's speed is steady).
+    alternate_ahead: bool,
 }
 
 fn parse_args() -> Args {
@@ -120,6 +127,7 @@ fn parse_args() -> Args {
         sweep: None,
         sweep_counts: vec![1_000, 3_000, 10_000, 30_000, 100_000],
         levels: false,
+        alternate_ahead: false,
     };
     let mut it = std::env::args().skip(1);
     while let Some(arg) = it.next() {
@@ -150,6 +158,7 @@ fn parse_args() -> Args {
             "--lantern-threads" => a.lantern_threads = Some(value().parse().expect("--lantern-threads N")),
             "--exact-cells" => a.exact_cells = true,
             "--levels" => a.levels = true,
+            "--alternate-ahead" => a.alternate_ahead = true,
             "--sweep" => a.sweep = Some(value().into()),
             "--sweep-counts" => {
                 a.sweep_counts = value().split(',').map(|v| v.parse().expect("a light count")).collect()
@@ -277,7 +286,16 @@ fn run_apps(
         app.update();
         t.elapsed()
     };
+    // `--alternate-ahead`: (cull, assign, stages) with assign_during_cull on, and off.
+    let mut alternated: [Vec<(Duration, Duration, Duration)>; 2] = Default::default();
     for frame in 0..args.warmup + args.frames {
+        let ahead_on = (frame / 2) % 2 == 0;
+        if args.alternate_ahead {
+            lantern_app
+                .world_mut()
+                .resource_mut::<lantern::LightingSettings>()
+                .assign_during_cull = ahead_on;
+        }
         let mut time_bevy = || {
             let t = Instant::now();
             bevy_app.update();
@@ -324,11 +342,31 @@ fn run_apps(
                 v.push(d);
             }
             assign_split.push(st.assign_split);
+            alternated[usize::from(!ahead_on)].push((st.cull, st.assign, l.1));
             bevy_bare_update.push(bb);
             lantern_bare_update.push(lb);
         }
     }
 
+    if args.alternate_ahead {
+        let [on, off] = alternated.map(|v| {
+            let part = |f: fn(&(Duration, Duration, Duration)) -> Duration| {
+                summarize(v.iter().map(f).collect()).median.as_secs_f64() * 1e3
+            };
+            (part(|x| x.0), part(|x| x.1), part(|x| x.2))
+        });
+        println!(
+            "assign during Cull, switched every two frames: on: cull {:.3}, assign {:.3}, stages {:.3} ms; \
+             off: cull {:.3}, assign {:.3}, stages {:.3} ms; stages on/off {:.3}",
+            on.0,
+            on.1,
+            on.2,
+            off.0,
+            off.1,
+            off.2,
+            on.2 / off.2
+        );
+    }
     // Same motion on both sides: positions after the last frame must agree.
     let (max_diff, pl) = position_difference(&mut bevy_app, &mut lantern_app);
     println!("max |position difference| between the two apps after the last frame: {max_diff:e}");
