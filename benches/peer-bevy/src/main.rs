@@ -286,8 +286,8 @@ fn run_apps(
         app.update();
         t.elapsed()
     };
-    // `--alternate-ahead`: (cull, assign, stages) with assign_during_cull on, and off.
-    let mut alternated: [Vec<(Duration, Duration, Duration)>; 2] = Default::default();
+    // `--alternate-ahead`: (cull, assign, stages, Bevy's stage) with assign_during_cull on, and off.
+    let mut alternated: [Vec<[Duration; 4]>; 2] = Default::default();
     for frame in 0..args.warmup + args.frames {
         let ahead_on = (frame / 2) % 2 == 0;
         if args.alternate_ahead {
@@ -342,7 +342,7 @@ fn run_apps(
                 v.push(d);
             }
             assign_split.push(st.assign_split);
-            alternated[usize::from(!ahead_on)].push((st.cull, st.assign, l.1));
+            alternated[usize::from(!ahead_on)].push([st.cull, st.assign, l.1, b.1[bevy_side::window::ASSIGN]]);
             bevy_bare_update.push(bb);
             lantern_bare_update.push(lb);
         }
@@ -350,21 +350,22 @@ fn run_apps(
 
     if args.alternate_ahead {
         let [on, off] = alternated.map(|v| {
-            let part = |f: fn(&(Duration, Duration, Duration)) -> Duration| {
-                summarize(v.iter().map(f).collect()).median.as_secs_f64() * 1e3
-            };
-            (part(|x| x.0), part(|x| x.1), part(|x| x.2))
+            std::array::from_fn::<f64, 4, _>(|k| summarize(v.iter().map(|x| x[k]).collect()).median.as_secs_f64() * 1e3)
         });
         println!(
-            "assign during Cull, switched every two frames: on: cull {:.3}, assign {:.3}, stages {:.3} ms; \
-             off: cull {:.3}, assign {:.3}, stages {:.3} ms; stages on/off {:.3}",
-            on.0,
-            on.1,
-            on.2,
-            off.0,
-            off.1,
-            off.2,
-            on.2 / off.2
+            "assign during Cull, switched every two frames: on: cull {:.3}, assign {:.3}, stages {:.3} ms \
+             (Bevy's stage {:.3}); off: cull {:.3}, assign {:.3}, stages {:.3} ms (Bevy's stage {:.3}); \
+             stages on/off {:.3}, Bevy's on/off {:.3}",
+            on[0],
+            on[1],
+            on[2],
+            on[3],
+            off[0],
+            off[1],
+            off[2],
+            off[3],
+            on[2] / off[2],
+            on[3] / off[3]
         );
     }
     // Same motion on both sides: positions after the last frame must agree.
