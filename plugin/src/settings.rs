@@ -155,9 +155,12 @@ pub struct LightingSettings {
     /// enough for two threads. The lists are identical either way; a frame
     /// that turns out otherwise drops the helper's work and assigns as
     /// usual. Default on; needs `threads ≥ 2`. Within one process on the
-    /// 2-vCPU machine this project is measured on, it took `peer-bevy`'s
-    /// scenes 1, 2 and 4 (100,000, 10,000 and 5,500 moving lights) 8–16%,
-    /// 7–14% and 9–12% faster (`benches/README.md`).
+    /// 2-vCPU machine this project is measured on, it took the light stages
+    /// of `peer-bevy`'s scenes 1, 2 and 4 (100,000, 10,000 and 5,500 moving
+    /// lights, every visible one kept) 14%, 15% and 15% faster, medians of
+    /// ten runs (`benches/README.md`, "Assigning during `Cull`"). With the
+    /// default budget of 1,024 it seldom starts: a frame over the budget is
+    /// reordered, and one under it rarely needs two threads.
     pub assign_during_cull: bool,
     /// List a light in a cluster only when its bounding sphere truly reaches
     /// the cluster's cell (the piece of the view frustum between two column
