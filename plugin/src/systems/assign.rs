@@ -50,7 +50,7 @@ type Chunk = (u32, ChunkBounds);
 /// Candidates' bounds as `Cull` sends them: 16 bytes a point light, and the
 /// cone besides for a spot. Every byte is written once more on `Cull`'s
 /// thread: with whole 56-byte [`LightBound`]s, a probe whose helper assigned
-/// nothing put `Cull`'s extra time at 0.07–0.10 ms on `peer-bevy`'s scene 2
+/// nothing put `Cull`'s extra time at 0.07–0.11 ms on `peer-bevy`'s scene 2
 /// (10,000 visible lights), the helper's wake included.
 #[derive(Default)]
 pub struct ChunkBounds {
