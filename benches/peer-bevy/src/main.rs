@@ -5,8 +5,13 @@
 //! ```text
 //! cargo run --release -- [--frames 200] [--warmup 20] [--scenes 1,2,3,4]
 //!     [--grid 16x9x24] [--bevy-config matched|default] [--lantern-threads N]
-//!     [--exact-cells] [--levels] [--sweep PLOT.svg [--sweep-counts 1000,10000,100000]]
+//!     [--exact-cells] [--alternate-ahead] [--levels] [--sweep PLOT.svg [--sweep-counts 1000,10000,100000]]
 //! ```
+//!
+//! `--alternate-ahead` switches `LightingSettings::assign_during_cull` on
+//! and off every two frames and prints Lantern's (and Bevy's) medians for
+//! each half: a comparison within one process, where this machine's speed
+//! holds steadier than from one process to the next.
 //!
 //! `--sweep` runs scene 2's layout (lights of range 1 spread through the
 //! frustum) at each light count, every light moving and then none, and
@@ -36,7 +41,7 @@ use std::time::{Duration, Instant};
 
 /// The command line, as `--help` prints it.
 const USAGE: &str = "cargo run --release -- [--frames 200] [--warmup 20] [--scenes 1,2,3,4] [--grid 16x9x24] \
-[--bevy-config matched|default] [--lantern-threads N] [--exact-cells] [--levels] \
+[--bevy-config matched|default] [--lantern-threads N] [--exact-cells] [--alternate-ahead] [--levels] \
 [--sweep PLOT.svg [--sweep-counts 1000,10000,100000]]";
 
 /// Median and 90th percentile of a set of frame times.
