@@ -430,8 +430,9 @@ fn the_fused_pass_passing_batches_over_equals_the_indexed_path() {
 /// 6,000 lights around the camera's path, all moving, 30% spots and 10%
 /// without a range, through frames that use the helper's work and frames
 /// that must drop it (over the budget for one frame; 300 despawns and spawns
-/// that leave the kept lights out of `Cull`'s order), with exact cells and
-/// per-vertex shading switched on for a while.
+/// that leave the kept lights out of `Cull`'s order), with exact cells,
+/// per-vertex shading, another field of view and an orthographic view
+/// switched on for a while.
 #[test]
 fn assigning_during_cull_equals_one_thread_every_frame() {
     let mut apps = [app(CullPath::Fused, 1), app(CullPath::Fused, 2)];
@@ -449,7 +450,7 @@ fn assigning_during_cull_equals_one_thread_every_frame() {
             rests[i].push(p);
         }
     }
-    let (mut used, mut dropped) = (0, 0);
+    let (mut used, mut dropped, mut used_ortho) = (0, 0, 0);
     for frame in 0..90 {
         let over = frame % 11 == 5;
         let swap = frame == 70;
@@ -463,6 +464,15 @@ fn assigning_during_cull_equals_one_thread_every_frame() {
                     lantern::ShadingMode::PerVertex
                 } else {
                     lantern::ShadingMode::PerPixel
+                };
+            }
+            if matches!(frame, 20 | 24 | 58 | 64) {
+                // Another field of view for four frames, an orthographic view for six.
+                let mut cam = world.query::<&mut Camera>().single_mut(world).unwrap();
+                *cam = match frame {
+                    20 => Camera::perspective(1.3, 0.1, 60.0),
+                    58 => Camera::orthographic(20.0, 0.0, 80.0),
+                    _ => Camera::perspective(1.0, 0.1, 80.0),
                 };
             }
             wobble(world, &lights[i], &rests[i], frame);
@@ -482,6 +492,8 @@ fn assigning_during_cull_equals_one_thread_every_frame() {
         let stats = apps[1].world().resource::<LightingStats>();
         let split = stats.timings.assign_split;
         used += usize::from(split.ahead);
+        let ortho = apps[1].world().resource::<PackedLights>().frame.orthographic != 0;
+        used_ortho += usize::from(split.ahead && ortho);
         dropped += usize::from(split.ahead_dropped);
         assert!(
             !(split.ahead && split.ahead_dropped),
@@ -507,5 +519,9 @@ fn assigning_during_cull_equals_one_thread_every_frame() {
         }
     }
     assert!(used >= 50, "the helper's work was used on {used} frames");
+    assert!(
+        used_ortho >= 3,
+        "the helper's work was used on {used_ortho} orthographic frames"
+    );
     assert!(dropped >= 6, "the helper's work was dropped on {dropped} frames");
 }
