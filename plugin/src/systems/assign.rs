@@ -131,18 +131,73 @@ pub struct AssignScratch {
     spare_chunks: Option<(Sender<ChunkBounds>, Receiver<ChunkBounds>)>,
 }
 
+/// What an assignment started during `Cull` assigns with: the helper and
+/// `Assign` both take its chunks through it.
+#[derive(Clone)]
+struct AheadPlan {
+    layout: Arc<ClusterLayout>,
+    /// The directional light count: chunk `k`'s first light is written as
+    /// `index_base + k · AHEAD_CHUNK`.
+    index_base: u32,
+    exact: bool,
+    runs: bool,
+}
+
+impl AheadPlan {
+    /// Assigns chunks from `chunks` into `buf` until the channel is closed
+    /// and empty, or (`cancel`) until told to stop; an empty open channel is
+    /// polled every [`AHEAD_POLL`] (the helper, while `Cull` still finds
+    /// lights). Emptied chunks go back to `spare`.
+    fn take_chunks(
+        &self,
+        chunks: &Receiver<Chunk>,
+        spare: &Sender<ChunkBounds>,
+        cancel: Option<&AtomicBool>,
+        buf: &mut AssignBuffers,
+    ) {
+        let mut own = buf.begin(self.layout.cluster_count());
+        if self.runs {
+            self.take_chunks_as::<true>(chunks, spare, cancel, &mut own);
+        } else {
+            self.take_chunks_as::<false>(chunks, spare, cancel, &mut own);
+        }
+        own.end(buf);
+    }
+
+    fn take_chunks_as<const RUNS: bool>(
+        &self,
+        chunks: &Receiver<Chunk>,
+        spare: &Sender<ChunkBounds>,
+        cancel: Option<&AtomicBool>,
+        own: &mut OwnBuffers,
+    ) {
+        loop {
+            if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                return;
+            }
+            match chunks.try_recv() {
+                Ok((k, mut bounds)) => {
+                    let first = self.index_base + k * AHEAD_CHUNK as u32;
+                    own.add_block::<RUNS>(&self.layout, self.exact, k as usize, bounds.bounds(), first);
+                    bounds.clear();
+                    let _ = spare.send(bounds);
+                }
+                Err(TryRecvError::Disconnected) => return,
+                Err(TryRecvError::Empty) => std::thread::park_timeout(AHEAD_POLL),
+            }
+        }
+    }
+}
+
 /// What `Assign` needs of the assignment `Cull` started.
 struct AheadState {
+    plan: AheadPlan,
     /// The chunks the helper has not taken yet (the channel is closed when `Cull` ends).
     chunks: Receiver<Chunk>,
     /// Set to stop the helper (the kept lights are not what `Cull` sent).
     cancel: Arc<AtomicBool>,
     /// Candidates sent.
     lights: usize,
-    layout: Arc<ClusterLayout>,
-    index_base: u32,
-    exact: bool,
-    runs: bool,
 }
 
 /// The fused `Cull`'s end of an assignment started during it: it collects
@@ -151,7 +206,7 @@ pub struct AheadSink {
     chunks: Sender<Chunk>,
     spare: Receiver<ChunkBounds>,
     current: ChunkBounds,
-    next: u32,
+    /// Candidates sent (every chunk but the last is full, so this also numbers the next).
     sent: usize,
 }
 
@@ -174,10 +229,10 @@ impl AheadSink {
     /// Sends the current chunk, and starts `next`.
     fn send_and_refill(&mut self, next: ChunkBounds) {
         let chunk = std::mem::replace(&mut self.current, next);
+        let k = (self.sent / AHEAD_CHUNK) as u32;
         self.sent += chunk.spheres.len();
         // The receivers live in `AssignScratch` until `Assign` has taken every chunk.
-        let _ = self.chunks.send((self.next, chunk));
-        self.next += 1;
+        let _ = self.chunks.send((k, chunk));
     }
 }
 
@@ -190,56 +245,19 @@ enum Work {
 
 /// A helper's job during `Cull`: the chunks, as they come.
 struct AheadJob {
-    layout: Arc<ClusterLayout>,
+    plan: AheadPlan,
     chunks: Receiver<Chunk>,
     spare: Sender<ChunkBounds>,
     cancel: Arc<AtomicBool>,
-    index_base: u32,
-    exact: bool,
-    runs: bool,
     buf: AssignBuffers,
     sent: Instant,
     started: Duration,
 }
 
-/// Assigns chunks from `chunks` into `own` until the channel is closed and
-/// empty, or (`cancel`) until told to stop; an empty open channel is polled
-/// every [`AHEAD_POLL`] (the helper, while `Cull` still finds lights).
-/// Emptied chunks go back to `spare`.
-fn take_chunks<const RUNS: bool>(
-    (layout, exact, index_base): (&ClusterLayout, bool, u32),
-    chunks: &Receiver<Chunk>,
-    spare: &Sender<ChunkBounds>,
-    cancel: Option<&AtomicBool>,
-    own: &mut OwnBuffers,
-) {
-    loop {
-        if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-            return;
-        }
-        match chunks.try_recv() {
-            Ok((k, mut bounds)) => {
-                let first = index_base + k * AHEAD_CHUNK as u32;
-                own.add_block::<RUNS>(layout, exact, k as usize, bounds.bounds(), first);
-                bounds.clear();
-                let _ = spare.send(bounds);
-            }
-            Err(TryRecvError::Disconnected) => return,
-            Err(TryRecvError::Empty) => std::thread::park_timeout(AHEAD_POLL),
-        }
-    }
-}
-
 impl AheadJob {
     fn run(&mut self) {
-        let mut own = self.buf.begin(self.layout.cluster_count());
-        let at = (&*self.layout, self.exact, self.index_base);
-        if self.runs {
-            take_chunks::<true>(at, &self.chunks, &self.spare, Some(&self.cancel), &mut own);
-        } else {
-            take_chunks::<false>(at, &self.chunks, &self.spare, Some(&self.cancel), &mut own);
-        }
-        own.end(&mut self.buf);
+        self.plan
+            .take_chunks(&self.chunks, &self.spare, Some(&self.cancel), &mut self.buf);
     }
 }
 
@@ -396,15 +414,17 @@ impl AssignScratch {
         let (chunks_tx, chunks) = crossbeam::channel::unbounded();
         let layout = self.shared_layout(layout);
         let cancel = Arc::new(AtomicBool::new(false));
-        let (exact, runs) = (settings.exact_cells, self.last_runs);
+        let plan = AheadPlan {
+            layout,
+            index_base,
+            exact: settings.exact_cells,
+            runs: self.last_runs,
+        };
         let job = AheadJob {
-            layout: layout.clone(),
+            plan: plan.clone(),
             chunks: chunks.clone(),
             spare: spare_tx,
             cancel: cancel.clone(),
-            index_base,
-            exact,
-            runs,
             buf: std::mem::take(&mut self.shares[1]),
             sent: Instant::now(),
             started: Duration::ZERO,
@@ -416,20 +436,16 @@ impl AssignScratch {
             return None;
         }
         self.ahead = Some(AheadState {
+            plan,
             chunks,
             cancel,
             lights: 0,
-            layout,
-            index_base,
-            exact,
-            runs,
         });
         let current = spare_rx.try_recv().unwrap_or_else(|_| ChunkBounds::with_capacity());
         Some(AheadSink {
             chunks: chunks_tx,
             spare: spare_rx,
             current,
-            next: 0,
             sent: 0,
         })
     }
@@ -499,25 +515,18 @@ impl AssignScratch {
         let start = Instant::now();
         meanwhile(candidates);
         let packed = Instant::now();
-        let mut own = self.shares[0].begin(a.layout.cluster_count());
         let spare = &self.spare_chunks.as_ref().expect("made with the chunks").0;
-        let at = (&*a.layout, a.exact, a.index_base);
-        if a.runs {
-            take_chunks::<true>(at, &a.chunks, spare, None, &mut own);
-        } else {
-            take_chunks::<false>(at, &a.chunks, spare, None, &mut own);
-        }
-        own.end(&mut self.shares[0]);
+        a.plan.take_chunks(&a.chunks, spare, None, &mut self.shares[0]);
         let own_done = Instant::now();
         let helper_start = self.take_back_ahead()?;
         let waited = Instant::now();
         let share = cluster::AssignShare {
-            layout: &a.layout,
+            layout: &a.plan.layout,
             bounds: candidates,
-            index_base: a.index_base,
-            exact: a.exact,
+            index_base: a.plan.index_base,
+            exact: a.plan.exact,
             block: AHEAD_CHUNK,
-            runs: a.runs,
+            runs: a.plan.runs,
             next: &self.next,
         };
         cluster::join_shares(&share, &mut self.shares[..2], out);
@@ -722,9 +731,9 @@ pub fn assign_clusters(
         Some(a)
             if untouched
                 && a.lights == visible.candidates.len()
-                && a.index_base == base
-                && a.exact == settings.exact_cells
-                && a.layout.same_projection(&view.layout) =>
+                && a.plan.index_base == base
+                && a.plan.exact == settings.exact_cells
+                && a.plan.layout.same_projection(&view.layout) =>
         {
             scratch.finish_ahead(a, &visible.candidates, lists, &mut pack_once)
         }

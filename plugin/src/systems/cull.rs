@@ -36,7 +36,6 @@ use crate::gpu::{GpuLight, LIGHT_DIRECTIONAL};
 use crate::light::{DirectionalLight, PointLight, SpotLight, peak_intensity};
 use crate::settings::{CullPath, LightingSettings, LightingStats};
 use crate::transform::{Camera, GlobalTransform};
-
 use bevy_ecs::prelude::*;
 use glam::{DVec3, Mat3, Mat4, Vec3};
 use std::time::Instant;
