@@ -29,6 +29,7 @@
 use super::assign::{AheadSink, AssignScratch};
 use super::cull_indexed::{FrameInputs, IndexedLights, LightQuery, PointQuery, Rows, SpotQuery};
 use super::light_store::{point_gpu, reach, spot_gpu};
+use super::prefetch::{prefetch_slice, prefetch_tail};
 use super::{Candidate, PackedLights, ViewState, ViewportSize, VisibleLights};
 use crate::cluster::{self, ClusterLayout, FrustumTest, LightBound};
 use crate::error::{self, LightingError, LightingErrors};
@@ -348,6 +349,14 @@ trait PassLight: Component + Sized {
 /// Lights per batch of the fused pass's batched test ([`PassLight::out_of_view`]).
 const LANES: usize = 8;
 
+/// How many lights ahead of its batch the batched test prefetches the
+/// transforms and light components ([`super::prefetch`]). Measured in one
+/// process on `peer-bevy` scene 1 (100,000 moving lights), prefetch switched
+/// on and off every two frames in an experiment build: `Cull` 2–8% faster at
+/// 16 to 256 lights ahead (twelve runs), 7–12% at 64 in six more runs; 64 is
+/// in the middle of the range, which gave no clear best.
+const PREFETCH_AHEAD: usize = 64;
+
 impl PassLight for PointLight {
     #[inline(always)]
     fn visit(
@@ -515,6 +524,7 @@ fn walk_rows<L: PassLight, const COUNT: bool>(ctx: &PassCtx, rows: &Rows<L>, sin
         const ALL: u32 = (1 << LANES) - 1;
         let batches = rows.lights.chunks_exact(LANES).zip(rows.transforms.chunks_exact(LANES));
         for (l, t) in batches {
+            prefetch_ahead(rows, i);
             let (l, t) = (l.try_into().expect("a full batch"), t.try_into().expect("a full batch"));
             let skip = L::out_of_view(ctx, l, t);
             if rows.lights_unchanged && no_errors {
@@ -538,6 +548,18 @@ fn walk_rows<L: PassLight, const COUNT: bool>(ctx: &PassCtx, rows: &Rows<L>, sin
         }
     }
     visit_each::<L, COUNT>(ctx, rows, i..rows.entities.len(), 0, sink);
+}
+
+/// Prefetches the transforms and light components of the batch
+/// [`PREFETCH_AHEAD`] lights after light `i` of `rows`.
+#[inline(always)]
+fn prefetch_ahead<L>(rows: &Rows<L>, i: usize) {
+    let ahead = i + PREFETCH_AHEAD..i + PREFETCH_AHEAD + LANES;
+    if let (Some(l), Some(t)) = (rows.lights.get(ahead.clone()), rows.transforms.get(ahead)) {
+        prefetch_slice(l);
+        // The batched test reads only the translation, the last 16 bytes of a `GlobalTransform`.
+        t.iter().for_each(prefetch_tail);
+    }
 }
 
 /// The lights `range` of one table, each through `visit` unless bit `j` of

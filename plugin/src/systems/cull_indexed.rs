@@ -385,6 +385,14 @@ fn coarse_candidates(store: &LightStore, view: &ViewState, out: &mut Vec<u32>) {
     }
 }
 
+/// How many coarse candidates ahead `exact_test` prefetches the records:
+/// they come in index-cell order, scattered over the store, and in a game
+/// the store is out of cache by the next frame. Measured in one process on
+/// `peer-bevy --levels` scene 5 (1,154 visible of 101,000), prefetch switched
+/// on and off every two frames in an experiment build: `Cull` 18–24% faster
+/// over eight runs; 16 ahead measured the same.
+const RECORDS_AHEAD: usize = 8;
+
 /// The fused pass's exact test on the coarse candidates, into
 /// `visible.candidates`; a visible light whose camera-relative record is out
 /// of range goes to `gpu_errors` (points, spots) instead.
@@ -400,7 +408,10 @@ fn exact_test(
     let rot = view.view_rotation;
     let mut last_key = None;
     visible.descending = true;
-    for &slot in slots {
+    for (i, &slot) in slots.iter().enumerate() {
+        if let Some(&ahead) = slots.get(i + RECORDS_AHEAD) {
+            store.prefetch(ahead);
+        }
         let r = store.get(slot).expect("an indexed slot");
         let pos = super::cull::relative(r.position(), view.origin);
         let bound = r.bound(rot * pos, |v| rot * v);

@@ -233,6 +233,15 @@ impl LightStore {
         self.live.get(i).copied().unwrap_or(false).then(|| &self.records[i])
     }
 
+    /// Asks for the record in `slot` to be brought into cache (see
+    /// [`super::prefetch`]); a slot past the end is ignored.
+    #[inline(always)]
+    pub fn prefetch(&self, slot: u32) {
+        if let Some(r) = self.records.get(slot as usize) {
+            super::prefetch::prefetch(r);
+        }
+    }
+
     /// The slots that hold a light, ascending.
     pub fn live_slots(&self) -> impl Iterator<Item = u32> + '_ {
         (0..).zip(&self.live).filter_map(|(s, &l)| l.then_some(s))

@@ -35,6 +35,7 @@ pub mod cull_indexed;
 pub mod light_store;
 pub mod objects;
 pub mod pack;
+mod prefetch;
 pub mod rank;
 pub mod render;
 
