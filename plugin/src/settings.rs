@@ -457,11 +457,6 @@ pub struct AssignSplit {
     /// not `Cull`'s candidates as sent (`Rank` reordered or dropped some):
     /// its work was dropped and the lists built as usual.
     pub ahead_dropped: bool,
-    /// Whether the two threads split the join (after assigning during
-    /// `Cull`, [`Self::ahead`]): each joined one half of the
-    /// clusters, and `join` is the calling thread's half, the wait for the
-    /// helper's and the append.
-    pub split_join: bool,
 }
 
 impl StageTimings {

@@ -451,8 +451,6 @@ fn assigning_during_cull_equals_one_thread_every_frame() {
         }
     }
     let (mut used, mut dropped, mut used_ortho) = (0, 0, 0);
-    // Frames whose two threads split the join (only after assigning during `Cull`).
-    let mut split_joins = 0;
     for frame in 0..90 {
         let over = frame % 11 == 5;
         let swap = frame == 70;
@@ -497,11 +495,6 @@ fn assigning_during_cull_equals_one_thread_every_frame() {
         let ortho = apps[1].world().resource::<PackedLights>().frame.orthographic != 0;
         used_ortho += usize::from(split.ahead && ortho);
         dropped += usize::from(split.ahead_dropped);
-        split_joins += usize::from(split.split_join);
-        assert!(
-            !split.split_join || split.ahead,
-            "frame {frame}: a split join without the helper's work from Cull"
-        );
         assert!(
             !(split.ahead && split.ahead_dropped),
             "frame {frame}: both used and dropped"
@@ -531,5 +524,4 @@ fn assigning_during_cull_equals_one_thread_every_frame() {
         "the helper's work was used on {used_ortho} orthographic frames"
     );
     assert!(dropped >= 6, "the helper's work was dropped on {dropped} frames");
-    assert!(split_joins >= 40, "the join was split on {split_joins} frames");
 }

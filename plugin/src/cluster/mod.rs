@@ -400,49 +400,31 @@ pub const ASSIGN_BLOCK: usize = 16;
 /// About how many blocks each assignment thread claims (see [`ASSIGN_BLOCK`]).
 pub const BLOCKS_PER_THREAD: usize = 32;
 
-/// One assignment thread's buffers, kept between frames (see
-/// [`assign_lights_threaded`]): what it found for the clusters below the
-/// assignment's split ([`AssignShare::split`]), and for the rest.
+/// One assignment thread's buffers, kept between frames (see [`assign_lights_threaded`]).
 #[derive(Clone, Debug, Default)]
 pub struct AssignBuffers {
-    /// The lower clusters' buffers, then the upper clusters'.
-    pub halves: [HalfBuffers; 2],
-}
-
-/// What one assignment thread found for one half of the clusters: its
-/// pairs there, block by block, and their counts per cluster. A thread can
-/// hand one half to another thread, which joins that half
-/// ([`join_half`]) while it joins the other.
-#[derive(Clone, Debug, Default)]
-pub struct HalfBuffers {
     /// `(cluster, light)`, light after light, block after block (see [`assign_in_runs`]).
     pairs: Vec<(u32, u32)>,
     /// Or `(first cluster, clusters, light)`: runs of consecutive clusters.
     runs: Vec<(u32, u32, u32)>,
     /// The blocks this thread claimed, in the order it claimed them, and where each ends in `pairs` (or `runs`).
     blocks: Vec<(u32, u32)>,
-    /// Pairs per cluster of the half (its first cluster at 0).
+    /// Pairs per cluster.
     counts: Vec<u32>,
-}
-
-impl HalfBuffers {
-    fn clear(&mut self) {
-        self.pairs.clear();
-        self.runs.clear();
-        self.blocks.clear();
-        self.counts.clear();
-    }
 }
 
 impl AssignBuffers {
     /// The blocks this share claimed.
     pub fn blocks_claimed(&self) -> usize {
-        self.halves[0].blocks.len()
+        self.blocks.len()
     }
 
     /// Empties the buffers (a share that claimed no block).
     pub fn clear(&mut self) {
-        self.halves.iter_mut().for_each(HalfBuffers::clear);
+        self.pairs.clear();
+        self.runs.clear();
+        self.blocks.clear();
+        self.counts.clear();
     }
 }
 
@@ -480,8 +462,6 @@ pub fn assign_lights_threaded(
         exact,
         block: assign_block(bounds.len(), threads),
         runs: assign_in_runs(bounds.len(), out.pair_count()),
-        // One join, on the calling thread.
-        split: layout.cluster_count(),
         next: &next,
     };
     if threads == 1 {
@@ -498,7 +478,7 @@ pub fn assign_lights_threaded(
         })
         .expect("a cluster assignment thread panicked");
     }
-    join_shares(&share, &scratch[..threads], out);
+    join_shares(&share, &mut scratch[..threads], out);
 }
 
 /// How many threads assign `lights` lights, given `threads` allowed and
@@ -544,9 +524,6 @@ pub struct AssignShare<'a, B: HasBound = LightBound> {
     pub block: usize,
     /// Record runs of clusters, not single pairs ([`assign_in_runs`]).
     pub runs: bool,
-    /// The first cluster of the upper half ([`AssignBuffers::halves`]), at
-    /// the start of a row ([`join_split`]); the cluster count for one half.
-    pub split: usize,
     /// The next block to claim, shared by every share (0 at the start).
     pub next: &'a AtomicUsize,
 }
@@ -573,7 +550,7 @@ fn assign_share_as<const RUNS: bool, B: HasBound>(share: &AssignShare<B>, buf: &
         ..
     } = *share;
     let blocks = bounds.len().div_ceil(block);
-    let mut own = buf.begin(layout.cluster_count(), share.split);
+    let mut own = buf.begin(layout.cluster_count());
     loop {
         let k = next.fetch_add(1, Ordering::Relaxed);
         if k >= blocks {
@@ -593,23 +570,27 @@ fn assign_share_as<const RUNS: bool, B: HasBound>(share: &AssignShare<B>, buf: &
 /// each push writes a length, so two threads pushing through them in place
 /// would share a cache line.
 pub struct OwnBuffers {
-    halves: [HalfBuffers; 2],
-    /// The first cluster of the upper half.
-    split: usize,
+    pairs: Vec<(u32, u32)>,
+    runs: Vec<(u32, u32, u32)>,
+    claimed: Vec<(u32, u32)>,
+    counts: Vec<u32>,
 }
 
 impl AssignBuffers {
-    /// Empties the buffers for an assignment over `clusters` clusters whose
-    /// upper half starts at `split`, and takes them for one thread's blocks.
-    pub fn begin(&mut self, clusters: usize, split: usize) -> OwnBuffers {
+    /// Empties the buffers for an assignment over `clusters` clusters and
+    /// takes them for one thread's blocks.
+    pub fn begin(&mut self, clusters: usize) -> OwnBuffers {
         let mut own = OwnBuffers {
-            halves: std::mem::take(&mut self.halves),
-            split,
+            pairs: std::mem::take(&mut self.pairs),
+            runs: std::mem::take(&mut self.runs),
+            claimed: std::mem::take(&mut self.blocks),
+            counts: std::mem::take(&mut self.counts),
         };
-        for (h, n) in own.halves.iter_mut().zip([split, clusters - split]) {
-            h.clear();
-            h.counts.resize(n, 0);
-        }
+        own.pairs.clear();
+        own.runs.clear();
+        own.claimed.clear();
+        own.counts.clear();
+        own.counts.resize(clusters, 0);
         own
     }
 }
@@ -627,139 +608,88 @@ impl OwnBuffers {
         lights: impl Iterator<Item = impl std::borrow::Borrow<LightBound>>,
         first: u32,
     ) {
-        let split = self.split;
-        let [lo, hi] = &mut self.halves;
+        let Self {
+            pairs,
+            runs,
+            claimed,
+            counts,
+        } = self;
         for (light, b) in (first..).zip(lights) {
             let b = b.borrow();
             if RUNS {
                 layout.for_each_run(b, exact, |c, n| {
-                    // A run stays within a row, and the split is at the start of one.
-                    debug_assert!(c >= split || c + n <= split);
-                    let (h, c) = if c < split {
-                        (&mut *lo, c)
-                    } else {
-                        (&mut *hi, c - split)
-                    };
-                    h.counts[c..c + n].iter_mut().for_each(|k| *k += 1);
-                    h.runs.push((c as u32, n as u32, light));
+                    counts[c..c + n].iter_mut().for_each(|k| *k += 1);
+                    runs.push((c as u32, n as u32, light));
                 });
             } else {
                 layout.for_each_cluster(b, exact, |c| {
-                    let (h, c) = if c < split {
-                        (&mut *lo, c)
-                    } else {
-                        (&mut *hi, c - split)
-                    };
-                    h.counts[c] += 1;
-                    h.pairs.push((c as u32, light));
+                    counts[c] += 1;
+                    pairs.push((c as u32, light));
                 });
             }
         }
-        for h in [lo, hi] {
-            h.blocks
-                .push((k as u32, if RUNS { h.runs.len() } else { h.pairs.len() } as u32));
-        }
+        claimed.push((k as u32, if RUNS { runs.len() } else { pairs.len() } as u32));
     }
 
     /// Puts the buffers back into `buf`.
     pub fn end(self, buf: &mut AssignBuffers) {
-        buf.halves = self.halves;
+        (buf.pairs, buf.runs, buf.blocks, buf.counts) = (self.pairs, self.runs, self.claimed, self.counts);
     }
 }
 
-/// Joins the shares of the assignment `share` describes into `out`, on
-/// the calling thread: both halves ([`join_half`]), the upper appended to
-/// the lower ([`append_half`]).
-pub fn join_shares<B: HasBound>(share: &AssignShare<B>, shares: &[AssignBuffers], out: &mut ClusterLists) {
-    out.outside = GpuCluster::default();
-    out.outside_grid = OutsideGrid::default();
-    let halves = |h: usize| shares.iter().map(|s| &s.halves[h]).collect::<Vec<_>>();
-    join_half(share.runs, &halves(0), &mut out.ranges, &mut out.indices);
-    if share.split < share.layout.cluster_count() {
-        let (mut ranges, mut indices) = (Vec::new(), Vec::new());
-        join_half(share.runs, &halves(1), &mut ranges, &mut indices);
-        append_half(out, &ranges, &indices);
-    }
-}
-
-/// Joins one half of an assignment's clusters from `halves`, every
-/// share's buffers of that half (in any order): the counts summed, the
-/// offsets (the half's first pair at 0), and the pairs filled into
-/// `indices` in block order, whichever share claimed each block. `runs`:
-/// the shares recorded runs ([`AssignShare::runs`]).
-pub fn join_half(runs: bool, halves: &[&HalfBuffers], ranges: &mut Vec<GpuCluster>, indices: &mut Vec<u32>) {
-    let clusters = halves.iter().map(|h| h.counts.len()).max().unwrap_or(0);
-    ranges.clear();
-    ranges.resize(clusters, GpuCluster::default());
-    for h in halves {
-        for (r, &c) in ranges.iter_mut().zip(&h.counts) {
-            r.count += c;
+/// Joins the shares of the assignment `share` describes into `out`: the
+/// counts summed, the offsets, and the pairs filled in block order,
+/// whichever share claimed each block.
+pub fn join_shares<B: HasBound>(share: &AssignShare<B>, shares: &mut [AssignBuffers], out: &mut ClusterLists) {
+    let layout = share.layout;
+    let blocks = share.bounds.len().div_ceil(share.block.max(1));
+    // The first share's counts become the totals (summed slice by slice), then the offsets.
+    let (first, rest) = shares.split_first_mut().expect("at least one share");
+    let totals = &mut first.counts;
+    totals.resize(layout.cluster_count(), 0);
+    for b in rest.iter() {
+        for (t, &c) in totals.iter_mut().zip(&b.counts) {
+            *t += c;
         }
     }
     let mut offset = 0;
-    for r in ranges.iter_mut() {
+    out.ranges.clear();
+    out.ranges.extend(totals.iter().map(|&count| {
         // The count starts at 0: it is the fill cursor below, and ends as the count.
-        (r.offset, r.count, offset) = (offset, 0, offset + r.count);
-    }
-    indices.clear();
-    indices.resize(offset as usize, 0);
+        let r = GpuCluster { offset, count: 0 };
+        offset += count;
+        r
+    }));
+    out.outside = GpuCluster::default();
+    out.outside_grid = OutsideGrid::default();
+    out.indices.clear();
+    out.indices.resize(offset as usize, 0);
     // Where each block's pairs are: (share, start, end).
-    let blocks = halves
-        .iter()
-        .flat_map(|h| h.blocks.iter().map(|&(k, _)| k as usize + 1))
-        .max()
-        .unwrap_or(0);
     let mut at = vec![(0u32, 0u32, 0u32); blocks];
-    for (t, h) in (0u32..).zip(halves) {
+    for (t, s) in (0u32..).zip(shares.iter()) {
         let mut start = 0;
-        for &(k, end) in &h.blocks {
+        for &(k, end) in &s.blocks {
             at[k as usize] = (t, start, end);
             start = end;
         }
     }
     for &(t, start, end) in &at {
         let (start, end) = (start as usize, end as usize);
-        if runs {
-            for &(c, n, light) in &halves[t as usize].runs[start..end] {
-                for r in &mut ranges[c as usize..(c + n) as usize] {
-                    indices[(r.offset + r.count) as usize] = light;
+        if share.runs {
+            for &(c, n, light) in &shares[t as usize].runs[start..end] {
+                for r in &mut out.ranges[c as usize..(c + n) as usize] {
+                    out.indices[(r.offset + r.count) as usize] = light;
                     r.count += 1;
                 }
             }
         } else {
-            for &(c, light) in &halves[t as usize].pairs[start..end] {
-                let r = &mut ranges[c as usize];
-                indices[(r.offset + r.count) as usize] = light;
+            for &(c, light) in &shares[t as usize].pairs[start..end] {
+                let r = &mut out.ranges[c as usize];
+                out.indices[(r.offset + r.count) as usize] = light;
                 r.count += 1;
             }
         }
     }
-}
-
-/// Appends the upper half's lists (`ranges`, offsets from 0, and
-/// `indices`, from [`join_half`]) to the lower half's in `out`.
-pub fn append_half(out: &mut ClusterLists, ranges: &[GpuCluster], indices: &[u32]) {
-    let base = out.indices.len() as u32;
-    out.ranges.extend(ranges.iter().map(|r| GpuCluster {
-        offset: r.offset + base,
-        count: r.count,
-    }));
-    out.indices.extend_from_slice(indices);
-}
-
-/// Where the next assignment over `layout` splits its clusters for two
-/// threads to join ([`AssignShare::split`]): at the start of the row in
-/// which `last`, last frame's lists, reach half their pairs (the middle
-/// row without them).
-pub fn join_split(layout: &ClusterLayout, last: &ClusterLists) -> usize {
-    let (clusters, row) = (layout.cluster_count(), layout.dims[0].max(1) as usize);
-    let at = if last.ranges.len() == clusters && last.pair_count() > 0 {
-        let half = (last.pair_count() / 2) as u32;
-        last.ranges.partition_point(|r| r.offset < half)
-    } else {
-        clusters / 2
-    };
-    (at / row * row).min(clusters)
 }
 
 /// The world-space grid over the outside lights (the kept lights whose bound
@@ -1054,7 +984,7 @@ mod tests {
     }
 
     #[test]
-    fn runs_pairs_and_split_joins_give_the_same_lists() {
+    fn runs_and_pairs_give_the_same_lists() {
         let l = layout(ClusterGrid::default());
         // Points and spots from tiny to large, some straddling the near plane.
         let bounds: Vec<LightBound> = (0..300)
@@ -1070,10 +1000,7 @@ mod tests {
                 }
             })
             .collect();
-        let (clusters, row) = (l.cluster_count(), l.dims[0] as usize);
-        // Splits for the two-half join: none, everything upper, mid-grid, and one row in.
-        let splits = [clusters, 0, clusters / 2 / row * row, row];
-        for (exact, split) in [false, true].into_iter().flat_map(|e| splits.map(|s| (e, s))) {
+        for exact in [false, true] {
             let lists = |runs: bool, threads: usize| {
                 let next = AtomicUsize::new(0);
                 let share = AssignShare {
@@ -1083,7 +1010,6 @@ mod tests {
                     exact,
                     block: assign_block(bounds.len(), threads),
                     runs,
-                    split,
                     next: &next,
                 };
                 let mut shares = vec![AssignBuffers::default(); threads];
@@ -1096,30 +1022,22 @@ mod tests {
                 })
                 .unwrap();
                 let mut out = ClusterLists::default();
-                join_shares(&share, &shares, &mut out);
+                join_shares(&share, &mut shares, &mut out);
                 out
             };
             let pairs = lists(false, 1);
-            // Against one thread with no split, through the public entry point.
-            let mut want = ClusterLists::default();
-            assign_lights_threaded(&l, &bounds, 2, 1, exact, &mut Vec::new(), &mut want);
-            assert_eq!(pairs, want, "exact {exact}: split at {split} against no split");
             assert!(pairs.pair_count() > 3000, "{} pairs", pairs.pair_count());
-            assert_eq!(
-                lists(true, 1),
-                pairs,
-                "exact {exact}, split {split}: runs on one thread"
-            );
+            assert_eq!(lists(true, 1), pairs, "exact {exact}: runs on one thread");
             for round in 0..5 {
                 assert_eq!(
                     lists(true, 3),
                     pairs,
-                    "exact {exact}, split {split}: runs on three threads, round {round}"
+                    "exact {exact}: runs on three threads, round {round}"
                 );
                 assert_eq!(
                     lists(false, 3),
                     pairs,
-                    "exact {exact}, split {split}: pairs on three threads, round {round}"
+                    "exact {exact}: pairs on three threads, round {round}"
                 );
             }
         }

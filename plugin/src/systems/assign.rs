@@ -27,10 +27,7 @@
 //! (measured: `peer-bevy --alternate-ahead`, `benches/README.md`).
 
 use super::{Candidate, PackedLights, VisibleLights, pack};
-use crate::cluster::{
-    self, AssignBuffers, ClusterLayout, ClusterLists, ConeBound, HalfBuffers, HasBound, LightBound, OwnBuffers,
-};
-use crate::gpu::GpuCluster;
+use crate::cluster::{self, AssignBuffers, ClusterLayout, ClusterLists, ConeBound, HasBound, LightBound, OwnBuffers};
 use crate::settings::{AssignSplit, LightingSettings, LightingStats, ShadingMode};
 use bevy_ecs::change_detection::Tick;
 use bevy_ecs::prelude::*;
@@ -130,11 +127,6 @@ pub struct AssignScratch {
     ahead_next: bool,
     /// Whether the next assignment records runs ([`cluster::assign_in_runs`] of this frame's lists).
     last_runs: bool,
-    /// Where the next two-thread assignment splits its clusters between the
-    /// two joins ([`cluster::join_split`] of this frame's lists).
-    last_split: Option<usize>,
-    /// The upper half's lists as a helper joins them, kept between frames.
-    upper: UpperHalf,
     /// Emptied chunks, back from the threads that assigned them, for the next `Cull` to fill.
     spare_chunks: Option<(Sender<ChunkBounds>, Receiver<ChunkBounds>)>,
 }
@@ -149,8 +141,6 @@ struct AheadPlan {
     index_base: u32,
     exact: bool,
     runs: bool,
-    /// The first cluster of the upper half (see [`UpperHalf`]).
-    split: usize,
 }
 
 impl AheadPlan {
@@ -165,7 +155,7 @@ impl AheadPlan {
         cancel: Option<&AtomicBool>,
         buf: &mut AssignBuffers,
     ) {
-        let mut own = buf.begin(self.layout.cluster_count(), self.split);
+        let mut own = buf.begin(self.layout.cluster_count());
         if self.runs {
             self.take_chunks_as::<true>(chunks, spare, cancel, &mut own);
         } else {
@@ -260,8 +250,6 @@ struct AheadJob {
     spare: Sender<ChunkBounds>,
     cancel: Arc<AtomicBool>,
     buf: AssignBuffers,
-    /// The upper half's join, when two threads split it.
-    upper: Option<UpperHalf>,
     sent: Instant,
     started: Duration,
 }
@@ -282,8 +270,6 @@ struct Job {
     exact: bool,
     block: usize,
     runs: bool,
-    /// The first cluster of the upper half.
-    split: usize,
     buf: cluster::AssignBuffers,
     /// When the job was sent, and how long after that the helper started on it.
     sent: Instant,
@@ -300,88 +286,8 @@ impl Job {
             exact: self.exact,
             block: self.block,
             runs: self.runs,
-            split: self.split,
             next: &self.next,
         }
-    }
-}
-
-/// After an assignment during `Cull` the join is split too: each of the two
-/// threads joins one half of the clusters ([`cluster::join_half`]) from both
-/// threads' buffers of that half. Once its chunks are done, the helper
-/// sends its lower half to the calling thread and the calling thread its
-/// upper half to the helper; the helper joins the upper half into these
-/// lists, which the calling thread appends to the lower half's
-/// ([`cluster::append_half`]). On one thread the join was up to a third of
-/// `Assign`. Measured in one process with the split switched on and off
-/// every two frames (an experiment build, four runs of `peer-bevy`
-/// scenes 1–4): stages 0.5–2.7% faster on scenes 1, 2 and 4, 5.9–9.3% on
-/// scene 3. After a helper woken only by `Assign` (its share starts about
-/// 0.1 ms late), the split made `peer-bevy` scene 5's stages 3–11% slower
-/// over five runs, so there the calling thread joins alone.
-#[derive(Default)]
-struct UpperHalf {
-    /// Record runs ([`cluster::AssignShare::runs`]).
-    runs: bool,
-    ranges: Vec<GpuCluster>,
-    indices: Vec<u32>,
-    /// The calling thread's upper half, back from the helper.
-    theirs: Option<HalfBuffers>,
-    /// Whether the helper joined it.
-    joined: bool,
-}
-
-/// The helper's side of a split join: sends its lower half, takes the
-/// calling thread's upper half and joins the upper half into `upper`.
-/// Nothing when `cancel` is set (the calling thread takes its buffers back
-/// without a join) or the calling thread is gone.
-fn join_upper(
-    buf: &mut AssignBuffers,
-    upper: &mut UpperHalf,
-    (lower_tx, upper_rx): (&Sender<HalfBuffers>, &Receiver<HalfBuffers>),
-    cancel: Option<&AtomicBool>,
-) {
-    upper.joined = false;
-    if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) || lower_tx.send(std::mem::take(&mut buf.halves[0])).is_err() {
-        return;
-    }
-    let Some(theirs) = receive(upper_rx, cancel) else {
-        return;
-    };
-    cluster::join_half(
-        upper.runs,
-        &[&buf.halves[1], &theirs],
-        &mut upper.ranges,
-        &mut upper.indices,
-    );
-    upper.theirs = Some(theirs);
-    upper.joined = true;
-}
-
-/// The next message of `rx`, spinning for up to [`SPIN_WAIT`] and then
-/// sleeping (the other thread sends as soon as its share is done); `None`
-/// when the sender is gone or `cancel` is set.
-fn receive<T>(rx: &Receiver<T>, cancel: Option<&AtomicBool>) -> Option<T> {
-    let start = Instant::now();
-    let mut spins = 0u32;
-    loop {
-        match rx.try_recv() {
-            Ok(v) => return Some(v),
-            Err(TryRecvError::Disconnected) => return None,
-            Err(TryRecvError::Empty) => {}
-        }
-        if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-            return None;
-        }
-        spins += 1;
-        if spins.is_multiple_of(64) && start.elapsed() > SPIN_WAIT {
-            match rx.recv_timeout(Duration::from_millis(1)) {
-                Ok(v) => return Some(v),
-                Err(crossbeam::channel::RecvTimeoutError::Disconnected) => return None,
-                Err(crossbeam::channel::RecvTimeoutError::Timeout) => {}
-            }
-        }
-        std::hint::spin_loop();
     }
 }
 
@@ -395,22 +301,15 @@ struct Helper {
     done: Receiver<Work>,
     /// The thread, to wake it when `Cull` has sent its last chunk.
     thread: std::thread::Thread,
-    /// The calling thread's upper half, for a split join ([`UpperHalf`]).
-    upper_to: Sender<HalfBuffers>,
-    /// The helper's lower half, for a split join.
-    lower_from: Receiver<HalfBuffers>,
 }
 
 impl Helper {
     fn spawn() -> Option<Self> {
         let (jobs, job_rx) = crossbeam::channel::bounded::<Work>(1);
         let (done_tx, done) = crossbeam::channel::bounded::<Work>(1);
-        let (upper_to, upper_rx) = crossbeam::channel::bounded::<HalfBuffers>(1);
-        let (lower_tx, lower_from) = crossbeam::channel::bounded::<HalfBuffers>(1);
         let spawned = std::thread::Builder::new()
             .name("lantern-assign".into())
             .spawn(move || {
-                let halves = (&lower_tx, &upper_rx);
                 for mut work in job_rx {
                     match &mut work {
                         Work::Share(job) => {
@@ -422,9 +321,6 @@ impl Helper {
                         Work::Ahead(job) => {
                             job.started = job.sent.elapsed();
                             job.run();
-                            if let Some(upper) = &mut job.upper {
-                                join_upper(&mut job.buf, upper, halves, Some(&job.cancel));
-                            }
                         }
                     }
                     if done_tx.send(work).is_err() {
@@ -437,8 +333,6 @@ impl Helper {
                 jobs,
                 done,
                 thread: handle.thread().clone(),
-                upper_to,
-                lower_from,
             }),
             Err(e) => {
                 log::warn!(
@@ -518,8 +412,6 @@ impl AssignScratch {
             .get_or_insert_with(crossbeam::channel::unbounded)
             .clone();
         let (chunks_tx, chunks) = crossbeam::channel::unbounded();
-        let split = self.split_for(layout);
-        let upper = (split < layout.cluster_count()).then(|| self.take_upper(self.last_runs));
         let layout = self.shared_layout(layout);
         let cancel = Arc::new(AtomicBool::new(false));
         let plan = AheadPlan {
@@ -527,7 +419,6 @@ impl AssignScratch {
             index_base,
             exact: settings.exact_cells,
             runs: self.last_runs,
-            split,
         };
         let job = AheadJob {
             plan: plan.clone(),
@@ -535,7 +426,6 @@ impl AssignScratch {
             spare: spare_tx,
             cancel: cancel.clone(),
             buf: std::mem::take(&mut self.shares[1]),
-            upper,
             sent: Instant::now(),
             started: Duration::ZERO,
         };
@@ -581,43 +471,10 @@ impl AssignScratch {
         self.cull_tick = tick;
     }
 
-    /// Where an assignment during `Cull` over `layout` splits its clusters
-    /// between two joins ([`UpperHalf`]): last frame's split, else none (the
-    /// cluster count).
-    fn split_for(&self, layout: &ClusterLayout) -> usize {
-        let clusters = layout.cluster_count();
-        self.last_split.map_or(clusters, |s| s.min(clusters))
-    }
-
-    /// The upper half's lists for a helper to join into (`runs`: the shares record runs).
-    fn take_upper(&mut self, runs: bool) -> UpperHalf {
-        UpperHalf {
-            runs,
-            ..std::mem::take(&mut self.upper)
-        }
-    }
-
-    /// Takes back what a split join left: the calling thread's upper half
-    /// from `upper` and the lists for next frame; `lower`, the helper's
-    /// lower half, goes back to its buffers.
-    fn restore_halves(&mut self, mut upper: UpperHalf, lower: Option<HalfBuffers>) {
-        if let Some(theirs) = upper.theirs.take() {
-            self.shares[0].halves[1] = theirs;
-        }
-        if let Some(lower) = lower {
-            self.shares[1].halves[0] = lower;
-        }
-        self.upper = upper;
-    }
-
     /// Stops the helper's assignment during `Cull` and takes its buffers back.
     fn cancel_ahead(&mut self, a: AheadState) {
         a.cancel.store(true, Ordering::Relaxed);
         self.take_back_ahead();
-        // The lower half it may have sent before it saw the cancel.
-        let lower = self.helpers.first().and_then(|h| h.lower_from.try_recv().ok());
-        let upper = std::mem::take(&mut self.upper);
-        self.restore_halves(upper, lower);
         if let Some((spare, _)) = &self.spare_chunks {
             while let Ok((_, mut chunk)) = a.chunks.try_recv() {
                 chunk.clear();
@@ -628,14 +485,10 @@ impl AssignScratch {
 
     /// Waits for the helper's assignment during `Cull`: its start delay, or
     /// `None` where the helper is gone (then removed; its chunks are lost).
-    /// A split join's upper half goes to `self.upper`.
     fn take_back_ahead(&mut self) -> Option<Duration> {
         match self.helpers.first().map(Helper::wait) {
             Some(Some(Work::Ahead(job))) => {
                 self.shares[1] = job.buf;
-                if let Some(upper) = job.upper {
-                    self.upper = upper;
-                }
                 Some(job.started)
             }
             Some(_) => {
@@ -665,50 +518,18 @@ impl AssignScratch {
         let spare = &self.spare_chunks.as_ref().expect("made with the chunks").0;
         a.plan.take_chunks(&a.chunks, spare, None, &mut self.shares[0]);
         let own_done = Instant::now();
-        let split_join = a.plan.split < a.plan.layout.cluster_count();
-        let (helper_start, waited) = if split_join {
-            // A split join: the halves swapped, the lower joined here, the upper appended.
-            let h = self.helpers.first()?;
-            let (to, from) = (h.upper_to.clone(), h.lower_from.clone());
-            let sent = to.send(std::mem::take(&mut self.shares[0].halves[1])).is_ok();
-            let lower = sent.then(|| receive(&from, None)).flatten();
-            let waited = Instant::now();
-            let Some(lower) = lower else {
-                self.take_back_ahead();
-                return None;
-            };
-            start_lists(out);
-            cluster::join_half(
-                a.plan.runs,
-                &[&self.shares[0].halves[0], &lower],
-                &mut out.ranges,
-                &mut out.indices,
-            );
-            let helper_start = self.take_back_ahead()?;
-            let upper = std::mem::take(&mut self.upper);
-            if !upper.joined {
-                self.restore_halves(upper, Some(lower));
-                return None;
-            }
-            cluster::append_half(out, &upper.ranges, &upper.indices);
-            self.restore_halves(upper, Some(lower));
-            (helper_start, waited)
-        } else {
-            let helper_start = self.take_back_ahead()?;
-            let waited = Instant::now();
-            let share = cluster::AssignShare {
-                layout: &a.plan.layout,
-                bounds: candidates,
-                index_base: a.plan.index_base,
-                exact: a.plan.exact,
-                block: AHEAD_CHUNK,
-                runs: a.plan.runs,
-                split: a.plan.split,
-                next: &self.next,
-            };
-            cluster::join_shares(&share, &self.shares[..2], out);
-            (helper_start, waited)
+        let helper_start = self.take_back_ahead()?;
+        let waited = Instant::now();
+        let share = cluster::AssignShare {
+            layout: &a.plan.layout,
+            bounds: candidates,
+            index_base: a.plan.index_base,
+            exact: a.plan.exact,
+            block: AHEAD_CHUNK,
+            runs: a.plan.runs,
+            next: &self.next,
         };
+        cluster::join_shares(&share, &mut self.shares[..2], out);
         Some(AssignSplit {
             threads: 2,
             start: Duration::ZERO,
@@ -721,7 +542,6 @@ impl AssignScratch {
             blocks: candidates.len().div_ceil(AHEAD_CHUNK),
             ahead: true,
             ahead_dropped: false,
-            split_join,
         })
     }
 }
@@ -757,9 +577,6 @@ fn assign_with_helpers(
     // helper that cannot take its share (it is gone) leaves the blocks to the others.
     let block = cluster::assign_block(lights, threads);
     let runs = cluster::assign_in_runs(lights, out.pair_count());
-    // One join, on this thread: with the helper asleep until now, a split
-    // join measured slower (see `UpperHalf`).
-    let split = layout.cluster_count();
     scratch.next.store(0, Ordering::Relaxed);
     let (first, rest) = scratch.shares[..threads].split_at_mut(1);
     let mut sent = vec![false; rest.len()];
@@ -772,7 +589,6 @@ fn assign_with_helpers(
             exact: settings.exact_cells,
             block,
             runs,
-            split,
             buf: std::mem::take(buf),
             sent: Instant::now(),
             started: Duration::ZERO,
@@ -796,7 +612,6 @@ fn assign_with_helpers(
         exact: settings.exact_cells,
         block,
         runs,
-        split,
         next: &scratch.next,
     };
     cluster::assign_share(&share, &mut first[0]);
@@ -831,7 +646,7 @@ fn assign_with_helpers(
         scratch.helpers.remove(i);
     }
     let waited = Instant::now();
-    cluster::join_shares(&share, &scratch.shares[..threads], out);
+    cluster::join_shares(&share, &mut scratch.shares[..threads], out);
     AssignSplit {
         threads,
         start: handed - start,
@@ -844,7 +659,6 @@ fn assign_with_helpers(
         blocks: lights.div_ceil(block),
         ahead: false,
         ahead_dropped: false,
-        split_join: false,
     }
 }
 
@@ -952,7 +766,6 @@ pub fn assign_clusters(
     let kept = visible.candidates.len();
     scratch.ahead_next = untouched && cluster::assign_thread_count(kept, lists.pair_count(), settings.threads) > 1;
     scratch.last_runs = cluster::assign_in_runs(kept, lists.pair_count());
-    scratch.last_split = Some(cluster::join_split(&view.layout, lists));
     let n = view.layout.cluster_count();
     stats.clusters = n;
     stats.cluster_light_pairs = lists.pair_count();
@@ -960,12 +773,6 @@ pub fn assign_clusters(
     stats.mean_lights_per_cluster = lists.pair_count() as f32 / n as f32;
     stats.timings.assign_split = split;
     stats.timings.assign = start.elapsed();
-}
-
-/// Empties the lists' outside lights before a split join fills the rest (as [`cluster::join_shares`] does).
-fn start_lists(out: &mut ClusterLists) {
-    out.outside = ClusterLists::default().outside;
-    out.outside_grid = cluster::OutsideGrid::default();
 }
 
 /// Moves `candidates` into `shared` (swapping the two `Vec`s; `shared` is
