@@ -233,8 +233,8 @@ impl LightStore {
         self.live.get(i).copied().unwrap_or(false).then(|| &self.records[i])
     }
 
-    /// Asks for the record in `slot` to be brought into cache (see
-    /// [`super::prefetch`]); a slot past the end is ignored.
+    /// Asks for the record in `slot` to be brought into cache (a software
+    /// prefetch, a hint only); a slot past the end is ignored.
     #[inline(always)]
     pub fn prefetch(&self, slot: u32) {
         if let Some(r) = self.records.get(slot as usize) {
