@@ -564,38 +564,19 @@ fn assign_share_as<const RUNS: bool, B: HasBound>(share: &AssignShare<B>, buf: &
     own.end(buf);
 }
 
-/// An [`AssignBuffers`] taken onto the assigning thread's own stack
-/// ([`AssignBuffers::begin`]) while it assigns blocks, and put back after
-/// ([`OwnBuffers::end`]): the scratch buffers' headers sit side by side, and
-/// each push writes a length, so two threads pushing through them in place
-/// would share a cache line.
-pub struct OwnBuffers {
-    pairs: Vec<(u32, u32)>,
-    runs: Vec<(u32, u32, u32)>,
-    claimed: Vec<(u32, u32)>,
-    counts: Vec<u32>,
-}
-
 impl AssignBuffers {
     /// Empties the buffers for an assignment over `clusters` clusters and
-    /// takes them for one thread's blocks.
-    pub fn begin(&mut self, clusters: usize) -> OwnBuffers {
-        let mut own = OwnBuffers {
-            pairs: std::mem::take(&mut self.pairs),
-            runs: std::mem::take(&mut self.runs),
-            claimed: std::mem::take(&mut self.blocks),
-            counts: std::mem::take(&mut self.counts),
-        };
-        own.pairs.clear();
-        own.runs.clear();
-        own.claimed.clear();
-        own.counts.clear();
+    /// takes them onto the assigning thread's own stack while it assigns
+    /// blocks, until [`Self::end`] puts them back: the scratch buffers'
+    /// headers sit side by side, and each push writes a length, so two
+    /// threads pushing through them in place would share a cache line.
+    pub fn begin(&mut self, clusters: usize) -> AssignBuffers {
+        let mut own = std::mem::take(self);
+        own.clear();
         own.counts.resize(clusters, 0);
         own
     }
-}
 
-impl OwnBuffers {
     /// Assigns block `k`, the lights `lights` (their bounds), the first
     /// written as light `first`: their pairs (or runs, with `RUNS`) and their
     /// counts per cluster.
@@ -611,7 +592,7 @@ impl OwnBuffers {
         let Self {
             pairs,
             runs,
-            claimed,
+            blocks: claimed,
             counts,
         } = self;
         for (light, b) in (first..).zip(lights) {
@@ -631,9 +612,9 @@ impl OwnBuffers {
         claimed.push((k as u32, if RUNS { runs.len() } else { pairs.len() } as u32));
     }
 
-    /// Puts the buffers back into `buf`.
+    /// Puts the buffers taken by [`Self::begin`] back into `buf`.
     pub fn end(self, buf: &mut AssignBuffers) {
-        (buf.pairs, buf.runs, buf.blocks, buf.counts) = (self.pairs, self.runs, self.claimed, self.counts);
+        *buf = self;
     }
 }
 

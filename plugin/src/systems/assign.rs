@@ -27,7 +27,7 @@
 //! (measured: `peer-bevy --alternate-ahead`, `benches/README.md`).
 
 use super::{Candidate, PackedLights, VisibleLights, pack};
-use crate::cluster::{self, AssignBuffers, ClusterLayout, ClusterLists, ConeBound, HasBound, LightBound, OwnBuffers};
+use crate::cluster::{self, AssignBuffers, ClusterLayout, ClusterLists, ConeBound, HasBound, LightBound};
 use crate::settings::{AssignSplit, LightingSettings, LightingStats, ShadingMode};
 use bevy_ecs::change_detection::Tick;
 use bevy_ecs::prelude::*;
@@ -169,7 +169,7 @@ impl AheadPlan {
         chunks: &Receiver<Chunk>,
         spare: &Sender<ChunkBounds>,
         cancel: Option<&AtomicBool>,
-        own: &mut OwnBuffers,
+        own: &mut AssignBuffers,
     ) {
         loop {
             if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {

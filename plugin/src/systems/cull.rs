@@ -354,7 +354,9 @@ const LANES: usize = 8;
 /// process on `peer-bevy` scene 1 (100,000 moving lights), prefetch switched
 /// on and off every two frames in an experiment build: `Cull` 2–8% faster at
 /// 16 to 256 lights ahead (twelve runs), 7–12% at 64 in six more runs; 64 is
-/// in the middle of the range, which gave no clear best.
+/// in the middle of the range, which gave no clear best. With `Assign`'s
+/// helper assigning beside `Cull` (the default there), within the noise:
+/// `Cull` 0.93–1.07× over five runs.
 const PREFETCH_AHEAD: usize = 64;
 
 impl PassLight for PointLight {
