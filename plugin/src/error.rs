@@ -404,7 +404,41 @@ const EXPOSED: &str = "diffuse/specular × exposure";
 
 /// Checks the light record the GPU reads (exposed colours, `1 / range`,
 /// camera-relative position): finite inputs can still overflow there.
+///
+/// A record inside every limit passes one branch-free test of its four
+/// 16-byte lanes, inlined into the light loops; only a record that fails it
+/// goes through the field-by-field checks that name the field.
+#[inline(always)]
 pub fn validate_gpu_light(entity: Entity, l: &GpuLight) -> Result<(), LightingError> {
+    if gpu_light_in_limits(l) {
+        Ok(())
+    } else {
+        gpu_light_error(entity, l)
+    }
+}
+
+/// Whether every field of `l` is finite, its colours at most [`MAX_COLOR`]
+/// and its position at most [`MAX_DISTANCE`] in magnitude: then
+/// [`gpu_light_error`] finds nothing (a NaN fails every `<=`, so it fails
+/// here too). The `kind` lane is an integer; its bit patterns (0 to 3) are
+/// tiny floats, within any limit.
+#[inline(always)]
+fn gpu_light_in_limits(l: &GpuLight) -> bool {
+    use glam::Vec4;
+    let [position, direction, diffuse, specular]: [Vec4; 4] = bytemuck::cast(*l);
+    let color = Vec4::new(MAX_COLOR, MAX_COLOR, MAX_COLOR, f32::MAX);
+    let place = Vec4::new(MAX_DISTANCE, MAX_DISTANCE, MAX_DISTANCE, f32::MAX);
+    (position.abs().cmple(place)
+        & direction.abs().cmple(Vec4::splat(f32::MAX))
+        & diffuse.abs().cmple(color)
+        & specular.abs().cmple(color))
+    .all()
+}
+
+/// [`validate_gpu_light`]'s field-by-field checks, for a record outside the limits.
+#[cold]
+#[inline(never)]
+fn gpu_light_error(entity: Entity, l: &GpuLight) -> Result<(), LightingError> {
     const POSITION: &str = "GlobalTransform.translation (camera-relative)";
     let field = if !(all_finite(&l.diffuse) && all_finite(&l.specular)) {
         EXPOSED
@@ -446,6 +480,64 @@ mod tests {
 
     fn e() -> Entity {
         Entity::from_raw_u32(7).unwrap()
+    }
+
+    /// The inlined test of the GPU record gives exactly what the
+    /// field-by-field checks give, for every field set to every edge value
+    /// (the limits, just past them, infinities, NaN), on point and spot records.
+    #[test]
+    fn the_gpu_record_fast_test_agrees_with_the_field_checks() {
+        let values = [
+            0.0,
+            -0.0,
+            1.0,
+            -3.5,
+            MAX_COLOR,
+            MAX_COLOR * 1.001,
+            -MAX_COLOR * 1.001,
+            MAX_DISTANCE,
+            MAX_DISTANCE * 1.001,
+            -MAX_DISTANCE * 1.001,
+            f32::MAX,
+            f32::MIN_POSITIVE / 2.0,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+        ];
+        let bases = [
+            GpuLight::from_lanes([
+                glam::Vec4::new(1.0, -2.0, 3.0, f32::from_bits(crate::gpu::LIGHT_POINT)),
+                glam::Vec4::new(0.0, 0.0, 0.0, 0.5),
+                glam::Vec4::new(1.0, 2.0, 3.0, 0.0),
+                glam::Vec4::new(0.5, 0.5, 0.5, 0.0),
+            ]),
+            GpuLight::from_lanes([
+                glam::Vec4::new(-10.0, 4.0, 0.25, f32::from_bits(crate::gpu::LIGHT_SPOT)),
+                glam::Vec4::new(0.0, 0.0, -1.0, 0.0),
+                glam::Vec4::new(4.0, 4.0, 4.0, 0.7),
+                glam::Vec4::new(1.0, 0.0, 2.0, 12.0),
+            ]),
+        ];
+        let mut accepted = 0;
+        for base in bases {
+            for field in 0..16 {
+                if field == 3 {
+                    continue; // `kind`, an integer
+                }
+                for v in values {
+                    let mut floats: [f32; 16] = bytemuck::cast(base);
+                    floats[field] = v;
+                    let l: GpuLight = bytemuck::cast(floats);
+                    let fast = validate_gpu_light(e(), &l);
+                    assert_eq!(fast, gpu_light_error(e(), &l), "field {field} = {v}");
+                    accepted += usize::from(gpu_light_in_limits(&l));
+                }
+            }
+        }
+        assert!(
+            accepted > 100,
+            "the fast test accepts the ordinary records ({accepted})"
+        );
     }
 
     #[test]

@@ -122,7 +122,13 @@ impl LightBound {
     /// A spot light: apex, unit axis, reach and outer half-angle φ ≤ π/2.
     /// The sphere is the smallest of the two classic bounds of a spherical sector.
     pub fn spot(apex: Vec3, axis: Vec3, range: f32, outer: f32) -> Self {
-        let (sin, cos) = outer.sin_cos();
+        Self::spot_with(apex, axis, range, outer.sin_cos())
+    }
+
+    /// [`Self::spot`] with the outer half-angle's `(sin φ, cos φ)` already computed
+    /// ([`ConeTrig::sin_cos_outer`]).
+    #[inline]
+    pub fn spot_with(apex: Vec3, axis: Vec3, range: f32, (sin, cos): (f32, f32)) -> Self {
         let (offset, radius) = if cos > std::f32::consts::FRAC_1_SQRT_2 {
             // Narrow cone: the sphere through the apex and the rim circle.
             let r = range / (2.0 * cos);
@@ -143,6 +149,52 @@ impl LightBound {
                 cos_outer: cos,
                 sin_outer: sin,
             }),
+        }
+    }
+}
+
+/// A spot cone's trigonometry: what [`LightBound::spot`] and the GPU
+/// record compute from its two half-angles.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConeTrig {
+    /// `cos θ`, the inner half-angle's cosine.
+    pub cos_inner: f32,
+    /// `cos φ`, the outer half-angle's cosine.
+    pub cos_outer: f32,
+    /// `φ.sin_cos()`, as [`LightBound::spot`] computes it.
+    pub sin_cos_outer: (f32, f32),
+}
+
+impl ConeTrig {
+    /// The trigonometry of the half-angles `inner` (θ) and `outer` (φ).
+    #[inline(never)]
+    pub fn of(inner: f32, outer: f32) -> Self {
+        Self {
+            cos_inner: inner.cos(),
+            cos_outer: outer.cos(),
+            sin_cos_outer: outer.sin_cos(),
+        }
+    }
+}
+
+/// The last cone's [`ConeTrig`], reused while the spots that follow have the
+/// same two half-angles (spots made from one template share them): the same
+/// numbers, without the three libm calls per spot and frame.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ConeMemo(Option<([u32; 2], ConeTrig)>);
+
+impl ConeMemo {
+    /// [`ConeTrig::of`]`(inner, outer)`, reusing the last one when the angles' bits match.
+    #[inline(always)]
+    pub fn get(&mut self, inner: f32, outer: f32) -> ConeTrig {
+        let key = [inner.to_bits(), outer.to_bits()];
+        match self.0 {
+            Some((k, trig)) if k == key => trig,
+            _ => {
+                let trig = ConeTrig::of(inner, outer);
+                self.0 = Some((key, trig));
+                trig
+            }
         }
     }
 }
@@ -867,6 +919,35 @@ mod tests {
 
     fn layout(grid: ClusterGrid) -> ClusterLayout {
         ClusterLayout::new(&grid, 1.0, 16.0 / 9.0, 0.1, 100.0)
+    }
+
+    /// The memo gives what `ConeTrig::of` gives for every spot of a
+    /// sequence whose angles repeat, change and come back, and the bound
+    /// built from it is `LightBound::spot`'s.
+    #[test]
+    fn the_cone_memo_gives_the_cone_trigonometry_of_each_spot() {
+        let angles = [
+            (0.1, 0.3),
+            (0.1, 0.3),
+            (0.0, 0.3),
+            (0.3, 0.3),
+            (0.1, 0.3),
+            (0.2, 1.5),
+            (0.2, 1.5),
+            (0.0, 0.0),
+        ];
+        let mut memo = ConeMemo::default();
+        for (i, &(inner, outer)) in angles.iter().enumerate() {
+            let trig = memo.get(inner, outer);
+            assert_eq!(trig, ConeTrig::of(inner, outer), "spot {i}");
+            assert_eq!((trig.cos_inner, trig.cos_outer), (inner.cos(), outer.cos()), "spot {i}");
+            let (apex, axis) = (Vec3::new(1.0, -2.0, -8.0), Vec3::new(0.0, 0.6, -0.8));
+            assert_eq!(
+                LightBound::spot_with(apex, axis, 4.0, trig.sin_cos_outer),
+                LightBound::spot(apex, axis, 4.0, outer),
+                "spot {i}"
+            );
+        }
     }
 
     #[derive(Clone, Copy)]

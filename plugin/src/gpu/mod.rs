@@ -122,6 +122,23 @@ pub struct GpuLight {
 }
 const _: () = assert!(size_of::<GpuLight>() == 64);
 
+impl GpuLight {
+    /// The record from its four 16-byte lanes, in field order: `position`
+    /// and `kind` (its bits), `direction` and `inv_range`, `diffuse` and
+    /// `cos_outer`, `specular` and `inv_cone_span`.
+    #[inline(always)]
+    pub fn from_lanes(lanes: [glam::Vec4; 4]) -> Self {
+        bytemuck::cast(lanes)
+    }
+
+    /// The same record at `position`, built lane by lane (see [`Self::from_lanes`]).
+    #[inline(always)]
+    pub fn at(self, position: glam::Vec3) -> Self {
+        let [_, direction, diffuse, specular]: [glam::Vec4; 4] = bytemuck::cast(self);
+        Self::from_lanes([position.extend(f32::from_bits(self.kind)), direction, diffuse, specular])
+    }
+}
+
 /// One cluster's slice of the index list.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
@@ -295,3 +312,39 @@ pub const SHARED_LAYOUTS: &[StructLayout] = &[
         ],
     ),
 ];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{Vec3, Vec4};
+
+    /// The lanes are the fields in order, and `at` moves only the position.
+    #[test]
+    fn a_record_from_lanes_has_its_fields_in_order() {
+        let l = GpuLight::from_lanes([
+            Vec4::new(1.0, 2.0, 3.0, f32::from_bits(LIGHT_SPOT)),
+            Vec4::new(4.0, 5.0, 6.0, 7.0),
+            Vec4::new(8.0, 9.0, 10.0, 11.0),
+            Vec4::new(12.0, 13.0, 14.0, 15.0),
+        ]);
+        let want = GpuLight {
+            position: [1.0, 2.0, 3.0],
+            kind: LIGHT_SPOT,
+            direction: [4.0, 5.0, 6.0],
+            inv_range: 7.0,
+            diffuse: [8.0, 9.0, 10.0],
+            cos_outer: 11.0,
+            specular: [12.0, 13.0, 14.0],
+            inv_cone_span: 15.0,
+        };
+        assert_eq!(l, want);
+        let moved = l.at(Vec3::new(-1.0, 0.5, 99.0));
+        assert_eq!(
+            moved,
+            GpuLight {
+                position: [-1.0, 0.5, 99.0],
+                ..want
+            }
+        );
+    }
+}

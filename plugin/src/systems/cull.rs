@@ -28,10 +28,10 @@
 
 use super::assign::{AheadSink, AssignScratch};
 use super::cull_indexed::{FrameInputs, IndexedLights, LightQuery, PointQuery, Rows, SpotQuery};
-use super::light_store::{point_gpu, reach, spot_gpu};
+use super::light_store::{point_gpu, reach, spot_gpu_with};
 use super::prefetch::{prefetch_slice, prefetch_tail};
 use super::{Candidate, PackedLights, ViewState, ViewportSize, VisibleLights};
-use crate::cluster::{self, ClusterLayout, FrustumTest, LightBound};
+use crate::cluster::{self, ClusterLayout, ConeMemo, FrustumTest, LightBound};
 use crate::error::{self, LightingError, LightingErrors};
 use crate::gpu::{GpuLight, LIGHT_DIRECTIONAL};
 use crate::light::{DirectionalLight, PointLight, SpotLight, peak_intensity};
@@ -206,6 +206,7 @@ fn fused_pass<const COUNT: bool>(
         descending: true,
         last: None,
         ahead: assign.begin_ahead(&view.layout, settings, dir_lights.len() as u32),
+        cones: ConeMemo::default(),
     };
     let ctx = PassCtx {
         origin: view.origin.as_vec3(),
@@ -308,10 +309,16 @@ struct PassSink<'a> {
     last: Option<(u32, u64)>,
     /// Where the candidates' bounds go for the assignment started during `Cull` (`assign`'s docs).
     ahead: Option<AheadSink>,
+    /// The last spot cone's trigonometry (spots made from one template share
+    /// their angles; within one process on `peer-bevy` scene 4, 5,000 spots
+    /// of one cone, switched every two frames: `Cull` 13–19% faster).
+    cones: ConeMemo,
 }
 
 impl PassSink<'_> {
-    #[inline]
+    /// Inlined, the candidate is written where it goes; out of line it was
+    /// built on the stack and copied with a `memcpy` call per candidate.
+    #[inline(always)]
     fn push(&mut self, c: Candidate) {
         let key = c.order_key();
         self.descending &= self.last.is_none_or(|last| last > key);
@@ -449,8 +456,11 @@ impl PassLight for SpotLight {
         }
         let pos = t.translation() - ctx.origin;
         let r = reach(l.range, intensity, ctx.e_min);
-        let bound = LightBound::spot(ctx.view_rotation * pos, ctx.view_rotation * axis, r, l.outer_angle);
-        if let Err(e) = consider(ctx, sink, entity, bound, intensity, || spot_gpu(l, axis, pos)) {
+        let trig = sink.cones.get(l.inner_angle, l.outer_angle);
+        let bound = LightBound::spot_with(ctx.view_rotation * pos, ctx.view_rotation * axis, r, trig.sin_cos_outer);
+        if let Err(e) = consider(ctx, sink, entity, bound, intensity, || {
+            spot_gpu_with(l, axis, pos, (trig.cos_inner, trig.cos_outer))
+        }) {
             sink.errors.push(e);
         }
     }

@@ -418,10 +418,7 @@ fn exact_test(
         if !layout.sphere_visible(bound.center, bound.radius) {
             continue;
         }
-        let gpu = GpuLight {
-            position: pos.to_array(),
-            ..r.gpu
-        };
+        let gpu = r.gpu.at(pos);
         if let Err(e) = error::validate_gpu_light(r.entity, &gpu) {
             gpu_errors[usize::from(gpu.kind == LIGHT_SPOT)].push(e);
             continue;

@@ -29,7 +29,7 @@ use crate::light::{PointLight, SpotLight, peak_intensity};
 use crate::transform::GlobalTransform;
 use bevy_ecs::entity::EntityHashMap;
 use bevy_ecs::prelude::*;
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 /// No slot: an entity index without a stored light of that kind.
 const NO_SLOT: u32 = u32::MAX;
@@ -104,30 +104,33 @@ pub fn reach(range: Option<f32>, intensity: f32, e_min: f32) -> f32 {
 /// The GPU record of a point light whose colours are already exposed, at `position`.
 #[inline]
 pub fn point_gpu(l: &PointLight, position: Vec3) -> GpuLight {
-    GpuLight {
-        position: position.to_array(),
-        kind: LIGHT_POINT,
-        inv_range: l.range.map_or(0.0, |r| 1.0 / r),
-        diffuse: l.diffuse.to_array(),
-        specular: l.specular.to_array(),
-        ..Default::default()
-    }
+    // Built as four 16-byte lanes: field by field, the record was stored in
+    // 4- and 8-byte pieces that the 16-byte loads of its copies could not
+    // forward from.
+    GpuLight::from_lanes([
+        position.extend(f32::from_bits(LIGHT_POINT)),
+        Vec4::new(0.0, 0.0, 0.0, l.range.map_or(0.0, |r| 1.0 / r)),
+        l.diffuse.extend(0.0),
+        l.specular.extend(0.0),
+    ])
 }
 
 /// The GPU record of a spot light whose colours are already exposed, at `position`, shining along `axis`.
 #[inline]
 pub fn spot_gpu(l: &SpotLight, axis: Vec3, position: Vec3) -> GpuLight {
-    let (cos_in, cos_out) = (l.inner_angle.cos(), l.outer_angle.cos());
-    GpuLight {
-        position: position.to_array(),
-        kind: LIGHT_SPOT,
-        direction: axis.to_array(),
-        inv_range: l.range.map_or(0.0, |r| 1.0 / r),
-        diffuse: l.diffuse.to_array(),
-        cos_outer: cos_out,
-        specular: l.specular.to_array(),
-        inv_cone_span: 1.0 / (cos_in - cos_out).max(MIN_CONE_SPAN),
-    }
+    spot_gpu_with(l, axis, position, (l.inner_angle.cos(), l.outer_angle.cos()))
+}
+
+/// [`spot_gpu`] with the half-angles' cosines `(cos θ, cos φ)` already
+/// computed ([`ConeTrig`](crate::cluster::ConeTrig)).
+#[inline]
+pub fn spot_gpu_with(l: &SpotLight, axis: Vec3, position: Vec3, (cos_in, cos_out): (f32, f32)) -> GpuLight {
+    GpuLight::from_lanes([
+        position.extend(f32::from_bits(LIGHT_SPOT)),
+        axis.extend(l.range.map_or(0.0, |r| 1.0 / r)),
+        l.diffuse.extend(cos_out),
+        l.specular.extend(1.0 / (cos_in - cos_out).max(MIN_CONE_SPAN)),
+    ])
 }
 
 /// Validates a point light as the fused pass does and builds its record.
