@@ -294,3 +294,74 @@ fn an_invalid_light_stays_out_across_frames_without_a_camera() {
         }
     }
 }
+
+/// A light that becomes invalid during a frame without a camera is found
+/// invalid when the camera comes back: that frame validated no light, so the
+/// change must not be taken as seen (on either path, and for both kinds).
+#[test]
+fn a_light_broken_while_there_is_no_camera_is_found_when_it_comes_back() {
+    for path in [
+        lantern::CullPath::Fused,
+        lantern::CullPath::Indexed,
+        lantern::CullPath::Auto,
+    ] {
+        let mut app = bevy_app::App::new();
+        app.add_plugins(LanternPlugin::headless(W, H).without_renderer());
+        app.world_mut().resource_mut::<LightingSettings>().cull_path = path;
+        let camera = (
+            Camera::default(),
+            Transform::from_xyz(0.0, 4.0, 4.0).looking_at(Vec3::ZERO, Vec3::Y),
+        );
+        let cam = app.world_mut().spawn(camera).id();
+        let point = app
+            .world_mut()
+            .spawn((
+                PointLight::new(Vec3::ONE).with_range(4.0),
+                Transform::from_xyz(0.0, 1.0, 0.0),
+            ))
+            .id();
+        let spot = app
+            .world_mut()
+            .spawn((
+                SpotLight::new(Vec3::ONE).with_range(4.0),
+                Transform::from_xyz(1.0, 1.0, 0.0).looking_at(Vec3::ZERO, Vec3::Y),
+            ))
+            .id();
+        for _ in 0..4 {
+            app.update();
+        }
+        assert_eq!(app.world().resource::<LightingStats>().lights_valid, 2, "{path:?}");
+        app.world_mut().despawn(cam);
+        app.update();
+        app.world_mut().get_mut::<PointLight>(point).unwrap().diffuse = Vec3::new(-1.0, 1.0, 1.0);
+        app.world_mut().get_mut::<SpotLight>(spot).unwrap().specular = Vec3::new(f32::NAN, 1.0, 1.0);
+        app.update();
+        app.update();
+        app.world_mut().spawn(camera);
+        for frame in 0..3 {
+            app.update();
+            let stats = *app.world().resource::<LightingStats>();
+            assert_eq!(
+                (stats.lights_invalid, stats.lights_valid),
+                (2, 0),
+                "{path:?} frame {frame} after the camera came back: {stats:?}"
+            );
+            let errors = app.world().resource::<LightingErrors>();
+            assert!(
+                matches!(errors.get(point), Some(LightingError::NegativeColor { .. })),
+                "{path:?} frame {frame}: {:?}",
+                errors.get(point)
+            );
+            assert!(
+                matches!(errors.get(spot), Some(LightingError::NonFinite { .. })),
+                "{path:?} frame {frame}: {:?}",
+                errors.get(spot)
+            );
+            let packed = app.world().resource::<PackedLights>();
+            assert!(
+                !packed.entities.contains(&point) && !packed.entities.contains(&spot),
+                "{path:?} frame {frame}: an invalid light is packed"
+            );
+        }
+    }
+}

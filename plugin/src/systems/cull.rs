@@ -111,6 +111,7 @@ pub fn cull_lights(
     mut assign: ResMut<AssignScratch>,
     mut bad_exposure: Local<Option<u32>>,
     mut choice: Local<PathChoice>,
+    mut unvalidated: Local<bool>,
 ) {
     let start = Instant::now();
     let previous_stats = *stats;
@@ -127,6 +128,9 @@ pub fn cull_lights(
     let (Some(view), Some((cam, c, t))) = (&packed.view, camera) else {
         // No light is validated this frame: the lights' standing errors stay.
         errors.keep_standing();
+        // Nor are the changes since the last run seen: the next fused pass
+        // validates every light in full (the indexed path rebuilds its store).
+        *unvalidated = true;
         visible.clear();
         indexed.stand_down();
         *choice = PathChoice::default();
@@ -140,6 +144,7 @@ pub fn cull_lights(
         CullPath::Indexed => true,
     };
     let changed = if use_index {
+        *unvalidated = false;
         let inputs = FrameInputs {
             view,
             exposure,
@@ -155,7 +160,14 @@ pub fn cull_lights(
         // The batched test pays where most lights are out of view; where most
         // are in view it only adds work (`visit` runs for them anyway).
         let batch = previous_stats.lights_visible * 2 < previous_stats.lights_seen;
-        let pass = (view, exposure, batch, &*settings, &directional);
+        let pass = (
+            view,
+            exposure,
+            batch,
+            &*settings,
+            &directional,
+            std::mem::take(&mut *unvalidated),
+        );
         let out = (&mut *visible, &mut *errors, &mut *stats, &mut *assign);
         if settings.cull_path == CullPath::Auto && choice.counts() {
             Some(fused_pass::<true>(pass, (&points, &spots), out))
@@ -181,7 +193,14 @@ pub fn cull_lights(
 /// of entities, components and change ticks, walked in query order (12%
 /// faster than the query's own iterator on `light_cost`'s many_lights layout).
 fn fused_pass<const COUNT: bool>(
-    (view, exposure, batch, settings, directional): (&ViewState, f32, bool, &LightingSettings, &DirectionalQuery),
+    (view, exposure, batch, settings, directional, revalidate): (
+        &ViewState,
+        f32,
+        bool,
+        &LightingSettings,
+        &DirectionalQuery,
+        bool,
+    ),
     (points, spots): (&PointQuery, &SpotQuery),
     (visible, errors, stats, assign): (
         &mut VisibleLights,
@@ -215,6 +234,7 @@ fn fused_pass<const COUNT: bool>(
         exposure,
         e_min: settings.min_irradiance,
         batch,
+        revalidate,
         errors,
     };
     walk_lights::<PointLight, COUNT>(&ctx, points, &mut sink);
@@ -292,6 +312,10 @@ struct PassCtx<'a> {
     /// Whether the batched out-of-view test runs ([`PassLight::out_of_view`]):
     /// when under half of the lights were visible last frame.
     batch: bool,
+    /// Every light is validated in full, as if its component had changed:
+    /// the last run validated no light (it had no camera), so the change
+    /// ticks since then do not say what was validated.
+    revalidate: bool,
     /// The standing errors (read only: a light with one is validated in full).
     errors: &'a LightingErrors,
 }
@@ -501,12 +525,14 @@ fn walk_lights<L: PassLight, const COUNT: bool>(ctx: &PassCtx, query: &LightQuer
             if COUNT {
                 sink.changed += usize::from(l.is_changed() | t.is_changed());
             }
-            L::visit(ctx, entity, &l, l.is_changed(), &t, sink);
+            L::visit(ctx, entity, &l, ctx.revalidate || l.is_changed(), &t, sink);
         }
         return;
     };
     for (entities, l, t) in tables {
-        walk_rows::<L, COUNT>(ctx, &Rows::open(entities, l, t), sink);
+        let mut rows = Rows::open(entities, l, t);
+        rows.lights_unchanged &= !ctx.revalidate;
+        walk_rows::<L, COUNT>(ctx, &rows, sink);
     }
 }
 
@@ -594,7 +620,7 @@ fn visit_each<L: PassLight, const COUNT: bool>(
         .zip(&rows.transforms[range.clone()])
         .zip(&rows.transform_ticks[range]);
     for (j, ((((&entity, light), light_tick), t), t_tick)) in lights.enumerate() {
-        let light_changed = !rows.lights_unchanged && light_tick.is_newer_than(last_run, this_run);
+        let light_changed = ctx.revalidate || (!rows.lights_unchanged && light_tick.is_newer_than(last_run, this_run));
         if COUNT {
             sink.changed += usize::from(light_changed | t_tick.is_newer_than(last_run, this_run));
         }
