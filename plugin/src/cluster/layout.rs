@@ -20,22 +20,33 @@ mod walk;
 pub struct FrustumTest {
     near: f32,
     far: f32,
-    planes: [Vec3; 4],
+    /// The side planes' normals are `(a, 0, b)`, `(−a, 0, b)`, `(0, c, d)`
+    /// and `(0, −c, d)` (`ClusterLayout::side_planes`): `[a, b, c, d]`.
+    normals: [f32; 4],
     offsets: [f32; 4],
 }
 
 impl FrustumTest {
-    /// [`ClusterLayout::sphere_visible`], with the same arithmetic. Without
-    /// branches, so the fused `Cull`'s batched test, which calls it lane by
-    /// lane, compiles to vector instructions.
+    /// [`ClusterLayout::sphere_visible`]: the sphere is not wholly beyond
+    /// the near or far plane, nor beyond any side plane. Without branches,
+    /// so the fused `Cull`'s batched test, which calls it lane by lane,
+    /// compiles to vector instructions.
+    ///
+    /// The side planes' dot products share their products (`a·x` and `b·z`
+    /// for the two column planes, `c·y` and `d·z` for the two row planes)
+    /// and leave out the zero terms: against the full dot products this
+    /// changes no comparison (at most the sign of a zero).
     #[inline(always)]
     pub fn sphere_visible(&self, center: Vec3, radius: f32) -> bool {
         let depth = -center.z;
-        let mut visible = !((depth + radius < self.near) | (depth - radius > self.far));
-        for (p, offset) in self.planes.iter().zip(self.offsets) {
-            visible &= p.dot(center) + offset <= radius;
-        }
-        visible
+        let [a, b, c, d] = self.normals;
+        let [o0, o1, o2, o3] = self.offsets;
+        let (ax, bz, cy, dz) = (a * center.x, b * center.z, c * center.y, d * center.z);
+        !((depth + radius < self.near) | (depth - radius > self.far))
+            & (ax + bz + o0 <= radius)
+            & (bz - ax + o1 <= radius)
+            & (cy + dz + o2 <= radius)
+            & (dz - cy + o3 <= radius)
     }
 }
 
@@ -515,10 +526,11 @@ impl ClusterLayout {
     /// in a loop over many lights (a copy the loop can keep in registers).
     #[inline(always)]
     pub fn frustum_test(&self) -> FrustumTest {
+        let [p, _, q, _] = self.side_planes;
         FrustumTest {
             near: self.near,
             far: self.far,
-            planes: self.side_planes,
+            normals: [p.x, p.z, q.y, q.z],
             offsets: self.side_offsets,
         }
     }
@@ -625,6 +637,59 @@ mod tests {
         let clip = *proj * p.extend(1.0);
         let ndc = clip.truncate() / clip.w;
         clip.w > 0.0 && ndc.x.abs() <= 1.0 && ndc.y.abs() <= 1.0 && ndc.z >= 0.0 && ndc.z <= 1.0
+    }
+
+    /// The side planes have the shape `FrustumTest` reads them with, and its
+    /// shared products decide every sphere as the four full dot products
+    /// do, for perspective and orthographic views of many shapes, spheres
+    /// near each plane included.
+    #[test]
+    fn the_frustum_test_decides_as_the_full_plane_dot_products() {
+        use crate::transform::Camera;
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut f = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let (mut seen, mut hidden) = (0, 0);
+        for case in 0..200 {
+            let aspect = 0.3 + 3.0 * f();
+            let cam = if case % 2 == 0 {
+                Camera::perspective(0.05 + 3.0 * f(), 0.01 + f(), 20.0 + 500.0 * f())
+            } else {
+                Camera::orthographic(0.5 + 40.0 * f(), 0.1 * f(), 20.0 + 500.0 * f())
+            };
+            let l = ClusterLayout::for_camera(&ClusterGrid::default(), &cam, aspect);
+            let [p0, p1, p2, p3] = l.side_planes;
+            assert_eq!(
+                (p1, p3),
+                (Vec3::new(-p0.x, 0.0, p0.z), Vec3::new(0.0, -p2.y, p2.z)),
+                "case {case}"
+            );
+            assert_eq!((p0.y, p2.x), (0.0, 0.0), "case {case}");
+            let test = l.frustum_test();
+            for _ in 0..500 {
+                let depth = (l.far + 2.0) * (1.2 * f() - 0.1);
+                let (w, h) = l.half_extent_at(depth.abs().max(1.0));
+                let c = Vec3::new((2.4 * f() - 1.2) * w, (2.4 * f() - 1.2) * h, -depth);
+                // Radii up to the distance to the nearest plane and past it.
+                let nearest = (0..4)
+                    .map(|i| (l.side_planes[i].dot(c) + l.side_offsets[i]).abs())
+                    .fold(f32::MAX, f32::min);
+                let r = [0.0, nearest, nearest * (1.0 + 1e-6), 10.0 * f()][(4.0 * f()) as usize % 4];
+                let full = !((depth + r < l.near) | (depth - r > l.far))
+                    && (0..4).all(|i| l.side_planes[i].dot(c) + l.side_offsets[i] <= r);
+                assert_eq!(test.sphere_visible(c, r), full, "case {case}: {c} {r}");
+                if full {
+                    seen += 1;
+                } else {
+                    hidden += 1;
+                }
+            }
+        }
+        assert!(seen > 10_000 && hidden > 10_000, "{seen} visible, {hidden} not");
     }
 
     #[test]
