@@ -365,3 +365,69 @@ fn a_light_broken_while_there_is_no_camera_is_found_when_it_comes_back() {
         }
     }
 }
+
+/// Lights out of view whose exposed colour overflows once the exposure
+/// rises are reported on the frame it rises, even though nothing about them
+/// changed and the fused pass's batched test passes them over; they come
+/// back when it falls, and an exposure changed while there is no camera
+/// counts the same.
+#[test]
+fn an_exposure_that_overflows_lights_out_of_view_reports_them() {
+    let mut app = bevy_app::App::new();
+    app.add_plugins(LanternPlugin::headless(W, H).without_renderer());
+    app.world_mut().resource_mut::<LightingSettings>().cull_path = lantern::CullPath::Fused;
+    let camera = (
+        Camera::default(),
+        Transform::from_xyz(0.0, 4.0, 4.0).looking_at(Vec3::ZERO, Vec3::Y),
+    );
+    let cam = app.world_mut().spawn(camera).id();
+    // 64 bright lights behind the camera (out of view), 8 ordinary ones in view.
+    for i in 0..64 {
+        app.world_mut().spawn((
+            PointLight::new(Vec3::splat(6e11)).with_range(1.0),
+            Transform::from_xyz(i as f32 * 0.5 - 16.0, 4.0, 30.0),
+        ));
+    }
+    for i in 0..8 {
+        app.world_mut().spawn((
+            PointLight::new(Vec3::ONE).with_range(2.0),
+            Transform::from_xyz(i as f32 - 4.0, 0.5, 0.0),
+        ));
+    }
+    let invalid = |app: &mut bevy_app::App, exposure: f32| {
+        app.world_mut().resource_mut::<LightingSettings>().exposure = exposure;
+        app.update();
+        let s = *app.world().resource::<LightingStats>();
+        assert_eq!(s.lights_visible, 8, "{s:?}");
+        if s.lights_invalid > 0 {
+            let too_large = app
+                .world()
+                .resource::<LightingErrors>()
+                .iter()
+                .filter(|e| matches!(e, LightingError::TooLarge { .. }))
+                .count();
+            assert_eq!(too_large, s.lights_invalid, "{s:?}");
+        }
+        s.lights_invalid
+    };
+    for frame in 0..3 {
+        assert_eq!(invalid(&mut app, 1.0), 0, "frame {frame} at exposure 1");
+    }
+    for frame in 0..3 {
+        assert_eq!(invalid(&mut app, 2.0), 64, "frame {frame} at exposure 2");
+    }
+    for frame in 0..3 {
+        assert_eq!(invalid(&mut app, 1.0), 0, "frame {frame} back at exposure 1");
+    }
+    app.world_mut().despawn(cam);
+    app.world_mut().resource_mut::<LightingSettings>().exposure = 2.0;
+    app.update();
+    app.world_mut().spawn(camera);
+    for frame in 0..3 {
+        assert_eq!(
+            invalid(&mut app, 2.0),
+            64,
+            "frame {frame} after the camera came back at exposure 2"
+        );
+    }
+}

@@ -112,6 +112,7 @@ pub fn cull_lights(
     mut bad_exposure: Local<Option<u32>>,
     mut choice: Local<PathChoice>,
     mut unvalidated: Local<bool>,
+    mut last_exposure: Local<Option<u32>>,
 ) {
     let start = Instant::now();
     let previous_stats = *stats;
@@ -131,6 +132,7 @@ pub fn cull_lights(
         // Nor are the changes since the last run seen: the next fused pass
         // validates every light in full (the indexed path rebuilds its store).
         *unvalidated = true;
+        *last_exposure = None;
         visible.clear();
         indexed.stand_down();
         *choice = PathChoice::default();
@@ -138,6 +140,10 @@ pub fn cull_lights(
         return;
     };
     let exposure = checked_exposure(settings.exposure, &mut bad_exposure).0;
+    // Every light was validated with this exposure on the last run: then a
+    // light with an unchanged component and no standing error has an
+    // acceptable exposed intensity (`PassCtx::exposure_same`).
+    let exposure_same = last_exposure.replace(exposure.to_bits()) == Some(exposure.to_bits());
     let use_index = match settings.cull_path {
         CullPath::Auto => choice.indexed,
         CullPath::Fused => false,
@@ -166,7 +172,7 @@ pub fn cull_lights(
             batch,
             &*settings,
             &directional,
-            std::mem::take(&mut *unvalidated),
+            (std::mem::take(&mut *unvalidated), exposure_same),
         );
         let out = (&mut *visible, &mut *errors, &mut *stats, &mut *assign);
         if settings.cull_path == CullPath::Auto && choice.counts() {
@@ -193,13 +199,13 @@ pub fn cull_lights(
 /// of entities, components and change ticks, walked in query order (12%
 /// faster than the query's own iterator on `light_cost`'s many_lights layout).
 fn fused_pass<const COUNT: bool>(
-    (view, exposure, batch, settings, directional, revalidate): (
+    (view, exposure, batch, settings, directional, (revalidate, exposure_same)): (
         &ViewState,
         f32,
         bool,
         &LightingSettings,
         &DirectionalQuery,
-        bool,
+        (bool, bool),
     ),
     (points, spots): (&PointQuery, &SpotQuery),
     (visible, errors, stats, assign): (
@@ -235,6 +241,7 @@ fn fused_pass<const COUNT: bool>(
         e_min: settings.min_irradiance,
         batch,
         revalidate,
+        exposure_same: exposure_same && !revalidate,
         errors,
     };
     walk_lights::<PointLight, COUNT>(&ctx, points, &mut sink);
@@ -316,6 +323,11 @@ struct PassCtx<'a> {
     /// the last run validated no light (it had no camera), so the change
     /// ticks since then do not say what was validated.
     revalidate: bool,
+    /// The last run validated every light with this frame's exposure. A
+    /// light whose component is unchanged and that has no standing error then
+    /// has an acceptable exposed intensity (it had one on that run), so the
+    /// batched test need not compute it ([`PassLight::out_of_view`]).
+    exposure_same: bool,
     /// The standing errors (read only: a light with one is validated in full).
     errors: &'a LightingErrors,
 }
@@ -370,9 +382,11 @@ trait PassLight: Component + Sized {
     /// that [`Self::visit`] would find valid and out of view, provided the
     /// light's component is unchanged and it has no standing error: the
     /// caller checks both before it passes a light over. 0 (visit them all)
-    /// unless the kind has a batched test.
+    /// unless the kind has a batched test. `intensity_ok`: every light of
+    /// the batch is known to have an acceptable exposed intensity
+    /// ([`PassCtx::exposure_same`]).
     #[inline(always)]
-    fn out_of_view(_ctx: &PassCtx, _lights: &[Self; LANES], _t: &[GlobalTransform; LANES]) -> u32 {
+    fn out_of_view(_ctx: &PassCtx, _lights: &[Self; LANES], _t: &[GlobalTransform; LANES], _intensity_ok: bool) -> u32 {
         0
     }
 }
@@ -431,32 +445,40 @@ impl PassLight for PointLight {
     /// `FrustumTest::sphere_visible`; for a batch whose lights all have a
     /// range, that range, which is what `reach` returns), so a light is
     /// passed over exactly when `visit` would find it valid and out of view.
+    /// With `intensity_ok` and a range on every light, the intensity is
+    /// neither computed nor checked (it is known to pass).
     #[inline(always)]
-    fn out_of_view(ctx: &PassCtx, lights: &[Self; LANES], t: &[GlobalTransform; LANES]) -> u32 {
+    fn out_of_view(ctx: &PassCtx, lights: &[Self; LANES], t: &[GlobalTransform; LANES], intensity_ok: bool) -> u32 {
         // Gathered into arrays first: over arrays the second loop vectorizes.
-        let (mut x, mut y, mut z, mut peak) = ([0f32; LANES], [0f32; LANES], [0f32; LANES], [0f32; LANES]);
+        let (mut x, mut y, mut z) = ([0f32; LANES], [0f32; LANES], [0f32; LANES]);
         let mut range = [None; LANES];
         for j in 0..LANES {
             (x[j], y[j], z[j]) = t[j].translation().into();
-            peak[j] = peak_intensity(lights[j].diffuse, lights[j].specular);
             range[j] = lights[j].range;
         }
-        let intensity = peak.map(|p| p * ctx.exposure);
+        let ranged = range.iter().all(Option::is_some);
         // A light's range is its reach (`reach` returns it): a batch of lights
         // that all have one needs no square root or division. (Within one
         // process: `Cull` 5–9% faster on peer-bevy's scene 1, 5–6% on
         // `light_cost`'s many_lights 100k.)
-        let radius: [f32; LANES] = if range.iter().all(Option::is_some) {
-            range.map(Option::unwrap_or_default)
+        let (radius, ok): ([f32; LANES], [bool; LANES]) = if ranged && intensity_ok {
+            (range.map(Option::unwrap_or_default), [true; LANES])
         } else {
-            std::array::from_fn(|j| reach(range[j], intensity[j], ctx.e_min))
+            let intensity: [f32; LANES] =
+                std::array::from_fn(|j| peak_intensity(lights[j].diffuse, lights[j].specular) * ctx.exposure);
+            let radius = if ranged {
+                range.map(Option::unwrap_or_default)
+            } else {
+                std::array::from_fn(|j| reach(range[j], intensity[j], ctx.e_min))
+            };
+            (radius, intensity.map(error::exposed_ok))
         };
         let mut skip = 0u32;
         for j in 0..LANES {
             let p = Vec3::new(x[j], y[j], z[j]);
             let center = ctx.view_rotation * (p - ctx.origin);
             let visible = ctx.frustum.sphere_visible(center, radius[j]);
-            skip |= u32::from(p.is_finite() & error::exposed_ok(intensity[j]) & !visible) << j;
+            skip |= u32::from(p.is_finite() & ok[j] & !visible) << j;
         }
         skip
     }
@@ -557,6 +579,7 @@ fn walk_lights<L: PassLight, const COUNT: bool>(ctx: &PassCtx, query: &LightQuer
 fn walk_rows<L: PassLight, const COUNT: bool>(ctx: &PassCtx, rows: &Rows<L>, sink: &mut PassSink) {
     let (last_run, this_run) = rows.ticks;
     let no_errors = ctx.errors.is_empty();
+    let intensity_ok = ctx.exposure_same && rows.lights_unchanged && no_errors;
     let mut i = 0;
     if ctx.batch {
         const ALL: u32 = (1 << LANES) - 1;
@@ -564,7 +587,7 @@ fn walk_rows<L: PassLight, const COUNT: bool>(ctx: &PassCtx, rows: &Rows<L>, sin
         for (l, t) in batches {
             prefetch_ahead(rows, i);
             let (l, t) = (l.try_into().expect("a full batch"), t.try_into().expect("a full batch"));
-            let skip = L::out_of_view(ctx, l, t);
+            let skip = L::out_of_view(ctx, l, t, intensity_ok);
             if rows.lights_unchanged && no_errors {
                 // No light of the table changed and none has a standing
                 // error: only the lights the batch did not pass over are
