@@ -19,10 +19,6 @@ impl ClusterLayout {
     /// `[lo, hi]` over depths with reciprocals `inv_d0 ≥ inv_d1 > 0`, where
     /// `tiles_per_slope = n / (2 tan_half)` and the axis has `n` tiles.
     /// (Orthographic: both reciprocals are 1 and `tan_half` is the half-extent.)
-    /// Inlined: out of line it took a quarter of the walk's samples on small
-    /// spheres, and inlined the walk of 10,000 spheres of radius 1 (scene 2's
-    /// bounds, one thread, six alternating processes) took 600 µs against 618.
-    #[inline(always)]
     fn tile_range(lo: f32, hi: f32, inv_d0: f32, inv_d1: f32, tiles_per_slope: f32, n: u32, flip: bool) -> (u32, u32) {
         let s_lo = lo * if lo < 0.0 { inv_d0 } else { inv_d1 };
         let s_hi = hi * if hi > 0.0 { inv_d0 } else { inv_d1 };
