@@ -379,16 +379,51 @@ trait PassLight: Component + Sized {
     );
 
     /// Of [`LANES`] consecutive lights, the ones (bit `j` for light `j`)
-    /// that [`Self::visit`] would find valid and out of view, provided the
-    /// light's component is unchanged and it has no standing error: the
-    /// caller checks both before it passes a light over. 0 (visit them all)
-    /// unless the kind has a batched test. `intensity_ok`: every light of
+    /// that [`Self::visit`] would find valid and out of view
+    /// ([`BatchTest::skip`]) and valid and in view ([`BatchTest::seen`]),
+    /// provided the light's component is unchanged and it has no standing
+    /// error: the caller checks both before it uses either. Nothing skipped
+    /// or seen (visit them all) unless the kind has a batched test. `intensity_ok`: every light of
     /// the batch is known to have an acceptable exposed intensity
     /// ([`PassCtx::exposure_same`]).
     #[inline(always)]
-    fn out_of_view(_ctx: &PassCtx, _lights: &[Self; LANES], _t: &[GlobalTransform; LANES], _intensity_ok: bool) -> u32 {
-        0
+    fn out_of_view(
+        _ctx: &PassCtx,
+        _lights: &[Self; LANES],
+        _t: &[GlobalTransform; LANES],
+        _intensity_ok: bool,
+    ) -> BatchTest {
+        BatchTest::default()
     }
+
+    /// [`Self::visit`] for a light the batched test found valid and in view
+    /// ([`BatchTest::seen`]), unchanged and without a standing error: its
+    /// bound (view-space centre and radius) comes from that test.
+    #[inline(always)]
+    fn visit_seen(
+        ctx: &PassCtx,
+        entity: Entity,
+        light: &Self,
+        t: &GlobalTransform,
+        _bound: (Vec3, f32),
+        sink: &mut PassSink,
+    ) {
+        Self::visit(ctx, entity, light, false, t, sink);
+    }
+}
+
+/// What the batched test found for one batch of [`LANES`] lights (bit `j`
+/// for light `j`).
+#[derive(Default)]
+struct BatchTest {
+    /// Valid and out of view, provided the light is unchanged with no
+    /// standing error ([`PassLight::out_of_view`]).
+    skip: u32,
+    /// Valid and in view on the same proviso; `center` and `radius` are
+    /// their bounds, computed as [`PassLight::visit`] computes them.
+    seen: u32,
+    center: [Vec3; LANES],
+    radius: [f32; LANES],
 }
 
 /// Lights per batch of the fused pass's batched test ([`PassLight::out_of_view`]).
@@ -448,7 +483,12 @@ impl PassLight for PointLight {
     /// With `intensity_ok` and a range on every light, the intensity is
     /// neither computed nor checked (it is known to pass).
     #[inline(always)]
-    fn out_of_view(ctx: &PassCtx, lights: &[Self; LANES], t: &[GlobalTransform; LANES], intensity_ok: bool) -> u32 {
+    fn out_of_view(
+        ctx: &PassCtx,
+        lights: &[Self; LANES],
+        t: &[GlobalTransform; LANES],
+        intensity_ok: bool,
+    ) -> BatchTest {
         // Gathered into arrays first: over arrays the second loop vectorizes.
         let (mut x, mut y, mut z) = ([0f32; LANES], [0f32; LANES], [0f32; LANES]);
         let mut range = [None; LANES];
@@ -473,14 +513,50 @@ impl PassLight for PointLight {
             };
             (radius, intensity.map(error::exposed_ok))
         };
-        let mut skip = 0u32;
+        let (mut skip, mut seen) = (0u32, 0u32);
+        let mut center = [Vec3::ZERO; LANES];
         for j in 0..LANES {
             let p = Vec3::new(x[j], y[j], z[j]);
-            let center = ctx.view_rotation * (p - ctx.origin);
-            let visible = ctx.frustum.sphere_visible(center, radius[j]);
-            skip |= u32::from(p.is_finite() & ok[j] & !visible) << j;
+            center[j] = ctx.view_rotation * (p - ctx.origin);
+            let visible = ctx.frustum.sphere_visible(center[j], radius[j]);
+            let valid = p.is_finite() & ok[j];
+            skip |= u32::from(valid & !visible) << j;
+            seen |= u32::from(valid & visible) << j;
         }
-        skip
+        BatchTest {
+            skip,
+            seen,
+            center,
+            radius,
+        }
+    }
+
+    /// `visit`'s work for a light the batch found valid and in view: its
+    /// intensity, record and candidate; the position check, the view-space
+    /// centre, the reach and the frustum test are the batch's.
+    #[inline(always)]
+    fn visit_seen(
+        ctx: &PassCtx,
+        entity: Entity,
+        light: &Self,
+        t: &GlobalTransform,
+        (center, radius): (Vec3, f32),
+        sink: &mut PassSink,
+    ) {
+        let intensity = peak_intensity(light.diffuse, light.specular) * ctx.exposure;
+        let pos = t.translation() - ctx.origin;
+        let gpu = point_gpu(&light.exposed(ctx.exposure), pos);
+        match error::validate_gpu_light(entity, &gpu) {
+            Ok(()) => sink.push(Candidate {
+                score: 0.0,
+                key: entity.to_bits(),
+                entity,
+                gpu,
+                bound: LightBound::point(center, radius),
+                intensity,
+            }),
+            Err(e) => sink.errors.push(e),
+        }
     }
 }
 
@@ -569,7 +645,11 @@ fn walk_lights<L: PassLight, const COUNT: bool>(ctx: &PassCtx, query: &LightQuer
 /// When the table's summary tick says none of its light components changed
 /// and no light has a standing error, a batch's unmarked lights are found
 /// from the mask and only they are read further: the entity, the change
-/// ticks and the per-light loop are skipped for the rest. (Measured in one
+/// ticks and the per-light loop are skipped for the rest. Of those, the
+/// lights the batch found valid and in view go through
+/// [`PassLight::visit_seen`] with the batch's bound (within one process on
+/// `peer-bevy` scene 1, switched every two frames over six runs: `Cull`
+/// 0.90–0.92×, stages 0.94–0.96×). (Measured in one
 /// process against the per-light loop over every light, switched frame by
 /// frame: `Cull` 9–20% faster over six runs on `light_cost`'s many_lights
 /// 100k, 13–15% on `peer-bevy` scene 1.) Otherwise, and for the lights after the last
@@ -587,7 +667,7 @@ fn walk_rows<L: PassLight, const COUNT: bool>(ctx: &PassCtx, rows: &Rows<L>, sin
         for (l, t) in batches {
             prefetch_ahead(rows, i);
             let (l, t) = (l.try_into().expect("a full batch"), t.try_into().expect("a full batch"));
-            let skip = L::out_of_view(ctx, l, t, intensity_ok);
+            let b = L::out_of_view(ctx, l, t, intensity_ok);
             if rows.lights_unchanged && no_errors {
                 // No light of the table changed and none has a standing
                 // error: only the lights the batch did not pass over are
@@ -596,14 +676,19 @@ fn walk_rows<L: PassLight, const COUNT: bool>(ctx: &PassCtx, rows: &Rows<L>, sin
                     let ticks = &rows.transform_ticks[i..i + LANES];
                     sink.changed += ticks.iter().filter(|k| k.is_newer_than(last_run, this_run)).count();
                 }
-                let mut left = !skip & ALL;
+                let mut left = !b.skip & ALL;
                 while left != 0 {
-                    let k = i + left.trailing_zeros() as usize;
+                    let j = left.trailing_zeros() as usize;
                     left &= left - 1;
-                    L::visit(ctx, rows.entities[k], &rows.lights[k], false, &rows.transforms[k], sink);
+                    let (e, l, t) = (rows.entities[i + j], &rows.lights[i + j], &rows.transforms[i + j]);
+                    if (b.seen >> j) & 1 == 1 {
+                        L::visit_seen(ctx, e, l, t, (b.center[j], b.radius[j]), sink);
+                    } else {
+                        L::visit(ctx, e, l, false, t, sink);
+                    }
                 }
             } else {
-                visit_each::<L, COUNT>(ctx, rows, i..i + LANES, skip, sink);
+                visit_each::<L, COUNT>(ctx, rows, i..i + LANES, b.skip, sink);
             }
             i += LANES;
         }
