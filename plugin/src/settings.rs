@@ -75,6 +75,15 @@ pub enum CullPath {
     Fused,
     /// Always the indexed path (change-driven store, world-space index).
     Indexed,
+    /// Always the fused pass, with every light validated in full every
+    /// frame: none of the shortcuts that trust the ECS change ticks (a light
+    /// whose component is unchanged and that was valid last frame otherwise
+    /// has only its position checked, and batches of such lights out of view
+    /// are passed over). For a game that changes light components without
+    /// change detection (`bypass_change_detection`), and as the from-scratch
+    /// reference the tests compare the other paths with. It costs what the
+    /// fused pass cost before those shortcuts.
+    Rebuild,
 }
 
 /// Which light lists per-pixel shading reads. Both shade exactly the lights

@@ -1,21 +1,24 @@
 //! The two `Cull` paths against each other and against a from-scratch
-//! rebuild. Three apps run the same seeded random sequence of spawns,
+//! rebuild. Four apps run the same seeded random sequence of spawns,
 //! despawns, moves and component edits (lights made invalid and valid again,
 //! ranges changed, exposure and `E_min` changed, components removed, a second
 //! light kind added to an entity, the camera moved and switched between
 //! perspective and orthographic), with quiet stretches and bursts in which
 //! most lights move:
 //!
-//! - `scan` takes [`CullPath::Fused`]: every light revalidated and tested
-//!   every frame, the from-scratch rebuild (three assignment threads);
+//! - `scan` takes [`CullPath::Rebuild`]: every light validated in full and
+//!   tested every frame, trusting no change tick, the from-scratch rebuild
+//!   (three assignment threads);
 //! - `auto` takes [`CullPath::Auto`] (one thread) and so switches between the
 //!   fused pass and the indexed path as the bursts come and go;
 //! - `indexed` takes [`CullPath::Indexed`] (two threads): the change-driven
-//!   store and the world-space index on every frame, bursts included.
+//!   store and the world-space index on every frame, bursts included;
+//! - `fused` takes [`CullPath::Fused`] (two threads): the fused pass with its
+//!   change-tick shortcuts on every frame.
 //!
 //! Every frame the packed lights, their entities, the cluster lists, the frame
 //! constants, the counters and the standing errors must be identical in all
-//! three. CPU only: the plugin runs without a renderer (the images follow
+//! four. CPU only: the plugin runs without a renderer (the images follow
 //! from the packed arrays; `static_frames.rs` checks them on the GPU).
 
 use bevy_app::App;
@@ -276,19 +279,20 @@ struct Seen {
 #[test]
 fn both_paths_equal_a_rebuild_every_frame() {
     let mut apps = [
-        app(CullPath::Fused, 3),
+        app(CullPath::Rebuild, 3),
         app(CullPath::Auto, 1),
         app(CullPath::Indexed, 2),
+        app(CullPath::Fused, 2),
     ];
-    let mut rngs = [Rng(0x5eed), Rng(0x5eed), Rng(0x5eed)];
-    let mut lights: [Vec<Entity>; 3] = Default::default();
+    let mut rngs = [Rng(0x5eed), Rng(0x5eed), Rng(0x5eed), Rng(0x5eed)];
+    let mut lights: [Vec<Entity>; 4] = Default::default();
     let mut seen = Seen::default();
     let mut was_indexed = false;
     for frame in 0..500 {
         // Spawns first, then a few random changes per frame; every tenth frame
         // nothing changes; in frames 60..63 of every 100, most lights move.
         let changes = if frame % 10 == 0 { 0 } else { 1 + frame * 7 % 5 };
-        for i in 0..3 {
+        for i in 0..4 {
             let world = apps[i].world_mut();
             if frame < 4 {
                 (0..250).for_each(|_| spawn(world, &mut rngs[i], &mut lights[i]));
@@ -304,12 +308,13 @@ fn both_paths_equal_a_rebuild_every_frame() {
             }
         }
         assert!(
-            lights[0] == lights[1] && lights[1] == lights[2],
+            lights[0] == lights[1] && lights[1] == lights[2] && lights[2] == lights[3],
             "the worlds hold the same entities"
         );
         let snaps = update_all(&mut apps);
         same(&snaps[0], &snaps[1], &format!("frame {frame}: the auto app"));
         same(&snaps[0], &snaps[2], &format!("frame {frame}: the indexed app"));
+        same(&snaps[0], &snaps[3], &format!("frame {frame}: the fused app"));
         let s = *apps[1].world().resource::<LightingStats>();
         let changed = apps[2].world().resource::<LightingStats>().lights_changed;
         assert!(

@@ -295,6 +295,19 @@ fn an_invalid_light_stays_out_across_frames_without_a_camera() {
     }
 }
 
+/// A CPU-only app (no renderer) on `Cull` path `path`, and a camera to spawn
+/// that looks at the origin from above.
+fn cpu_app(path: lantern::CullPath) -> (bevy_app::App, (Camera, Transform)) {
+    let mut app = bevy_app::App::new();
+    app.add_plugins(LanternPlugin::headless(W, H).without_renderer());
+    app.world_mut().resource_mut::<LightingSettings>().cull_path = path;
+    let camera = (
+        Camera::default(),
+        Transform::from_xyz(0.0, 4.0, 4.0).looking_at(Vec3::ZERO, Vec3::Y),
+    );
+    (app, camera)
+}
+
 /// A light that becomes invalid during a frame without a camera is found
 /// invalid when the camera comes back: that frame validated no light, so the
 /// change must not be taken as seen (on either path, and for both kinds).
@@ -305,13 +318,7 @@ fn a_light_broken_while_there_is_no_camera_is_found_when_it_comes_back() {
         lantern::CullPath::Indexed,
         lantern::CullPath::Auto,
     ] {
-        let mut app = bevy_app::App::new();
-        app.add_plugins(LanternPlugin::headless(W, H).without_renderer());
-        app.world_mut().resource_mut::<LightingSettings>().cull_path = path;
-        let camera = (
-            Camera::default(),
-            Transform::from_xyz(0.0, 4.0, 4.0).looking_at(Vec3::ZERO, Vec3::Y),
-        );
+        let (mut app, camera) = cpu_app(path);
         let cam = app.world_mut().spawn(camera).id();
         let point = app
             .world_mut()
@@ -373,13 +380,7 @@ fn a_light_broken_while_there_is_no_camera_is_found_when_it_comes_back() {
 /// counts the same.
 #[test]
 fn an_exposure_that_overflows_lights_out_of_view_reports_them() {
-    let mut app = bevy_app::App::new();
-    app.add_plugins(LanternPlugin::headless(W, H).without_renderer());
-    app.world_mut().resource_mut::<LightingSettings>().cull_path = lantern::CullPath::Fused;
-    let camera = (
-        Camera::default(),
-        Transform::from_xyz(0.0, 4.0, 4.0).looking_at(Vec3::ZERO, Vec3::Y),
-    );
+    let (mut app, camera) = cpu_app(lantern::CullPath::Fused);
     let cam = app.world_mut().spawn(camera).id();
     // 64 bright lights behind the camera (out of view), 8 ordinary ones in view.
     for i in 0..64 {
@@ -430,4 +431,68 @@ fn an_exposure_that_overflows_lights_out_of_view_reports_them() {
             "frame {frame} after the camera came back at exposure 2"
         );
     }
+}
+
+/// A light component changed without change detection
+/// (`bypass_change_detection`) is seen by [`lantern::CullPath::Rebuild`],
+/// which trusts no change tick: a colour made NaN that way is reported and
+/// the light left out, and the light comes back when the colour is mended
+/// the same way. (The other paths take an unchanged tick to mean an
+/// unchanged light; `CullPath::Rebuild` is for games that bypass it.)
+#[test]
+fn the_rebuild_path_sees_a_light_changed_without_change_detection() {
+    let (mut app, camera) = cpu_app(lantern::CullPath::Rebuild);
+    app.world_mut().spawn(camera);
+    // Enough lights out of view that the batched test would pass them over.
+    for i in 0..40 {
+        app.world_mut().spawn((
+            PointLight::new(Vec3::ONE).with_range(1.0),
+            Transform::from_xyz(i as f32 - 20.0, 4.0, 30.0),
+        ));
+    }
+    let near = app
+        .world_mut()
+        .spawn((
+            PointLight::new(Vec3::ONE).with_range(2.0),
+            Transform::from_xyz(0.0, 0.5, 0.0),
+        ))
+        .id();
+    let far = app
+        .world_mut()
+        .spawn((
+            PointLight::new(Vec3::ONE).with_range(1.0),
+            Transform::from_xyz(0.0, 4.0, 40.0),
+        ))
+        .id();
+    for _ in 0..3 {
+        app.update();
+    }
+    assert_eq!(app.world().resource::<LightingStats>().lights_invalid, 0);
+    for e in [near, far] {
+        let mut l = app.world_mut().get_mut::<PointLight>(e).unwrap();
+        l.bypass_change_detection().diffuse = Vec3::new(f32::NAN, 1.0, 1.0);
+    }
+    for frame in 0..3 {
+        app.update();
+        let s = *app.world().resource::<LightingStats>();
+        assert_eq!(s.lights_invalid, 2, "frame {frame}: {s:?}");
+        let errors = app.world().resource::<LightingErrors>();
+        for e in [near, far] {
+            assert!(
+                matches!(errors.get(e), Some(LightingError::NonFinite { .. })),
+                "frame {frame}"
+            );
+        }
+        assert!(
+            !app.world().resource::<PackedLights>().entities.contains(&near),
+            "frame {frame}"
+        );
+    }
+    for e in [near, far] {
+        let mut l = app.world_mut().get_mut::<PointLight>(e).unwrap();
+        l.bypass_change_detection().diffuse = Vec3::ONE;
+    }
+    app.update();
+    assert_eq!(app.world().resource::<LightingStats>().lights_invalid, 0);
+    assert!(app.world().resource::<PackedLights>().entities.contains(&near));
 }

@@ -146,7 +146,7 @@ pub fn cull_lights(
     let exposure_same = last_exposure.replace(exposure.to_bits()) == Some(exposure.to_bits());
     let use_index = match settings.cull_path {
         CullPath::Auto => choice.indexed,
-        CullPath::Fused => false,
+        CullPath::Fused | CullPath::Rebuild => false,
         CullPath::Indexed => true,
     };
     let changed = if use_index {
@@ -165,14 +165,18 @@ pub fn cull_lights(
         indexed.stand_down();
         // The batched test pays where most lights are out of view; where most
         // are in view it only adds work (`visit` runs for them anyway).
-        let batch = previous_stats.lights_visible * 2 < previous_stats.lights_seen;
+        let batch =
+            previous_stats.lights_visible * 2 < previous_stats.lights_seen && settings.cull_path != CullPath::Rebuild;
         let pass = (
             view,
             exposure,
             batch,
             &*settings,
             &directional,
-            (std::mem::take(&mut *unvalidated), exposure_same),
+            (
+                std::mem::take(&mut *unvalidated) || settings.cull_path == CullPath::Rebuild,
+                exposure_same,
+            ),
         );
         let out = (&mut *visible, &mut *errors, &mut *stats, &mut *assign);
         if settings.cull_path == CullPath::Auto && choice.counts() {
