@@ -324,8 +324,8 @@ struct PassCtx<'a> {
     /// when under half of the lights were visible last frame.
     batch: bool,
     /// Every light is validated in full, as if its component had changed:
-    /// the last run validated no light (it had no camera), so the change
-    /// ticks since then do not say what was validated.
+    /// on [`CullPath::Rebuild`], and after a run that validated no light (it
+    /// had no camera), whose change ticks do not say what was validated.
     revalidate: bool,
     /// The last run validated every light with this frame's exposure. A
     /// light whose component is unchanged and that has no standing error then
@@ -387,9 +387,9 @@ trait PassLight: Component + Sized {
     /// ([`BatchTest::skip`]) and valid and in view ([`BatchTest::seen`]),
     /// provided the light's component is unchanged and it has no standing
     /// error: the caller checks both before it uses either. Nothing skipped
-    /// or seen (visit them all) unless the kind has a batched test. `intensity_ok`: every light of
-    /// the batch is known to have an acceptable exposed intensity
-    /// ([`PassCtx::exposure_same`]).
+    /// or seen (visit them all) unless the kind has a batched test.
+    /// `intensity_ok`: every light of the batch is known to have an
+    /// acceptable exposed intensity ([`PassCtx::exposure_same`]).
     #[inline(always)]
     fn out_of_view(
         _ctx: &PassCtx,
