@@ -1,6 +1,6 @@
 //! `LanternSystems::Assign`: the per-cluster light lists of the kept lights
 //! ([`cluster::assign_lights_threaded`]'s shares, on helper threads kept
-//! between frames), the light array ([`pack::pack_light_arrays`], on the
+//! between frames), the light array (`pack::pack_light_arrays`, on the
 //! calling thread while the helpers start) and, for per-vertex shading, the
 //! outside lights in their world-space grid ([`cluster::append_outside_grid`]). Input: the ranked
 //! [`VisibleLights`] and the view's cluster grid; output: [`PackedLights::lists`],

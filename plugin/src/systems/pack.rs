@@ -1,4 +1,4 @@
-//! `LanternSystems::Pack`: the per-frame constants, and [`pack_light_arrays`],
+//! `LanternSystems::Pack`: the per-frame constants, and `pack_light_arrays`,
 //! the light array the shader reads (directional lights first, then the kept
 //! point and spot lights in ranked order), which `Assign` calls while its
 //! helper threads work. Input: [`VisibleLights`] and the view; output:
@@ -15,7 +15,7 @@ use glam::{Mat3, Vec3};
 use std::time::Instant;
 
 /// `Pack`: the frame constants. The light array itself (`lights`, `bounds`,
-/// `entities`, `kinds`) is written in `Assign` by [`pack_light_arrays`], on
+/// `entities`, `kinds`) is written in `Assign` by `pack_light_arrays`, on
 /// the calling thread while the assignment helpers take their first blocks,
 /// so its cost is shared between the threads instead of following theirs.
 pub fn pack_lights(
