@@ -81,8 +81,8 @@ pub enum CullPath {
     /// has only its position checked, and batches of such lights out of view
     /// are passed over). For a game that changes light components without
     /// change detection (`bypass_change_detection`), and as the from-scratch
-    /// reference the tests compare the other paths with. It costs what the
-    /// fused pass cost before those shortcuts.
+    /// reference the tests compare the other paths with. It does more work
+    /// per light than [`Fused`](Self::Fused) (unmeasured).
     Rebuild,
 }
 
