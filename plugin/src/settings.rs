@@ -81,8 +81,11 @@ pub enum CullPath {
     /// has only its position checked, and batches of such lights out of view
     /// are passed over). For a game that changes light components without
     /// change detection (`bypass_change_detection`), and as the from-scratch
-    /// reference the tests compare the other paths with. It does more work
-    /// per light than [`Fused`](Self::Fused) (unmeasured).
+    /// reference the tests compare the other paths with. Its cost follows
+    /// the light count: against the default, `light_cost --rebuild`, four
+    /// alternating rounds (`benches/README.md`), 100,000 moving lights with
+    /// 7.5% in view 0.89 → 1.86 ms of light stages, 10,000 all in view 0.88
+    /// → 0.90 ms, the static level of 101,000 lights 0.42 → 2.39 ms.
     Rebuild,
 }
 

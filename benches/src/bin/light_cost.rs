@@ -22,10 +22,10 @@
 //! forced, on a 100k-light level with a given share of its lights moving:
 //! the measurement behind the auto choice's thresholds.
 //!
-//! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--layout a|b] [--count N] [--crossover]`
+//! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--rebuild] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--layout a|b] [--count N] [--crossover]`
 
 /// The command line, for `--help`.
-const USAGE: &str = "cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--layout a|b] [--count N] [--crossover]";
+const USAGE: &str = "cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--rebuild] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--layout a|b] [--count N] [--crossover]";
 
 use bevy_ecs::prelude::*;
 use lantern::prelude::*;
@@ -94,11 +94,13 @@ fn median(mut v: Vec<Duration>) -> Duration {
 }
 
 /// The settings the command line changes: `--threads N`, `--exact-cells`,
-/// and `--level N` (only that level scene, for profiling).
+/// `--rebuild` (`CullPath::Rebuild`, which trusts no change tick) and
+/// `--level N` (only that level scene, for profiling).
 #[derive(Clone, Copy, Default)]
 struct Tuning {
     threads: Option<usize>,
     exact_cells: bool,
+    rebuild: bool,
     level: Option<u32>,
 }
 
@@ -109,6 +111,9 @@ impl Tuning {
             s.threads = t;
         }
         s.exact_cells = self.exact_cells;
+        if self.rebuild {
+            s.cull_path = lantern::CullPath::Rebuild;
+        }
     }
 }
 
@@ -268,6 +273,7 @@ fn main() {
             "--frames" => frames = args.next().and_then(|v| v.parse().ok()).expect("--frames N"),
             "--threads" => tune.threads = Some(args.next().and_then(|v| v.parse().ok()).expect("--threads N")),
             "--exact-cells" => tune.exact_cells = true,
+            "--rebuild" => tune.rebuild = true,
             "--level" => {
                 tune.level = Some(args.next().and_then(|v| v.parse().ok()).expect("--level 5|6|7"));
                 with_layouts = false;
