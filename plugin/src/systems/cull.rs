@@ -165,8 +165,7 @@ pub fn cull_lights(
         indexed.stand_down();
         // The batched test pays where most lights are out of view; where most
         // are in view it only adds work (`visit` runs for them anyway).
-        let batch =
-            previous_stats.lights_visible * 2 < previous_stats.lights_seen && settings.cull_path != CullPath::Rebuild;
+        let batch = previous_stats.lights_visible * 2 < previous_stats.lights_seen;
         let pass = (
             view,
             exposure,
@@ -243,9 +242,10 @@ fn fused_pass<const COUNT: bool>(
         frustum: view.layout.frustum_test(),
         exposure,
         e_min: settings.min_irradiance,
-        batch,
+        // Fully validated, no light is passed over: the batched test would find nothing to skip.
+        batch: batch && !revalidate,
         revalidate,
-        exposure_same: exposure_same && !revalidate,
+        exposure_same,
         errors,
     };
     walk_lights::<PointLight, COUNT>(&ctx, points, &mut sink);
@@ -550,16 +550,8 @@ impl PassLight for PointLight {
         let intensity = peak_intensity(light.diffuse, light.specular) * ctx.exposure;
         let pos = t.translation() - ctx.origin;
         let gpu = point_gpu(&light.exposed(ctx.exposure), pos);
-        match error::validate_gpu_light(entity, &gpu) {
-            Ok(()) => sink.push(Candidate {
-                score: 0.0,
-                key: entity.to_bits(),
-                entity,
-                gpu,
-                bound: LightBound::point(center, radius),
-                intensity,
-            }),
-            Err(e) => sink.errors.push(e),
+        if let Err(e) = keep(sink, entity, gpu, LightBound::point(center, radius), intensity) {
+            sink.errors.push(e);
         }
     }
 }
@@ -605,17 +597,29 @@ fn consider(
     gpu: impl FnOnce() -> GpuLight,
 ) -> Result<(), LightingError> {
     if ctx.frustum.sphere_visible(bound.center, bound.radius) {
-        let gpu = gpu();
-        error::validate_gpu_light(entity, &gpu)?;
-        sink.push(Candidate {
-            score: 0.0,
-            key: entity.to_bits(),
-            entity,
-            gpu,
-            bound,
-            intensity,
-        });
+        keep(sink, entity, gpu(), bound, intensity)?;
     }
+    Ok(())
+}
+
+/// Keeps a validated light in view as a candidate if its GPU record is in range.
+#[inline(always)]
+fn keep(
+    sink: &mut PassSink,
+    entity: Entity,
+    gpu: GpuLight,
+    bound: LightBound,
+    intensity: f32,
+) -> Result<(), LightingError> {
+    error::validate_gpu_light(entity, &gpu)?;
+    sink.push(Candidate {
+        score: 0.0,
+        key: entity.to_bits(),
+        entity,
+        gpu,
+        bound,
+        intensity,
+    });
     Ok(())
 }
 
