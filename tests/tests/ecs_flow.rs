@@ -308,6 +308,15 @@ fn cpu_app(path: lantern::CullPath) -> (bevy_app::App, (Camera, Transform)) {
     (app, camera)
 }
 
+/// A white point light of range `range` at `at`.
+fn spawn_point(app: &mut bevy_app::App, range: f32, at: Vec3) -> Entity {
+    let light = (
+        PointLight::new(Vec3::ONE).with_range(range),
+        Transform::from_translation(at),
+    );
+    app.world_mut().spawn(light).id()
+}
+
 /// A light that becomes invalid during a frame without a camera is found
 /// invalid when the camera comes back: that frame validated no light, so the
 /// change must not be taken as seen (on either path, and for both kinds).
@@ -320,13 +329,7 @@ fn a_light_broken_while_there_is_no_camera_is_found_when_it_comes_back() {
     ] {
         let (mut app, camera) = cpu_app(path);
         let cam = app.world_mut().spawn(camera).id();
-        let point = app
-            .world_mut()
-            .spawn((
-                PointLight::new(Vec3::ONE).with_range(4.0),
-                Transform::from_xyz(0.0, 1.0, 0.0),
-            ))
-            .id();
+        let point = spawn_point(&mut app, 4.0, Vec3::new(0.0, 1.0, 0.0));
         let spot = app
             .world_mut()
             .spawn((
@@ -450,20 +453,8 @@ fn the_rebuild_path_sees_a_light_changed_without_change_detection() {
             Transform::from_xyz(i as f32 - 20.0, 4.0, 30.0),
         ));
     }
-    let near = app
-        .world_mut()
-        .spawn((
-            PointLight::new(Vec3::ONE).with_range(2.0),
-            Transform::from_xyz(0.0, 0.5, 0.0),
-        ))
-        .id();
-    let far = app
-        .world_mut()
-        .spawn((
-            PointLight::new(Vec3::ONE).with_range(1.0),
-            Transform::from_xyz(0.0, 4.0, 40.0),
-        ))
-        .id();
+    let near = spawn_point(&mut app, 2.0, Vec3::new(0.0, 0.5, 0.0));
+    let far = spawn_point(&mut app, 1.0, Vec3::new(0.0, 4.0, 40.0));
     for _ in 0..3 {
         app.update();
     }

@@ -646,13 +646,7 @@ mod tests {
     #[test]
     fn the_frustum_test_decides_as_the_full_plane_dot_products() {
         use crate::transform::Camera;
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut f = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut f = crate::cluster::xorshift_unit(0x2545_f491_4f6c_dd1du64);
         let (mut seen, mut hidden) = (0, 0);
         for case in 0..200 {
             let aspect = 0.3 + 3.0 * f();
@@ -695,13 +689,7 @@ mod tests {
     #[test]
     fn a_sphere_called_inside_reaches_no_point_the_shader_calls_outside() {
         use crate::transform::Camera;
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut f = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut f = crate::cluster::xorshift_unit(0x9e37_79b9_7f4a_7c15u64);
         let (mut inside, mut outside, mut samples) = (0, 0, 0);
         for case in 0..400 {
             let aspect = 0.5 + 2.0 * f();
@@ -779,7 +767,7 @@ mod tests {
             ClusterLayout::orthographic(&grid(16, 128, 5.0), 10.0, 1.5, 2.0, 50.0),
         ];
         let mut tables = 0;
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut f = crate::cluster::xorshift_unit(0x2545_f491_4f6c_dd1du64);
         for l in &layouts {
             let interior = &l.slice_edges[1..l.dims[2] as usize];
             tables += usize::from(l.slice_table.is_some());
@@ -795,11 +783,7 @@ mod tests {
                 depths.extend([e * 0.999, e * 1.001, e * 0.5, e * 2.0, -e]);
             }
             for _ in 0..20_000 {
-                seed ^= seed << 13;
-                seed ^= seed >> 7;
-                seed ^= seed << 17;
-                let u = (seed >> 40) as f32 / (1u64 << 24) as f32;
-                depths.push(l.near * 0.5 + u * (l.far * 1.5));
+                depths.push(l.near * 0.5 + f() * (l.far * 1.5));
             }
             for d in depths {
                 assert_eq!(l.slice_search(d), search(d), "depth {d} in {:?}", l.slice_edges);

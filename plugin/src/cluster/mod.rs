@@ -912,6 +912,19 @@ pub fn view_rotation(camera_rotation: glam::Quat) -> Mat3 {
     Mat3::from_quat(camera_rotation.inverse())
 }
 
+/// Uniform numbers in `[0, 1)` from Marsaglia's xorshift64 (shifts 13, 7,
+/// 17; the top 24 bits), for this crate's randomised unit tests: the stream of
+/// `lantern_tests::rng::Rng::f`. The seed must not be zero.
+#[cfg(test)]
+pub(crate) fn xorshift_unit(mut seed: u64) -> impl FnMut() -> f32 {
+    move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1111,13 +1124,7 @@ mod tests {
     /// orthographic views and lights, near the view and far from it.
     #[test]
     fn the_outside_grid_lists_every_light_reaching_a_point() {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut f = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut f = xorshift_unit(0x2545_f491_4f6c_dd1du64);
         let (mut checked, mut outside_lights) = (0, 0);
         for case in 0..40 {
             let l = match case % 4 {
