@@ -140,19 +140,47 @@ impl LightingError {
     }
 }
 
-/// The errors standing after the last frame, by entity. An entry is logged
-/// when it first appears, and removed at the start of the first frame after
-/// the entity becomes valid or is despawned.
+/// The errors standing after the last frame, by entity: what that frame's
+/// `Cull` and `Objects` reported. An entry is logged when it first appears,
+/// and removed at the end of the first frame that does not report it again
+/// (the entity was fixed or despawned), so after a frame the table is that
+/// frame's errors. A frame without a valid camera validates no light or
+/// material and keeps every standing error.
 #[derive(Resource, Default, Debug)]
 pub struct LightingErrors {
-    current: HashMap<Entity, LightingError>,
-    seen_this_frame: Vec<Entity>,
+    current: HashMap<(Entity, Source), LightingError>,
+    seen_this_frame: Vec<(Entity, Source)>,
+    /// How many of `current` are lights' or the camera's.
+    views: usize,
+}
+
+/// Which stage's check an error comes from: an entity that is both a light
+/// and a drawable can have one of each, and each stands (and is logged) on
+/// its own.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+enum Source {
+    /// `Cull`: a light or the camera.
+    View,
+    /// `Objects`: a drawable's material or transform.
+    Object,
 }
 
 impl LightingErrors {
-    /// The standing error for an entity, if any.
+    /// The standing error for an entity, if any: its light's (or camera's)
+    /// error if it has one, else its drawable's.
     pub fn get(&self, entity: Entity) -> Option<&LightingError> {
-        self.current.get(&entity)
+        self.light_error(entity)
+            .or_else(|| self.current.get(&(entity, Source::Object)))
+    }
+
+    /// The standing error of the light (or camera) `entity`, if any.
+    pub(crate) fn light_error(&self, entity: Entity) -> Option<&LightingError> {
+        self.current.get(&(entity, Source::View))
+    }
+
+    /// Whether a light (or the camera) has a standing error.
+    pub(crate) fn has_light_errors(&self) -> bool {
+        self.views > 0
     }
 
     /// Every standing error.
@@ -170,13 +198,25 @@ impl LightingErrors {
         self.current.is_empty()
     }
 
-    /// Records an error; logs it only if it is new for this entity.
+    /// Records a light's or the camera's error (`Cull`); logs it only if it
+    /// is new for this entity.
     pub(crate) fn report(&mut self, error: LightingError) {
-        let entity = error.entity();
-        self.seen_this_frame.push(entity);
-        if self.current.get(&entity) != Some(&error) {
+        self.record(Source::View, error);
+    }
+
+    /// Records a drawable's error (`Objects`); logs it only if it is new for this entity.
+    pub(crate) fn report_object(&mut self, error: LightingError) {
+        self.record(Source::Object, error);
+    }
+
+    fn record(&mut self, source: Source, error: LightingError) {
+        let key = (error.entity(), source);
+        self.seen_this_frame.push(key);
+        if self.current.get(&key) != Some(&error) {
             log::warn!("lantern: {error}; it is left out of the frame");
-            self.current.insert(entity, error);
+            if self.current.insert(key, error).is_none() && source == Source::View {
+                self.views += 1;
+            }
         }
     }
 
@@ -188,13 +228,22 @@ impl LightingErrors {
         self.seen_this_frame.extend(self.current.keys().copied());
     }
 
-    /// Starts a new frame: forgets errors the last frame did not report again (fixed or despawned).
+    /// Ends a frame, after every system that reports (`Objects` is the
+    /// last): forgets the errors this frame did not report (fixed or despawned).
     pub(crate) fn end_frame(&mut self) {
-        if self.current.len() != self.seen_this_frame.len() {
-            let seen: std::collections::HashSet<Entity> = self.seen_this_frame.iter().copied().collect();
-            self.current.retain(|e, _| seen.contains(e));
+        let seen = &mut self.seen_this_frame;
+        if !seen.is_empty() || !self.current.is_empty() {
+            // Every key seen is in `current`, so once the repeats are gone
+            // (an error reported twice, or kept standing after a new camera
+            // error), equal counts mean that every standing error was seen.
+            seen.sort_unstable();
+            seen.dedup();
+            if seen.len() != self.current.len() {
+                self.current.retain(|k, _| seen.binary_search(k).is_ok());
+                self.views = self.current.keys().filter(|k| k.1 == Source::View).count();
+            }
         }
-        self.seen_this_frame.clear();
+        seen.clear();
     }
 }
 
@@ -644,5 +693,49 @@ mod tests {
         assert_eq!(errs.len(), 1);
         errs.end_frame();
         assert!(errs.is_empty());
+    }
+
+    #[test]
+    fn a_light_and_a_drawable_on_one_entity_keep_an_error_each() {
+        let mut errs = LightingErrors::default();
+        let light = LightingError::ZeroDirection {
+            entity: e(),
+            field: "DirectionalLight.direction",
+        };
+        let material = LightingError::ShininessOutOfRange {
+            entity: e(),
+            value: 5000.0,
+        };
+        for _ in 0..3 {
+            errs.report(light.clone());
+            errs.report_object(material.clone());
+            errs.end_frame();
+            assert_eq!(errs.len(), 2);
+            assert_eq!(errs.get(e()), Some(&light));
+            assert_eq!(errs.light_error(e()), Some(&light));
+            assert!(errs.has_light_errors());
+        }
+        // The light fixed: the drawable's error stands alone.
+        errs.report_object(material.clone());
+        errs.end_frame();
+        assert_eq!(
+            (errs.len(), errs.get(e()), errs.light_error(e())),
+            (1, Some(&material), None)
+        );
+        assert!(!errs.has_light_errors());
+        // One error reported twice in a frame while another is fixed: the fixed one goes.
+        let other = Entity::from_raw_u32(8).unwrap();
+        let light_other = LightingError::ZeroDirection {
+            entity: other,
+            field: "DirectionalLight.direction",
+        };
+        errs.report(light.clone());
+        errs.report(light_other.clone());
+        errs.end_frame();
+        assert_eq!(errs.len(), 2);
+        errs.report(light_other.clone());
+        errs.report(light_other.clone());
+        errs.end_frame();
+        assert_eq!(errs.iter().collect::<Vec<_>>(), [&light_other]);
     }
 }

@@ -129,9 +129,8 @@ fn an_invalid_light_changes_nothing_and_is_counted() {
         errors.get(bad_spot),
         Some(LightingError::InvalidConeAngles { .. })
     ));
-    // Fixing the light brings it back, and the error goes away.
+    // Fixing the light brings it back, and the error goes away on that frame.
     *app.world_mut().get_mut::<PointLight>(bad).unwrap() = PointLight::new(Vec3::ONE);
-    render(&mut app);
     render(&mut app);
     assert!(app.world().resource::<LightingErrors>().get(bad).is_none());
     assert_eq!(app.world().resource::<LightingStats>().lights_valid, 3);
@@ -373,6 +372,91 @@ fn a_light_broken_while_there_is_no_camera_is_found_when_it_comes_back() {
                 "{path:?} frame {frame}: an invalid light is packed"
             );
         }
+    }
+}
+
+/// After a frame, `LightingErrors` holds that frame's errors: a light or a
+/// material fixed before a frame has no error after it, on every `Cull`
+/// path, while the errors still standing stay; a frame without a camera
+/// keeps them all.
+#[test]
+fn an_error_is_gone_after_the_frame_that_finds_it_fixed() {
+    for path in [
+        lantern::CullPath::Fused,
+        lantern::CullPath::Indexed,
+        lantern::CullPath::Rebuild,
+    ] {
+        let (mut app, camera) = cpu_app(path);
+        let cam = app.world_mut().spawn(camera).id();
+        let point = spawn_point(&mut app, 4.0, Vec3::new(0.0, 1.0, 0.0));
+        let other = spawn_point(&mut app, 4.0, Vec3::new(1.0, 1.0, 0.0));
+        let glossy = PhongMaterial::glossy(Vec3::ONE, 0.5, 16.0);
+        let bad_material = PhongMaterial {
+            shininess: 5000.0,
+            ..glossy
+        };
+        let mesh = spawn_mesh(&mut app, Mesh::cube(1.0), Transform::IDENTITY, bad_material);
+        app.world_mut().get_mut::<PointLight>(point).unwrap().diffuse = Vec3::new(f32::NAN, 1.0, 1.0);
+        app.world_mut().get_mut::<PointLight>(other).unwrap().specular = Vec3::splat(-1.0);
+        app.update();
+        let standing = |app: &bevy_app::App| {
+            let errors = app.world().resource::<LightingErrors>();
+            [point, other, mesh].map(|e| errors.get(e).is_some())
+        };
+        assert_eq!(standing(&app), [true, true, true], "{path:?}");
+        // A frame without a camera validates nothing and keeps every error.
+        app.world_mut().despawn(cam);
+        app.update();
+        assert_eq!(standing(&app), [true, true, true], "{path:?} without a camera");
+        let cam = app.world_mut().spawn(camera).id();
+        app.update();
+        assert_eq!(standing(&app), [true, true, true], "{path:?} with the camera back");
+        // The first light and the material are fixed: gone after the next frame.
+        app.world_mut().get_mut::<PointLight>(point).unwrap().diffuse = Vec3::ONE;
+        *app.world_mut().get_mut::<PhongMaterial>(mesh).unwrap() = glossy;
+        app.update();
+        assert_eq!(standing(&app), [false, true, false], "{path:?} after the fix");
+        let stats = *app.world().resource::<LightingStats>();
+        assert_eq!(
+            (stats.lights_valid, stats.lights_invalid, stats.materials_invalid),
+            (1, 1, 0),
+            "{path:?}"
+        );
+        // Despawned: gone after the next frame too.
+        app.world_mut().despawn(other);
+        app.update();
+        assert_eq!(standing(&app), [false, false, false], "{path:?} after the despawn");
+        assert!(app.world().resource::<LightingErrors>().is_empty(), "{path:?}");
+        // A lamp: one entity that is a light and a drawable, both invalid, keeps both errors.
+        let lamp = spawn_mesh(
+            &mut app,
+            Mesh::cube(0.2),
+            Transform::from_xyz(0.0, 1.5, 0.0),
+            bad_material,
+        );
+        app.world_mut()
+            .entity_mut(lamp)
+            .insert(PointLight::new(Vec3::new(-1.0, 1.0, 1.0)).with_range(4.0));
+        for _ in 0..2 {
+            app.update();
+            let errors = app.world().resource::<LightingErrors>();
+            let mut kinds: Vec<_> = errors.iter().map(|e| (e.entity(), std::mem::discriminant(e))).collect();
+            kinds.dedup();
+            assert_eq!(kinds.len(), 2, "{path:?}: {:?}", errors.iter().collect::<Vec<_>>());
+            assert!(
+                matches!(errors.get(lamp), Some(LightingError::NegativeColor { .. })),
+                "{path:?}"
+            );
+        }
+        *app.world_mut().get_mut::<PhongMaterial>(lamp).unwrap() = glossy;
+        app.update();
+        let errors = app.world().resource::<LightingErrors>();
+        assert_eq!(errors.len(), 1, "{path:?}");
+        assert!(
+            matches!(errors.get(lamp), Some(LightingError::NegativeColor { .. })),
+            "{path:?}"
+        );
+        app.world_mut().despawn(cam);
     }
 }
 

@@ -120,7 +120,6 @@ pub fn cull_lights(
         surface: stats.surface,
         ..LightingStats::default()
     };
-    errors.end_frame();
     let previous = packed.view.take();
     let camera = cameras.iter().next();
     packed.view = camera.and_then(|(e, c, t)| checked_view(e, c, t, &settings, *size, previous, &mut errors));
@@ -454,7 +453,7 @@ impl PassLight for PointLight {
         sink: &mut PassSink,
     ) {
         // A light whose component is unchanged and was valid only needs its position checked.
-        let check = if light_changed || (!ctx.errors.is_empty() && ctx.errors.get(entity).is_some()) {
+        let check = if light_changed || (ctx.errors.has_light_errors() && ctx.errors.light_error(entity).is_some()) {
             error::validate_point(entity, light, t)
         } else {
             error::validate_position(entity, t)
@@ -666,7 +665,7 @@ fn walk_lights<L: PassLight, const COUNT: bool>(ctx: &PassCtx, query: &LightQuer
 #[inline(never)]
 fn walk_rows<L: PassLight, const COUNT: bool>(ctx: &PassCtx, rows: &Rows<L>, sink: &mut PassSink) {
     let (last_run, this_run) = rows.ticks;
-    let no_errors = ctx.errors.is_empty();
+    let no_errors = !ctx.errors.has_light_errors();
     let intensity_ok = ctx.exposure_same && rows.lights_unchanged && no_errors;
     let mut i = 0;
     if ctx.batch {
@@ -728,7 +727,7 @@ fn visit_each<L: PassLight, const COUNT: bool>(
     sink: &mut PassSink,
 ) {
     let (last_run, this_run) = rows.ticks;
-    let no_errors = ctx.errors.is_empty();
+    let no_errors = !ctx.errors.has_light_errors();
     let lights = rows.entities[range.clone()]
         .iter()
         .zip(&rows.lights[range.clone()])
@@ -741,7 +740,7 @@ fn visit_each<L: PassLight, const COUNT: bool>(
             sink.changed += usize::from(light_changed | t_tick.is_newer_than(last_run, this_run));
         }
         let passed_over = skip != 0 && (skip >> (j % 32)) & 1 == 1;
-        if passed_over && !light_changed && (no_errors || ctx.errors.get(entity).is_none()) {
+        if passed_over && !light_changed && (no_errors || ctx.errors.light_error(entity).is_none()) {
             continue;
         }
         L::visit(ctx, entity, light, light_changed, t, sink);

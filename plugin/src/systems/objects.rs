@@ -84,17 +84,21 @@ pub fn collect_draws(
 ) {
     let start = Instant::now();
     draws.clear();
-    let Some(view) = &packed.view else { return };
+    let Some(view) = &packed.view else {
+        // No camera: `Cull` kept every standing error (`keep_standing`).
+        errors.end_frame();
+        return;
+    };
     for (entity, mesh, t, m, texture, single_sided) in &drawables {
         if let Err(e) = error::validate_material(entity, m) {
             stats.materials_invalid += 1;
-            errors.report(e);
+            errors.report_object(e);
             continue;
         }
         let object = gpu_object(t, m, view.origin, draws.objects.len() as u32);
         if let Err(e) = error::validate_gpu_object(entity, t, &object) {
             stats.objects_invalid += 1;
-            errors.report(e);
+            errors.report_object(e);
             continue;
         }
         let model = Mat4::from_cols_array_2d(&object.model);
@@ -110,6 +114,8 @@ pub fn collect_draws(
             .faces
             .push(Faces::of(single_sided, || Mat3::from_mat4(model).determinant()));
     }
+    // The last stage that reports: the errors this frame did not report are gone.
+    errors.end_frame();
     stats.timings.objects = start.elapsed();
 }
 
