@@ -85,6 +85,25 @@ pub fn build_bench(layout: lantern_benches::Layout, count: usize, grid: ClusterG
     (app, lights)
 }
 
+/// `--churn`: every 97th point light's and spot light's component removed
+/// and inserted again, which moves each such light to the end of its table
+/// (the last light there taking its place), so the table order is no longer
+/// the lights' entity order, as after despawns and spawns in a game: `Rank`
+/// then reorders the visible lights every frame. The lights themselves are
+/// unchanged. Returns how many were moved.
+pub fn churn(app: &mut App) -> usize {
+    fn again<C: Component<Mutability = bevy_ecs::component::Mutable>>(world: &mut World) -> usize {
+        let every: Vec<Entity> = world.query_filtered::<Entity, With<C>>().iter(world).step_by(97).collect();
+        for &e in &every {
+            let c = world.entity_mut(e).take::<C>().expect("queried with it");
+            world.entity_mut(e).insert(c);
+        }
+        every.len()
+    }
+    let world = app.world_mut();
+    again::<PointLight>(world) + again::<SpotLight>(world)
+}
+
 /// Stops every light of a Lantern app built here or by `lantern_benches::app`.
 pub fn hold_still(app: &mut App) {
     let world = app.world_mut();

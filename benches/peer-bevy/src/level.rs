@@ -96,7 +96,13 @@ fn run_level(name: &str, level: Level, args: &Args) {
     // Lantern's stages one by one: Cull, Rank, Assign, Pack.
     let mut parts = [(); 4].map(|_| Vec::with_capacity(args.frames));
     let mut splits = Vec::with_capacity(args.frames);
+    // `--alternate-ahead`: (cull, assign, stages, Bevy's stage) with assign_during_cull on, and off.
+    let mut alternated: [Vec<[Duration; 4]>; 2] = Default::default();
     for frame in 0..args.warmup + args.frames {
+        let ahead_on = (frame / 2) % 2 == 0;
+        if args.alternate_ahead {
+            lantern.world_mut().resource_mut::<LightingSettings>().assign_during_cull = ahead_on;
+        }
         // A rotating order, so no app always runs right after another.
         let mut took = [Duration::ZERO; 4];
         for k in 0..4 {
@@ -129,6 +135,10 @@ fn run_level(name: &str, level: Level, args: &Args) {
             v.push(d);
         }
         splits.push(st.assign_split);
+        alternated[usize::from(!ahead_on)].push([st.cull, st.assign, values[1], values[4]]);
+    }
+    if args.alternate_ahead {
+        crate::print_alternated(&alternated);
     }
     let [l_upd, l_stage, l_bare, b_upd, b_stage, b_other, b_bare] = t.map(summarize);
 

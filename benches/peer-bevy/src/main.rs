@@ -5,7 +5,7 @@
 //! ```text
 //! cargo run --release -- [--frames 200] [--warmup 20] [--scenes 1,2,3,4]
 //!     [--grid 16x9x24] [--bevy-config matched|default] [--lantern-threads N]
-//!     [--exact-cells] [--alternate-ahead] [--levels] [--sweep PLOT.svg [--sweep-counts 1000,10000,100000]]
+//!     [--exact-cells] [--alternate-ahead] [--churn] [--levels] [--sweep PLOT.svg [--sweep-counts 1000,10000,100000]]
 //! ```
 //!
 //! `--alternate-ahead` switches `LightingSettings::assign_during_cull` on
@@ -41,7 +41,7 @@ use std::time::{Duration, Instant};
 
 /// The command line, as `--help` prints it.
 const USAGE: &str = "cargo run --release -- [--frames 200] [--warmup 20] [--scenes 1,2,3,4] [--grid 16x9x24] \
-[--bevy-config matched|default] [--lantern-threads N] [--exact-cells] [--alternate-ahead] [--levels] \
+[--bevy-config matched|default] [--lantern-threads N] [--exact-cells] [--alternate-ahead] [--churn] [--levels] \
 [--sweep PLOT.svg [--sweep-counts 1000,10000,100000]]";
 
 /// Median and 90th percentile of a set of frame times.
@@ -113,6 +113,9 @@ struct Args {
     /// on and off every two frames, and Lantern's medians printed for each
     /// (a comparison within one process, where this machine's speed is steady).
     alternate_ahead: bool,
+    /// `--churn`: scenes 1–4 with Lantern's lights out of their entity order
+    /// in their tables ([`lantern_side::churn`]), as after despawns and spawns.
+    churn: bool,
 }
 
 fn parse_args() -> Args {
@@ -133,6 +136,7 @@ fn parse_args() -> Args {
         sweep_counts: vec![1_000, 3_000, 10_000, 30_000, 100_000],
         levels: false,
         alternate_ahead: false,
+        churn: false,
     };
     let mut it = std::env::args().skip(1);
     while let Some(arg) = it.next() {
@@ -164,6 +168,7 @@ fn parse_args() -> Args {
             "--exact-cells" => a.exact_cells = true,
             "--levels" => a.levels = true,
             "--alternate-ahead" => a.alternate_ahead = true,
+            "--churn" => a.churn = true,
             "--sweep" => a.sweep = Some(value().into()),
             "--sweep-counts" => {
                 a.sweep_counts = value().split(',').map(|v| v.parse().expect("a light count")).collect()
@@ -230,7 +235,11 @@ impl Row {
 }
 
 fn run_scene(scene: SceneId, args: &Args) -> Row {
-    let (lantern_app, lights) = lantern_side::build(scene, args.grid, args.lantern_threads);
+    let (mut lantern_app, lights) = lantern_side::build(scene, args.grid, args.lantern_threads);
+    if args.churn {
+        let moved = lantern_side::churn(&mut lantern_app);
+        println!("--churn: {moved} of Lantern's lights moved to the end of their tables");
+    }
     run_apps(scene.name().to_string(), lantern_app, &lights, false, args)
 }
 
@@ -354,24 +363,7 @@ fn run_apps(
     }
 
     if args.alternate_ahead {
-        let [on, off] = alternated.map(|v| {
-            std::array::from_fn::<f64, 4, _>(|k| summarize(v.iter().map(|x| x[k]).collect()).median.as_secs_f64() * 1e3)
-        });
-        println!(
-            "assign during Cull, switched every two frames: on: cull {:.3}, assign {:.3}, stages {:.3} ms \
-             (Bevy's stage {:.3}); off: cull {:.3}, assign {:.3}, stages {:.3} ms (Bevy's stage {:.3}); \
-             stages on/off {:.3}, Bevy's on/off {:.3}",
-            on[0],
-            on[1],
-            on[2],
-            on[3],
-            off[0],
-            off[1],
-            off[2],
-            off[3],
-            on[2] / off[2],
-            on[3] / off[3]
-        );
+        print_alternated(&alternated);
     }
     // Same motion on both sides: positions after the last frame must agree.
     let (max_diff, pl) = position_difference(&mut bevy_app, &mut lantern_app);
@@ -557,4 +549,29 @@ fn main() {
     for r in &rows {
         print_row(r);
     }
+}
+
+/// `--alternate-ahead`'s line: the medians of the frames with
+/// `assign_during_cull` on, and off (each `[cull, assign, stages, Bevy's stage]`).
+fn print_alternated(alternated: &[Vec<[Duration; 4]>; 2]) {
+    let [on, off] = [0, 1].map(|i| {
+        std::array::from_fn::<f64, 4, _>(|k| {
+            summarize(alternated[i].iter().map(|x| x[k]).collect()).median.as_secs_f64() * 1e3
+        })
+    });
+    println!(
+        "assign during Cull, switched every two frames: on: cull {:.3}, assign {:.3}, stages {:.3} ms \
+         (Bevy's stage {:.3}); off: cull {:.3}, assign {:.3}, stages {:.3} ms (Bevy's stage {:.3}); \
+         stages on/off {:.3}, Bevy's on/off {:.3}",
+        on[0],
+        on[1],
+        on[2],
+        on[3],
+        off[0],
+        off[1],
+        off[2],
+        off[3],
+        on[2] / off[2],
+        on[3] / off[3]
+    );
 }
