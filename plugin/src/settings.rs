@@ -162,17 +162,17 @@ pub struct LightingSettings {
     /// Whether `Assign`'s helper thread starts on the cluster lists while
     /// `Cull` is still walking the lights, taking the visible lights' bounds
     /// in chunks as `Cull` finds them (the `assign` module's docs). It does
-    /// on frames after one whose kept lights were `Cull`'s own candidates,
-    /// in `Cull`'s order (under the budget, and in the fused pass), and
-    /// enough for two threads. The lists are identical either way; a frame
-    /// that turns out otherwise drops the helper's work and assigns as
-    /// usual. Default on; needs `threads ≥ 2`. Within one process on the
-    /// 2-vCPU machine this project is measured on, it took the light stages
-    /// of `peer-bevy`'s scenes 1, 2 and 4 (100,000, 10,000 and 5,500 moving
-    /// lights, every visible one kept) 14%, 15% and 15% faster, medians of
-    /// ten runs (`benches/README.md`, "Assigning during `Cull`"). With the
-    /// default budget of 1,024 it seldom starts: a frame over the budget is
-    /// reordered, and one under it rarely needs two threads.
+    /// on frames after one whose kept lights were the fused `Cull`'s own
+    /// candidates, in `Cull`'s order or reordered by `Rank` with
+    /// at least half of them kept, and enough for two threads. The lists are
+    /// identical either way; a frame that turns out otherwise (most lights
+    /// dropped, or reordered when the frame before was not) drops the
+    /// helper's work and assigns as usual. Default on; needs `threads ≥ 2`.
+    /// Within one process on the 2-vCPU machine this project is measured
+    /// on, it took the light stages of `peer-bevy`'s scenes 1, 2 and 4
+    /// (100,000, 10,000 and 5,500 moving lights, every visible one kept)
+    /// 14%, 15% and 15% faster, medians of ten runs (`benches/README.md`,
+    /// "Assigning during `Cull`").
     pub assign_during_cull: bool,
     /// List a light in a cluster only when its bounding sphere truly reaches
     /// the cluster's cell (the piece of the view frustum between two column
@@ -465,6 +465,10 @@ pub struct AssignSplit {
     /// chunks `Cull` sent, `start` is 0 and `helper_start` counts from the
     /// job's sending in `Cull`.
     pub ahead: bool,
+    /// With `ahead`: the kept lights were `Cull`'s candidates reordered by
+    /// `Rank` (and some dropped, over the budget), and the shares were joined
+    /// in the kept order ([`crate::cluster::join_shares_permuted`]).
+    pub ahead_reordered: bool,
     /// A helper started on the lists during `Cull`, but the kept lights were
     /// not `Cull`'s candidates as sent (`Rank` reordered or dropped some):
     /// its work was dropped and the lists built as usual.

@@ -440,11 +440,17 @@ fn the_fused_pass_passing_batches_over_equals_the_indexed_path() {
 /// switched on for a while.
 #[test]
 fn assigning_during_cull_equals_one_thread_every_frame() {
-    let mut apps = [app(CullPath::Fused, 1), app(CullPath::Fused, 2)];
-    let mut rngs = [Rng(0xa4ead), Rng(0xa4ead)];
-    let mut lights: [Vec<Entity>; 2] = Default::default();
-    let mut rests: [Vec<Vec3>; 2] = Default::default();
-    for i in 0..2 {
+    // The indexed path (its candidates in index-cell order, which `Rank`
+    // reorders every frame) assigns during `Cull` too.
+    let mut apps = [
+        app(CullPath::Fused, 1),
+        app(CullPath::Fused, 2),
+        app(CullPath::Indexed, 2),
+    ];
+    let mut rngs = [Rng(0xa4ead), Rng(0xa4ead), Rng(0xa4ead)];
+    let mut lights: [Vec<Entity>; 3] = Default::default();
+    let mut rests: [Vec<Vec3>; 3] = Default::default();
+    for i in 0..3 {
         let world = apps[i].world_mut();
         world.resource_mut::<LightingSettings>().max_lights = 20_000;
         for _ in 0..6000 {
@@ -455,15 +461,22 @@ fn assigning_during_cull_equals_one_thread_every_frame() {
             rests[i].push(p);
         }
     }
-    let (mut used, mut dropped, mut used_ortho) = (0, 0, 0);
+    let (mut used, mut dropped, mut used_ortho, mut reordered) = (0, 0, 0, 0);
+    let mut last_visible = 0;
     for frame in 0..90 {
-        let over = frame % 11 == 5;
+        // Over the budget: most lights dropped, or (frames 85 and 86) a fifth.
+        let budget = match frame {
+            f if f % 11 == 5 => 500,
+            85 | 86 => last_visible * 4 / 5,
+            _ => 20_000,
+        };
+        let over = budget < 20_000;
         let swap = frame == 70;
-        for i in 0..2 {
+        for i in 0..3 {
             let world = apps[i].world_mut();
             {
                 let mut s = world.resource_mut::<LightingSettings>();
-                s.max_lights = if over { 500 } else { 20_000 };
+                s.max_lights = budget;
                 s.exact_cells = (30..40).contains(&frame);
                 s.shading = if (45..55).contains(&frame) {
                     lantern::ShadingMode::PerVertex
@@ -494,8 +507,19 @@ fn assigning_during_cull_equals_one_thread_every_frame() {
             &snaps[1],
             &format!("frame {frame}: two threads, assigning during Cull"),
         );
+        same(
+            &snaps[0],
+            &snaps[2],
+            &format!("frame {frame}: the indexed path on two threads"),
+        );
+        let split = apps[2].world().resource::<LightingStats>().timings.assign_split;
+        assert!(
+            !split.ahead && !split.ahead_dropped,
+            "frame {frame}: the indexed path: {split:?}"
+        );
         let stats = apps[1].world().resource::<LightingStats>();
         let split = stats.timings.assign_split;
+        last_visible = stats.lights_visible;
         used += usize::from(split.ahead);
         let ortho = apps[1].world().resource::<PackedLights>().frame.orthographic != 0;
         used_ortho += usize::from(split.ahead && ortho);
@@ -511,16 +535,31 @@ fn assigning_during_cull_equals_one_thread_every_frame() {
             stats.lights_dropped
         );
         if (over && frame < 70) || swap {
-            // The helper was started (the frame before kept `Cull`'s order), and its work must go.
+            // The helper was started (the frame before kept `Cull`'s order,
+            // so it did not record each light's end), and its work must go.
             assert!(
                 split.ahead_dropped,
                 "frame {frame}: the kept lights were reordered, but the helper's work was not dropped: {split:?}"
             );
         }
-        if frame > 71 {
-            // The despawn and the spawn left the table out of key order: `Rank`
-            // reorders every frame since, so the helper is no longer started.
+        reordered += usize::from(split.ahead_reordered);
+        assert!(
+            split.ahead || !split.ahead_reordered,
+            "frame {frame}: reordered but not used: {split:?}"
+        );
+        if frame < 70 {
+            // The lights were spawned in order: `Cull`'s order is the kept order.
+            assert!(!split.ahead_reordered, "frame {frame}: {split:?}");
+        } else if budget == 500 || swap {
+            assert!(split.ahead_dropped, "frame {frame}: {split:?}");
+        } else if frame == 72 || frame == 83 {
+            // After a frame that dropped most lights, the helper is not started.
             assert!(!split.ahead && !split.ahead_dropped, "frame {frame}: {split:?}");
+        } else {
+            // The despawn and the spawn left the table out of key order:
+            // `Rank` reorders every frame since (and drops a few on frames 85
+            // and 86), and the helper's work is joined in the kept order.
+            assert!(split.ahead && split.ahead_reordered, "frame {frame}: {split:?}");
         }
     }
     assert!(used >= 50, "the helper's work was used on {used} frames");
@@ -529,4 +568,8 @@ fn assigning_during_cull_equals_one_thread_every_frame() {
         "the helper's work was used on {used_ortho} orthographic frames"
     );
     assert!(dropped >= 6, "the helper's work was dropped on {dropped} frames");
+    assert_eq!(
+        reordered, 15,
+        "the helper's work was joined in the kept order on {reordered} frames"
+    );
 }

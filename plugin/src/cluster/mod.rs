@@ -463,6 +463,9 @@ pub struct AssignBuffers {
     blocks: Vec<(u32, u32)>,
     /// Pairs per cluster.
     counts: Vec<u32>,
+    /// Where each light's pairs (or runs) end, light after light, when the
+    /// blocks were added with `ends` ([`join_shares_permuted`] reads them).
+    ends: Vec<u32>,
 }
 
 impl AssignBuffers {
@@ -477,6 +480,7 @@ impl AssignBuffers {
         self.runs.clear();
         self.blocks.clear();
         self.counts.clear();
+        self.ends.clear();
     }
 }
 
@@ -611,7 +615,7 @@ fn assign_share_as<const RUNS: bool, B: HasBound>(share: &AssignShare<B>, buf: &
         let start = k * block;
         let end = (start + block).min(bounds.len());
         let lights = bounds[start..end].iter().map(HasBound::bound);
-        own.add_block::<RUNS>(layout, exact, k, lights, index_base + start as u32);
+        own.add_block::<RUNS>(layout, exact, k, lights, index_base + start as u32, false);
     }
     own.end(buf);
 }
@@ -631,7 +635,7 @@ impl AssignBuffers {
 
     /// Assigns block `k`, the lights `lights` (their bounds), the first
     /// written as light `first`: their pairs (or runs, with `RUNS`) and their
-    /// counts per cluster.
+    /// counts per cluster; with `ends`, where each light's end.
     #[inline(always)]
     pub fn add_block<const RUNS: bool>(
         &mut self,
@@ -640,12 +644,14 @@ impl AssignBuffers {
         k: usize,
         lights: impl Iterator<Item = impl std::borrow::Borrow<LightBound>>,
         first: u32,
+        ends: bool,
     ) {
         let Self {
             pairs,
             runs,
             blocks: claimed,
             counts,
+            ends: light_ends,
         } = self;
         for (light, b) in (first..).zip(lights) {
             let b = b.borrow();
@@ -659,6 +665,9 @@ impl AssignBuffers {
                     counts[c] += 1;
                     pairs.push((c as u32, light));
                 });
+            }
+            if ends {
+                light_ends.push(if RUNS { runs.len() } else { pairs.len() } as u32);
             }
         }
         claimed.push((k as u32, if RUNS { runs.len() } else { pairs.len() } as u32));
@@ -717,6 +726,89 @@ pub fn join_shares<B: HasBound>(share: &AssignShare<B>, shares: &mut [AssignBuff
             }
         } else {
             for &(c, light) in &shares[t as usize].pairs[start..end] {
+                let r = &mut out.ranges[c as usize];
+                out.indices[(r.offset + r.count) as usize] = light;
+                r.count += 1;
+            }
+        }
+    }
+}
+
+/// [`join_shares`] for kept lights that are a reordering of a subset of
+/// the lights the shares assigned (their blocks added with `ends`): kept
+/// light `j` is assigned light `order[j]`, and is written as
+/// `index_base + j`. `lights`: how many were assigned; `block`: lights per
+/// block (every block but the last full); `runs`: the shares recorded runs.
+/// Within every cluster the kept lights come in ascending `j`, as
+/// [`join_shares`] lists them for the kept lights themselves, so the lists
+/// are the same. `order` must hold distinct lights below `lights`.
+pub fn join_shares_permuted(
+    layout: &ClusterLayout,
+    (lights, block, runs): (usize, usize, bool),
+    shares: &mut [AssignBuffers],
+    order: &[u32],
+    index_base: u32,
+    out: &mut ClusterLists,
+) {
+    // Where each assigned light's pairs (or runs) are: (share, start, end).
+    let mut at = vec![(0u32, 0u32, 0u32); lights];
+    for (t, s) in (0u32..).zip(shares.iter()) {
+        let (mut start, mut e) = (0, 0);
+        for &(k, _) in &s.blocks {
+            let first = k as usize * block;
+            for slot in &mut at[first..(first + block).min(lights)] {
+                let end = s.ends[e];
+                *slot = (t, start, end);
+                (start, e) = (end, e + 1);
+            }
+        }
+    }
+    let mut totals = std::mem::take(&mut shares[0].counts);
+    totals.resize(layout.cluster_count(), 0);
+    for b in &shares[1..] {
+        for (t, &c) in totals.iter_mut().zip(&b.counts) {
+            *t += c;
+        }
+    }
+    // The lights left out: their pairs come off the totals.
+    let mut kept = vec![false; lights];
+    order.iter().for_each(|&i| kept[i as usize] = true);
+    for (&(t, start, end), _) in at.iter().zip(&kept).filter(|(_, k)| !**k) {
+        let (s, range) = (&shares[t as usize], start as usize..end as usize);
+        if runs {
+            for &(c, n, _) in &s.runs[range] {
+                totals[c as usize..(c + n) as usize].iter_mut().for_each(|k| *k -= 1);
+            }
+        } else {
+            for &(c, _) in &s.pairs[range] {
+                totals[c as usize] -= 1;
+            }
+        }
+    }
+    let mut offset = 0;
+    out.ranges.clear();
+    out.ranges.extend(totals.iter().map(|&count| {
+        let r = GpuCluster { offset, count: 0 };
+        offset += count;
+        r
+    }));
+    shares[0].counts = totals;
+    out.outside = GpuCluster::default();
+    out.outside_grid = OutsideGrid::default();
+    out.indices.clear();
+    out.indices.resize(offset as usize, 0);
+    for (light, &i) in (index_base..).zip(order) {
+        let (t, start, end) = at[i as usize];
+        let (s, range) = (&shares[t as usize], start as usize..end as usize);
+        if runs {
+            for &(c, n, _) in &s.runs[range] {
+                for r in &mut out.ranges[c as usize..(c + n) as usize] {
+                    out.indices[(r.offset + r.count) as usize] = light;
+                    r.count += 1;
+                }
+            }
+        } else {
+            for &(c, _) in &s.pairs[range] {
                 let r = &mut out.ranges[c as usize];
                 out.indices[(r.offset + r.count) as usize] = light;
                 r.count += 1;
@@ -1114,6 +1206,61 @@ mod tests {
                     pairs,
                     "exact {exact}: pairs on three threads, round {round}"
                 );
+            }
+        }
+    }
+
+    /// The shares of every light, their blocks claimed by two shares in a
+    /// mixed order and joined for a reordered subset, give the lists of that
+    /// subset assigned itself: with runs and with pairs, exact or not, for
+    /// every light kept, most, and half.
+    #[test]
+    fn a_reordered_subset_joins_as_its_own_lists() {
+        let l = layout(ClusterGrid::default());
+        let mut rnd = xorshift_unit(0x5eed);
+        let bounds: Vec<LightBound> = (0..300)
+            .map(|i| {
+                let c = Vec3::new(rnd() * 40.0 - 20.0, rnd() * 16.0 - 8.0, 2.0 - rnd() * 60.0);
+                let r = [0.3, 1.0, 4.0, 12.0][i % 4];
+                if i % 3 == 0 {
+                    let axis = Vec3::new(rnd() - 0.5, -1.0, rnd() - 0.5).normalize();
+                    LightBound::spot(c, axis, r, 0.2 + rnd() * 1.2)
+                } else {
+                    LightBound::point(c, r)
+                }
+            })
+            .collect();
+        let (n, block, base) = (bounds.len(), 16, 2);
+        for exact in [false, true] {
+            for runs in [false, true] {
+                let mut shares = vec![AssignBuffers::default(); 2];
+                let mut owns: Vec<_> = shares.iter_mut().map(|b| b.begin(l.cluster_count())).collect();
+                for k in 0..n.div_ceil(block) {
+                    let range = k * block..((k + 1) * block).min(n);
+                    let (own, first) = (&mut owns[(k * 7 / 3) % 2], base + range.start as u32);
+                    if runs {
+                        own.add_block::<true>(&l, exact, k, bounds[range].iter(), first, true);
+                    } else {
+                        own.add_block::<false>(&l, exact, k, bounds[range].iter(), first, true);
+                    }
+                }
+                owns.into_iter().zip(&mut shares).for_each(|(own, buf)| own.end(buf));
+                for keep in [n, n * 4 / 5, n / 2] {
+                    // A random order of `keep` of the lights.
+                    let mut order: Vec<u32> = (0..n as u32).collect();
+                    for i in (1..n).rev() {
+                        order.swap(i, (rnd() * (i + 1) as f32) as usize % (i + 1));
+                    }
+                    order.truncate(keep);
+                    let kept: Vec<LightBound> = order.iter().map(|&i| bounds[i as usize]).collect();
+                    let mut expected = ClusterLists::default();
+                    assign_lights_threaded(&l, &kept, base, 1, exact, &mut Vec::new(), &mut expected);
+                    assert!(expected.pair_count() > 1000, "{} pairs", expected.pair_count());
+                    let mut got = ClusterLists::default();
+                    let mut joined = shares.clone();
+                    join_shares_permuted(&l, (n, block, runs), &mut joined, &order, base, &mut got);
+                    assert_eq!(got, expected, "exact {exact}, runs {runs}, {keep} kept");
+                }
             }
         }
     }

@@ -8,23 +8,39 @@
 //!
 //! **Assigning while `Cull` runs.** The calling thread walks the lights in
 //! `Cull` while the helpers would sleep. So, on a frame that follows one
-//! whose kept lights were `Cull`'s own candidates in `Cull`'s order (under
-//! the budget, already in `Rank`'s order: `Rank` left them untouched), the
-//! fused `Cull` sends every [`AHEAD_CHUNK`] candidates' bounds to a helper
-//! as it finds them ([`AssignScratch::begin_ahead`]), and the helper assigns
-//! them then. `Assign` checks that the kept lights are still exactly what
-//! `Cull` sent (`VisibleLights` unchanged since `Cull`: `Rank` did not
-//! reorder or drop any), assigns the chunks left, and joins the shares as it
-//! joins its own (the same lists, so the result does not depend on the path
-//! or the thread count). Otherwise the helper's work is dropped and the
-//! lists are built as on any other frame.
+//! whose kept lights were `Cull`'s own candidates, the fused `Cull` sends
+//! every [`AHEAD_CHUNK`] candidates' bounds to a helper as it finds them
+//! ([`AssignScratch::begin_ahead`]), and the helper assigns them then.
+//! `Assign` then takes the chunks left and joins the shares, in one of two
+//! ways:
+//!
+//! - the kept lights are exactly what `Cull` sent (`VisibleLights`
+//!   unchanged since `Cull`: under the budget and already in `Rank`'s
+//!   order): the shares are joined as `Assign` joins its own;
+//! - `Rank`, and nothing else, reordered them and dropped at most half
+//!   ([`AssignScratch::end_rank`]), and the frame before was reordered too,
+//!   so the helper recorded where each light's pairs end: the shares are
+//!   joined in the kept order, each kept light found by its place among the
+//!   candidates (`Candidate::order`; [`cluster::join_shares_permuted`]).
+//!
+//! Either gives the lists `Assign` builds itself, so the result does not
+//! depend on the path or the thread count. Otherwise the helper's work is
+//! dropped and the lists are built as on any other frame.
 //!
 //! `Cull`'s order is `Rank`'s for lights spawned in order (see
 //! [`cluster::rank_lights`]). Once a light is despawned (its table moves
 //! the last light into the gap) or one is spawned into a reused entity
-//! slot, the visible lights usually come out of key order: `Rank` then sorts
-//! them every frame, and the helper waits for `Assign` as it did before
-//! (measured: `peer-bevy --alternate-ahead`, `benches/README.md`).
+//! slot, the visible lights usually come out of key order, and `Rank` sorts
+//! them every frame; over the budget `Rank` drops lights. Those frames take
+//! the second way.
+//!
+//! The indexed `Cull` does not start the helper: its candidates all come
+//! from its exact test at its end. Tried (`peer-bevy --levels
+//! --alternate-ahead`, scene 5): the helper, woken as that `Cull` starts,
+//! found its chunks only at the end, slowed `Cull` beside it, and left
+//! `Assign` nine chunks of 128 heavy lights to balance; the stages were
+//! 15–21% slower in three runs
+//! (`benches/peer-bevy/results/2026-12-24/ahead-indexed-tried-within-process.txt`).
 
 use super::{Candidate, PackedLights, VisibleLights, pack};
 use crate::cluster::{self, AssignBuffers, ClusterLayout, ClusterLists, ConeBound, HasBound, LightBound};
@@ -120,8 +136,20 @@ pub struct AssignScratch {
     /// The assignment `Cull` started this frame, for `Assign` to finish.
     ahead: Option<AheadState>,
     /// `VisibleLights`' change tick when the fused `Cull` ended this frame
-    /// (`None` after the indexed path, whose candidates `Rank` reorders).
+    /// (`None` after the indexed path, or without a view).
     cull_tick: Option<Tick>,
+    /// Its change tick after `Rank`, where `Rank` was the only system that
+    /// changed it since `Cull` (it reorders and drops candidates, nothing else).
+    rank_tick: Option<Tick>,
+    /// How many candidates the fused `Cull` found this frame.
+    cull_candidates: usize,
+    /// Whether next frame's assignment during `Cull` records each light's
+    /// end (this frame's kept lights were `Cull`'s candidates reordered).
+    ends_next: bool,
+    /// The kept lights' places among `Cull`'s candidates, and which of those
+    /// were kept, for a reordered finish.
+    order: Vec<u32>,
+    placed: Vec<bool>,
     /// Whether next frame's `Cull` starts the assignment: this frame's kept
     /// lights were `Cull`'s candidates untouched, enough for two threads.
     ahead_next: bool,
@@ -141,6 +169,9 @@ struct AheadPlan {
     index_base: u32,
     exact: bool,
     runs: bool,
+    /// Record where each light's pairs end ([`AssignBuffers::add_block`]'s
+    /// `ends`), for kept lights that `Rank` reorders ([`cluster::join_shares_permuted`]).
+    ends: bool,
 }
 
 impl AheadPlan {
@@ -178,7 +209,7 @@ impl AheadPlan {
             match chunks.try_recv() {
                 Ok((k, mut bounds)) => {
                     let first = self.index_base + k * AHEAD_CHUNK as u32;
-                    own.add_block::<RUNS>(&self.layout, self.exact, k as usize, bounds.bounds(), first);
+                    own.add_block::<RUNS>(&self.layout, self.exact, k as usize, bounds.bounds(), first, self.ends);
                     bounds.clear();
                     let _ = spare.send(bounds);
                 }
@@ -381,11 +412,11 @@ impl AssignScratch {
         }
     }
 
-    /// Starts this frame's assignment on a helper while the fused `Cull`
-    /// runs (see the module docs), if last frame's kept lights were `Cull`'s
-    /// candidates untouched and enough for two threads: the sink `Cull`
-    /// pushes every candidate's bound into, in order, and hands back to
-    /// [`Self::end_ahead`]. `index_base`: the directional light count.
+    /// Starts this frame's assignment on a helper while `Cull` runs (see the
+    /// module docs), if last frame's kept lights were `Cull`'s candidates,
+    /// in its order or reordered, and enough for two threads: the sink
+    /// `Cull` pushes every candidate's bound into, in order, and hands back
+    /// to [`Self::end_ahead`]. `index_base`: the directional light count.
     pub fn begin_ahead(
         &mut self,
         layout: &ClusterLayout,
@@ -419,6 +450,7 @@ impl AssignScratch {
             index_base,
             exact: settings.exact_cells,
             runs: self.last_runs,
+            ends: self.ends_next,
         };
         let job = AheadJob {
             plan: plan.clone(),
@@ -466,9 +498,39 @@ impl AssignScratch {
     }
 
     /// `Cull` ends: `tick` is `VisibleLights`' change tick after the fused
-    /// pass (`None`: the indexed path or no view).
-    pub fn end_cull(&mut self, tick: Option<Tick>) {
+    /// pass (`None`: the indexed path or no view), with `candidates` found.
+    pub fn end_cull(&mut self, tick: Option<Tick>, candidates: usize) {
         self.cull_tick = tick;
+        self.rank_tick = None;
+        self.cull_candidates = candidates;
+    }
+
+    /// `Rank` changed `VisibleLights` from tick `before` to `after`: if
+    /// nothing else changed it since the fused `Cull`, the kept lights are
+    /// `Cull`'s candidates reordered and some dropped, each with its place
+    /// among them (`Candidate::order`).
+    pub fn end_rank(&mut self, before: Tick, after: Tick) {
+        self.rank_tick = (self.cull_tick == Some(before)).then_some(after);
+    }
+
+    /// The kept lights' places among the `sent` candidates `Cull` sent, into
+    /// `self.order`, if they are distinct places below `sent` (as `Rank`
+    /// leaves them) and at least half of `sent`: `false` otherwise.
+    fn reordered(&mut self, kept: &[Candidate], sent: usize) -> bool {
+        if kept.len() * 2 < sent {
+            return false;
+        }
+        self.placed.clear();
+        self.placed.resize(sent, false);
+        self.order.clear();
+        for c in kept {
+            let i = c.order as usize;
+            if i >= sent || std::mem::replace(&mut self.placed[i], true) {
+                return false;
+            }
+            self.order.push(c.order);
+        }
+        true
     }
 
     /// Stops the helper's assignment during `Cull` and takes its buffers back.
@@ -509,6 +571,7 @@ impl AssignScratch {
         &mut self,
         a: AheadState,
         candidates: &[Candidate],
+        reordered: bool,
         out: &mut ClusterLists,
         meanwhile: impl FnOnce(&[Candidate]),
     ) -> Option<AssignSplit> {
@@ -520,16 +583,22 @@ impl AssignScratch {
         let own_done = Instant::now();
         let helper_start = self.take_back_ahead()?;
         let waited = Instant::now();
-        let share = cluster::AssignShare {
-            layout: &a.plan.layout,
-            bounds: candidates,
-            index_base: a.plan.index_base,
-            exact: a.plan.exact,
-            block: AHEAD_CHUNK,
-            runs: a.plan.runs,
-            next: &self.next,
-        };
-        cluster::join_shares(&share, &mut self.shares[..2], out);
+        if reordered {
+            let assigned = (a.lights, AHEAD_CHUNK, a.plan.runs);
+            let base = a.plan.index_base;
+            cluster::join_shares_permuted(&a.plan.layout, assigned, &mut self.shares[..2], &self.order, base, out);
+        } else {
+            let share = cluster::AssignShare {
+                layout: &a.plan.layout,
+                bounds: candidates,
+                index_base: a.plan.index_base,
+                exact: a.plan.exact,
+                block: AHEAD_CHUNK,
+                runs: a.plan.runs,
+                next: &self.next,
+            };
+            cluster::join_shares(&share, &mut self.shares[..2], out);
+        }
         Some(AssignSplit {
             threads: 2,
             start: Duration::ZERO,
@@ -539,8 +608,9 @@ impl AssignScratch {
             join: waited.elapsed(),
             helper_start,
             own_blocks: self.shares[0].blocks_claimed(),
-            blocks: candidates.len().div_ceil(AHEAD_CHUNK),
+            blocks: a.lights.div_ceil(AHEAD_CHUNK),
             ahead: true,
+            ahead_reordered: reordered,
             ahead_dropped: false,
         })
     }
@@ -658,6 +728,7 @@ fn assign_with_helpers(
         own_blocks: scratch.shares[0].blocks_claimed(),
         blocks: lights.div_ceil(block),
         ahead: false,
+        ahead_reordered: false,
         ahead_dropped: false,
     }
 }
@@ -677,6 +748,9 @@ pub fn assign_clusters(
     // Whether the kept lights are `Cull`'s candidates as it left them (`Rank`
     // reordered or dropped none): the condition for assigning during `Cull`.
     let untouched = scratch.cull_tick.take() == Some(visible.last_changed());
+    // Or they are `Cull`'s candidates reordered, some dropped, by `Rank` alone.
+    let ranked = !untouched && scratch.rank_tick.take() == Some(visible.last_changed());
+    let cull_candidates = std::mem::take(&mut scratch.cull_candidates);
     let ahead = scratch.ahead.take();
     scratch.ahead_next = false;
     if visible.reused {
@@ -729,13 +803,13 @@ pub fn assign_clusters(
     let mut dropped = false;
     let split = match ahead {
         Some(a)
-            if untouched
-                && a.lights == visible.candidates.len()
+            if (untouched && a.lights == visible.candidates.len()
+                || ranked && a.plan.ends && scratch.reordered(&visible.candidates, a.lights))
                 && a.plan.index_base == base
                 && a.plan.exact == settings.exact_cells
                 && a.plan.layout.same_projection(&view.layout) =>
         {
-            scratch.finish_ahead(a, &visible.candidates, lists, &mut pack_once)
+            scratch.finish_ahead(a, &visible.candidates, !untouched, lists, &mut pack_once)
         }
         Some(a) => {
             scratch.cancel_ahead(a);
@@ -764,7 +838,12 @@ pub fn assign_clusters(
         );
     }
     let kept = visible.candidates.len();
-    scratch.ahead_next = untouched && cluster::assign_thread_count(kept, lists.pair_count(), settings.threads) > 1;
+    // Next frame's `Cull` assigns as it goes if this frame's kept lights
+    // were its candidates, in its order or (recording each light's end) reordered.
+    let reorder_next = ranked && kept * 2 >= cull_candidates;
+    scratch.ahead_next =
+        (untouched || reorder_next) && cluster::assign_thread_count(kept, lists.pair_count(), settings.threads) > 1;
+    scratch.ends_next = reorder_next;
     scratch.last_runs = cluster::assign_in_runs(kept, lists.pair_count());
     let n = view.layout.cluster_count();
     stats.clusters = n;

@@ -135,7 +135,7 @@ pub fn cull_lights(
         visible.clear();
         indexed.stand_down();
         *choice = PathChoice::default();
-        assign.end_cull(None);
+        assign.end_cull(None, 0);
         return;
     };
     let exposure = checked_exposure(settings.exposure, &mut bad_exposure).0;
@@ -189,8 +189,10 @@ pub fn cull_lights(
     }
     stats.lights_changed = changed;
     stats.indexed = use_index;
-    // The fused pass's candidates come in the kept order when `Rank` leaves them (`Assign` checks).
-    assign.end_cull((!use_index).then(|| visible.last_changed()));
+    // The fused pass's candidates as it leaves them (`Assign` checks whether
+    // `Rank` left them or only reordered them). The indexed path does not
+    // assign during `Cull`: its candidates all come at its end.
+    assign.end_cull((!use_index).then(|| visible.last_changed()), visible.candidates.len());
     stats.timings.cull = start.elapsed();
 }
 
@@ -358,7 +360,8 @@ impl PassSink<'_> {
     /// Inlined, the candidate is written where it goes; out of line it was
     /// built on the stack and copied with a `memcpy` call per candidate.
     #[inline(always)]
-    fn push(&mut self, c: Candidate) {
+    fn push(&mut self, mut c: Candidate) {
+        c.order = self.candidates.len() as u32;
         let key = c.order_key();
         self.descending &= self.last.is_none_or(|last| last > key);
         self.last = Some(key);
@@ -613,7 +616,7 @@ fn keep(
     error::validate_gpu_light(entity, &gpu)?;
     sink.push(Candidate {
         score: 0.0,
-        key: entity.to_bits(),
+        order: 0,
         entity,
         gpu,
         bound,

@@ -425,7 +425,7 @@ fn exact_test(
         }
         let c = Candidate {
             score: 0.0,
-            key: r.entity.to_bits(),
+            order: visible.candidates.len() as u32,
             entity: r.entity,
             gpu,
             bound,

@@ -89,9 +89,12 @@ pub struct Candidate {
     /// orthographic view). `Rank` computes it, and only on a frame whose
     /// visible lights exceed the budget; `Cull` leaves it 0.
     pub score: f32,
-    /// The entity's bits: with the kind, the order key ([`Candidate::order_key`]; ascending tie-break over the budget, descending under it).
-    pub key: u64,
-    /// Its entity.
+    /// Its place among `Cull`'s candidates, which `Rank` may reorder (the
+    /// assignment started during `Cull` numbers the lights by it).
+    pub order: u32,
+    /// Its entity: with the kind, its bits are the order key
+    /// ([`Candidate::order_key`]; ascending tie-break over the budget,
+    /// descending under it).
     pub entity: Entity,
     /// The packed light (camera-relative).
     pub gpu: GpuLight,
@@ -108,7 +111,10 @@ impl Candidate {
     /// first), so under the budget `Rank` usually has nothing to reorder.
     #[inline]
     pub fn order_key(&self) -> (u32, u64) {
-        (u32::from(self.gpu.kind == crate::gpu::LIGHT_POINT), self.key)
+        (
+            u32::from(self.gpu.kind == crate::gpu::LIGHT_POINT),
+            self.entity.to_bits(),
+        )
     }
 }
 

@@ -7,7 +7,7 @@
 //! candidates, not on which `Cull` path found them. Input and output:
 //! [`VisibleLights::candidates`], ranked in place.
 
-use super::{PackedLights, VisibleLights};
+use super::{AssignScratch, PackedLights, VisibleLights};
 use crate::cluster;
 use crate::settings::{LightingSettings, LightingStats};
 use bevy_ecs::prelude::*;
@@ -23,6 +23,7 @@ pub fn rank_visible_lights(
     mut stats: ResMut<LightingStats>,
     packed: Res<PackedLights>,
     mut visible: ResMut<VisibleLights>,
+    mut assign: ResMut<AssignScratch>,
     mut was_over: Local<bool>,
     mut spare: Local<Vec<super::Candidate>>,
 ) {
@@ -33,6 +34,7 @@ pub fn rank_visible_lights(
         return;
     }
     let count = visible.candidates.len();
+    let before = visible.last_changed();
     if let Some(view) = packed.view.as_ref().filter(|_| count > settings.max_lights) {
         // Scores are needed only over the budget, so they are computed here
         // and not by `Cull` for every visible light (a square root and a
@@ -59,6 +61,8 @@ pub fn rank_visible_lights(
     } else {
         cluster::rank_lights_with(&mut visible.candidates, settings.max_lights, descending, &mut spare)
     };
+    // Whether `Assign` can use the assignment started during `Cull` on the reordered lights.
+    assign.end_rank(before, visible.last_changed());
     let over = stats.lights_dropped > 0;
     if over != *was_over {
         if over {
