@@ -355,11 +355,17 @@ fn sort_by_key<T: Ranked + Copy>(items: &mut Vec<T>, spare: &mut Vec<T>) {
     spare.clear();
     spare.reserve(items.len());
     if runs == usize::MAX {
-        let mut keys: Vec<(std::cmp::Reverse<(u32, u64)>, u32)> = (0u32..)
+        // The keys' complements ascending are the keys descending; a radix
+        // sort skips the bytes every key shares (the kind, the entity
+        // generations), so it makes three or four passes.
+        let mut keys: Vec<((u32, u64), u32)> = (0u32..)
             .zip(items.iter())
-            .map(|(i, c)| (std::cmp::Reverse(c.key()), i))
+            .map(|(i, c)| {
+                let (kind, bits) = c.key();
+                ((!kind, !bits), i)
+            })
             .collect();
-        keys.sort_unstable();
+        radsort::sort_by_key(&mut keys, |&(k, _)| k);
         spare.extend(keys.iter().map(|&(_, i)| items[i as usize]));
     } else {
         // Merge: each step takes the largest key among the runs' heads.
