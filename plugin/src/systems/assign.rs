@@ -151,7 +151,8 @@ pub struct AssignScratch {
     order: Vec<u32>,
     placed: Vec<bool>,
     /// Whether next frame's `Cull` starts the assignment: this frame's kept
-    /// lights were `Cull`'s candidates untouched, enough for two threads.
+    /// lights were the fused `Cull`'s candidates, untouched or reordered by
+    /// `Rank` with at least half kept, and enough for two threads.
     ahead_next: bool,
     /// Whether the next assignment records runs ([`cluster::assign_in_runs`] of this frame's lists).
     last_runs: bool,
@@ -412,8 +413,8 @@ impl AssignScratch {
         }
     }
 
-    /// Starts this frame's assignment on a helper while `Cull` runs (see the
-    /// module docs), if last frame's kept lights were `Cull`'s candidates,
+    /// Starts this frame's assignment on a helper while the fused `Cull` runs
+    /// (see the module docs), if last frame's kept lights were its candidates,
     /// in its order or reordered, and enough for two threads: the sink
     /// `Cull` pushes every candidate's bound into, in order, and hands back
     /// to [`Self::end_ahead`]. `index_base`: the directional light count.
