@@ -242,12 +242,13 @@ pub trait Ranked {
 /// sorted when it is not. Over budget, the selection
 /// runs on small keys and the kept N are ordered by (score descending, key ascending).
 pub fn rank_lights<T: Ranked + Copy>(candidates: &mut Vec<T>, budget: usize, descending: bool) -> usize {
-    rank_lights_with(candidates, budget, descending, &mut Vec::new())
+    rank_lights_with(candidates, budget, descending, &mut Vec::new(), &mut Vec::new())
 }
 
-/// [`rank_lights`] with a spare buffer kept by the caller between frames:
+/// [`rank_lights`] with spare buffers kept by the caller between frames:
 /// the kept candidates are written to `spare`, which is then swapped with
-/// `candidates`. Both keep their capacity, so the next frame's visible
+/// `candidates` (`keys` holds the sort keys under the budget). They keep
+/// their capacity, so the next frame's visible
 /// lights fit without growing a fresh vector (on `light_cost`'s scene 5,
 /// whose 1,241 visible lights outgrew the 1,024 kept each frame, that was
 /// 28 µs of `Cull`: pages faulted in past the allocator's mmap threshold).
@@ -257,11 +258,12 @@ pub fn rank_lights_with<T: Ranked + Copy>(
     budget: usize,
     descending: bool,
     spare: &mut Vec<T>,
+    keys: &mut Vec<(u64, u32)>,
 ) -> usize {
     let dropped = candidates.len().saturating_sub(budget);
     if dropped == 0 {
         if !descending {
-            sort_by_key(candidates, spare);
+            sort_by_key(candidates, spare, keys);
         }
         return 0;
     }
@@ -336,7 +338,7 @@ fn descending_bits(score: f32) -> u32 {
 /// merged; more are sorted through their keys. (`peer-bevy`'s scene 4, 5,000
 /// spots and 500 points in two runs: Rank 0.10 ms with the sort into a fresh
 /// vector of 5,500 candidates.)
-fn sort_by_key<T: Ranked + Copy>(items: &mut Vec<T>, spare: &mut Vec<T>) {
+fn sort_by_key<T: Ranked + Copy>(items: &mut Vec<T>, spare: &mut Vec<T>, keys: &mut Vec<(u64, u32)>) {
     let mut starts = [0usize; MERGE_RUNS + 1];
     let mut runs = 1;
     for i in 1..items.len() {
@@ -357,16 +359,34 @@ fn sort_by_key<T: Ranked + Copy>(items: &mut Vec<T>, spare: &mut Vec<T>) {
     if runs == usize::MAX {
         // The keys' complements ascending are the keys descending; a radix
         // sort skips the bytes every key shares (the kind, the entity
-        // generations), so it makes three or four passes.
-        let mut keys: Vec<((u32, u64), u32)> = (0u32..)
-            .zip(items.iter())
-            .map(|(i, c)| {
-                let (kind, bits) = c.key();
-                ((!kind, !bits), i)
-            })
-            .collect();
-        radsort::sort_by_key(&mut keys, |&(k, _)| k);
-        spare.extend(keys.iter().map(|&(_, i)| items[i as usize]));
+        // generations), so it makes three or four passes. A key fits one
+        // integer, the kind above the entity bits, unless the kind is over 1
+        // or the bits use their top bit (an entity generation of 2³¹ or more):
+        // then the pair is sorted. (The integers, into a buffer kept between
+        // frames, against the pairs into a fresh one: building and sorting
+        // the keys took 112–137 against 148–193 µs a frame for 6,400–9,746
+        // candidates, `peer-bevy --churn`, an instrumented build.)
+        keys.clear();
+        let mut fits = true;
+        keys.extend((0u32..).zip(items.iter()).map(|(i, c)| {
+            let (kind, bits) = c.key();
+            fits &= kind <= 1 && bits >> 63 == 0;
+            (!((u64::from(kind) << 63) | bits), i)
+        }));
+        if fits {
+            radsort::sort_by_key(&mut keys[..], |&(k, _)| k);
+            spare.extend(keys.iter().map(|&(_, i)| items[i as usize]));
+        } else {
+            let mut pairs: Vec<((u32, u64), u32)> = (0u32..)
+                .zip(items.iter())
+                .map(|(i, c)| {
+                    let (kind, bits) = c.key();
+                    ((!kind, !bits), i)
+                })
+                .collect();
+            radsort::sort_by_key(&mut pairs, |&(k, _)| k);
+            spare.extend(pairs.iter().map(|&(_, i)| items[i as usize]));
+        }
     } else {
         // Merge: each step takes the largest key among the runs' heads.
         starts[runs] = items.len();
@@ -1130,11 +1150,16 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             state >> 20
         };
-        let mut spare = Vec::new();
-        for runs in [1usize, 2, 3, 8, 9, 40] {
+        let (mut spare, mut sort_keys) = (Vec::new(), Vec::new());
+        // Keys that fit one integer with the kind, and keys with the top bit
+        // set (a generation of 2³¹ or more), which are sorted as pairs.
+        for (runs, top) in [1usize, 2, 3, 8, 9, 40]
+            .into_iter()
+            .flat_map(|r| [(r, 0), (r, 1u64 << 63)])
+        {
             for n in [runs, 50, 1000] {
                 // `runs` descending runs of distinct keys, interleaved in value.
-                let mut keys: Vec<u64> = (0..n).map(|_| next()).collect();
+                let mut keys: Vec<u64> = (0..n).map(|_| next() | if n % 2 == 0 { top } else { 0 }).collect();
                 keys.sort_unstable();
                 keys.dedup();
                 let mut parts = vec![Vec::new(); runs];
@@ -1150,7 +1175,7 @@ mod tests {
                     .collect();
                 let mut want: Vec<u64> = got.iter().map(|c| c.1).collect();
                 want.sort_unstable_by(|a, b| b.cmp(a));
-                assert_eq!(rank_lights_with(&mut got, n + 5, false, &mut spare), 0);
+                assert_eq!(rank_lights_with(&mut got, n + 5, false, &mut spare, &mut sort_keys), 0);
                 assert_eq!(got.iter().map(|c| c.1).collect::<Vec<_>>(), want, "{runs} runs of {n}");
             }
         }

@@ -13,6 +13,10 @@ use crate::settings::{LightingSettings, LightingStats};
 use bevy_ecs::prelude::*;
 use std::time::Instant;
 
+/// [`cluster::rank_lights_with`]'s buffers, kept between frames: the spare
+/// candidates and the sort keys.
+type RankBuffers = (Vec<super::Candidate>, Vec<(u64, u32)>);
+
 /// `Rank`: keep the best N visible lights, in a deterministic order. The
 /// score is [`cluster::contribution_estimate`], or the intensity for an
 /// orthographic view. The first frame that drops lights (and the first after
@@ -25,7 +29,7 @@ pub fn rank_visible_lights(
     mut visible: ResMut<VisibleLights>,
     mut assign: ResMut<AssignScratch>,
     mut was_over: Local<bool>,
-    mut spare: Local<Vec<super::Candidate>>,
+    mut buffers: Local<RankBuffers>,
 ) {
     let start = Instant::now();
     if visible.reused {
@@ -59,7 +63,8 @@ pub fn rank_visible_lights(
         // condition for assigning them while `Cull` runs, `assign`'s docs).
         0
     } else {
-        cluster::rank_lights_with(&mut visible.candidates, settings.max_lights, descending, &mut spare)
+        let (spare, keys) = &mut *buffers;
+        cluster::rank_lights_with(&mut visible.candidates, settings.max_lights, descending, spare, keys)
     };
     // Whether `Assign` can use the assignment started during `Cull` on the reordered lights.
     assign.end_rank(before, visible.last_changed());
