@@ -148,10 +148,9 @@ impl LightingError {
 /// material and keeps every standing error.
 #[derive(Resource, Default, Debug)]
 pub struct LightingErrors {
-    current: HashMap<(Entity, Source), LightingError>,
+    /// By [`Source`]: the lights' (and the camera's), then the drawables'.
+    current: [HashMap<Entity, LightingError>; 2],
     seen_this_frame: Vec<(Entity, Source)>,
-    /// How many of `current` are lights' or the camera's.
-    views: usize,
 }
 
 /// Which stage's check an error comes from: an entity that is both a light
@@ -169,33 +168,32 @@ impl LightingErrors {
     /// The standing error for an entity, if any: its light's (or camera's)
     /// error if it has one, else its drawable's.
     pub fn get(&self, entity: Entity) -> Option<&LightingError> {
-        self.light_error(entity)
-            .or_else(|| self.current.get(&(entity, Source::Object)))
+        self.current.iter().find_map(|m| m.get(&entity))
     }
 
     /// The standing error of the light (or camera) `entity`, if any.
     pub(crate) fn light_error(&self, entity: Entity) -> Option<&LightingError> {
-        self.current.get(&(entity, Source::View))
+        self.current[Source::View as usize].get(&entity)
     }
 
     /// Whether a light (or the camera) has a standing error.
     pub(crate) fn has_light_errors(&self) -> bool {
-        self.views > 0
+        !self.current[Source::View as usize].is_empty()
     }
 
     /// Every standing error.
     pub fn iter(&self) -> impl Iterator<Item = &LightingError> {
-        self.current.values()
+        self.current.iter().flat_map(HashMap::values)
     }
 
     /// Number of standing errors.
     pub fn len(&self) -> usize {
-        self.current.len()
+        self.current.iter().map(HashMap::len).sum()
     }
 
     /// Whether there is no standing error.
     pub fn is_empty(&self) -> bool {
-        self.current.is_empty()
+        self.current.iter().all(HashMap::is_empty)
     }
 
     /// Records a light's or the camera's error (`Cull`); logs it only if it
@@ -210,13 +208,12 @@ impl LightingErrors {
     }
 
     fn record(&mut self, source: Source, error: LightingError) {
-        let key = (error.entity(), source);
-        self.seen_this_frame.push(key);
-        if self.current.get(&key) != Some(&error) {
+        let entity = error.entity();
+        self.seen_this_frame.push((entity, source));
+        let map = &mut self.current[source as usize];
+        if map.get(&entity) != Some(&error) {
             log::warn!("lantern: {error}; it is left out of the frame");
-            if self.current.insert(key, error).is_none() && source == Source::View {
-                self.views += 1;
-            }
+            map.insert(entity, error);
         }
     }
 
@@ -225,22 +222,26 @@ impl LightingErrors {
     /// lapse while nothing looks at it. (The fused pass validates an unchanged
     /// light in full only while it has a standing error.)
     pub(crate) fn keep_standing(&mut self) {
-        self.seen_this_frame.extend(self.current.keys().copied());
+        for (map, source) in self.current.iter().zip([Source::View, Source::Object]) {
+            self.seen_this_frame.extend(map.keys().map(|&e| (e, source)));
+        }
     }
 
     /// Ends a frame, after every system that reports (`Objects` is the
     /// last): forgets the errors this frame did not report (fixed or despawned).
     pub(crate) fn end_frame(&mut self) {
+        let standing = self.len();
         let seen = &mut self.seen_this_frame;
-        if !seen.is_empty() || !self.current.is_empty() {
-            // Every key seen is in `current`, so once the repeats are gone
-            // (an error reported twice, or kept standing after a new camera
+        if !seen.is_empty() || standing > 0 {
+            // Every key seen is standing, so once the repeats are gone (an
+            // error reported twice, or kept standing after a new camera
             // error), equal counts mean that every standing error was seen.
             seen.sort_unstable();
             seen.dedup();
-            if seen.len() != self.current.len() {
-                self.current.retain(|k, _| seen.binary_search(k).is_ok());
-                self.views = self.current.keys().filter(|k| k.1 == Source::View).count();
+            if seen.len() != standing {
+                for (map, source) in self.current.iter_mut().zip([Source::View, Source::Object]) {
+                    map.retain(|&e, _| seen.binary_search(&(e, source)).is_ok());
+                }
             }
         }
         seen.clear();

@@ -362,7 +362,7 @@ fn sort_by_key<T: Ranked + Copy>(items: &mut Vec<T>, spare: &mut Vec<T>, keys: &
         // generations), so it makes three or four passes. A key fits one
         // integer, the kind above the entity bits, unless the kind is over 1
         // or the bits use their top bit (an entity generation of 2³¹ or more):
-        // then the pair is sorted. (The integers, into a buffer kept between
+        // then the places are sorted by the pair. (The integers, into a buffer kept between
         // frames, against the pairs into a fresh one: building and sorting
         // the keys took 112–137 against 148–193 µs a frame for 6,400–9,746
         // candidates, `peer-bevy --churn`, an instrumented build.)
@@ -375,18 +375,10 @@ fn sort_by_key<T: Ranked + Copy>(items: &mut Vec<T>, spare: &mut Vec<T>, keys: &
         }));
         if fits {
             radsort::sort_by_key(&mut keys[..], |&(k, _)| k);
-            spare.extend(keys.iter().map(|&(_, i)| items[i as usize]));
         } else {
-            let mut pairs: Vec<((u32, u64), u32)> = (0u32..)
-                .zip(items.iter())
-                .map(|(i, c)| {
-                    let (kind, bits) = c.key();
-                    ((!kind, !bits), i)
-                })
-                .collect();
-            radsort::sort_by_key(&mut pairs, |&(k, _)| k);
-            spare.extend(pairs.iter().map(|&(_, i)| items[i as usize]));
+            keys.sort_unstable_by_key(|&(_, i)| std::cmp::Reverse(items[i as usize].key()));
         }
+        spare.extend(keys.iter().map(|&(_, i)| items[i as usize]));
     } else {
         // Merge: each step takes the largest key among the runs' heads.
         starts[runs] = items.len();
@@ -705,25 +697,24 @@ impl AssignBuffers {
     }
 }
 
-/// Joins the shares of the assignment `share` describes into `out`: the
-/// counts summed, the offsets, and the pairs filled in block order,
-/// whichever share claimed each block.
-pub fn join_shares<B: HasBound>(share: &AssignShare<B>, shares: &mut [AssignBuffers], out: &mut ClusterLists) {
-    let layout = share.layout;
-    let blocks = share.bounds.len().div_ceil(share.block.max(1));
-    // The first share's counts become the totals (summed slice by slice), then the offsets.
+/// The shares' counts summed into the first share's (slice by slice).
+fn sum_counts(layout: &ClusterLayout, shares: &mut [AssignBuffers]) {
     let (first, rest) = shares.split_first_mut().expect("at least one share");
-    let totals = &mut first.counts;
-    totals.resize(layout.cluster_count(), 0);
+    first.counts.resize(layout.cluster_count(), 0);
     for b in rest.iter() {
-        for (t, &c) in totals.iter_mut().zip(&b.counts) {
+        for (t, &c) in first.counts.iter_mut().zip(&b.counts) {
             *t += c;
         }
     }
+}
+
+/// Empties `out` for lists of `totals` pairs per cluster: each cluster's
+/// offset, with a count of 0 (the fill cursor, which ends as the count),
+/// and the indices to fill.
+fn start_lists(totals: &[u32], out: &mut ClusterLists) {
     let mut offset = 0;
     out.ranges.clear();
     out.ranges.extend(totals.iter().map(|&count| {
-        // The count starts at 0: it is the fill cursor below, and ends as the count.
         let r = GpuCluster { offset, count: 0 };
         offset += count;
         r
@@ -732,6 +723,15 @@ pub fn join_shares<B: HasBound>(share: &AssignShare<B>, shares: &mut [AssignBuff
     out.outside_grid = OutsideGrid::default();
     out.indices.clear();
     out.indices.resize(offset as usize, 0);
+}
+
+/// Joins the shares of the assignment `share` describes into `out`: the
+/// counts summed, the offsets, and the pairs filled in block order,
+/// whichever share claimed each block.
+pub fn join_shares<B: HasBound>(share: &AssignShare<B>, shares: &mut [AssignBuffers], out: &mut ClusterLists) {
+    let blocks = share.bounds.len().div_ceil(share.block.max(1));
+    sum_counts(share.layout, shares);
+    start_lists(&shares[0].counts, out);
     // Where each block's pairs are: (share, start, end).
     let mut at = vec![(0u32, 0u32, 0u32); blocks];
     for (t, s) in (0u32..).zip(shares.iter()) {
@@ -767,12 +767,13 @@ pub fn join_shares<B: HasBound>(share: &AssignShare<B>, shares: &mut [AssignBuff
 /// block (every block but the last full); `runs`: the shares recorded runs.
 /// Within every cluster the kept lights come in ascending `j`, as
 /// [`join_shares`] lists them for the kept lights themselves, so the lists
-/// are the same. `order` must hold distinct lights below `lights`.
+/// are the same. `order` must hold distinct lights below `lights`, and
+/// `kept[i]` say whether light `i` is among them.
 pub fn join_shares_permuted(
     layout: &ClusterLayout,
     (lights, block, runs): (usize, usize, bool),
     shares: &mut [AssignBuffers],
-    order: &[u32],
+    (order, kept): (&[u32], &[bool]),
     index_base: u32,
     out: &mut ClusterLists,
 ) {
@@ -789,17 +790,10 @@ pub fn join_shares_permuted(
             }
         }
     }
+    sum_counts(layout, shares);
     let mut totals = std::mem::take(&mut shares[0].counts);
-    totals.resize(layout.cluster_count(), 0);
-    for b in &shares[1..] {
-        for (t, &c) in totals.iter_mut().zip(&b.counts) {
-            *t += c;
-        }
-    }
     // The lights left out: their pairs come off the totals.
-    let mut kept = vec![false; lights];
-    order.iter().for_each(|&i| kept[i as usize] = true);
-    for (&(t, start, end), _) in at.iter().zip(&kept).filter(|(_, k)| !**k) {
+    for (&(t, start, end), _) in at.iter().zip(kept).filter(|(_, k)| !**k) {
         let (s, range) = (&shares[t as usize], start as usize..end as usize);
         if runs {
             for &(c, n, _) in &s.runs[range] {
@@ -811,18 +805,8 @@ pub fn join_shares_permuted(
             }
         }
     }
-    let mut offset = 0;
-    out.ranges.clear();
-    out.ranges.extend(totals.iter().map(|&count| {
-        let r = GpuCluster { offset, count: 0 };
-        offset += count;
-        r
-    }));
+    start_lists(&totals, out);
     shares[0].counts = totals;
-    out.outside = GpuCluster::default();
-    out.outside_grid = OutsideGrid::default();
-    out.indices.clear();
-    out.indices.resize(offset as usize, 0);
     for (light, &i) in (index_base..).zip(order) {
         let (t, start, end) = at[i as usize];
         let (s, range) = (&shares[t as usize], start as usize..end as usize);
@@ -1289,7 +1273,9 @@ mod tests {
                     assert!(expected.pair_count() > 1000, "{} pairs", expected.pair_count());
                     let mut got = ClusterLists::default();
                     let mut joined = shares.clone();
-                    join_shares_permuted(&l, (n, block, runs), &mut joined, &order, base, &mut got);
+                    let mut kept_flags = vec![false; n];
+                    order.iter().for_each(|&i| kept_flags[i as usize] = true);
+                    join_shares_permuted(&l, (n, block, runs), &mut joined, (&order, &kept_flags), base, &mut got);
                     assert_eq!(got, expected, "exact {exact}, runs {runs}, {keep} kept");
                 }
             }

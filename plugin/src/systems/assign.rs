@@ -587,7 +587,8 @@ impl AssignScratch {
         if reordered {
             let assigned = (a.lights, AHEAD_CHUNK, a.plan.runs);
             let base = a.plan.index_base;
-            cluster::join_shares_permuted(&a.plan.layout, assigned, &mut self.shares[..2], &self.order, base, out);
+            let kept = (&self.order[..], &self.placed[..]);
+            cluster::join_shares_permuted(&a.plan.layout, assigned, &mut self.shares[..2], kept, base, out);
         } else {
             let share = cluster::AssignShare {
                 layout: &a.plan.layout,
