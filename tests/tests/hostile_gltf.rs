@@ -431,12 +431,19 @@ fn deep_chain_child() {
     t.unwrap().join().unwrap();
 }
 
+/// A chain that overflows the 2 MiB stack in this build: debug frames are
+/// about three times the size of release ones.
+const OVERFLOW_DEPTH: usize = if cfg!(debug_assertions) { 8_000 } else { 32_000 };
+
 /// Why `LoadOptions::max_depth` exists: `bevy_transform` propagates
 /// recursively, one call per level (and marks a freshly spawned chain dirty in
-/// quadratic time), so a deep chain overflows a 2 MiB stack: at about 5,650
-/// levels on this machine (about 370 bytes a level). The default limit (256)
-/// propagates fine, and so does 16× it; 8,000 levels abort. (The importer and
-/// `spawn_scene` themselves handle 100,000 levels: see the cases above.)
+/// quadratic time), so a deep chain overflows a 2 MiB stack: on this machine
+/// at about 5,650 levels in a debug build (about 370 bytes a level) and
+/// between 16,000 and 20,000 in a release build, whose frames are smaller.
+/// The default limit (256) propagates fine, and so does 16× it; 8,000 levels
+/// abort in a debug build, 32,000 in a release one ([`OVERFLOW_DEPTH`]). (The
+/// importer and `spawn_scene` themselves handle 100,000 levels: see the cases
+/// above.)
 #[test]
 fn bevy_propagation_overflows_on_a_deep_chain_but_not_at_the_limit() {
     for depth in [gltf::DEFAULT_MAX_DEPTH, 16 * gltf::DEFAULT_MAX_DEPTH] {
@@ -449,9 +456,15 @@ fn bevy_propagation_overflows_on_a_deep_chain_but_not_at_the_limit() {
             String::from_utf8_lossy(&out.stderr)
         );
     }
-    let out = run_child("deep_chain_child", &[("LANTERN_DEEP_CHAIN", "8000".into())]);
+    let out = run_child(
+        "deep_chain_child",
+        &[("LANTERN_DEEP_CHAIN", OVERFLOW_DEPTH.to_string())],
+    );
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "8,000 levels propagated without overflowing");
+    assert!(
+        !out.status.success(),
+        "{OVERFLOW_DEPTH} levels propagated without overflowing"
+    );
     assert!(stderr.contains("has overflowed its stack"), "{stderr}");
-    println!("8,000 levels: {:?}, the stack overflowed", out.status);
+    println!("{OVERFLOW_DEPTH} levels: {:?}, the stack overflowed", out.status);
 }
