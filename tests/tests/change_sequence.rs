@@ -24,8 +24,9 @@
 use bevy_app::App;
 use bevy_ecs::prelude::*;
 use glam::Vec3;
+use lantern::gpu::{LIGHT_POINT, LIGHT_SPOT};
 use lantern::prelude::*;
-use lantern::{CullPath, PackedLights};
+use lantern::{CullPath, PackedLights, VisibleLights};
 
 use lantern_tests::rng::Lcg as Rng;
 
@@ -178,6 +179,8 @@ fn move_camera(world: &mut World, frame: usize) {
 struct Snapshot {
     lights: Vec<u8>,
     entities: Vec<Entity>,
+    bounds: Vec<u8>,
+    kinds: lantern::render::LightKinds,
     lists: lantern::cluster::ClusterLists,
     frame: Vec<u8>,
     counts: [usize; 10],
@@ -186,6 +189,7 @@ struct Snapshot {
 
 fn snapshot(app: &App) -> Snapshot {
     let p = app.world().resource::<PackedLights>();
+    kept_in_array_order(p, app.world().resource::<VisibleLights>());
     let s = app.world().resource::<LightingStats>();
     let mut errors: Vec<String> = app
         .world()
@@ -197,6 +201,8 @@ fn snapshot(app: &App) -> Snapshot {
     Snapshot {
         lights: bytemuck::cast_slice(&p.lights).to_vec(),
         entities: p.entities.clone(),
+        bounds: bytemuck::cast_slice(&p.bounds).to_vec(),
+        kinds: p.kinds,
         lists: p.lists.clone(),
         frame: bytemuck::bytes_of(&p.frame).to_vec(),
         counts: [
@@ -213,6 +219,44 @@ fn snapshot(app: &App) -> Snapshot {
         ],
         errors,
     }
+}
+
+/// The light array is the kept candidates', in their order: `Cull` writes
+/// the records in the order it finds the lights and `Assign` rearranges them
+/// where `Rank` reordered or dropped some (the rebuild does the same, so the
+/// comparison with it would not see a rearrangement skipped or wrong).
+fn kept_in_array_order(p: &PackedLights, v: &VisibleLights) {
+    let base = v.directional.len();
+    assert_eq!(
+        p.entities.len(),
+        base + v.candidates.len(),
+        "one array entry per kept light"
+    );
+    assert_eq!(p.lights.len(), p.entities.len());
+    assert_eq!(p.bounds.len(), p.entities.len());
+    assert_eq!(p.entities[..base], v.directional_entities[..]);
+    for (i, c) in v.candidates.iter().enumerate() {
+        assert_eq!(p.entities[base + i], c.entity, "kept light {i}");
+        assert_eq!(p.bounds[base + i][3], c.bound.radius, "kept light {i}'s bound");
+        let kind = if c.bound.cone.is_some() {
+            LIGHT_SPOT
+        } else {
+            LIGHT_POINT
+        };
+        let record = &p.lights[base + i];
+        assert_eq!(record.kind, kind, "kept light {i}'s record");
+        // The record's camera-relative position, turned into view space, is
+        // where the bound was built from (with the same arithmetic).
+        let apex = c.bound.cone.map_or(c.bound.center, |k| k.apex);
+        let rotation = p.view.as_ref().expect("a view").view_rotation;
+        assert_eq!(rotation * Vec3::from(record.position), apex, "kept light {i}'s record");
+    }
+    let kinds = lantern::render::LightKinds {
+        directional: base > 0,
+        point: v.candidates.iter().any(|c| c.bound.cone.is_none()),
+        spot: v.candidates.iter().any(|c| c.bound.cone.is_some()),
+    };
+    assert_eq!(p.kinds, kinds);
 }
 
 /// Moves every light of `lights` a little around its rest position, differently each frame.
@@ -256,6 +300,8 @@ fn same(want: &Snapshot, got: &Snapshot, who: &str) {
         "{who}: kept entities differ from the rebuild"
     );
     assert!(want.lights == got.lights, "{who}: light arrays differ from the rebuild");
+    assert!(want.bounds == got.bounds, "{who}: light bounds differ from the rebuild");
+    assert_eq!(want.kinds, got.kinds, "{who}: light kinds differ from the rebuild");
     assert!(want.lists == got.lists, "{who}: cluster lists differ from the rebuild");
     assert!(
         want.frame == got.frame,

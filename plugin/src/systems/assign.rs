@@ -1,10 +1,12 @@
 //! `LanternSystems::Assign`: the per-cluster light lists of the kept lights
 //! ([`cluster::assign_lights_threaded`]'s shares, on helper threads kept
-//! between frames), the light array (`pack::pack_light_arrays`, on the
-//! calling thread while the helpers start) and, for per-vertex shading, the
-//! outside lights in their world-space grid ([`cluster::append_outside_grid`]). Input: the ranked
+//! between frames), the light array (`pack::finish_light_arrays`, on the
+//! calling thread while the helpers start: `Cull`'s records, put in the
+//! kept order where `Rank` changed the candidates, and the bounds and
+//! entities) and, for per-vertex shading, the outside lights in their
+//! world-space grid ([`cluster::append_outside_grid`]). Input: the ranked
 //! [`VisibleLights`] and the view's cluster grid; output: [`PackedLights::lists`],
-//! `lights`, `bounds`, `entities` and `kinds`.
+//! `lights` (where rearranged), `bounds`, `entities` and `kinds`.
 //!
 //! **Assigning while `Cull` runs.** The calling thread walks the lights in
 //! `Cull` while the helpers would sleep. So, on a frame that follows one
@@ -138,6 +140,11 @@ pub struct AssignScratch {
     /// `VisibleLights`' change tick when the fused `Cull` ended this frame
     /// (`None` after the indexed path, or without a view).
     cull_tick: Option<Tick>,
+    /// `VisibleLights`' change tick when either `Cull` path ended this frame:
+    /// while it stands, the records `Cull` wrote are in the candidates' order.
+    arrays_tick: Option<Tick>,
+    /// The records' second buffer, for putting them in the kept order.
+    spare_records: Vec<crate::gpu::GpuLight>,
     /// Its change tick after `Rank`, where `Rank` was the only system that
     /// changed it since `Cull` (it reorders and drops candidates, nothing else).
     rank_tick: Option<Tick>,
@@ -498,10 +505,11 @@ impl AssignScratch {
         }
     }
 
-    /// `Cull` ends: `tick` is `VisibleLights`' change tick after the fused
-    /// pass (`None`: the indexed path or no view), with `candidates` found.
-    pub fn end_cull(&mut self, tick: Option<Tick>, candidates: usize) {
-        self.cull_tick = tick;
+    /// `Cull` ends: `tick` is `VisibleLights`' change tick after it (`None`:
+    /// no view), `indexed` whether the indexed path ran, with `candidates` found.
+    pub fn end_cull(&mut self, tick: Option<Tick>, indexed: bool, candidates: usize) {
+        self.cull_tick = tick.filter(|_| !indexed);
+        self.arrays_tick = tick;
         self.rank_tick = None;
         self.cull_candidates = candidates;
     }
@@ -750,6 +758,10 @@ pub fn assign_clusters(
     // Whether the kept lights are `Cull`'s candidates as it left them (`Rank`
     // reordered or dropped none): the condition for assigning during `Cull`.
     let untouched = scratch.cull_tick.take() == Some(visible.last_changed());
+    // Whether the candidates, with the records `Cull` wrote in their order,
+    // are as either `Cull` path left them: then those records are the kept
+    // lights' (else they are put in their order).
+    let arrays_in_order = scratch.arrays_tick.take() == Some(visible.last_changed());
     // Or they are `Cull`'s candidates reordered, some dropped, by `Rank` alone.
     let ranked = !untouched && scratch.rank_tick.take() == Some(visible.last_changed());
     let cull_candidates = std::mem::take(&mut scratch.cull_candidates);
@@ -786,19 +798,24 @@ pub fn assign_clusters(
     let visible = visible.bypass_change_detection();
     let base = visible.directional.len() as u32;
     let to_world = view.view_rotation.transpose();
-    let (directional, directional_entities) = (&visible.directional, &visible.directional_entities);
+    let directional_entities = &visible.directional_entities;
+    // Out of `scratch` while the assignment borrows it, and put back below.
+    let mut spare = std::mem::take(&mut scratch.spare_records);
+    let spare_records = &mut spare;
     let mut pack = Some(|candidates: &[Candidate]| {
-        *kinds = pack::pack_light_arrays(
-            directional,
+        let arrays = (lights, bounds, entities);
+        *kinds = pack::finish_light_arrays(
             directional_entities,
             candidates,
+            arrays_in_order,
             to_world,
-            (lights, bounds, entities),
+            arrays,
+            spare_records,
         );
     });
-    // Packed once, whichever path runs it.
+    // Finished once, whichever path runs it.
     let mut pack_once = |candidates: &[Candidate]| {
-        if let Some(mut p) = pack.take() {
+        if let Some(p) = pack.take() {
             p(candidates);
         }
     };
@@ -829,6 +846,7 @@ pub fn assign_clusters(
             ..split
         }
     });
+    scratch.spare_records = spare;
     if settings.shading == ShadingMode::PerVertex {
         cluster::append_outside_grid(
             &view.layout,

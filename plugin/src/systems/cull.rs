@@ -22,13 +22,16 @@
 //! mostly out of view). Both thresholds come from
 //! the `light_cost` bench (`benches/README.md`). Both paths hand `Rank` the same
 //! candidates, in orders that differ; `Rank` orders them by keys they share.
-//! Output: [`PackedLights::view`] and [`VisibleLights`].
+//! Output: [`PackedLights::view`], [`VisibleLights`], and the visible
+//! lights' GPU records ([`PackedLights::lights`]) in the order they were
+//! found (`pack::LightArrays`).
 //!
 //! [`LightStore`]: super::light_store::LightStore
 
 use super::assign::{AheadSink, AssignScratch};
 use super::cull_indexed::{FrameInputs, IndexedLights, LightQuery, PointQuery, Rows, SpotQuery};
 use super::light_store::{point_gpu, reach, spot_gpu_with};
+use super::pack::LightArrays;
 use super::prefetch::{prefetch_slice, prefetch_tail};
 use super::{Candidate, PackedLights, ViewState, ViewportSize, VisibleLights};
 use crate::cluster::{self, ClusterLayout, ConeMemo, FrustumTest, LightBound};
@@ -93,7 +96,7 @@ impl PathChoice {
 }
 
 /// `Cull`: the camera's view, and every valid light whose bound touches the
-/// frustum, with its GPU record. An invalid camera is reported and gives no
+/// frustum, with its GPU record (in the light array). An invalid camera is reported and gives no
 /// view (nothing is drawn); an invalid light is reported and left out.
 #[allow(clippy::too_many_arguments)]
 pub fn cull_lights(
@@ -123,9 +126,14 @@ pub fn cull_lights(
     let previous = packed.view.take();
     let camera = cameras.iter().next();
     packed.view = camera.and_then(|(e, c, t)| checked_view(e, c, t, &settings, *size, previous, &mut errors));
+    let PackedLights {
+        view: packed_view,
+        lights: records,
+        ..
+    } = &mut *packed;
     let point_spot_count = points.iter().len() + spots.iter().len();
     stats.lights_seen = directional.iter().len() + point_spot_count;
-    let (Some(view), Some((cam, c, t))) = (&packed.view, camera) else {
+    let (Some(view), Some((cam, c, t))) = (&*packed_view, camera) else {
         // No light is validated this frame: the lights' standing errors stay.
         errors.keep_standing();
         // Nor are the changes since the last run seen: the next fused pass
@@ -135,7 +143,7 @@ pub fn cull_lights(
         visible.clear();
         indexed.stand_down();
         *choice = PathChoice::default();
-        assign.end_cull(None, 0);
+        assign.end_cull(None, false, 0);
         return;
     };
     let exposure = checked_exposure(settings.exposure, &mut bad_exposure).0;
@@ -159,7 +167,7 @@ pub fn cull_lights(
             previous: &previous_stats,
         };
         let lights = (&directional, &points, &spots);
-        Some(indexed.cull(&inputs, lights, &mut visible, &mut errors, &mut stats))
+        Some(indexed.cull(&inputs, lights, (&mut visible, records), &mut errors, &mut stats))
     } else {
         indexed.stand_down();
         // The batched test pays where most lights are out of view; where most
@@ -176,7 +184,7 @@ pub fn cull_lights(
                 exposure_same,
             ),
         );
-        let out = (&mut *visible, &mut *errors, &mut *stats, &mut *assign);
+        let out = (&mut *visible, &mut *errors, &mut *stats, &mut *assign, records);
         if settings.cull_path == CullPath::Auto && choice.counts() {
             Some(fused_pass::<true>(pass, (&points, &spots), out))
         } else {
@@ -189,10 +197,11 @@ pub fn cull_lights(
     }
     stats.lights_changed = changed;
     stats.indexed = use_index;
-    // The fused pass's candidates as it leaves them (`Assign` checks whether
-    // `Rank` left them or only reordered them). The indexed path does not
-    // assign during `Cull`: its candidates all come at its end.
-    assign.end_cull((!use_index).then(|| visible.last_changed()), visible.candidates.len());
+    // The candidates as `Cull` leaves them, with the light array in their
+    // order (`Assign` checks whether `Rank` left them or only reordered
+    // them). The indexed path does not assign during `Cull`: its candidates
+    // all come at its end.
+    assign.end_cull(Some(visible.last_changed()), use_index, visible.candidates.len());
     stats.timings.cull = start.elapsed();
 }
 
@@ -212,11 +221,12 @@ fn fused_pass<const COUNT: bool>(
         (bool, bool),
     ),
     (points, spots): (&PointQuery, &SpotQuery),
-    (visible, errors, stats, assign): (
+    (visible, errors, stats, assign, records): (
         &mut VisibleLights,
         &mut LightingErrors,
         &mut LightingStats,
         &mut AssignScratch,
+        &mut Vec<GpuLight>,
     ),
 ) -> usize {
     visible.clear();
@@ -229,6 +239,7 @@ fn fused_pass<const COUNT: bool>(
     } = visible;
     let dir_invalid = directional_lights(directional, exposure, errors, dir_lights, directional_entities);
     let mut sink = PassSink {
+        arrays: LightArrays::take(records, dir_lights),
         candidates,
         errors: Vec::new(),
         changed: 0,
@@ -256,8 +267,10 @@ fn fused_pass<const COUNT: bool>(
         changed,
         descending,
         ahead,
+        arrays: found,
         ..
     } = sink;
+    found.put_back(records);
     if let Some(ahead) = ahead {
         assign.end_ahead(ahead);
     }
@@ -340,6 +353,8 @@ struct PassCtx<'a> {
 /// Where a fused pass puts what it finds.
 struct PassSink<'a> {
     candidates: &'a mut Vec<Candidate>,
+    /// The visible lights' records, in the candidates' order.
+    arrays: LightArrays,
     /// The rejected lights' errors, in walk order (reported after the walk,
     /// which reads the standing errors).
     errors: Vec<LightingError>,
@@ -359,9 +374,11 @@ struct PassSink<'a> {
 impl PassSink<'_> {
     /// Inlined, the candidate is written where it goes; out of line it was
     /// built on the stack and copied with a `memcpy` call per candidate.
+    /// Its record goes to the light array.
     #[inline(always)]
-    fn push(&mut self, mut c: Candidate) {
+    fn push(&mut self, mut c: Candidate, gpu: &GpuLight) {
         c.order = self.candidates.len() as u32;
+        self.arrays.push(gpu);
         let key = c.order_key();
         self.descending &= self.last.is_none_or(|last| last > key);
         self.last = Some(key);
@@ -614,14 +631,16 @@ fn keep(
     intensity: f32,
 ) -> Result<(), LightingError> {
     error::validate_gpu_light(entity, &gpu)?;
-    sink.push(Candidate {
-        score: 0.0,
-        order: 0,
-        entity,
-        gpu,
-        bound,
-        intensity,
-    });
+    sink.push(
+        Candidate {
+            score: 0.0,
+            order: 0,
+            entity,
+            bound,
+            intensity,
+        },
+        &gpu,
+    );
     Ok(())
 }
 

@@ -26,6 +26,7 @@
 //!    visible lights by keys both paths share.
 
 use super::light_store::{LightStore, StoredKind, point_record, spot_record};
+use super::pack::LightArrays;
 use super::{Candidate, ViewState, ViewportSize, VisibleLights};
 use crate::cluster::ClusterLayout;
 use crate::error::{self, LightingError, LightingErrors};
@@ -220,7 +221,7 @@ impl IndexedLights<'_, '_> {
         &mut self,
         f: &FrameInputs,
         (directional, points, spots): (&super::cull::DirectionalQuery, &PointQuery, &SpotQuery),
-        visible: &mut VisibleLights,
+        (visible, records): (&mut VisibleLights, &mut Vec<GpuLight>),
         errors: &mut LightingErrors,
         stats: &mut LightingStats,
     ) -> usize {
@@ -253,7 +254,15 @@ impl IndexedLights<'_, '_> {
             std::mem::swap(&mut visible.directional_entities, &mut state.directional_entities);
             state.gpu_errors.iter_mut().for_each(Vec::clear);
             coarse_candidates(&self.store, f.view, &mut state.slots);
-            exact_test(&self.store, f.view, &state.slots, visible, &mut state.gpu_errors);
+            let found = LightArrays::take(records, &visible.directional);
+            let found = exact_test(
+                &self.store,
+                f.view,
+                &state.slots,
+                (visible, found),
+                &mut state.gpu_errors,
+            );
+            found.put_back(records);
             state.last = Some(key);
         }
         visible.reused = same;
@@ -394,16 +403,17 @@ fn coarse_candidates(store: &LightStore, view: &ViewState, out: &mut Vec<u32>) {
 const RECORDS_AHEAD: usize = 8;
 
 /// The fused pass's exact test on the coarse candidates, into
-/// `visible.candidates`; a visible light whose camera-relative record is out
-/// of range goes to `gpu_errors` (points, spots) instead.
+/// `visible.candidates` and their records into `arrays`; a visible light
+/// whose camera-relative record is out of range goes to `gpu_errors`
+/// (points, spots) instead. Returns `arrays`.
 #[inline(never)]
 fn exact_test(
     store: &LightStore,
     view: &ViewState,
     slots: &[u32],
-    visible: &mut VisibleLights,
+    (visible, mut arrays): (&mut VisibleLights, LightArrays),
     gpu_errors: &mut [Vec<LightingError>; 2],
-) {
+) -> LightArrays {
     let layout = &view.layout;
     let rot = view.view_rotation;
     let mut last_key = None;
@@ -427,13 +437,14 @@ fn exact_test(
             score: 0.0,
             order: visible.candidates.len() as u32,
             entity: r.entity,
-            gpu,
             bound,
             intensity: r.intensity,
         };
         let key = c.order_key();
         visible.descending &= last_key.is_none_or(|last| last > key);
         last_key = Some(key);
+        arrays.push(&gpu);
         visible.candidates.push(c);
     }
+    arrays
 }

@@ -6,16 +6,17 @@
 //!    [`PackedLights::view`]; one pass over the lights validates each, bounds
 //!    it in view space and frustum-tests the bound (fused on purpose: one
 //!    pass), and every visible light lands in [`VisibleLights`] as a
-//!    [`Candidate`] with its GPU record and score. While few lights change,
+//!    [`Candidate`], its GPU record in the light array of [`PackedLights`]
+//!    in the order found. While few lights change,
 //!    the indexed path ([`cull_indexed`]) finds the same candidates from a
 //!    [`LightStore`] kept up to date with the changes and a world-space
 //!    index, and reuses the whole frame when nothing changed;
 //! 2. [`rank`] (`Rank`): over the budget N, [`VisibleLights::candidates`] is
 //!    cut to the best N; the kept ones are put in an order both paths share;
 //! 3. [`assign`] (`Assign`): the per-cluster lists of the kept lights, into
-//!    [`PackedLights::lists`], and the light array (directional first,
-//!    `pack::pack_light_arrays`, written while the assignment's helper
-//!    threads take their first blocks). When last frame's kept lights were
+//!    [`PackedLights::lists`]; where `Rank` reordered or dropped lights, the
+//!    light array is put in the kept order (`pack::rearrange_light_arrays`,
+//!    while the assignment's helper threads take their first blocks). When last frame's kept lights were
 //!    the fused `Cull`'s candidates as it found them, a helper starts on the
 //!    lists during `Cull`, from chunks of bounds `Cull` sends it, and
 //!    `Assign` finishes them (or drops that work, should `Rank` have
@@ -81,7 +82,10 @@ pub struct ViewState {
     pub layout: ClusterLayout,
 }
 
-/// A visible point or spot light: valid, inside the frustum, with its GPU record.
+/// A visible point or spot light: valid and inside the frustum. Its GPU
+/// record is not here but in the light array `Cull` writes beside it
+/// ([`PackedLights::lights`], at `directional count + order`), so the
+/// candidate holds what `Rank` and `Assign` read (80 bytes).
 #[derive(Clone, Copy, Debug)]
 pub struct Candidate {
     /// Its ranking score, the estimated contribution (larger is kept first;
@@ -89,16 +93,16 @@ pub struct Candidate {
     /// orthographic view). `Rank` computes it, and only on a frame whose
     /// visible lights exceed the budget; `Cull` leaves it 0.
     pub score: f32,
-    /// Its place among `Cull`'s candidates, which `Rank` may reorder (the
-    /// assignment started during `Cull` numbers the lights by it).
+    /// Its place among `Cull`'s candidates, which `Rank` may reorder: its
+    /// record's place in the light array as `Cull` wrote it (after the
+    /// directional lights), and the number the assignment started during
+    /// `Cull` gives it.
     pub order: u32,
     /// Its entity: with the kind, its bits are the order key
     /// ([`Candidate::order_key`]; ascending tie-break over the budget,
     /// descending under it).
     pub entity: Entity,
-    /// The packed light (camera-relative).
-    pub gpu: GpuLight,
-    /// Its influence volume in view space.
+    /// Its influence volume in view space (with a cone for a spot light).
     pub bound: LightBound,
     /// Largest channel of `i_d` and `i_s`.
     pub intensity: f32,
@@ -111,10 +115,7 @@ impl Candidate {
     /// first), so under the budget `Rank` usually has nothing to reorder.
     #[inline]
     pub fn order_key(&self) -> (u32, u64) {
-        (
-            u32::from(self.gpu.kind == crate::gpu::LIGHT_POINT),
-            self.entity.to_bits(),
-        )
+        (u32::from(self.bound.cone.is_none()), self.entity.to_bits())
     }
 }
 
@@ -157,9 +158,11 @@ impl VisibleLights {
     }
 }
 
-/// The frame as the GPU gets it: the view (`Cull`), the per-cluster lists
-/// and the light array (`Assign`), the frame constants (`Pack`). The render
-/// stage uploads it; the light probe reads it.
+/// The frame as the GPU gets it: the view and the light array (`Cull`, the
+/// array in the order it found the lights, which `Assign` puts in the kept
+/// order where `Rank` changed it), the per-cluster lists (`Assign`), the
+/// frame constants (`Pack`). The render stage uploads it; the light probe
+/// reads it; after `Assign`, every array is the kept lights'.
 #[derive(Resource, Default, Debug)]
 pub struct PackedLights {
     /// The view, if a valid camera exists.

@@ -1,12 +1,16 @@
-//! `LanternSystems::Pack`: the per-frame constants, and `pack_light_arrays`,
-//! the light array the shader reads (directional lights first, then the kept
-//! point and spot lights in ranked order), which `Assign` calls while its
-//! helper threads work. Input: [`VisibleLights`] and the view; output:
-//! [`PackedLights::lights`], `bounds`, `entities`, `kinds` and `frame`.
+//! `LanternSystems::Pack`: the per-frame constants; and the light array the
+//! shader reads (directional lights first, then the kept point and spot
+//! lights in ranked order): `Cull` writes the records as it finds the
+//! lights (`LightArrays`), and `Assign`, while its helper threads work,
+//! puts them in the kept order where `Rank` reordered or dropped lights and
+//! adds the bounds and entities (`finish_light_arrays`). Input: [`VisibleLights`] and the view;
+//! output: [`PackedLights::frame`] (and `lights`, `bounds`, `entities`,
+//! `kinds`, through the two stages above).
 
 use super::{Candidate, PackedLights, ViewportSize, VisibleLights};
+use crate::cluster::LightBound;
 use crate::error;
-use crate::gpu::{GpuFrame, GpuLight, LIGHT_POINT, LIGHT_SPOT};
+use crate::gpu::{GpuFrame, GpuLight};
 use crate::light::AmbientLight;
 use crate::render::LightKinds;
 use crate::settings::LightingStats;
@@ -15,9 +19,9 @@ use glam::{Mat3, Vec3};
 use std::time::Instant;
 
 /// `Pack`: the frame constants. The light array itself (`lights`, `bounds`,
-/// `entities`, `kinds`) is written in `Assign` by `pack_light_arrays`, on
-/// the calling thread while the assignment helpers take their first blocks,
-/// so its cost is shared between the threads instead of following theirs.
+/// `entities`, `kinds`) is written by `Cull` (`LightArrays`) and finished
+/// in `Assign` (`finish_light_arrays`) on the calling thread while the
+/// assignment helpers take their first blocks.
 pub fn pack_lights(
     ambient: Res<AmbientLight>,
     size: Res<ViewportSize>,
@@ -68,45 +72,98 @@ pub fn pack_lights(
     stats.timings.pack = start.elapsed();
 }
 
-/// The light array the shader reads: the directional lights, then the kept
-/// point and spot lights in ranked order, with each light's bounding sphere
-/// in camera-relative world axes (`to_world`: the view rotation's
-/// transpose) and its entity. Returns the kinds present. One pass over the
-/// kept lights (each a 150-byte candidate) for all three arrays.
-pub(super) fn pack_light_arrays(
-    directional: &[GpuLight],
+/// The GPU records of the visible lights as `Cull` writes them into
+/// [`PackedLights::lights`]: the directional lights, then each visible point
+/// and spot light as `Cull` finds it, so candidate `order` `i` is entry
+/// `directional count + i`. Where `Rank` keeps every candidate in `Cull`'s
+/// order (every frame of a scene under the budget whose lights are in table
+/// order), that is the array the shader reads and nothing copies it again;
+/// else `Assign` rearranges it ([`finish_light_arrays`]).
+pub(super) struct LightArrays {
+    /// Held by value while `Cull` appends, so its length and pointer need
+    /// not be reloaded through two references for every light.
+    lights: Vec<GpuLight>,
+}
+
+impl LightArrays {
+    /// Takes the records out of `lights` (for [`Self::put_back`]), empties
+    /// them and writes the directional lights'.
+    pub(super) fn take(lights: &mut Vec<GpuLight>, directional: &[GpuLight]) -> Self {
+        let mut lights = std::mem::take(lights);
+        lights.clear();
+        lights.extend_from_slice(directional);
+        Self { lights }
+    }
+
+    /// Appends a visible light's record (camera-relative).
+    #[inline(always)]
+    pub(super) fn push(&mut self, gpu: &GpuLight) {
+        self.lights.push(*gpu);
+    }
+
+    /// Puts the records back where [`Self::take`] took them.
+    pub(super) fn put_back(self, lights: &mut Vec<GpuLight>) {
+        *lights = self.lights;
+    }
+}
+
+/// A light's bounding sphere in camera-relative world axes (`to_world`: the
+/// view rotation's transpose): a point light's sphere is centred on its own
+/// position (exactly what the shader uses); a spot's is offset from its
+/// apex, rotated back from view space.
+#[inline(always)]
+fn world_bound(gpu: &GpuLight, bound: &LightBound, to_world: Mat3) -> [f32; 4] {
+    let w = match &bound.cone {
+        None => Vec3::from(gpu.position),
+        Some(k) => Vec3::from(gpu.position) + to_world * (bound.center - k.apex),
+    };
+    [w.x, w.y, w.z, bound.radius]
+}
+
+/// Finishes the light array the shader reads for the kept `candidates`:
+/// the records `Cull` wrote ([`LightArrays`]), put in the kept order unless
+/// `in_order` says they are in it already (each kept candidate's record found
+/// by its place among `Cull`'s candidates, [`Candidate::order`]), and each
+/// light's bounding sphere in camera-relative world axes (`to_world`: the
+/// view rotation's transpose) and entity, the directional lights first.
+/// `spare` holds the records' second buffer between frames. Returns the
+/// kinds present. (Written in `Cull`, the spheres and entities cost it
+/// about as much as they take here: within one process on `peer-bevy`'s
+/// scenes 1, 2 and 4 the stages measured 0.98–1.02× either way, and on
+/// scene 5, whose kept lights are always rearranged, `Cull`'s exact test
+/// took 30 µs more with them.)
+pub(super) fn finish_light_arrays(
     directional_entities: &[Entity],
     candidates: &[Candidate],
+    in_order: bool,
     to_world: Mat3,
     (lights, bounds, entities): (&mut Vec<GpuLight>, &mut Vec<[f32; 4]>, &mut Vec<Entity>),
+    spare: &mut Vec<GpuLight>,
 ) -> LightKinds {
-    lights.clear();
+    let directional = directional_entities.len();
+    if !in_order {
+        std::mem::swap(lights, spare);
+        lights.clear();
+        lights.reserve(directional + candidates.len());
+        lights.extend_from_slice(&spare[..directional]);
+        lights.extend(candidates.iter().map(|c| spare[directional + c.order as usize]));
+    }
     bounds.clear();
     entities.clear();
-    lights.extend_from_slice(directional);
-    bounds.resize(directional.len(), [0.0, 0.0, 0.0, -1.0]);
-    entities.extend_from_slice(directional_entities);
-    let (mut point, mut spot) = (false, false);
-    let n = candidates.len();
-    lights.reserve(n);
+    let n = directional + candidates.len();
     bounds.reserve(n);
     entities.reserve(n);
-    for c in candidates {
-        // In camera-relative world axes: the light's own position (exactly
-        // what the shader uses); a point light's sphere is centred on it, a
-        // spot's is offset from its apex, rotated back from view space.
-        let w = match &c.bound.cone {
-            None => Vec3::from(c.gpu.position),
-            Some(k) => Vec3::from(c.gpu.position) + to_world * (c.bound.center - k.apex),
-        };
-        lights.push(c.gpu);
-        bounds.push([w.x, w.y, w.z, c.bound.radius]);
+    bounds.resize(directional, [0.0, 0.0, 0.0, -1.0]);
+    entities.extend_from_slice(directional_entities);
+    let (mut point, mut spot) = (false, false);
+    for (c, gpu) in candidates.iter().zip(&lights[directional..]) {
+        bounds.push(world_bound(gpu, &c.bound, to_world));
         entities.push(c.entity);
-        point |= c.gpu.kind == LIGHT_POINT;
-        spot |= c.gpu.kind == LIGHT_SPOT;
+        point |= c.bound.cone.is_none();
+        spot |= c.bound.cone.is_some();
     }
     LightKinds {
-        directional: !directional.is_empty(),
+        directional: directional > 0,
         point,
         spot,
     }
@@ -126,4 +183,88 @@ fn checked_ambient(color: Vec3, last_bad: &mut Option<[u32; 3]>) -> Vec3 {
         *last_bad = Some(bits);
     }
     Vec3::ZERO
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::{LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT};
+
+    fn record(kind: u32, x: f32) -> GpuLight {
+        GpuLight {
+            kind,
+            position: [x, 0.0, 0.0],
+            ..Default::default()
+        }
+    }
+
+    /// `Cull`'s order is kept where `Rank` left it, and rearranged (the
+    /// kept lights by their places, the dropped ones gone, the kinds of the
+    /// kept ones) where it did not; the bounds and entities follow.
+    #[test]
+    fn the_light_array_follows_the_kept_order() {
+        let mut world = World::new();
+        let e: Vec<Entity> = (0..4).map(|_| world.spawn_empty().id()).collect();
+        let rotation = Mat3::from_rotation_y(0.5);
+        let point = |x: f32| LightBound::point(Vec3::new(x, 0.0, -5.0), 1.0 + x);
+        let spot = LightBound::spot(Vec3::new(0.0, 1.0, -5.0), Vec3::NEG_Z, 3.0, 0.4);
+        let found = [
+            (record(LIGHT_POINT, 1.0), point(1.0), e[1]),
+            (record(LIGHT_SPOT, 2.0), spot, e[2]),
+            (record(LIGHT_POINT, 3.0), point(3.0), e[3]),
+        ];
+        let candidate = |order: u32| Candidate {
+            score: 0.0,
+            order,
+            entity: found[order as usize].2,
+            bound: found[order as usize].1,
+            intensity: 1.0,
+        };
+        let cull = |lights: &mut Vec<GpuLight>| {
+            let mut arrays = LightArrays::take(lights, &[record(LIGHT_DIRECTIONAL, 0.0)]);
+            for (gpu, _, _) in &found {
+                arrays.push(gpu);
+            }
+            arrays.put_back(lights);
+        };
+        let (mut lights, mut bounds, mut entities, mut spare) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let arrays = (&mut lights, &mut bounds, &mut entities);
+        cull(arrays.0);
+        let all = [candidate(0), candidate(1), candidate(2)];
+        let kinds = finish_light_arrays(&e[..1], &all, true, rotation.transpose(), arrays, &mut spare);
+        assert_eq!(entities, e);
+        assert_eq!(
+            kinds,
+            LightKinds {
+                directional: true,
+                point: true,
+                spot: true
+            }
+        );
+        assert_eq!(bounds[0], [0.0, 0.0, 0.0, -1.0]);
+        assert_eq!(bounds[1], [1.0, 0.0, 0.0, 2.0]);
+        // The spot's sphere, from its apex (its record's position) in world axes.
+        let w = Vec3::new(2.0, 0.0, 0.0) + rotation.transpose() * (spot.center - spot.cone.unwrap().apex);
+        assert_eq!(bounds[2], [w.x, w.y, w.z, spot.radius]);
+        // `Rank` kept the third, then the first: the spot is dropped.
+        let want_bounds = [bounds[0], bounds[3], bounds[1]];
+        cull(&mut lights);
+        let kept = [candidate(2), candidate(0)];
+        let arrays = (&mut lights, &mut bounds, &mut entities);
+        let kinds = finish_light_arrays(&e[..1], &kept, false, rotation.transpose(), arrays, &mut spare);
+        assert_eq!(entities, [e[0], e[3], e[1]]);
+        assert_eq!(
+            lights.iter().map(|l| l.position[0]).collect::<Vec<_>>(),
+            [0.0, 3.0, 1.0]
+        );
+        assert_eq!(bounds, want_bounds);
+        assert_eq!(
+            kinds,
+            LightKinds {
+                directional: true,
+                point: true,
+                spot: false
+            }
+        );
+    }
 }
