@@ -126,7 +126,8 @@ fn world_bound(gpu: &GpuLight, bound: &LightBound, to_world: Mat3) -> [f32; 4] {
 /// by its place among `Cull`'s candidates, [`Candidate::order`]), and each
 /// light's bounding sphere in camera-relative world axes (`to_world`: the
 /// view rotation's transpose) and entity, the directional lights first.
-/// `spare` holds the records' second buffer between frames. Returns the
+/// `spare` is the records' second buffer, kept between frames for its
+/// capacity. Returns the
 /// kinds present. (Written in `Cull`, the spheres and entities cost it
 /// about as much as they take here: within one process on `peer-bevy`'s
 /// scenes 1, 2 and 4 the stages measured 0.98–1.02× either way, and on
@@ -142,11 +143,32 @@ pub(super) fn finish_light_arrays(
 ) -> LightKinds {
     let directional = directional_entities.len();
     if !in_order {
-        std::mem::swap(lights, spare);
-        lights.clear();
-        lights.reserve(directional + candidates.len());
-        lights.extend_from_slice(&spare[..directional]);
-        lights.extend(candidates.iter().map(|c| spare[directional + c.order as usize]));
+        let found = lights.len() - directional;
+        if candidates.len() * 2 >= found {
+            // Most are kept (reordered): gathered into the second buffer,
+            // which then takes the first's place.
+            std::mem::swap(lights, spare);
+            lights.clear();
+            lights.reserve(directional + candidates.len());
+            lights.extend_from_slice(&spare[..directional]);
+            lights.extend(candidates.iter().map(|c| spare[directional + c.order as usize]));
+        } else {
+            // Most were dropped: the kept records gathered aside, then
+            // copied back over the front, so the second buffer holds only
+            // the kept ones (a frame over the budget may find far more
+            // lights in view than it keeps).
+            spare.clear();
+            spare.extend(candidates.iter().map(|c| lights[directional + c.order as usize]));
+            lights.truncate(directional);
+            lights.extend_from_slice(spare);
+            if lights.capacity() > 4 * lights.len().max(1024) {
+                // Far more in view than kept (a million lights in view): no
+                // buffer of that size is kept between frames, so Lantern's
+                // memory stays bounded by the budget plus one candidate per
+                // visible light (as `cluster::rank_lights_with` does).
+                lights.shrink_to(lights.len().max(1024));
+            }
+        }
     }
     bounds.clear();
     entities.clear();
@@ -264,6 +286,32 @@ mod tests {
                 directional: true,
                 point: true,
                 spot: false
+            }
+        );
+        // Most dropped (the records gathered aside and copied back): the spot alone.
+        cull(&mut lights);
+        let arrays = (&mut lights, &mut bounds, &mut entities);
+        finish_light_arrays(&e[..1], &all, true, rotation.transpose(), arrays, &mut spare);
+        let want_bounds = [bounds[0], bounds[2]];
+        cull(&mut lights);
+        let arrays = (&mut lights, &mut bounds, &mut entities);
+        let kinds = finish_light_arrays(
+            &e[..1],
+            &[candidate(1)],
+            false,
+            rotation.transpose(),
+            arrays,
+            &mut spare,
+        );
+        assert_eq!(entities, [e[0], e[2]]);
+        assert_eq!(lights.iter().map(|l| l.position[0]).collect::<Vec<_>>(), [0.0, 2.0]);
+        assert_eq!(bounds, want_bounds);
+        assert_eq!(
+            kinds,
+            LightKinds {
+                directional: true,
+                point: false,
+                spot: true
             }
         );
     }
