@@ -24,14 +24,14 @@
 //! candidates, in orders that differ; `Rank` orders them by keys they share.
 //! Output: [`PackedLights::view`], [`VisibleLights`], and the visible
 //! lights' GPU records ([`PackedLights::lights`]) in the order they were
-//! found (`pack::LightArrays`).
+//! found (`pack::start_records`).
 //!
 //! [`LightStore`]: super::light_store::LightStore
 
 use super::assign::{AheadSink, AssignScratch};
 use super::cull_indexed::{FrameInputs, IndexedLights, LightQuery, PointQuery, Rows, SpotQuery};
 use super::light_store::{point_gpu, reach, spot_gpu_with};
-use super::pack::LightArrays;
+use super::pack::start_records;
 use super::prefetch::{prefetch_slice, prefetch_tail};
 use super::{Candidate, PackedLights, ViewState, ViewportSize, VisibleLights};
 use crate::cluster::{self, ClusterLayout, ConeMemo, FrustumTest, LightBound};
@@ -238,8 +238,9 @@ fn fused_pass<const COUNT: bool>(
         ..
     } = visible;
     let dir_invalid = directional_lights(directional, exposure, errors, dir_lights, directional_entities);
+    start_records(records, dir_lights);
     let mut sink = PassSink {
-        arrays: LightArrays::take(records, dir_lights),
+        records,
         candidates,
         errors: Vec::new(),
         changed: 0,
@@ -267,10 +268,8 @@ fn fused_pass<const COUNT: bool>(
         changed,
         descending,
         ahead,
-        arrays: found,
         ..
     } = sink;
-    found.put_back(records);
     if let Some(ahead) = ahead {
         assign.end_ahead(ahead);
     }
@@ -353,8 +352,8 @@ struct PassCtx<'a> {
 /// Where a fused pass puts what it finds.
 struct PassSink<'a> {
     candidates: &'a mut Vec<Candidate>,
-    /// The visible lights' records, in the candidates' order.
-    arrays: LightArrays,
+    /// The visible lights' records, in the candidates' order (after the directional lights').
+    records: &'a mut Vec<GpuLight>,
     /// The rejected lights' errors, in walk order (reported after the walk,
     /// which reads the standing errors).
     errors: Vec<LightingError>,
@@ -378,7 +377,7 @@ impl PassSink<'_> {
     #[inline(always)]
     fn push(&mut self, mut c: Candidate, gpu: &GpuLight) {
         c.order = self.candidates.len() as u32;
-        self.arrays.push(gpu);
+        self.records.push(*gpu);
         let key = c.order_key();
         self.descending &= self.last.is_none_or(|last| last > key);
         self.last = Some(key);

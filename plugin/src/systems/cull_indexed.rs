@@ -26,7 +26,7 @@
 //!    visible lights by keys both paths share.
 
 use super::light_store::{LightStore, StoredKind, point_record, spot_record};
-use super::pack::LightArrays;
+use super::pack::start_records;
 use super::{Candidate, ViewState, ViewportSize, VisibleLights};
 use crate::cluster::ClusterLayout;
 use crate::error::{self, LightingError, LightingErrors};
@@ -254,15 +254,14 @@ impl IndexedLights<'_, '_> {
             std::mem::swap(&mut visible.directional_entities, &mut state.directional_entities);
             state.gpu_errors.iter_mut().for_each(Vec::clear);
             coarse_candidates(&self.store, f.view, &mut state.slots);
-            let found = LightArrays::take(records, &visible.directional);
-            let found = exact_test(
+            start_records(records, &visible.directional);
+            exact_test(
                 &self.store,
                 f.view,
                 &state.slots,
-                (visible, found),
+                (visible, records),
                 &mut state.gpu_errors,
             );
-            found.put_back(records);
             state.last = Some(key);
         }
         visible.reused = same;
@@ -403,17 +402,17 @@ fn coarse_candidates(store: &LightStore, view: &ViewState, out: &mut Vec<u32>) {
 const RECORDS_AHEAD: usize = 8;
 
 /// The fused pass's exact test on the coarse candidates, into
-/// `visible.candidates` and their records into `arrays`; a visible light
+/// `visible.candidates` and their records into `records`; a visible light
 /// whose camera-relative record is out of range goes to `gpu_errors`
-/// (points, spots) instead. Returns `arrays`.
+/// (points, spots) instead.
 #[inline(never)]
 fn exact_test(
     store: &LightStore,
     view: &ViewState,
     slots: &[u32],
-    (visible, mut arrays): (&mut VisibleLights, LightArrays),
+    (visible, records): (&mut VisibleLights, &mut Vec<GpuLight>),
     gpu_errors: &mut [Vec<LightingError>; 2],
-) -> LightArrays {
+) {
     let layout = &view.layout;
     let rot = view.view_rotation;
     let mut last_key = None;
@@ -443,8 +442,7 @@ fn exact_test(
         let key = c.order_key();
         visible.descending &= last_key.is_none_or(|last| last > key);
         last_key = Some(key);
-        arrays.push(&gpu);
+        records.push(gpu);
         visible.candidates.push(c);
     }
-    arrays
 }

@@ -15,7 +15,7 @@
 //!    cut to the best N; the kept ones are put in an order both paths share;
 //! 3. [`assign`] (`Assign`): the per-cluster lists of the kept lights, into
 //!    [`PackedLights::lists`]; where `Rank` reordered or dropped lights, the
-//!    light array is put in the kept order (`pack::rearrange_light_arrays`,
+//!    light array is put in the kept order (`pack::finish_light_arrays`,
 //!    while the assignment's helper threads take their first blocks). When last frame's kept lights were
 //!    the fused `Cull`'s candidates as it found them, a helper starts on the
 //!    lists during `Cull`, from chunks of bounds `Cull` sends it, and

@@ -1,7 +1,7 @@
 //! `LanternSystems::Pack`: the per-frame constants; and the light array the
 //! shader reads (directional lights first, then the kept point and spot
 //! lights in ranked order): `Cull` writes the records as it finds the
-//! lights (`LightArrays`), and `Assign`, while its helper threads work,
+//! lights (`start_records`), and `Assign`, while its helper threads work,
 //! puts them in the kept order where `Rank` reordered or dropped lights and
 //! adds the bounds and entities (`finish_light_arrays`). Input: [`VisibleLights`] and the view;
 //! output: [`PackedLights::frame`] (and `lights`, `bounds`, `entities`,
@@ -19,7 +19,7 @@ use glam::{Mat3, Vec3};
 use std::time::Instant;
 
 /// `Pack`: the frame constants. The light array itself (`lights`, `bounds`,
-/// `entities`, `kinds`) is written by `Cull` (`LightArrays`) and finished
+/// `entities`, `kinds`) is written by `Cull` (`start_records`) and finished
 /// in `Assign` (`finish_light_arrays`) on the calling thread while the
 /// assignment helpers take their first blocks.
 pub fn pack_lights(
@@ -72,39 +72,17 @@ pub fn pack_lights(
     stats.timings.pack = start.elapsed();
 }
 
-/// The GPU records of the visible lights as `Cull` writes them into
-/// [`PackedLights::lights`]: the directional lights, then each visible point
-/// and spot light as `Cull` finds it, so candidate `order` `i` is entry
-/// `directional count + i`. Where `Rank` keeps every candidate in `Cull`'s
-/// order (every frame of a scene under the budget whose lights are in table
-/// order), that is the array the shader reads and nothing copies it again;
-/// else `Assign` rearranges it ([`finish_light_arrays`]).
-pub(super) struct LightArrays {
-    /// Held by value while `Cull` appends, so its length and pointer need
-    /// not be reloaded through two references for every light.
-    lights: Vec<GpuLight>,
-}
-
-impl LightArrays {
-    /// Takes the records out of `lights` (for [`Self::put_back`]), empties
-    /// them and writes the directional lights'.
-    pub(super) fn take(lights: &mut Vec<GpuLight>, directional: &[GpuLight]) -> Self {
-        let mut lights = std::mem::take(lights);
-        lights.clear();
-        lights.extend_from_slice(directional);
-        Self { lights }
-    }
-
-    /// Appends a visible light's record (camera-relative).
-    #[inline(always)]
-    pub(super) fn push(&mut self, gpu: &GpuLight) {
-        self.lights.push(*gpu);
-    }
-
-    /// Puts the records back where [`Self::take`] took them.
-    pub(super) fn put_back(self, lights: &mut Vec<GpuLight>) {
-        *lights = self.lights;
-    }
+/// Starts the GPU records of a frame as `Cull` writes them into
+/// [`PackedLights::lights`]: the directional lights here, then `Cull`
+/// pushes each visible point and spot light's as it finds the light, so
+/// candidate `order` `i` is entry `directional count + i`. Where `Rank`
+/// keeps every candidate in `Cull`'s order (every frame of a scene under the
+/// budget whose lights are in table order), that is the array the shader
+/// reads and nothing copies it again; else `Assign` rearranges it
+/// ([`finish_light_arrays`]).
+pub(super) fn start_records(records: &mut Vec<GpuLight>, directional: &[GpuLight]) {
+    records.clear();
+    records.extend_from_slice(directional);
 }
 
 /// A light's bounding sphere in camera-relative world axes (`to_world`: the
@@ -121,7 +99,7 @@ fn world_bound(gpu: &GpuLight, bound: &LightBound, to_world: Mat3) -> [f32; 4] {
 }
 
 /// Finishes the light array the shader reads for the kept `candidates`:
-/// the records `Cull` wrote ([`LightArrays`]), put in the kept order unless
+/// the records `Cull` wrote ([`start_records`]), put in the kept order unless
 /// `in_order` says they are in it already (each kept candidate's record found
 /// by its place among `Cull`'s candidates, [`Candidate::order`]), and each
 /// light's bounding sphere in camera-relative world axes (`to_world`: the
@@ -243,11 +221,8 @@ mod tests {
             intensity: 1.0,
         };
         let cull = |lights: &mut Vec<GpuLight>| {
-            let mut arrays = LightArrays::take(lights, &[record(LIGHT_DIRECTIONAL, 0.0)]);
-            for (gpu, _, _) in &found {
-                arrays.push(gpu);
-            }
-            arrays.put_back(lights);
+            start_records(lights, &[record(LIGHT_DIRECTIONAL, 0.0)]);
+            lights.extend(found.iter().map(|(gpu, _, _)| *gpu));
         };
         let (mut lights, mut bounds, mut entities, mut spare) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let arrays = (&mut lights, &mut bounds, &mut entities);
