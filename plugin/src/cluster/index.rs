@@ -167,17 +167,37 @@ impl LightIndex {
         self.locs.clear();
     }
 
+    /// Where a bound goes: its level, its cell's key and coordinates (the
+    /// list of bounds too large or too far for the grid: `HUGE`).
+    fn place_of(center: Vec3, radius: f32) -> (u8, u64, [i32; 3]) {
+        // Cells beyond the 21-bit key range (thousands of km out) go to the list every query visits.
+        match level_for(center, radius).map(|k| (k, coords(center, cell_size(k)))) {
+            Some((k, c)) if c.iter().all(|v| v.abs() < KEY_LIMIT) => (k as u8, pack(c), c),
+            _ => (HUGE, 0, [0; 3]),
+        }
+    }
+
+    /// The order in which a query visits the cell a bound (`center`,
+    /// `radius`) goes to: level by level, and within a level by cell `z`,
+    /// then `y`, then `x` (the bounds too large for the grid last). Ids
+    /// numbered in this order put the bounds of one cell, and of cells side
+    /// by side along `x`, next to each other.
+    pub fn visit_order(center: Vec3, radius: f32) -> u64 {
+        let (level, _, c) = Self::place_of(center, radius);
+        // 5 bits of level (`LEVELS` ≤ 31, `HUGE` clamped to 31), 3 × 19 bits of
+        // coordinates offset to be non-negative (cells within ±2^18 of the
+        // origin, 2,000 km at level 0, keep their order; farther ones clamp).
+        let biased = |v: i32| (i64::from(v) + (1 << 18)).clamp(0, (1 << 19) - 1) as u64;
+        (u64::from(level.min(31)) << 57) | (biased(c[2]) << 38) | (biased(c[1]) << 19) | biased(c[0])
+    }
+
     /// Puts `id` with the bound (`center`, `radius`) in the index, or moves it there.
     pub fn set(&mut self, id: u32, center: Vec3, radius: f32) {
         let i = id as usize;
         if self.locs.len() <= i {
             self.locs.resize(i + 1, NOWHERE);
         }
-        // Cells beyond the 21-bit key range (thousands of km out) go to the list every query visits.
-        let (level, key, c) = match level_for(center, radius).map(|k| (k, coords(center, cell_size(k)))) {
-            Some((k, c)) if c.iter().all(|v| v.abs() < KEY_LIMIT) => (k as u8, pack(c), c),
-            _ => (HUGE, 0, [0; 3]),
-        };
+        let (level, key, c) = Self::place_of(center, radius);
         let old = self.locs[i];
         if old.level == level && old.key == key {
             return;

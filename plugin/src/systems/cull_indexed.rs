@@ -306,15 +306,19 @@ impl IndexedLights<'_, '_> {
             store.clear();
             store.build_key = key;
             store.reserve(points.iter().len() + spots.iter().len());
+            store.begin_build();
             let mut changed = 0;
             for (e, l, t) in points {
-                changed += usize::from(l.is_changed() || t.is_changed());
-                store.set(StoredKind::Point, e, point_record(e, &l, &t, exposure, e_min));
+                let moved = l.is_changed() || t.is_changed();
+                changed += usize::from(moved);
+                store.build_set(StoredKind::Point, e, point_record(e, &l, &t, exposure, e_min), moved);
             }
             for (e, l, t) in spots {
-                changed += usize::from(l.is_changed() || t.is_changed());
-                store.set(StoredKind::Spot, e, spot_record(e, &l, &t, exposure, e_min));
+                let moved = l.is_changed() || t.is_changed();
+                changed += usize::from(moved);
+                store.build_set(StoredKind::Spot, e, spot_record(e, &l, &t, exposure, e_min), moved);
             }
+            store.finish_build();
             return changed;
         }
         for e in self.removed_points.read() {

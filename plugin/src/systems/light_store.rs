@@ -6,7 +6,14 @@
 //! # Layout
 //! Records live in one packed array indexed by a stable slot number (freed
 //! slots are reused), so the index and the slot map hold plain `u32`s and a
-//! record never moves. The slot map is an array indexed by the entity's index
+//! record moves only when the whole store is built. A build numbers the
+//! slots in the order a query visits the index's cells
+//! ([`LightIndex::visit_order`]), with the lights that changed on the
+//! build's frame after the others in the order the change scan meets them
+//! (`LightStore::finish_build`): a view's lights then sit together in
+//! memory, where slots in spawn order scatter them over the whole store,
+//! and the lights that move every frame are rewritten in order.
+//! The slot map is an array indexed by the entity's index
 //! (8 bytes per entity index up to the largest with a light; the record's
 //! entity confirms the generation), so the lookups of a frame's changed lights
 //! run in the ECS's table order instead of hashing. A record is what a
@@ -198,6 +205,11 @@ pub struct LightStore {
     /// The `(exposure, E_min)` bits the records were built with; `None`: the
     /// store is stale (the fused path ran) and must be rebuilt before use.
     pub(super) build_key: Option<(u32, u32)>,
+    /// Between [`Self::begin_build`] and [`Self::finish_build`]: records are
+    /// stored without their index entries...
+    building: bool,
+    /// ... and, per slot, whether its light changed on the build's frame.
+    build_moving: Vec<bool>,
 }
 
 impl LightStore {
@@ -273,6 +285,7 @@ impl LightStore {
         self.index.clear();
         self.generation += 1;
         self.build_key = None;
+        self.building = false;
     }
 
     /// Makes room for `lights` records (a rebuild knows the count up front).
@@ -280,6 +293,95 @@ impl LightStore {
         self.records.reserve(lights);
         self.live.reserve(lights);
         self.index.reserve(lights, lights / 4);
+    }
+
+    /// Starts a build of the whole store (after [`Self::clear`]): the
+    /// records [`Self::build_set`] stores from here wait for
+    /// [`Self::finish_build`] to number and index them.
+    pub(super) fn begin_build(&mut self) {
+        self.building = true;
+        self.build_moving.clear();
+    }
+
+    /// [`Self::set`] during a build; `moving`: the light changed on this
+    /// frame (its component or transform), so it is likely to change again.
+    pub(super) fn build_set(
+        &mut self,
+        kind: StoredKind,
+        entity: Entity,
+        state: Result<LightRecord, LightingError>,
+        moving: bool,
+    ) {
+        let stored = state.is_ok();
+        self.set(kind, entity, state);
+        if stored && let Some(slot) = self.slot(kind, entity) {
+            let i = slot as usize;
+            if self.build_moving.len() <= i {
+                self.build_moving.resize(i + 1, false);
+            }
+            self.build_moving[i] = moving;
+        }
+    }
+
+    /// Ends a build: the slots renumbered in the order a query visits the
+    /// index's cells ([`LightIndex::visit_order`]), the lights that changed
+    /// on the build's frame after the others, then every record indexed in
+    /// that order. A query then finds the records of one cell, and of the
+    /// cells beside it along a row, next to each other in memory (and each
+    /// cell's list allocated after its neighbour's), where slots in spawn
+    /// order scatter a view's lights over the whole store; the lights that
+    /// move every frame are rewritten every frame, and stay together.
+    pub(super) fn finish_build(&mut self) {
+        self.building = false;
+        let moving = std::mem::take(&mut self.build_moving);
+        // The live slots by where a query meets them, then the moving ones
+        // in the order the change scan meets them, the free ones last.
+        let mut order: Vec<(u64, u32)> = (0u32..)
+            .zip(self.records.iter().zip(&self.live))
+            .map(|(s, (r, &live))| {
+                let (center, radius) = r.world_sphere();
+                let key = if !live {
+                    u64::MAX
+                } else if moving.get(s as usize).copied().unwrap_or(false) {
+                    // In the order the change scan meets them (the build's).
+                    (1 << 63) | u64::from(s)
+                } else {
+                    LightIndex::visit_order(center, radius)
+                };
+                (key, s)
+            })
+            .collect();
+        order.sort_unstable();
+        // Slot `i` takes the record in slot `order[i]`: each cycle of the
+        // permutation moved through one held record.
+        const MOVED: u32 = u32::MAX;
+        let mut from: Vec<u32> = order.iter().map(|&(_, s)| s).collect();
+        drop(order);
+        for i in 0..from.len() {
+            if from[i] == MOVED {
+                continue;
+            }
+            let held = self.records[i];
+            let mut j = i;
+            loop {
+                let k = std::mem::replace(&mut from[j], MOVED) as usize;
+                if k == i {
+                    self.records[j] = held;
+                    break;
+                }
+                self.records[j] = self.records[k];
+                j = k;
+            }
+        }
+        let live = self.stored;
+        self.live.iter_mut().enumerate().for_each(|(s, l)| *l = s < live);
+        self.free.clear();
+        self.free.extend((live as u32..self.records.len() as u32).rev());
+        for (slot, r) in (0u32..).zip(&self.records[..live]) {
+            self.slot_of[r.entity.index_u32() as usize][r.kind() as usize] = slot;
+            let (center, radius) = r.world_sphere();
+            self.index.set(slot, center, radius);
+        }
     }
 
     /// Marks the store stale without freeing it: the next indexed frame rebuilds it.
@@ -305,7 +407,9 @@ impl LightStore {
                 };
                 let (center, radius) = record.world_sphere();
                 self.records[slot as usize] = record;
-                self.index.set(slot, center, radius);
+                if !self.building {
+                    self.index.set(slot, center, radius);
+                }
             }
             Err(e) => {
                 self.remove_record(kind, entity);
@@ -380,5 +484,104 @@ impl LightStore {
             + self.slot_of.capacity() * size_of::<[u32; 2]>()
             + self.invalid.capacity() * (size_of::<(Entity, [Option<LightingError>; 2])>() + 1)
             + self.index.heap_bytes()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cluster::xorshift_unit;
+
+    fn record(entity: Entity, p: Vec3, reach: f32) -> LightRecord {
+        LightRecord {
+            entity,
+            gpu: GpuLight {
+                position: p.to_array(),
+                kind: LIGHT_POINT,
+                ..GpuLight::default()
+            },
+            intensity: 1.0,
+            reach,
+            outer: 0.0,
+        }
+    }
+
+    /// Every slot's record, by entity, and the index's ids of the whole world.
+    fn check(store: &LightStore, lights: &[(Entity, Vec3, f32)]) {
+        assert_eq!(store.len(), lights.len());
+        for &(e, p, r) in lights {
+            let slot = store.slot(StoredKind::Point, e).expect("a stored light");
+            assert_eq!(store.get(slot), Some(&record(e, p, r)), "{e:?}");
+        }
+        let mut found = Vec::new();
+        let everything = |_: f32| (Vec3::splat(-1e4), Vec3::splat(1e4));
+        store.index().query(everything, |_, _| true, &mut found);
+        found.sort_unstable();
+        let live: Vec<u32> = store.live_slots().collect();
+        assert_eq!(found, live, "the index holds every live slot once");
+    }
+
+    /// A build numbers the slots in the order a query visits the cells,
+    /// keeps every light findable by its entity and in the index, and the
+    /// store goes on as before after it: moves, removals, reused slots.
+    #[test]
+    fn a_build_numbers_the_slots_in_cell_order() {
+        let mut rnd = xorshift_unit(0xb0_11d);
+        let mut lights: Vec<(Entity, Vec3, f32)> = (0..3000u32)
+            .map(|i| {
+                let p = Vec3::new(rnd() * 400.0 - 200.0, rnd() * 5.0, rnd() * 400.0 - 200.0);
+                // Mostly small, some for the coarser levels, one too large for the grid.
+                let r = match i % 50 {
+                    0 => 40.0,
+                    1 if i == 1 => 1e9,
+                    _ => 0.3 + rnd() * 2.7,
+                };
+                (Entity::from_raw_u32(i + 1).unwrap(), p, r)
+            })
+            .collect();
+        let mut store = LightStore::default();
+        store.begin_build();
+        // Every tenth light changed on the build's frame.
+        let moving = |e: Entity| e.index_u32() % 10 == 3;
+        for &(e, p, r) in &lights {
+            store.build_set(StoredKind::Point, e, Ok(record(e, p, r)), moving(e));
+        }
+        assert!(store.index().is_empty(), "nothing indexed before the build ends");
+        store.finish_build();
+        check(&store, &lights);
+        let still = lights.len() - lights.iter().filter(|l| moving(l.0)).count();
+        let orders: Vec<u64> = (0..still as u32)
+            .map(|s| {
+                let r = store.get(s).unwrap();
+                assert!(!moving(r.entity), "slot {s}: the still lights first");
+                let (c, radius) = r.world_sphere();
+                LightIndex::visit_order(c, radius)
+            })
+            .collect();
+        assert!(orders.is_sorted(), "the still lights' slots in visit order");
+        assert!(
+            orders.windows(2).filter(|w| w[0] == w[1]).count() > 1000,
+            "cells shared"
+        );
+        let after: Vec<u32> = (still as u32..lights.len() as u32)
+            .map(|s| store.get(s).unwrap().entity.index_u32())
+            .collect();
+        assert!(after.iter().all(|&i| i % 10 == 3), "then the moving ones");
+        assert!(after.is_sorted(), "in the order they were stored");
+        // Afterwards: moved lights stay in their slots, removed ones free theirs for new ones.
+        for (i, l) in lights.iter_mut().enumerate().step_by(7) {
+            l.1 += Vec3::new(30.0, 0.0, (i % 3) as f32);
+            store.set(StoredKind::Point, l.0, Ok(record(l.0, l.1, l.2)));
+        }
+        for l in lights.drain(100..200) {
+            store.remove(StoredKind::Point, l.0);
+        }
+        for i in 0..150u32 {
+            let (e, p) = (Entity::from_raw_u32(10_000 + i).unwrap(), Vec3::new(i as f32, 1.0, 0.0));
+            store.set(StoredKind::Point, e, Ok(record(e, p, 1.0)));
+            lights.push((e, p, 1.0));
+        }
+        check(&store, &lights);
+        assert_eq!(store.records.len(), 3050, "the freed slots were reused first");
     }
 }
