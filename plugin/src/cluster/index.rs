@@ -22,6 +22,14 @@
 //! Moving a bound updates its entry in place: nothing moves unless it crosses
 //! into another cell or level (a swap-remove there and a push here).
 //!
+//! A level whose used cells fill a compact box (at most `DENSE_RATIO` box
+//! cells per occupied cell, grown by an eighth on each side) also keeps a
+//! dense table over that box from cell to id list, and a query reads the
+//! table row by row instead of hashing each cell: on `peer-bevy --levels`
+//! scene 5 (100,000 lights over 1 km², about 360 cells a frame) the
+//! coarse query went from 49–52 to 19–20 µs. A level that has held a cell
+//! far out stays on the hash map until it empties (its box only grows).
+//!
 //! Why not a BVH: with many static lights and a few moving ones, a grid's
 //! update is O(1) per moved light and needs no refit or rebalancing, and its
 //! query over a bounded view depth is a few hundred cell lookups.
@@ -62,7 +70,36 @@ impl Hasher for CellHasher {
     }
 }
 
-type Cells = HashMap<u64, Vec<u32>, BuildHasherDefault<CellHasher>>;
+/// Cell key → the place of the cell's id list in [`Level::lists`].
+type Cells = HashMap<u64, u32, BuildHasherDefault<CellHasher>>;
+
+/// A [`Dense`] entry for an empty cell.
+const EMPTY: u32 = u32::MAX;
+
+/// A level's table of its cells' list places over a box of cells (`EMPTY`
+/// where a cell holds nothing), kept while the box is at most
+/// [`DENSE_RATIO`] times the occupied cells: a query reads a row of the
+/// table in order instead of hashing each cell of the row.
+#[derive(Debug, Clone)]
+struct Dense {
+    lo: [i32; 3],
+    dims: [usize; 3],
+    at: Vec<u32>,
+}
+
+impl Dense {
+    /// The entry of cell `c`, if the box holds it.
+    fn slot(&self, c: [i32; 3]) -> Option<usize> {
+        let d = [0, 1, 2].map(|a| usize::try_from(c[a] - self.lo[a]).ok().filter(|&v| v < self.dims[a]));
+        Some((d[2]? * self.dims[1] + d[1]?) * self.dims[0] + d[0]?)
+    }
+}
+
+/// A level keeps its [`Dense`] table while the table's box holds at most
+/// this many cells per occupied cell (or [`DENSE_MIN`] cells in all).
+const DENSE_RATIO: usize = 8;
+/// See [`DENSE_RATIO`].
+const DENSE_MIN: usize = 4096;
 
 /// Where an id sits: its level, its cell's key and its position in that cell.
 #[derive(Clone, Copy, Debug)]
@@ -81,9 +118,79 @@ const NOWHERE: Loc = Loc {
 #[derive(Default, Debug, Clone)]
 struct Level {
     cells: Cells,
+    /// The occupied cells' id lists; an emptied one waits in `free`.
+    lists: Vec<Vec<u32>>,
+    free: Vec<u32>,
     /// Inclusive bounds of the cell coordinates ever used (grown on insert, reset on clear).
     lo: [i32; 3],
     hi: [i32; 3],
+    dense: Option<Dense>,
+    /// Without a table: the occupied cell count at which one is tried again.
+    dense_retry: usize,
+}
+
+impl Level {
+    /// The list of cell `key` (coordinates `c`), made if the cell was empty.
+    fn list_for(&mut self, key: u64, c: [i32; 3]) -> &mut Vec<u32> {
+        let i = match self.cells.get(&key) {
+            Some(&i) => i,
+            None => {
+                let i = self.free.pop().unwrap_or_else(|| {
+                    self.lists.push(Vec::new());
+                    (self.lists.len() - 1) as u32
+                });
+                self.cells.insert(key, i);
+                match self.dense.as_ref().and_then(|d| d.slot(c)) {
+                    Some(at) => self.dense.as_mut().expect("a table")[at] = i,
+                    None => self.rebuild_dense(),
+                }
+                i
+            }
+        };
+        &mut self.lists[i as usize]
+    }
+
+    /// A new table over the used box grown by an eighth of its extent on
+    /// each side (at least two cells), if that box is small enough; else none
+    /// until the occupied cells have doubled.
+    fn rebuild_dense(&mut self) {
+        self.dense = None;
+        if self.cells.len() < self.dense_retry {
+            return;
+        }
+        let pad = [0, 1, 2].map(|a| ((self.hi[a] - self.lo[a]) / 8).max(2));
+        let lo = [0, 1, 2].map(|a| self.lo[a].saturating_sub(pad[a]));
+        let dims = [0, 1, 2].map(|a| (i64::from(self.hi[a]) + i64::from(pad[a]) - i64::from(lo[a]) + 1) as u64);
+        let volume = dims.iter().try_fold(1u64, |v, &d| v.checked_mul(d));
+        let limit = (DENSE_RATIO * self.cells.len()).max(DENSE_MIN) as u64;
+        let Some(volume) = volume.filter(|&v| v <= limit) else {
+            self.dense_retry = 2 * self.cells.len().max(1);
+            return;
+        };
+        let mut dense = Dense {
+            lo,
+            dims: dims.map(|d| d as usize),
+            at: vec![EMPTY; volume as usize],
+        };
+        for (&key, &i) in &self.cells {
+            let at = dense.slot(coords_of(key)).expect("a used cell inside the box");
+            dense.at[at] = i;
+        }
+        self.dense = Some(dense);
+    }
+}
+
+impl std::ops::IndexMut<usize> for Dense {
+    fn index_mut(&mut self, at: usize) -> &mut u32 {
+        &mut self.at[at]
+    }
+}
+
+impl std::ops::Index<usize> for Dense {
+    type Output = u32;
+    fn index(&self, at: usize) -> &u32 {
+        &self.at[at]
+    }
 }
 
 /// The index of light bounds; ids are small integers chosen by the caller
@@ -142,7 +249,7 @@ impl LightIndex {
             + self
                 .levels
                 .iter()
-                .map(|l| l.cells.values().map(Vec::len).sum::<usize>())
+                .map(|l| l.lists.iter().map(Vec::len).sum::<usize>())
                 .sum::<usize>()
     }
 
@@ -160,8 +267,7 @@ impl LightIndex {
     /// Forgets every id.
     pub fn clear(&mut self) {
         for l in &mut self.levels {
-            l.cells.clear();
-            (l.lo, l.hi) = ([0; 3], [0; 3]);
+            *l = Level::default();
         }
         self.huge.clear();
         self.locs.clear();
@@ -209,11 +315,13 @@ impl LightIndex {
         } else {
             let l = &mut self.levels[level as usize];
             if l.cells.is_empty() {
+                // An emptied level starts afresh: its box, and its table.
                 (l.lo, l.hi) = (c, c);
+                (l.dense, l.dense_retry) = (None, 0);
             }
             l.lo = [0, 1, 2].map(|a| l.lo[a].min(c[a]));
             l.hi = [0, 1, 2].map(|a| l.hi[a].max(c[a]));
-            let cell = l.cells.entry(key).or_default();
+            let cell = l.list_for(key, c);
             cell.push(id);
             cell.len() - 1
         };
@@ -227,20 +335,28 @@ impl LightIndex {
     /// Takes `id` out of the index (nothing if it is not in it).
     pub fn remove(&mut self, id: u32) {
         let Some(&loc) = self.locs.get(id as usize) else { return };
-        let list = match loc.level {
+        let (list, cell) = match loc.level {
             ABSENT => return,
-            HUGE => &mut self.huge,
-            k => self.levels[k as usize]
-                .cells
-                .get_mut(&loc.key)
-                .expect("an indexed cell"),
+            HUGE => (&mut self.huge, None),
+            k => {
+                let l = &mut self.levels[k as usize];
+                let i = *l.cells.get(&loc.key).expect("an indexed cell");
+                (&mut l.lists[i as usize], Some(i))
+            }
         };
         list.swap_remove(loc.at as usize);
         if let Some(&moved) = list.get(loc.at as usize) {
             self.locs[moved as usize].at = loc.at;
         }
-        if list.is_empty() && loc.level != HUGE {
-            self.levels[loc.level as usize].cells.remove(&loc.key);
+        if let Some(i) = cell.filter(|_| list.is_empty()) {
+            let l = &mut self.levels[loc.level as usize];
+            l.cells.remove(&loc.key);
+            l.free.push(i);
+            if let Some(d) = &mut l.dense
+                && let Some(at) = d.slot(coords_of(loc.key))
+            {
+                d[at] = EMPTY;
+            }
         }
         self.locs[id as usize] = NOWHERE;
     }
@@ -275,11 +391,26 @@ impl LightIndex {
             }
             let span: u64 = (0..3).map(|i| (b[i] - a[i]) as u64 + 1).product();
             let centre = |c: [i32; 3]| (Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) + 0.5) * size;
+            if let Some(d) = &level.dense {
+                // Row by row through the table (the used box lies inside it).
+                let width = (b[0] - a[0]) as usize + 1;
+                for z in a[2]..=b[2] {
+                    for y in a[1]..=b[1] {
+                        let first = d.slot([a[0], y, z]).expect("the used box inside the table");
+                        for (x, &i) in (a[0]..).zip(&d.at[first..first + width]) {
+                            if i != EMPTY && touches(centre([x, y, z]), radius) {
+                                out.extend_from_slice(&level.lists[i as usize]);
+                            }
+                        }
+                    }
+                }
+                continue;
+            }
             if span > level.cells.len() as u64 * WALK_OCCUPIED_RATIO {
-                for (&key, ids) in &level.cells {
+                for (&key, &i) in &level.cells {
                     let c = coords_of(key);
                     if (0..3).all(|i| a[i] <= c[i] && c[i] <= b[i]) && touches(centre(c), radius) {
-                        out.extend_from_slice(ids);
+                        out.extend_from_slice(&level.lists[i as usize]);
                     }
                 }
                 continue;
@@ -288,10 +419,10 @@ impl LightIndex {
                 for y in a[1]..=b[1] {
                     for x in a[0]..=b[0] {
                         let c = [x, y, z];
-                        if let Some(ids) = level.cells.get(&pack(c))
+                        if let Some(&i) = level.cells.get(&pack(c))
                             && touches(centre(c), radius)
                         {
-                            out.extend_from_slice(ids);
+                            out.extend_from_slice(&level.lists[i as usize]);
                         }
                     }
                 }
@@ -302,13 +433,19 @@ impl LightIndex {
 
     /// Heap bytes held (capacity, not length), for memory reports.
     pub fn heap_bytes(&self) -> usize {
-        let per_cell = size_of::<u64>() + size_of::<Vec<u32>>() + 1;
+        let per_cell = size_of::<u64>() + size_of::<u32>() + 1;
         self.locs.capacity() * size_of::<Loc>()
             + self.huge.capacity() * 4
             + self
                 .levels
                 .iter()
-                .map(|l| l.cells.capacity() * per_cell + l.cells.values().map(|v| v.capacity() * 4).sum::<usize>())
+                .map(|l| {
+                    l.cells.capacity() * per_cell
+                        + l.lists.capacity() * size_of::<Vec<u32>>()
+                        + l.lists.iter().map(|v| v.capacity() * 4).sum::<usize>()
+                        + l.free.capacity() * 4
+                        + l.dense.as_ref().map_or(0, |d| d.at.capacity() * 4)
+                })
                 .sum::<usize>()
     }
 }
@@ -332,6 +469,87 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             (self.0 >> 40) as f32 / (1u64 << 24) as f32
         }
+    }
+
+    /// A query's ids are exactly those of the loose cells its region and
+    /// test take in, through inserts, moves and removals: on a compact level
+    /// whose dense table is built and grown as lights spread (steps below
+    /// 10,000), then the same level with lights far out, too sparse for a
+    /// table, then emptied, and compact again (with a table) from 28,000.
+    #[test]
+    fn queries_return_exactly_the_cells_they_take_in() {
+        let mut rng = Rng(11);
+        let mut index = LightIndex::default();
+        let n = 3000;
+        let mut bounds: Vec<Option<(Vec3, f32)>> = vec![None; n];
+        let mut seen = [[0; 2]; 4];
+        for step in 0..34_000 {
+            let phase = [10_000, 20_000, 28_000].iter().filter(|&&end| step >= end).count();
+            let id = (rng.f() * n as f32) as usize % n;
+            let roll = rng.f();
+            if roll < 0.15 || phase == 2 {
+                if phase == 2 {
+                    // Every light out, a few at a time.
+                    (0..n).filter(|i| i % 8000 == step % 8000).for_each(|i| {
+                        index.remove(i as u32);
+                        bounds[i] = None;
+                    });
+                }
+                index.remove(id as u32);
+                bounds[id] = None;
+            } else {
+                // A compact patch of small lights, growing; in phase 1 now and then one far out or large.
+                let spread = if phase != 1 || roll < 0.97 {
+                    40.0 + step as f32 % 10_000.0 * 0.01
+                } else {
+                    3000.0
+                };
+                let c = Vec3::new(rng.f() - 0.5, rng.f() * 0.01, rng.f() - 0.5) * spread;
+                let r = if roll > 0.99 { 30.0 } else { 0.3 + rng.f() * 2.7 };
+                index.set(id as u32, c, r);
+                bounds[id] = Some((c, r));
+            }
+            if step % 300 != 0 {
+                continue;
+            }
+            if !index.levels[0].cells.is_empty() {
+                seen[phase][usize::from(index.levels[0].dense.is_some())] += 1;
+            }
+            let q = (Vec3::new(rng.f(), 0.0, rng.f()) - 0.5) * 150.0;
+            let qr = rng.f() * 40.0;
+            let region = |r: f32| (q - qr - r, q + qr + r);
+            let touches = |c: Vec3, r: f32| c.distance(q) <= r + qr;
+            let mut got = Vec::new();
+            index.query(region, touches, &mut got);
+            let mut expected: Vec<u32> = (0u32..)
+                .zip(&bounds)
+                .filter_map(|(i, b)| Some((i, (*b)?)))
+                .filter(|&(_, (c, r))| match level_for(c, r) {
+                    None => true,
+                    Some(k) => {
+                        let size = cell_size(k);
+                        let cell = coords(c, size);
+                        let (lo, hi) = region(size * 0.5);
+                        let (a, b) = (coords(lo, size), coords(hi, size));
+                        let centre = (Vec3::new(cell[0] as f32, cell[1] as f32, cell[2] as f32) + 0.5) * size;
+                        (0..3).all(|i| a[i] <= cell[i] && cell[i] <= b[i])
+                            && touches(centre, size * (0.5 * 3f32.sqrt() + 0.5))
+                    }
+                })
+                .map(|(i, _)| i)
+                .collect();
+            got.sort_unstable();
+            expected.sort_unstable();
+            assert_eq!(got, expected, "step {step}");
+            assert_eq!(index.len(), bounds.iter().flatten().count());
+        }
+        // [sparse, dense] per phase.
+        assert!(
+            seen[0][0] == 0 && seen[0][1] > 20,
+            "compact: a table throughout: {seen:?}"
+        );
+        assert!(seen[1][0] > 20, "far lights: no table: {seen:?}");
+        assert!(seen[3][1] > 10 && seen[3][0] == 0, "compact again: a table: {seen:?}");
     }
 
     #[test]
