@@ -130,8 +130,10 @@ struct Level {
 }
 
 impl Level {
-    /// The list of cell `key` (coordinates `c`), made if the cell was empty.
-    fn list_for(&mut self, key: u64, c: [i32; 3]) -> &mut Vec<u32> {
+    /// The list of cell `key` (coordinates `c`), made if the cell was empty
+    /// (and entered in the table, or the table rebuilt; `bulk`: dropped
+    /// instead, for [`LightIndex::end_bulk`] to build once).
+    fn list_for(&mut self, key: u64, c: [i32; 3], bulk: bool) -> &mut Vec<u32> {
         let i = match self.cells.get(&key) {
             Some(&i) => i,
             None => {
@@ -141,6 +143,7 @@ impl Level {
                 });
                 self.cells.insert(key, i);
                 match self.dense.as_ref().and_then(|d| d.slot(c)) {
+                    _ if bulk => self.dense = None,
                     Some(at) => self.dense.as_mut().expect("a table")[at] = i,
                     None => self.rebuild_dense(),
                 }
@@ -155,7 +158,7 @@ impl Level {
     /// until the occupied cells have doubled.
     fn rebuild_dense(&mut self) {
         self.dense = None;
-        if self.cells.len() < self.dense_retry {
+        if self.cells.is_empty() || self.cells.len() < self.dense_retry {
             return;
         }
         let pad = [0, 1, 2].map(|a| ((self.hi[a] - self.lo[a]) / 8).max(2));
@@ -200,6 +203,8 @@ pub struct LightIndex {
     levels: Vec<Level>,
     huge: Vec<u32>,
     locs: Vec<Loc>,
+    /// Between [`Self::begin_bulk`] and [`Self::end_bulk`].
+    bulk: bool,
 }
 
 impl Default for LightIndex {
@@ -208,6 +213,7 @@ impl Default for LightIndex {
             levels: vec![Level::default(); LEVELS],
             huge: Vec::new(),
             locs: Vec::new(),
+            bulk: false,
         }
     }
 }
@@ -264,6 +270,22 @@ impl LightIndex {
         self.levels[0].cells.reserve(cells);
     }
 
+    /// Starts many inserts in a row (a whole store's): the levels' dense
+    /// tables are left out until [`Self::end_bulk`] builds each once,
+    /// instead of being grown again and again as the inserts spread.
+    pub fn begin_bulk(&mut self) {
+        self.bulk = true;
+    }
+
+    /// Ends [`Self::begin_bulk`]: each level's table built, where compact enough.
+    pub fn end_bulk(&mut self) {
+        self.bulk = false;
+        for l in &mut self.levels {
+            l.dense_retry = 0;
+            l.rebuild_dense();
+        }
+    }
+
     /// Forgets every id.
     pub fn clear(&mut self) {
         for l in &mut self.levels {
@@ -271,6 +293,7 @@ impl LightIndex {
         }
         self.huge.clear();
         self.locs.clear();
+        self.bulk = false;
     }
 
     /// Where a bound goes: its level, its cell's key and coordinates (the
@@ -321,7 +344,7 @@ impl LightIndex {
             }
             l.lo = [0, 1, 2].map(|a| l.lo[a].min(c[a]));
             l.hi = [0, 1, 2].map(|a| l.hi[a].max(c[a]));
-            let cell = l.list_for(key, c);
+            let cell = l.list_for(key, c, self.bulk);
             cell.push(id);
             cell.len() - 1
         };

@@ -377,11 +377,13 @@ impl LightStore {
         self.live.iter_mut().enumerate().for_each(|(s, l)| *l = s < live);
         self.free.clear();
         self.free.extend((live as u32..self.records.len() as u32).rev());
+        self.index.begin_bulk();
         for (slot, r) in (0u32..).zip(&self.records[..live]) {
             self.slot_of[r.entity.index_u32() as usize][r.kind() as usize] = slot;
             let (center, radius) = r.world_sphere();
             self.index.set(slot, center, radius);
         }
+        self.index.end_bulk();
     }
 
     /// Marks the store stale without freeing it: the next indexed frame rebuilds it.
