@@ -619,3 +619,57 @@ fn assigning_during_cull_equals_one_thread_every_frame() {
         "the helper's work was joined in the kept order on {reordered} frames"
     );
 }
+
+/// A new exposure or `E_min` makes every light's record new, so the auto
+/// app leaves the indexed path on the frame it changes and stays on the
+/// fused pass while it keeps changing (each such frame would rebuild the
+/// indexed path's whole store), then returns once it settles. Every frame
+/// it equals an always-fused app.
+#[test]
+fn a_changing_exposure_keeps_the_auto_choice_on_the_fused_pass() {
+    let mut apps = [app(CullPath::Auto, 1), app(CullPath::Fused, 1)];
+    let mut rngs = [Rng(0xe4b0), Rng(0xe4b0)];
+    let mut lights: [Vec<Entity>; 2] = Default::default();
+    for i in 0..2 {
+        for _ in 0..1500 {
+            spawn(apps[i].world_mut(), &mut rngs[i], &mut lights[i]);
+        }
+    }
+    let (mut indexed_before, mut fused_while_changing, mut indexed_after) = (false, 0, false);
+    for frame in 0..80 {
+        // Still, then the exposure changing every frame (an auto-exposure),
+        // then `E_min` once, then still again.
+        let changing = (20..40).contains(&frame);
+        for a in &mut apps {
+            let mut s = a.world_mut().resource_mut::<LightingSettings>();
+            if changing {
+                s.exposure = 1.0 + 0.01 * (frame - 19) as f32;
+            }
+            if frame == 50 {
+                s.min_irradiance *= 1.5;
+            }
+        }
+        let snaps = update_all(&mut apps);
+        same(&snaps[1], &snaps[0], &format!("frame {frame}: the auto app"));
+        let indexed = apps[0].world().resource::<LightingStats>().indexed;
+        match frame {
+            19 => indexed_before = indexed,
+            20..40 => {
+                assert!(!indexed, "frame {frame}: a new exposure, yet the indexed path ran");
+                fused_while_changing += 1;
+            }
+            50 => assert!(!indexed, "frame {frame}: a new E_min, yet the indexed path ran"),
+            79 => indexed_after = indexed,
+            _ => {}
+        }
+    }
+    assert!(
+        indexed_before,
+        "the still lights took the indexed path before the exposure changed"
+    );
+    assert_eq!(fused_while_changing, 20);
+    assert!(
+        indexed_after,
+        "the indexed path again once the exposure and E_min settled"
+    );
+}

@@ -19,7 +19,15 @@
 //! again after a frame over [`LEAVE_INDEXED_ABOVE`]. While many lights
 //! change, the fused pass counts only every [`COUNT_EVERY`]th frame (reading
 //! every light's transform ticks measured 8% of the pass on a scene that is
-//! mostly out of view). Both thresholds come from
+//! mostly out of view). A frame with a new exposure or `E_min` counts as one
+//! in which every light changed: both enter every light's record, so the
+//! indexed path would build its whole store again, far dearer than a fused
+//! pass (`light_cost --level 5`, 101k lights, the exposure changed every
+//! frame: `Cull` 18.5 ms a frame on the indexed path, against 93 µs with the
+//! exposure still). So while the exposure changes (an auto-exposure, a fade)
+//! the fused pass runs, and the indexed path comes back once the fused pass
+//! has counted [`QUIET_FRAMES`] quiet frames after it settles (within
+//! [`COUNT_EVERY`] + [`QUIET_FRAMES`] frames). Both thresholds come from
 //! the `light_cost` bench (`benches/README.md`). Both paths hand `Rank` the same
 //! candidates, in orders that differ; `Rank` orders them by keys they share.
 //! Output: [`PackedLights::view`], [`VisibleLights`], and the visible
@@ -74,6 +82,14 @@ impl PathChoice {
         self.quiet > 0 || self.uncounted + 1 >= COUNT_EVERY
     }
 
+    /// Back to the fused pass now, as after a frame in which every light
+    /// changed (a new exposure or `E_min`, see the module docs).
+    fn leave_indexed(&mut self) {
+        if self.indexed {
+            *self = Self::default();
+        }
+    }
+
     /// Takes in one frame's count of changed lights out of `lights` (`None`: not counted).
     fn observe(&mut self, changed: Option<usize>, lights: usize) {
         let Some(changed) = changed else {
@@ -115,7 +131,7 @@ pub fn cull_lights(
     mut bad_exposure: Local<Option<u32>>,
     mut choice: Local<PathChoice>,
     mut unvalidated: Local<bool>,
-    mut last_exposure: Local<Option<u32>>,
+    mut last_exposure: Local<Option<[u32; 2]>>,
 ) {
     let start = Instant::now();
     let previous_stats = *stats;
@@ -150,7 +166,16 @@ pub fn cull_lights(
     // Every light was validated with this exposure on the last run: then a
     // light with an unchanged component and no standing error has an
     // acceptable exposed intensity (`PassCtx::exposure_same`).
-    let exposure_same = last_exposure.replace(exposure.to_bits()) == Some(exposure.to_bits());
+    let records_key = [exposure.to_bits(), settings.min_irradiance.to_bits()];
+    let last = last_exposure.replace(records_key);
+    let exposure_same = last.map(|k| k[0]) == Some(records_key[0]);
+    // A new exposure or `E_min` makes every light's record new: the indexed
+    // path would rebuild its whole store (see the module docs), so the auto
+    // choice counts every light as changed, and leaves the indexed path at once.
+    let records_same = last == Some(records_key);
+    if settings.cull_path == CullPath::Auto && !records_same {
+        choice.leave_indexed();
+    }
     let use_index = match settings.cull_path {
         CullPath::Auto => choice.indexed,
         CullPath::Fused | CullPath::Rebuild => false,
@@ -193,7 +218,8 @@ pub fn cull_lights(
         }
     };
     if settings.cull_path == CullPath::Auto {
-        choice.observe(changed, point_spot_count);
+        let counted = if records_same { changed } else { Some(point_spot_count) };
+        choice.observe(counted, point_spot_count);
     }
     stats.lights_changed = changed;
     stats.indexed = use_index;
