@@ -144,7 +144,7 @@ impl Level {
                 self.cells.insert(key, i);
                 match self.dense.as_ref().and_then(|d| d.slot(c)) {
                     _ if bulk => self.dense = None,
-                    Some(at) => self.dense.as_mut().expect("a table")[at] = i,
+                    Some(at) => self.dense.as_mut().expect("a table").at[at] = i,
                     None => self.rebuild_dense(),
                 }
                 i
@@ -180,19 +180,6 @@ impl Level {
             dense.at[at] = i;
         }
         self.dense = Some(dense);
-    }
-}
-
-impl std::ops::IndexMut<usize> for Dense {
-    fn index_mut(&mut self, at: usize) -> &mut u32 {
-        &mut self.at[at]
-    }
-}
-
-impl std::ops::Index<usize> for Dense {
-    type Output = u32;
-    fn index(&self, at: usize) -> &u32 {
-        &self.at[at]
     }
 }
 
@@ -378,7 +365,7 @@ impl LightIndex {
             if let Some(d) = &mut l.dense
                 && let Some(at) = d.slot(coords_of(loc.key))
             {
-                d[at] = EMPTY;
+                d.at[at] = EMPTY;
             }
         }
         self.locs[id as usize] = NOWHERE;

@@ -82,14 +82,6 @@ impl PathChoice {
         self.quiet > 0 || self.uncounted + 1 >= COUNT_EVERY
     }
 
-    /// Back to the fused pass now, as after a frame in which every light
-    /// changed (a new exposure or `E_min`, see the module docs).
-    fn leave_indexed(&mut self) {
-        if self.indexed {
-            *self = Self::default();
-        }
-    }
-
     /// Takes in one frame's count of changed lights out of `lights` (`None`: not counted).
     fn observe(&mut self, changed: Option<usize>, lights: usize) {
         let Some(changed) = changed else {
@@ -131,7 +123,7 @@ pub fn cull_lights(
     mut bad_exposure: Local<Option<u32>>,
     mut choice: Local<PathChoice>,
     mut unvalidated: Local<bool>,
-    mut last_exposure: Local<Option<[u32; 2]>>,
+    mut last_records: Local<Option<[u32; 2]>>,
 ) {
     let start = Instant::now();
     let previous_stats = *stats;
@@ -155,7 +147,7 @@ pub fn cull_lights(
         // Nor are the changes since the last run seen: the next fused pass
         // validates every light in full (the indexed path rebuilds its store).
         *unvalidated = true;
-        *last_exposure = None;
+        *last_records = None;
         visible.clear();
         indexed.stand_down();
         *choice = PathChoice::default();
@@ -167,14 +159,13 @@ pub fn cull_lights(
     // light with an unchanged component and no standing error has an
     // acceptable exposed intensity (`PassCtx::exposure_same`).
     let records_key = [exposure.to_bits(), settings.min_irradiance.to_bits()];
-    let last = last_exposure.replace(records_key);
+    let last = last_records.replace(records_key);
     let exposure_same = last.map(|k| k[0]) == Some(records_key[0]);
     // A new exposure or `E_min` makes every light's record new: the indexed
     // path would rebuild its whole store (see the module docs), so the auto
-    // choice counts every light as changed, and leaves the indexed path at once.
-    let records_same = last == Some(records_key);
-    if settings.cull_path == CullPath::Auto && !records_same {
-        choice.leave_indexed();
+    // choice starts afresh on the fused pass, as after a burst of changes.
+    if settings.cull_path == CullPath::Auto && last != Some(records_key) {
+        *choice = PathChoice::default();
     }
     let use_index = match settings.cull_path {
         CullPath::Auto => choice.indexed,
@@ -218,8 +209,7 @@ pub fn cull_lights(
         }
     };
     if settings.cull_path == CullPath::Auto {
-        let counted = if records_same { changed } else { Some(point_spot_count) };
-        choice.observe(counted, point_spot_count);
+        choice.observe(changed, point_spot_count);
     }
     stats.lights_changed = changed;
     stats.indexed = use_index;

@@ -312,9 +312,7 @@ impl LightStore {
         state: Result<LightRecord, LightingError>,
         moving: bool,
     ) {
-        let stored = state.is_ok();
-        self.set(kind, entity, state);
-        if stored && let Some(slot) = self.slot(kind, entity) {
+        if let Some(slot) = self.set(kind, entity, state) {
             let i = slot as usize;
             if self.build_moving.len() <= i {
                 self.build_moving.resize(i + 1, false);
@@ -397,8 +395,8 @@ impl LightStore {
     }
 
     /// Applies a light's new state: stores a valid record (in place when the
-    /// light was already stored) or its error.
-    pub fn set(&mut self, kind: StoredKind, entity: Entity, state: Result<LightRecord, LightingError>) {
+    /// light was already stored; returns its slot) or its error.
+    pub fn set(&mut self, kind: StoredKind, entity: Entity, state: Result<LightRecord, LightingError>) -> Option<u32> {
         self.generation += 1;
         match state {
             Ok(record) => {
@@ -407,11 +405,12 @@ impl LightStore {
                     Some(s) => s,
                     None => self.allocate(kind, entity),
                 };
-                let (center, radius) = record.world_sphere();
-                self.records[slot as usize] = record;
                 if !self.building {
+                    let (center, radius) = record.world_sphere();
                     self.index.set(slot, center, radius);
                 }
+                self.records[slot as usize] = record;
+                Some(slot)
             }
             Err(e) => {
                 self.remove_record(kind, entity);
@@ -420,6 +419,7 @@ impl LightStore {
                     self.invalid_count += 1;
                 }
                 errors[kind as usize] = Some(e);
+                None
             }
         }
     }
