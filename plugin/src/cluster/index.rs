@@ -223,16 +223,29 @@ fn coords(p: Vec3, size: f32) -> [i32; 3] {
     };
     // Clamped first: far outside the key range (then too far for any level), and no i32 overflow.
     let limit = Vec3::splat(2.0 * KEY_LIMIT as f32);
-    let c = (p / size).clamp(-limit, limit);
+    // `size` is a power of two, so its reciprocal is exact and the product is the quotient.
+    let c = (p * size.recip()).clamp(-limit, limit);
     [floor(c.x), floor(c.y), floor(c.z)]
 }
 
-/// The level for a bound of `radius`: the finest whose cells are at least `2 · radius` wide.
+// `level_for` reads the level off the radius's exponent, for cells of `8 · 2^k`.
+const _: () = assert!(BASE_CELL == 8.0);
+
+/// The level for a bound of `radius`: the finest whose cells are at least
+/// `2 · radius` wide (`radius ≤ 4 · 2^k`), read off the float's exponent.
 fn level_for(center: Vec3, radius: f32) -> Option<usize> {
     if !(center.is_finite() && radius.is_finite()) {
         return None;
     }
-    (0..LEVELS).find(|&k| 2.0 * radius <= cell_size(k))
+    if radius <= 0.5 * BASE_CELL {
+        return Some(0);
+    }
+    // A finite radius above 4 is a normal float `m · 2^e`, 1 ≤ m < 2: the
+    // smallest `j` with `radius ≤ 2^j` is `e`, or `e + 1` past a power of two.
+    let bits = radius.to_bits();
+    let e = ((bits >> 23) & 0xff) as usize - 127;
+    let j = e + usize::from(bits & 0x7f_ffff != 0);
+    Some(j - 2).filter(|&k| k < LEVELS)
 }
 
 impl LightIndex {
@@ -254,7 +267,8 @@ impl LightIndex {
     /// Makes room for ids below `ids` and about `cells` occupied level-0 cells.
     pub fn reserve(&mut self, ids: usize, cells: usize) {
         self.locs.reserve(ids.saturating_sub(self.locs.len()));
-        self.levels[0].cells.reserve(cells);
+        let level0 = &mut self.levels[0].cells;
+        level0.reserve(cells.saturating_sub(level0.len()));
     }
 
     /// Starts many inserts in a row (a whole store's): the levels' dense
@@ -560,6 +574,29 @@ mod tests {
         );
         assert!(seen[1][0] > 20, "far lights: no table: {seen:?}");
         assert!(seen[3][1] > 10 && seen[3][0] == 0, "compact again: a table: {seen:?}");
+    }
+
+    #[test]
+    fn the_level_is_the_finest_whose_cells_hold_the_bound() {
+        let by_search = |r: f32| (0..LEVELS).find(|&k| 2.0 * r <= cell_size(k));
+        let mut radii = vec![0.0, -1.0, 1e-30, 0.3, 3.999_999, 4.0, 4.000_001, 1e9, f32::MAX];
+        for k in 0..LEVELS as i32 + 3 {
+            let edge = 4.0 * 2f32.powi(k);
+            radii.extend([
+                edge,
+                f32::from_bits(edge.to_bits() - 1),
+                f32::from_bits(edge.to_bits() + 1),
+                edge * 1.5,
+            ]);
+        }
+        let mut rnd = Rng(7);
+        radii.extend((0..100_000).map(|_| 2f32.powf(rnd.f() * 30.0 - 5.0)));
+        for r in radii {
+            assert_eq!(level_for(Vec3::ZERO, r), by_search(r), "radius {r:e}");
+        }
+        assert_eq!(level_for(Vec3::ZERO, f32::INFINITY), None);
+        assert_eq!(level_for(Vec3::ZERO, f32::NAN), None);
+        assert_eq!(level_for(Vec3::NAN, 1.0), None);
     }
 
     #[test]
