@@ -8,7 +8,9 @@
 //!    slices table by table: `for_each_changed`); a
 //!    removed light (component, transform or entity gone) leaves the
 //!    [`LightStore`]. A stale store (the fused path ran last frame) or a new
-//!    exposure or `E_min` rebuilds every record once.
+//!    exposure or `E_min` rebuilds every record once, over the records it
+//!    holds: a light still stored keeps its slot, and where no light moved
+//!    to another cell, came or went, the records and the index stay in place.
 //! 2. **Nothing changed, nothing to do.** When the store, the directional
 //!    lights, the camera, the viewport, the settings and the ambient term are
 //!    as last frame, last frame's visible set, cluster lists and packed array
@@ -25,7 +27,7 @@
 //!    comes out bit-identical whichever path found it. `Rank` then orders the
 //!    visible lights by keys both paths share.
 
-use super::light_store::{LightStore, StoredKind, point_record, spot_record};
+use super::light_store::{BUILD_AHEAD, LightStore, StoredKind, point_record, spot_record};
 use super::pack::start_records;
 use super::{Candidate, ViewState, ViewportSize, VisibleLights};
 use crate::cluster::ClusterLayout;
@@ -299,11 +301,11 @@ impl IndexedLights<'_, '_> {
         let key = Some((exposure.to_bits(), e_min.to_bits()));
         let store = &mut *self.store;
         if store.build_key != key {
-            // Stale, or built with another exposure or E_min: every record again.
+            // Stale, or built with another exposure or E_min: every record
+            // again, each light still stored keeping its slot.
             self.removed_points.clear();
             self.removed_spots.clear();
             self.removed_transforms.clear();
-            store.clear();
             store.build_key = key;
             store.reserve(points.iter().len() + spots.iter().len());
             store.begin_build();
@@ -311,11 +313,13 @@ impl IndexedLights<'_, '_> {
             for (e, l, t) in points {
                 let moved = l.is_changed() || t.is_changed();
                 changed += usize::from(moved);
+                store.prefetch_entity(StoredKind::Point, e.index_u32().wrapping_add(BUILD_AHEAD));
                 store.build_set(StoredKind::Point, e, point_record(e, &l, &t, exposure, e_min), moved);
             }
             for (e, l, t) in spots {
                 let moved = l.is_changed() || t.is_changed();
                 changed += usize::from(moved);
+                store.prefetch_entity(StoredKind::Spot, e.index_u32().wrapping_add(BUILD_AHEAD));
                 store.build_set(StoredKind::Spot, e, spot_record(e, &l, &t, exposure, e_min), moved);
             }
             store.finish_build();

@@ -28,6 +28,13 @@
 //! bit-identical lights. The exposure and `E_min` enter the records (colours,
 //! intensity, reach of an infinite-range light); the store remembers the
 //! values they were built with, and a change rebuilds every record.
+//!
+//! A build (`LightStore::begin_build` … `finish_build`) stores every light
+//! again over what the store holds: a light already stored keeps its slot,
+//! the lights the build does not meet go, and where the slots are still in
+//! cell order the records stay where they are and the index only follows the
+//! bounds that changed: about half the time of a build from an empty store
+//! (benches/README, "A build over the last one").
 
 use crate::cluster::{LightBound, LightIndex};
 use crate::error::{self, LightingError, LightingErrors};
@@ -37,6 +44,10 @@ use crate::transform::GlobalTransform;
 use bevy_ecs::entity::EntityHashMap;
 use bevy_ecs::prelude::*;
 use glam::{Vec3, Vec4};
+
+/// How many entity indices ahead of the light it stores a build prefetches
+/// the stored record ([`LightStore::prefetch_entity`]).
+pub(super) const BUILD_AHEAD: u32 = 16;
 
 /// No slot: an entity index without a stored light of that kind.
 const NO_SLOT: u32 = u32::MAX;
@@ -187,7 +198,7 @@ pub fn spot_record(
 
 /// The valid point and spot lights' records and their world-space index, and
 /// the standing errors of the invalid ones. Kept by the indexed `Cull` path;
-/// stale (and rebuilt on its next use) while the fused path runs.
+/// stale (and built again over what it holds on its next use) while the fused path runs.
 #[derive(Resource, Default, Debug)]
 pub struct LightStore {
     records: Vec<LightRecord>,
@@ -206,11 +217,19 @@ pub struct LightStore {
     /// store is stale (the fused path ran) and must be rebuilt before use.
     pub(super) build_key: Option<(u32, u32)>,
     /// Between [`Self::begin_build`] and [`Self::finish_build`]: records are
-    /// stored without their index entries...
+    /// stored without touching the index...
     building: bool,
-    /// ... and, per slot, whether its light changed on the build's frame.
-    build_moving: Vec<bool>,
+    /// ... and, per slot, whether the build met its light, and whether that
+    /// light changed on the build's frame (`UNSEEN`, `STILL`, `MOVING`).
+    build_marks: Vec<u8>,
 }
+
+/// A [`LightStore::build_marks`] entry: a slot whose light the build has not met...
+const UNSEEN: u8 = 0;
+/// ... one it met, unchanged on the build's frame...
+const STILL: u8 = 1;
+/// ... and one it met, changed on the build's frame.
+const MOVING: u8 = 2;
 
 impl LightStore {
     fn slot(&self, kind: StoredKind, entity: Entity) -> Option<u32> {
@@ -257,6 +276,18 @@ impl LightStore {
         }
     }
 
+    /// [`Self::prefetch`] for the `kind` light of the entity with index
+    /// `index`, if the store holds one. A build calls it for the entity
+    /// index [`BUILD_AHEAD`] past the light it stores: the ECS hands out the
+    /// lights of one table in the order they were spawned, usually with
+    /// consecutive indices, while the records are in the index's cell order.
+    #[inline(always)]
+    pub(super) fn prefetch_entity(&self, kind: StoredKind, index: u32) {
+        if let Some(slots) = self.slot_of.get(index as usize) {
+            self.prefetch(slots[kind as usize]);
+        }
+    }
+
     /// The slots that hold a light, ascending.
     pub fn live_slots(&self) -> impl Iterator<Item = u32> + '_ {
         (0..).zip(&self.live).filter_map(|(s, &l)| l.then_some(s))
@@ -288,19 +319,25 @@ impl LightStore {
         self.building = false;
     }
 
-    /// Makes room for `lights` records (a rebuild knows the count up front).
+    /// Makes room for `lights` records in all (a build knows the count up front).
     pub(super) fn reserve(&mut self, lights: usize) {
-        self.records.reserve(lights);
-        self.live.reserve(lights);
+        self.records.reserve(lights.saturating_sub(self.records.len()));
+        self.live.reserve(lights.saturating_sub(self.live.len()));
         self.index.reserve(lights, lights / 4);
     }
 
-    /// Starts a build of the whole store (after [`Self::clear`]): the
-    /// records [`Self::build_set`] stores from here wait for
-    /// [`Self::finish_build`] to number and index them.
+    /// Starts a build of the whole store: every light is to be stored again
+    /// with [`Self::build_set`], and [`Self::finish_build`] then drops the
+    /// stored lights the build did not meet. A light already stored keeps
+    /// its slot, so a build over a store that still holds last build's lights
+    /// (a new exposure, or the indexed path coming back after the fused one)
+    /// finds them in place; the standing errors are found again by the build.
     pub(super) fn begin_build(&mut self) {
         self.building = true;
-        self.build_moving.clear();
+        self.invalid.clear();
+        self.invalid_count = 0;
+        self.build_marks.clear();
+        self.build_marks.resize(self.records.len(), UNSEEN);
     }
 
     /// [`Self::set`] during a build; `moving`: the light changed on this
@@ -314,74 +351,100 @@ impl LightStore {
     ) {
         if let Some(slot) = self.set(kind, entity, state) {
             let i = slot as usize;
-            if self.build_moving.len() <= i {
-                self.build_moving.resize(i + 1, false);
+            if self.build_marks.len() <= i {
+                self.build_marks.resize(i + 1, UNSEEN);
             }
-            self.build_moving[i] = moving;
+            self.build_marks[i] = if moving { MOVING } else { STILL };
         }
     }
 
-    /// Ends a build: the slots renumbered in the order a query visits the
-    /// index's cells ([`LightIndex::visit_order`]), the lights that changed
-    /// on the build's frame after the others, then every record indexed in
-    /// that order. A query then finds the records of one cell, and of the
-    /// cells beside it along a row, next to each other in memory (and each
-    /// cell's list allocated after its neighbour's), where slots in spawn
-    /// order scatter a view's lights over the whole store; the lights that
-    /// move every frame are rewritten every frame, and stay together.
+    /// Ends a build. First the stored lights the build did not meet go
+    /// (despawned, or their component removed, while the store was stale).
+    /// Then the slots are numbered in the order a query visits the index's
+    /// cells ([`LightIndex::visit_order`]), the lights that changed on the
+    /// build's frame after the others. A query then finds the records of one
+    /// cell, and of the cells beside it along a row, next to each other in
+    /// memory (and each cell's list allocated after its neighbour's), where
+    /// slots in spawn order scatter a view's lights over the whole store; the
+    /// lights that move every frame are rewritten every frame, and stay
+    /// together.
+    ///
+    /// Where the slots already are in that order (a build over last build's
+    /// lights, none of them moved to another cell, none added or gone), the
+    /// records stay where they are and the index only follows the bounds
+    /// that changed. Otherwise the records are permuted in place and indexed
+    /// again from scratch, in their new order.
     pub(super) fn finish_build(&mut self) {
         self.building = false;
-        let moving = std::mem::take(&mut self.build_moving);
+        let marks = std::mem::take(&mut self.build_marks);
+        let met = |s: usize| marks.get(s).copied().unwrap_or(UNSEEN);
+        for s in 0..self.records.len() {
+            if self.live[s] && met(s) == UNSEEN {
+                self.remove_slot(s as u32);
+            }
+        }
         // The live slots by where a query meets them, then the moving ones
         // in the order the change scan meets them, the free ones last.
         let mut order: Vec<(u64, u32)> = (0u32..)
             .zip(self.records.iter().zip(&self.live))
             .map(|(s, (r, &live))| {
-                let (center, radius) = r.world_sphere();
                 let key = if !live {
                     u64::MAX
-                } else if moving.get(s as usize).copied().unwrap_or(false) {
+                } else if met(s as usize) == MOVING {
                     // In the order the change scan meets them (the build's).
                     (1 << 63) | u64::from(s)
                 } else {
+                    let (center, radius) = r.world_sphere();
                     LightIndex::visit_order(center, radius)
                 };
                 (key, s)
             })
             .collect();
         order.sort_unstable();
-        // Slot `i` takes the record in slot `order[i]`: each cycle of the
-        // permutation moved through one held record.
-        const MOVED: u32 = u32::MAX;
-        let mut from: Vec<u32> = order.iter().map(|&(_, s)| s).collect();
-        drop(order);
-        for i in 0..from.len() {
-            if from[i] == MOVED {
-                continue;
-            }
-            let held = self.records[i];
-            let mut j = i;
-            loop {
-                let k = std::mem::replace(&mut from[j], MOVED) as usize;
-                if k == i {
-                    self.records[j] = held;
-                    break;
-                }
-                self.records[j] = self.records[k];
-                j = k;
-            }
-        }
         let live = self.stored;
+        let in_place = (0u32..).zip(&order[..live]).all(|(i, &(_, s))| s == i);
+        if in_place {
+            drop(order);
+            self.index.begin_bulk();
+            for (slot, r) in (0u32..).zip(&self.records[..live]) {
+                let (center, radius) = r.world_sphere();
+                self.index.set(slot, center, radius);
+            }
+            self.index.end_bulk();
+        } else {
+            // Slot `i` takes the record in slot `order[i]`: each cycle of the
+            // permutation moved through one held record.
+            const MOVED: u32 = u32::MAX;
+            let mut from: Vec<u32> = order.iter().map(|&(_, s)| s).collect();
+            drop(order);
+            for i in 0..from.len() {
+                if from[i] == MOVED {
+                    continue;
+                }
+                let held = self.records[i];
+                let mut j = i;
+                loop {
+                    let k = std::mem::replace(&mut from[j], MOVED) as usize;
+                    if k == i {
+                        self.records[j] = held;
+                        break;
+                    }
+                    self.records[j] = self.records[k];
+                    j = k;
+                }
+            }
+            self.index.clear();
+            self.index.begin_bulk();
+            for (slot, r) in (0u32..).zip(&self.records[..live]) {
+                self.slot_of[r.entity.index_u32() as usize][r.kind() as usize] = slot;
+                let (center, radius) = r.world_sphere();
+                self.index.set(slot, center, radius);
+            }
+            self.index.end_bulk();
+        }
         self.live.iter_mut().enumerate().for_each(|(s, l)| *l = s < live);
         self.free.clear();
         self.free.extend((live as u32..self.records.len() as u32).rev());
-        self.index.begin_bulk();
-        for (slot, r) in (0u32..).zip(&self.records[..live]) {
-            self.slot_of[r.entity.index_u32() as usize][r.kind() as usize] = slot;
-            let (center, radius) = r.world_sphere();
-            self.index.set(slot, center, radius);
-        }
-        self.index.end_bulk();
     }
 
     /// Marks the store stale without freeing it: the next indexed frame rebuilds it.
@@ -456,12 +519,24 @@ impl LightStore {
 
     fn remove_record(&mut self, kind: StoredKind, entity: Entity) {
         if let Some(slot) = self.slot(kind, entity) {
-            self.slot_of[entity.index_u32() as usize][kind as usize] = NO_SLOT;
-            self.stored -= 1;
-            self.live[slot as usize] = false;
-            self.index.remove(slot);
-            self.free.push(slot);
+            self.remove_slot(slot);
         }
+    }
+
+    /// Frees a live slot (and its entity's entry in the slot map, unless the
+    /// entity index has since been given to another entity's light).
+    fn remove_slot(&mut self, slot: u32) {
+        let r = &self.records[slot as usize];
+        let (kind, i) = (r.kind() as usize, r.entity.index_u32() as usize);
+        if let Some(slots) = self.slot_of.get_mut(i)
+            && slots[kind] == slot
+        {
+            slots[kind] = NO_SLOT;
+        }
+        self.stored -= 1;
+        self.live[slot as usize] = false;
+        self.index.remove(slot);
+        self.free.push(slot);
     }
 
     fn clear_error(&mut self, kind: StoredKind, entity: Entity) {
@@ -521,6 +596,128 @@ mod tests {
         found.sort_unstable();
         let live: Vec<u32> = store.live_slots().collect();
         assert_eq!(found, live, "the index holds every live slot once");
+        // Each in the cell that holds its centre.
+        for &(e, p, _) in lights.iter().step_by(13) {
+            let slot = store.slot(StoredKind::Point, e).expect("a stored light");
+            let mut near = Vec::new();
+            store.index().query(|_| (p - 0.01, p + 0.01), |_, _| true, &mut near);
+            assert!(near.contains(&slot), "{e:?} indexed where it is");
+        }
+    }
+
+    fn broken(entity: Entity) -> Result<LightRecord, LightingError> {
+        Err(LightingError::NonFinite {
+            entity,
+            field: "PointLight.diffuse",
+        })
+    }
+
+    /// A whole build: `lights` valid, `invalid` not, every tenth entity index changed on the build's frame.
+    fn build(store: &mut LightStore, lights: &[(Entity, Vec3, f32)], invalid: &[Entity]) {
+        store.begin_build();
+        for &(e, p, r) in lights {
+            store.build_set(StoredKind::Point, e, Ok(record(e, p, r)), e.index_u32() % 10 == 3);
+        }
+        for &e in invalid {
+            store.build_set(StoredKind::Point, e, broken(e), false);
+        }
+        store.finish_build();
+    }
+
+    /// A build over a store that still holds the last build's lights (a new
+    /// exposure, or the indexed path back after the fused one) keeps every
+    /// slot where nothing changed, and otherwise gives what a build from an
+    /// empty store gives: the lights it did not meet gone (also one whose
+    /// entity index went to a new entity), moved, new, fixed and broken
+    /// lights where they belong, the errors found again, the index right.
+    #[test]
+    fn a_build_over_the_last_one_matches_a_build_from_nothing() {
+        let mut rnd = xorshift_unit(0x5e_ed);
+        let mut lights: Vec<(Entity, Vec3, f32)> = (0..3000u32)
+            .map(|i| {
+                let p = Vec3::new(rnd() * 400.0 - 200.0, rnd() * 5.0, rnd() * 400.0 - 200.0);
+                let r = if i % 50 == 0 { 40.0 } else { 0.3 + rnd() * 2.7 };
+                (Entity::from_raw_u32(i + 1).unwrap(), p, r)
+            })
+            .collect();
+        let mut invalid: Vec<Entity> = (0..20).map(|i| Entity::from_raw_u32(5000 + i).unwrap()).collect();
+        let mut store = LightStore::default();
+        build(&mut store, &lights, &invalid);
+        check(&store, &lights);
+        let slots = |store: &LightStore, lights: &[(Entity, Vec3, f32)]| -> Vec<u32> {
+            lights
+                .iter()
+                .map(|l| store.slot(StoredKind::Point, l.0).unwrap())
+                .collect()
+        };
+        let before = slots(&store, &lights);
+        build(&mut store, &lights, &invalid);
+        assert_eq!(
+            slots(&store, &lights),
+            before,
+            "nothing changed: every light kept its slot"
+        );
+        check(&store, &lights);
+        assert_eq!(store.invalid_len(), 20);
+
+        // While the store was stale: lights gone, moved to other cells, new,
+        // an entity index given to a new entity, invalid lights fixed, valid ones broken.
+        let gone: Vec<Entity> = lights.drain(400..700).map(|l| l.0).collect();
+        for (i, l) in lights.iter_mut().enumerate().step_by(11) {
+            l.1 += Vec3::new(37.0, 0.0, (i % 5) as f32 * 9.0);
+        }
+        let reused = Entity::from_index_and_generation(gone[7].index(), gone[7].generation().after_versions(1));
+        lights.push((reused, Vec3::new(1.0, 2.0, 3.0), 1.5));
+        lights.extend((0..200u32).map(|i| {
+            (
+                Entity::from_raw_u32(8000 + i).unwrap(),
+                Vec3::new(i as f32, 1.0, -50.0),
+                2.0,
+            )
+        }));
+        lights.extend(invalid.drain(..5).map(|e| (e, Vec3::new(-60.0, 1.0, 60.0), 1.0)));
+        invalid.extend(lights.drain(1000..1010).map(|l| l.0));
+        build(&mut store, &lights, &invalid);
+        check(&store, &lights);
+        assert!(
+            gone.iter()
+                .all(|&e| e == gone[7] || store.slot(StoredKind::Point, e).is_none())
+        );
+        assert_eq!(
+            store.slot(StoredKind::Point, gone[7]),
+            None,
+            "the old entity of a reused index is gone"
+        );
+        let mut fresh = LightStore::default();
+        build(&mut fresh, &lights, &invalid);
+        assert_eq!(store.len(), fresh.len());
+        assert_eq!(store.invalid_len(), fresh.invalid_len());
+        let mut errors: Vec<Entity> = store.invalid.keys().copied().collect();
+        let mut fresh_errors: Vec<Entity> = fresh.invalid.keys().copied().collect();
+        errors.sort_unstable();
+        fresh_errors.sort_unstable();
+        assert_eq!(errors, fresh_errors, "the same lights in error");
+        // Numbered as a fresh build numbers them: the same cells slot by slot, then the moving ones.
+        let kinds = |store: &LightStore| -> Vec<(bool, u64)> {
+            (0..store.len() as u32)
+                .map(|s| {
+                    let r = store.get(s).expect("the live slots first");
+                    let (c, radius) = r.world_sphere();
+                    let moving = r.entity.index_u32() % 10 == 3;
+                    (moving, if moving { 0 } else { LightIndex::visit_order(c, radius) })
+                })
+                .collect()
+        };
+        assert_eq!(kinds(&store), kinds(&fresh));
+        // And a build after that keeps every slot again, the index following
+        // the moving lights (numbered by slot, not by cell) that moved far.
+        for l in lights.iter_mut().filter(|l| l.0.index_u32() % 10 == 3) {
+            l.1 += Vec3::new(0.0, 0.0, 150.0);
+        }
+        let before = slots(&store, &lights);
+        build(&mut store, &lights, &invalid);
+        assert_eq!(slots(&store, &lights), before);
+        check(&store, &lights);
     }
 
     /// A build numbers the slots in the order a query visits the cells,
