@@ -22,10 +22,18 @@
 //! forced, on a 100k-light level with a given share of its lights moving:
 //! the measurement behind the auto choice's thresholds.
 //!
-//! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--rebuild] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--layout a|b] [--count N] [--crossover]`
+//! `--exposure-fade` runs levels 5 and 7 (or the one `--level` names)
+//! through three exposure fades of 20 frames each, as an auto-exposure
+//! makes them: the auto path's light stages on still frames, on the
+//! frames of a fade, and on the frame after it that builds the indexed
+//! path's store again (the worst frame once the exposure settles); then the
+//! same fade with `CullPath::Indexed` forced, which builds the store on every
+//! frame of it.
+//!
+//! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--rebuild] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--layout a|b] [--count N] [--crossover] [--exposure-fade]`
 
 /// The command line, for `--help`.
-const USAGE: &str = "cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--rebuild] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--layout a|b] [--count N] [--crossover]";
+const USAGE: &str = "cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--rebuild] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--layout a|b] [--count N] [--crossover] [--exposure-fade]";
 
 use bevy_ecs::prelude::*;
 use lantern::prelude::*;
@@ -102,6 +110,7 @@ struct Tuning {
     exact_cells: bool,
     rebuild: bool,
     level: Option<u32>,
+    exposure_fade: bool,
 }
 
 impl Tuning {
@@ -229,6 +238,51 @@ fn level_lights_time(level: Level, path: CullPath, frames: usize) -> Duration {
     median(times)
 }
 
+/// `--exposure-fade`: the light stages of a level through three exposure
+/// fades, on the auto path and with `CullPath::Indexed` forced (see the module docs).
+fn exposure_fade(name: &str, level: Level) {
+    let ms = |d: Duration| format!("{:.2}ms", d.as_secs_f64() * 1e3);
+    for path in [CullPath::Auto, CullPath::Indexed] {
+        let mut a = level_app(level, true);
+        a.world_mut().resource_mut::<LightingSettings>().cull_path = path;
+        let (mut still, mut fading, mut settles) = (Vec::new(), Vec::new(), Vec::new());
+        let mut exposure = 1.0f32;
+        // Past the auto path's first store build.
+        for _ in 0..30 {
+            a.update();
+        }
+        for _ in 0..3 {
+            // 10 still frames, 20 of the fade, then 30 still: the worst of those is the settling build.
+            let mut after = Duration::ZERO;
+            for i in 0..60 {
+                if (10..30).contains(&i) {
+                    exposure *= 1.01;
+                    a.world_mut().resource_mut::<LightingSettings>().exposure = exposure;
+                }
+                a.update();
+                let t = a.world().resource::<LightingStats>().timings.lights();
+                match i {
+                    10..30 => fading.push(t),
+                    30.. => after = after.max(t),
+                    _ => {}
+                }
+                // Still: 20 frames or more after a fade.
+                if i >= 50 || i < 10 {
+                    still.push(t);
+                }
+            }
+            settles.push(after);
+        }
+        println!(
+            "{name:<16} {:<8} still {:>9}  fading {:>9}  the frame that settles (three fades) {}",
+            format!("{path:?}"),
+            ms(median(still)),
+            ms(median(fading)),
+            settles.iter().map(|&d| ms(d)).collect::<Vec<_>>().join(" ")
+        );
+    }
+}
+
 /// Where the indexed path stops paying: a 100k-light level in which a given
 /// share of the lights move every frame, each `Cull` path forced in turn.
 fn crossover(frames: usize) {
@@ -306,8 +360,20 @@ fn main() {
                 crossover(frames);
                 return;
             }
+            "--exposure-fade" => tune.exposure_fade = true,
             other => lantern_benches::usage_exit(USAGE, other),
         }
+    }
+    if tune.exposure_fade {
+        for (n, name, level) in [
+            (5, "5-static_level", Level::static_level()),
+            (7, "7-a_million", Level::a_million()),
+        ] {
+            if tune.level.is_none_or(|l| l == n) {
+                exposure_fade(name, level);
+            }
+        }
+        return;
     }
     if !with_layouts {
         levels(frames, tune);
