@@ -267,7 +267,7 @@ fn exposure_fade(name: &str, level: Level) {
                     _ => {}
                 }
                 // Still: 20 frames or more after a fade.
-                if i >= 50 || i < 10 {
+                if !(10..50).contains(&i) {
                     still.push(t);
                 }
             }
