@@ -222,6 +222,20 @@ pub struct LightStore {
     /// ... and, per slot, whether the build met its light, and whether that
     /// light changed on the build's frame (`UNSEEN`, `STILL`, `MOVING`).
     build_marks: Vec<u8>,
+    /// The slots are as the last build numbered them: none taken or freed
+    /// since, no still light's record changed outside a build.
+    orderly: bool,
+    /// The first slot of the lights the last build found changed (the still
+    /// ones before it, in cell order).
+    moving_from: usize,
+    /// During a build: a slot was taken or freed, a still light's bound
+    /// changed, or a light changed from still to moving or back, so the
+    /// slots are to be numbered again ([`Self::finish_build`]).
+    build_reorder: bool,
+    /// Whether the last build kept every slot and every still light's index
+    /// entry as they were (`finish_build`'s short way).
+    #[cfg(test)]
+    last_build_kept: bool,
 }
 
 /// A [`LightStore::build_marks`] entry: a slot whose light the build has not met...
@@ -317,6 +331,8 @@ impl LightStore {
         self.generation += 1;
         self.build_key = None;
         self.building = false;
+        self.orderly = false;
+        self.moving_from = 0;
     }
 
     /// Makes room for `lights` records in all (a build knows the count up front).
@@ -338,6 +354,7 @@ impl LightStore {
         self.invalid_count = 0;
         self.build_marks.clear();
         self.build_marks.resize(self.records.len(), UNSEEN);
+        self.build_reorder = !self.orderly;
     }
 
     /// [`Self::set`] during a build; `moving`: the light changed on this
@@ -349,7 +366,27 @@ impl LightStore {
         state: Result<LightRecord, LightingError>,
         moving: bool,
     ) {
-        if let Some(slot) = self.set(kind, entity, state) {
+        let old = self
+            .slot(kind, entity)
+            .map(|s| (s, self.records[s as usize].world_sphere()));
+        let slot = self.set(kind, entity, state);
+        match (old, slot) {
+            (Some((s, sphere)), Some(t)) if s == t => {
+                // Numbered by cell while still, by slot while moving: the
+                // order holds while a still light's bound stays and no light
+                // turns still or moving.
+                let was_moving = s as usize >= self.moving_from;
+                let bits = |(c, r): (Vec3, f32)| (c.to_array().map(f32::to_bits), r.to_bits());
+                if was_moving != moving || !moving && bits(sphere) != bits(self.records[t as usize].world_sphere()) {
+                    self.build_reorder = true;
+                }
+            }
+            // Neither stored before nor now (an invalid light).
+            (None, None) => {}
+            // A slot taken or freed.
+            _ => self.build_reorder = true,
+        }
+        if let Some(slot) = slot {
             let i = slot as usize;
             if self.build_marks.len() <= i {
                 self.build_marks.resize(i + 1, UNSEEN);
@@ -375,13 +412,28 @@ impl LightStore {
     /// that changed. Otherwise the records are permuted in place and indexed
     /// again from scratch, in their new order.
     pub(super) fn finish_build(&mut self) {
-        self.building = false;
         let marks = std::mem::take(&mut self.build_marks);
         let met = |s: usize| marks.get(s).copied().unwrap_or(UNSEEN);
         for s in 0..self.records.len() {
             if self.live[s] && met(s) == UNSEEN {
                 self.remove_slot(s as u32);
+                self.build_reorder = true;
             }
+        }
+        self.building = false;
+        self.orderly = true;
+        #[cfg(test)]
+        {
+            self.last_build_kept = !self.build_reorder;
+        }
+        if !self.build_reorder {
+            // Every slot as the last build numbered it, no still light's
+            // bound changed: only the moving lights' index entries follow.
+            for slot in self.moving_from..self.stored {
+                let (center, radius) = self.records[slot].world_sphere();
+                self.index.set(slot as u32, center, radius);
+            }
+            return;
         }
         // The live slots by where a query meets them, then the moving ones
         // in the order the change scan meets them, the free ones last.
@@ -402,6 +454,7 @@ impl LightStore {
             .collect();
         order.sort_unstable();
         let live = self.stored;
+        self.moving_from = order[..live].partition_point(|&(key, _)| key < 1 << 63);
         let in_place = (0u32..).zip(&order[..live]).all(|(i, &(_, s))| s == i);
         if in_place {
             drop(order);
@@ -471,6 +524,8 @@ impl LightStore {
                 if !self.building {
                     let (center, radius) = record.world_sphere();
                     self.index.set(slot, center, radius);
+                    // A still light changed: the next build numbers the slots again.
+                    self.orderly &= slot as usize >= self.moving_from;
                 }
                 self.records[slot as usize] = record;
                 Some(slot)
@@ -495,6 +550,7 @@ impl LightStore {
     }
 
     fn allocate(&mut self, kind: StoredKind, entity: Entity) -> u32 {
+        self.orderly &= self.building;
         let slot = self.free.pop().unwrap_or_else(|| {
             self.records.push(LightRecord {
                 entity,
@@ -526,6 +582,7 @@ impl LightStore {
     /// Frees a live slot (and its entity's entry in the slot map, unless the
     /// entity index has since been given to another entity's light).
     fn remove_slot(&mut self, slot: u32) {
+        self.orderly &= self.building;
         let r = &self.records[slot as usize];
         let (kind, i) = (r.kind() as usize, r.entity.index_u32() as usize);
         if let Some(slots) = self.slot_of.get_mut(i)
@@ -597,7 +654,7 @@ mod tests {
         let live: Vec<u32> = store.live_slots().collect();
         assert_eq!(found, live, "the index holds every live slot once");
         // Each in the cell that holds its centre.
-        for &(e, p, _) in lights.iter().step_by(13) {
+        for &(e, p, _) in lights {
             let slot = store.slot(StoredKind::Point, e).expect("a stored light");
             let mut near = Vec::new();
             store.index().query(|_| (p - 0.01, p + 0.01), |_, _| true, &mut near);
@@ -614,9 +671,19 @@ mod tests {
 
     /// A whole build: `lights` valid, `invalid` not, every tenth entity index changed on the build's frame.
     fn build(store: &mut LightStore, lights: &[(Entity, Vec3, f32)], invalid: &[Entity]) {
+        build_moving(store, lights, invalid, |e| e.index_u32() % 10 == 3);
+    }
+
+    /// [`build`] with the lights `moving` says changed on the build's frame.
+    fn build_moving(
+        store: &mut LightStore,
+        lights: &[(Entity, Vec3, f32)],
+        invalid: &[Entity],
+        moving: impl Fn(Entity) -> bool,
+    ) {
         store.begin_build();
         for &(e, p, r) in lights {
-            store.build_set(StoredKind::Point, e, Ok(record(e, p, r)), e.index_u32() % 10 == 3);
+            store.build_set(StoredKind::Point, e, Ok(record(e, p, r)), moving(e));
         }
         for &e in invalid {
             store.build_set(StoredKind::Point, e, broken(e), false);
@@ -650,8 +717,10 @@ mod tests {
                 .map(|l| store.slot(StoredKind::Point, l.0).unwrap())
                 .collect()
         };
+        assert!(!store.last_build_kept, "a build from an empty store numbers its slots");
         let before = slots(&store, &lights);
         build(&mut store, &lights, &invalid);
+        assert!(store.last_build_kept, "nothing changed");
         assert_eq!(
             slots(&store, &lights),
             before,
@@ -678,6 +747,7 @@ mod tests {
         lights.extend(invalid.drain(..5).map(|e| (e, Vec3::new(-60.0, 1.0, 60.0), 1.0)));
         invalid.extend(lights.drain(1000..1010).map(|l| l.0));
         build(&mut store, &lights, &invalid);
+        assert!(!store.last_build_kept, "lights moved, came and went");
         check(&store, &lights);
         assert!(
             gone.iter()
@@ -688,8 +758,12 @@ mod tests {
             None,
             "the old entity of a reused index is gone"
         );
-        let mut fresh = LightStore::default();
-        build(&mut fresh, &lights, &invalid);
+        let fresh_of = |lights: &[(Entity, Vec3, f32)], invalid: &[Entity]| {
+            let mut fresh = LightStore::default();
+            build(&mut fresh, lights, invalid);
+            fresh
+        };
+        let fresh = fresh_of(&lights, &invalid);
         assert_eq!(store.len(), fresh.len());
         assert_eq!(store.invalid_len(), fresh.invalid_len());
         let mut errors: Vec<Entity> = store.invalid.keys().copied().collect();
@@ -716,8 +790,47 @@ mod tests {
         }
         let before = slots(&store, &lights);
         build(&mut store, &lights, &invalid);
+        assert!(store.last_build_kept, "only moving lights moved");
         assert_eq!(slots(&store, &lights), before);
         check(&store, &lights);
+        // A still light moved while the store was stale: the build sees it
+        // and numbers the slots again.
+        lights[7].1 += Vec3::new(0.0, 0.0, 70.0);
+        assert!(lights[7].0.index_u32() % 10 != 3);
+        build(&mut store, &lights, &invalid);
+        assert!(!store.last_build_kept, "a still light moved");
+        check(&store, &lights);
+        assert_eq!(kinds(&store), kinds(&fresh_of(&lights, &invalid)));
+        // Lights gone while the store was stale, nothing else: the slots close up.
+        lights.truncate(lights.len() - 40);
+        lights.drain(10..30);
+        build(&mut store, &lights, &invalid);
+        assert!(!store.last_build_kept, "lights went");
+        check(&store, &lights);
+        assert_eq!(kinds(&store), kinds(&fresh_of(&lights, &invalid)));
+        // A still light changed on the build's frame, far: it joins the moving ones.
+        let turned = lights[9].0;
+        assert!(turned.index_u32() % 10 != 3);
+        lights[9].1 += Vec3::new(-80.0, 0.0, 0.0);
+        build_moving(&mut store, &lights, &invalid, |e| {
+            e.index_u32() % 10 == 3 || e == turned
+        });
+        assert!(!store.last_build_kept, "a still light turned moving");
+        check(&store, &lights);
+        build(&mut store, &lights, &invalid);
+        assert!(!store.last_build_kept, "and back");
+        check(&store, &lights);
+        assert_eq!(kinds(&store), kinds(&fresh_of(&lights, &invalid)));
+        // A still light changed between builds, as the indexed path changes
+        // it: the next build numbers the slots again, by its new cell.
+        let l = &mut lights[5];
+        assert!(l.0.index_u32() % 10 != 3);
+        l.1 += Vec3::new(90.0, 0.0, 0.0);
+        store.set(StoredKind::Point, l.0, Ok(record(l.0, l.1, l.2)));
+        build(&mut store, &lights, &invalid);
+        assert!(!store.last_build_kept, "a still light moved since the last build");
+        check(&store, &lights);
+        assert_eq!(kinds(&store), kinds(&fresh_of(&lights, &invalid)));
     }
 
     /// A build numbers the slots in the order a query visits the cells,
