@@ -111,6 +111,22 @@ impl LightRecord {
         let b = self.bound(self.position(), |v| v);
         (b.center, b.radius)
     }
+
+    /// The bits of what the world-space bound is made from (position,
+    /// direction, reach, outer angle): equal bits, equal bounds.
+    fn bound_bits(&self) -> [u32; 8] {
+        let [p, d] = [self.gpu.position, self.gpu.direction].map(|v| v.map(f32::to_bits));
+        [
+            p[0],
+            p[1],
+            p[2],
+            d[0],
+            d[1],
+            d[2],
+            self.reach.to_bits(),
+            self.outer.to_bits(),
+        ]
+    }
 }
 
 /// The radius of a light's bound: its range, or the distance past which it adds less than `E_min`.
@@ -368,16 +384,15 @@ impl LightStore {
     ) {
         let old = self
             .slot(kind, entity)
-            .map(|s| (s, self.records[s as usize].world_sphere()));
+            .map(|s| (s, self.records[s as usize].bound_bits()));
         let slot = self.set(kind, entity, state);
         match (old, slot) {
-            (Some((s, sphere)), Some(t)) if s == t => {
+            (Some((s, bits)), Some(t)) if s == t => {
                 // Numbered by cell while still, by slot while moving: the
                 // order holds while a still light's bound stays and no light
                 // turns still or moving.
                 let was_moving = s as usize >= self.moving_from;
-                let bits = |(c, r): (Vec3, f32)| (c.to_array().map(f32::to_bits), r.to_bits());
-                if was_moving != moving || !moving && bits(sphere) != bits(self.records[t as usize].world_sphere()) {
+                if was_moving != moving || !moving && bits != self.records[t as usize].bound_bits() {
                     self.build_reorder = true;
                 }
             }
