@@ -355,7 +355,9 @@ impl LightStore {
     pub(super) fn reserve(&mut self, lights: usize) {
         self.records.reserve(lights.saturating_sub(self.records.len()));
         self.live.reserve(lights.saturating_sub(self.live.len()));
-        self.index.reserve(lights, lights / 4);
+        // The cell map grows to the cells a build uses (a quarter of the
+        // lights, reserved once, was ten times the cells of a million lights over 1 km²).
+        self.index.reserve(lights, 0);
     }
 
     /// Starts a build of the whole store: every light is to be stored again
