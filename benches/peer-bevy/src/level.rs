@@ -54,10 +54,20 @@ fn time(app: &mut App) -> Duration {
     t.elapsed()
 }
 
+/// The level scenes' camera: vertical field of view (radians), near and far planes.
+const LEVEL_FOV: f32 = 1.0;
+const LEVEL_NEAR: f32 = 0.1;
+const LEVEL_FAR: f32 = 100.0;
+
 /// Runs scenes 5 and 6 and prints their table.
 pub fn run(args: &Args) {
     println!();
+    let grid = LightingSettings::default().grid;
     println!("## level scenes (light_cost's 5 and 6); median ms per frame; added = update - update without lighting");
+    println!(
+        "# these scenes: fov {LEVEL_FOV} rad, near {LEVEL_NEAR}, far {LEVEL_FAR}; Lantern's default grid {}x{}x{} first slice {} (not --grid), Bevy's config from it",
+        grid.x, grid.y, grid.z, grid.first_slice_depth
+    );
     println!(
         "{:<18} {:<8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>6} {:>8}",
         "scene", "side", "stage", "other", "update", "bare upd", "added", "visible", "kept", "pairs"
@@ -81,9 +91,9 @@ fn run_level(name: &str, level: Level, args: &Args) {
     let grid = lantern.world().resource::<LightingSettings>().grid;
     let camera = CameraSpec {
         translation: Vec3::new(0.0, 2.0, 0.0),
-        fov: 1.0,
-        near: 0.1,
-        far: 100.0,
+        fov: LEVEL_FOV,
+        near: LEVEL_NEAR,
+        far: LEVEL_FAR,
         speed: level.camera_speed,
     };
     let config =
