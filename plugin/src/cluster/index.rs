@@ -130,11 +130,11 @@ struct Level {
 }
 
 impl Level {
-    /// The list of cell `key` (coordinates `c`), made if the cell was empty
-    /// (and entered in the table, or the table rebuilt; `bulk`: dropped
-    /// instead, for [`LightIndex::end_bulk`] to build once).
-    fn list_for(&mut self, key: u64, c: [i32; 3], bulk: bool) -> &mut Vec<u32> {
-        let i = match self.cells.get(&key) {
+    /// The place in `lists` of cell `key`'s list (coordinates `c`), made if
+    /// the cell was empty (and entered in the table, or the table rebuilt;
+    /// `bulk`: dropped instead, for [`LightIndex::end_bulk`] to build once).
+    fn list_for(&mut self, key: u64, c: [i32; 3], bulk: bool) -> u32 {
+        match self.cells.get(&key) {
             Some(&i) => i,
             None => {
                 let i = self.free.pop().unwrap_or_else(|| {
@@ -149,8 +149,7 @@ impl Level {
                 }
                 i
             }
-        };
-        &mut self.lists[i as usize]
+        }
     }
 
     /// A new table over the used box grown by an eighth of its extent on
@@ -192,6 +191,10 @@ pub struct LightIndex {
     locs: Vec<Loc>,
     /// Between [`Self::begin_bulk`] and [`Self::end_bulk`].
     bulk: bool,
+    /// During a bulk insert: the level, key and list of the cell the last
+    /// id went to, for the next id of the same cell (a build inserts its
+    /// records in cell order) to skip the hash lookup.
+    last_cell: Option<(u8, u64, u32)>,
 }
 
 impl Default for LightIndex {
@@ -201,6 +204,7 @@ impl Default for LightIndex {
             huge: Vec::new(),
             locs: Vec::new(),
             bulk: false,
+            last_cell: None,
         }
     }
 }
@@ -276,11 +280,13 @@ impl LightIndex {
     /// instead of being grown again and again as the inserts spread.
     pub fn begin_bulk(&mut self) {
         self.bulk = true;
+        self.last_cell = None;
     }
 
     /// Ends [`Self::begin_bulk`]: each level's table built, where compact enough.
     pub fn end_bulk(&mut self) {
         self.bulk = false;
+        self.last_cell = None;
         for l in &mut self.levels {
             l.dense_retry = 0;
             l.rebuild_dense();
@@ -295,6 +301,7 @@ impl LightIndex {
         self.huge.clear();
         self.locs.clear();
         self.bulk = false;
+        self.last_cell = None;
     }
 
     /// Where a bound goes: its level, its cell's key and coordinates (the
@@ -345,7 +352,15 @@ impl LightIndex {
             }
             l.lo = [0, 1, 2].map(|a| l.lo[a].min(c[a]));
             l.hi = [0, 1, 2].map(|a| l.hi[a].max(c[a]));
-            let cell = l.list_for(key, c, self.bulk);
+            let i = match self.last_cell {
+                Some((lv, k, i)) if (lv, k) == (level, key) => i,
+                _ => {
+                    let i = l.list_for(key, c, self.bulk);
+                    self.last_cell = self.bulk.then_some((level, key, i));
+                    i
+                }
+            };
+            let cell = &mut l.lists[i as usize];
             cell.push(id);
             cell.len() - 1
         };
@@ -359,6 +374,10 @@ impl LightIndex {
     /// Takes `id` out of the index (nothing if it is not in it).
     pub fn remove(&mut self, id: u32) {
         let Some(&loc) = self.locs.get(id as usize) else { return };
+        if loc.level != ABSENT {
+            // Its cell may empty and its list go to another cell.
+            self.last_cell = None;
+        }
         let (list, cell) = match loc.level {
             ABSENT => return,
             HUGE => (&mut self.huge, None),
@@ -604,6 +623,64 @@ mod tests {
         for c in [[0, 0, 0], [-1, 5, -7], [1 << 19, -(1 << 19), 3]] {
             assert_eq!(coords_of(pack(c)), c);
         }
+    }
+
+    /// Inserts, moves and removals between `begin_bulk` and `end_bulk`
+    /// (where an insert next to the last one into the same cell skips the
+    /// hash lookup) leave the index as they leave it one by one: the same
+    /// ids in every cell, also when a cell empties (its id moved to another
+    /// cell, to the list of bounds too large for the grid, or removed) and
+    /// then takes an id again.
+    #[test]
+    fn bulk_inserts_leave_what_single_inserts_leave() {
+        let mut rnd = Rng(11);
+        let (mut bulk, mut single) = (LightIndex::default(), LightIndex::default());
+        bulk.begin_bulk();
+        let cell = |i: u32| Vec3::new((i % 4) as f32 * 8.0 + 1.0, 1.0, (i / 4 % 3) as f32 * 8.0 + 1.0);
+        for step in 0..20_000u32 {
+            let id = (rnd.f() * 300.0) as u32;
+            let r = match step % 97 {
+                0 => f32::INFINITY,
+                1 => 1e9,
+                _ => 0.5 + rnd.f() * 3.0,
+            };
+            let p = cell((rnd.f() * 12.0) as u32);
+            for index in [&mut bulk, &mut single] {
+                if step % 13 == 5 {
+                    index.remove(id);
+                } else {
+                    index.set(id, p, r);
+                }
+            }
+        }
+        // The sequence the cached cell must not survive: a cell emptied by a
+        // move to the huge list, then given an id again.
+        for index in [&mut bulk, &mut single] {
+            for id in 0..300 {
+                index.remove(id);
+            }
+            index.set(1, cell(0), 1.0);
+            index.set(1, cell(0), 1e9);
+            index.set(2, cell(0), 1.0);
+            index.set(3, cell(5), 1.0);
+            index.remove(3);
+            index.set(4, cell(5), 1.0);
+        }
+        bulk.end_bulk();
+        for i in 0..12 {
+            let p = cell(i);
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            bulk.query(|_| (p - 0.1, p + 0.1), |_, _| true, &mut a);
+            single.query(|_| (p - 0.1, p + 0.1), |_, _| true, &mut b);
+            a.sort_unstable();
+            b.sort_unstable();
+            assert_eq!(a, b, "cell {i}");
+        }
+        let mut all = Vec::new();
+        bulk.query(|_| (Vec3::splat(-1e3), Vec3::splat(1e3)), |_, _| true, &mut all);
+        all.sort_unstable();
+        assert_eq!(all, [1, 2, 4]);
+        assert_eq!(bulk.len(), 3);
     }
 
     /// A query with a sphere test returns a superset of the bounds that touch the sphere,
