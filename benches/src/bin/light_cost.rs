@@ -30,10 +30,16 @@
 //! same fade with `CullPath::Indexed` forced, which builds the store on every
 //! frame of it.
 //!
-//! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--rebuild] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--layout a|b] [--count N] [--crossover] [--exposure-fade]`
+//! `--store-builds` times the indexed path's store builds alone on levels 5
+//! and 7 (or the one `--level` names), `CullPath::Indexed` forced: `Cull`
+//! on frames that build it from an empty store (`LightStore::clear` before
+//! the frame), and on frames with a new exposure, which build it over the
+//! last build (medians of `--frames`, at most 40 for level 5 and 10 for 7).
+//!
+//! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--rebuild] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--layout a|b] [--count N] [--crossover] [--exposure-fade] [--store-builds]`
 
 /// The command line, for `--help`.
-const USAGE: &str = "cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--rebuild] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--layout a|b] [--count N] [--crossover] [--exposure-fade]";
+const USAGE: &str = "cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--rebuild] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--layout a|b] [--count N] [--crossover] [--exposure-fade] [--store-builds]";
 
 use bevy_ecs::prelude::*;
 use lantern::prelude::*;
@@ -111,6 +117,7 @@ struct Tuning {
     rebuild: bool,
     level: Option<u32>,
     exposure_fade: bool,
+    store_builds: bool,
 }
 
 impl Tuning {
@@ -283,6 +290,30 @@ fn exposure_fade(name: &str, level: Level) {
     }
 }
 
+/// `--store-builds`: `Cull`'s time on frames that build the store from an
+/// empty one, and on frames with a new exposure (see the module docs).
+fn store_builds(name: &str, level: Level, frames: usize) {
+    let mut a = level_app(level, true);
+    a.world_mut().resource_mut::<LightingSettings>().cull_path = CullPath::Indexed;
+    a.update();
+    let cull = |a: &bevy_app::App| a.world().resource::<LightingStats>().timings.cull;
+    let (mut empty, mut over) = (Vec::new(), Vec::new());
+    for i in 0..frames {
+        a.world_mut().resource_mut::<LightStore>().clear();
+        a.update();
+        empty.push(cull(&a));
+        a.world_mut().resource_mut::<LightingSettings>().exposure = 1.0 + 0.01 * (i + 1) as f32;
+        a.update();
+        over.push(cull(&a));
+    }
+    let ms = |d: Duration| format!("{:.2}ms", d.as_secs_f64() * 1e3);
+    println!(
+        "{name:<16} Cull building the store from an empty one {:>9}, over the last build (a new exposure) {:>9}  (medians of {frames})",
+        ms(median(empty)),
+        ms(median(over))
+    );
+}
+
 /// Where the indexed path stops paying: a 100k-light level in which a given
 /// share of the lights move every frame, each `Cull` path forced in turn.
 fn crossover(frames: usize) {
@@ -361,8 +392,20 @@ fn main() {
                 return;
             }
             "--exposure-fade" => tune.exposure_fade = true,
+            "--store-builds" => tune.store_builds = true,
             other => lantern_benches::usage_exit(USAGE, other),
         }
+    }
+    if tune.store_builds {
+        for (n, name, level, most) in [
+            (5, "5-static_level", Level::static_level(), 40),
+            (7, "7-a_million", Level::a_million(), 10),
+        ] {
+            if tune.level.is_none_or(|l| l == n) {
+                store_builds(name, level, frames.min(most));
+            }
+        }
+        return;
     }
     if tune.exposure_fade {
         for (n, name, level) in [
