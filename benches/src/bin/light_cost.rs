@@ -245,10 +245,14 @@ fn level_lights_time(level: Level, path: CullPath, frames: usize) -> Duration {
     median(times)
 }
 
+/// A duration as milliseconds, two decimals.
+fn ms(d: Duration) -> String {
+    format!("{:.2}ms", d.as_secs_f64() * 1e3)
+}
+
 /// `--exposure-fade`: the light stages of a level through three exposure
 /// fades, on the auto path and with `CullPath::Indexed` forced (see the module docs).
 fn exposure_fade(name: &str, level: Level) {
-    let ms = |d: Duration| format!("{:.2}ms", d.as_secs_f64() * 1e3);
     for path in [CullPath::Auto, CullPath::Indexed] {
         let mut a = level_app(level, true);
         a.world_mut().resource_mut::<LightingSettings>().cull_path = path;
@@ -306,7 +310,6 @@ fn store_builds(name: &str, level: Level, frames: usize) {
         a.update();
         over.push(cull(&a));
     }
-    let ms = |d: Duration| format!("{:.2}ms", d.as_secs_f64() * 1e3);
     println!(
         "{name:<16} Cull building the store from an empty one {:>9}, over the last build (a new exposure) {:>9}  (medians of {frames})",
         ms(median(empty)),

@@ -27,7 +27,7 @@
 //!    comes out bit-identical whichever path found it. `Rank` then orders the
 //!    visible lights by keys both paths share.
 
-use super::light_store::{BUILD_AHEAD, LightStore, StoredKind, point_record, spot_record};
+use super::light_store::{LightStore, StoredKind, point_record, spot_record};
 use super::pack::start_records;
 use super::{Candidate, ViewState, ViewportSize, VisibleLights};
 use crate::cluster::ClusterLayout;
@@ -313,13 +313,11 @@ impl IndexedLights<'_, '_> {
             for (e, l, t) in points {
                 let moved = l.is_changed() || t.is_changed();
                 changed += usize::from(moved);
-                store.prefetch_entity(StoredKind::Point, e.index_u32().wrapping_add(BUILD_AHEAD));
                 store.build_set(StoredKind::Point, e, point_record(e, &l, &t, exposure, e_min), moved);
             }
             for (e, l, t) in spots {
                 let moved = l.is_changed() || t.is_changed();
                 changed += usize::from(moved);
-                store.prefetch_entity(StoredKind::Spot, e.index_u32().wrapping_add(BUILD_AHEAD));
                 store.build_set(StoredKind::Spot, e, spot_record(e, &l, &t, exposure, e_min), moved);
             }
             store.finish_build();

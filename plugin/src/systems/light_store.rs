@@ -47,7 +47,7 @@ use glam::{Vec3, Vec4};
 
 /// How many entity indices ahead of the light it stores a build prefetches
 /// the stored record ([`LightStore::prefetch_entity`]).
-pub(super) const BUILD_AHEAD: u32 = 16;
+const BUILD_AHEAD: u32 = 16;
 
 /// No slot: an entity index without a stored light of that kind.
 const NO_SLOT: u32 = u32::MAX;
@@ -307,12 +307,12 @@ impl LightStore {
     }
 
     /// [`Self::prefetch`] for the `kind` light of the entity with index
-    /// `index`, if the store holds one. A build calls it for the entity
-    /// index [`BUILD_AHEAD`] past the light it stores: the ECS hands out the
-    /// lights of one table in the order they were spawned, usually with
-    /// consecutive indices, while the records are in the index's cell order.
+    /// `index`, if the store holds one. [`Self::build_set`] calls it for the
+    /// entity index [`BUILD_AHEAD`] past the light it stores: the ECS hands
+    /// out the lights of one table in the order they were spawned, usually
+    /// with consecutive indices, while the records are in the index's cell order.
     #[inline(always)]
-    pub(super) fn prefetch_entity(&self, kind: StoredKind, index: u32) {
+    fn prefetch_entity(&self, kind: StoredKind, index: u32) {
         if let Some(slots) = self.slot_of.get(index as usize) {
             self.prefetch(slots[kind as usize]);
         }
@@ -384,6 +384,7 @@ impl LightStore {
         state: Result<LightRecord, LightingError>,
         moving: bool,
     ) {
+        self.prefetch_entity(kind, entity.index_u32().wrapping_add(BUILD_AHEAD));
         let old = self
             .slot(kind, entity)
             .map(|s| (s, self.records[s as usize].bound_bits()));
@@ -473,17 +474,9 @@ impl LightStore {
         let live = self.stored;
         self.moving_from = order[..live].partition_point(|&(key, _)| key < 1 << 63);
         let in_place = (0u32..).zip(&order[..live]).all(|(i, &(_, s))| s == i);
-        if in_place {
-            drop(order);
-            self.index.begin_bulk();
-            for (slot, r) in (0u32..).zip(&self.records[..live]) {
-                let (center, radius) = r.world_sphere();
-                self.index.set(slot, center, radius);
-            }
-            self.index.end_bulk();
-        } else {
+        if !in_place {
             // Slot `i` takes the record in slot `order[i]`: each cycle of the
-            // permutation moved through one held record.
+            // permutation moved through one held record. The index starts afresh.
             const MOVED: u32 = u32::MAX;
             let mut from: Vec<u32> = order.iter().map(|&(_, s)| s).collect();
             drop(order);
@@ -504,14 +497,15 @@ impl LightStore {
                 }
             }
             self.index.clear();
-            self.index.begin_bulk();
-            for (slot, r) in (0u32..).zip(&self.records[..live]) {
-                self.slot_of[r.entity.index_u32() as usize][r.kind() as usize] = slot;
-                let (center, radius) = r.world_sphere();
-                self.index.set(slot, center, radius);
-            }
-            self.index.end_bulk();
         }
+        // In place, the index keeps its entries and follows the bounds that changed.
+        self.index.begin_bulk();
+        for (slot, r) in (0u32..).zip(&self.records[..live]) {
+            self.slot_of[r.entity.index_u32() as usize][r.kind() as usize] = slot;
+            let (center, radius) = r.world_sphere();
+            self.index.set(slot, center, radius);
+        }
+        self.index.end_bulk();
         self.live.iter_mut().enumerate().for_each(|(s, l)| *l = s < live);
         self.free.clear();
         self.free.extend((live as u32..self.records.len() as u32).rev());
@@ -679,6 +673,23 @@ mod tests {
         }
     }
 
+    /// 3,000 point lights over 400 m × 400 m, entities 1 to 3,000: mostly
+    /// small, some for the coarser levels, one too large for the grid.
+    fn scattered(seed: u64) -> Vec<(Entity, Vec3, f32)> {
+        let mut rnd = xorshift_unit(seed);
+        (0..3000u32)
+            .map(|i| {
+                let p = Vec3::new(rnd() * 400.0 - 200.0, rnd() * 5.0, rnd() * 400.0 - 200.0);
+                let r = match i % 50 {
+                    0 => 40.0,
+                    1 if i == 1 => 1e9,
+                    _ => 0.3 + rnd() * 2.7,
+                };
+                (Entity::from_raw_u32(i + 1).unwrap(), p, r)
+            })
+            .collect()
+    }
+
     fn broken(entity: Entity) -> Result<LightRecord, LightingError> {
         Err(LightingError::NonFinite {
             entity,
@@ -716,14 +727,7 @@ mod tests {
     /// lights where they belong, the errors found again, the index right.
     #[test]
     fn a_build_over_the_last_one_matches_a_build_from_nothing() {
-        let mut rnd = xorshift_unit(0x5e_ed);
-        let mut lights: Vec<(Entity, Vec3, f32)> = (0..3000u32)
-            .map(|i| {
-                let p = Vec3::new(rnd() * 400.0 - 200.0, rnd() * 5.0, rnd() * 400.0 - 200.0);
-                let r = if i % 50 == 0 { 40.0 } else { 0.3 + rnd() * 2.7 };
-                (Entity::from_raw_u32(i + 1).unwrap(), p, r)
-            })
-            .collect();
+        let mut lights = scattered(0x5e_ed);
         let mut invalid: Vec<Entity> = (0..20).map(|i| Entity::from_raw_u32(5000 + i).unwrap()).collect();
         let mut store = LightStore::default();
         build(&mut store, &lights, &invalid);
@@ -818,6 +822,19 @@ mod tests {
         assert!(!store.last_build_kept, "a still light moved");
         check(&store, &lights);
         assert_eq!(kinds(&store), kinds(&fresh_of(&lights, &invalid)));
+        // A new light that changed on the build's frame (its slot after the
+        // others, in order) while the moving lights moved far: the slots
+        // stay, and the index follows the moved bounds.
+        let newcomer = Entity::from_raw_u32(9003).unwrap();
+        lights.push((newcomer, Vec3::new(5.0, 1.0, 5.0), 1.0));
+        for l in lights.iter_mut().filter(|l| l.0.index_u32() % 10 == 3) {
+            l.1 += Vec3::new(0.0, 0.0, -120.0);
+        }
+        let before = slots(&store, &lights[..lights.len() - 1]);
+        build(&mut store, &lights, &invalid);
+        assert!(!store.last_build_kept, "a light came");
+        assert_eq!(slots(&store, &lights[..lights.len() - 1]), before, "in place");
+        check(&store, &lights);
         // Lights gone while the store was stale, nothing else: the slots close up.
         lights.truncate(lights.len() - 40);
         lights.drain(10..30);
@@ -855,19 +872,7 @@ mod tests {
     /// store goes on as before after it: moves, removals, reused slots.
     #[test]
     fn a_build_numbers_the_slots_in_cell_order() {
-        let mut rnd = xorshift_unit(0xb0_11d);
-        let mut lights: Vec<(Entity, Vec3, f32)> = (0..3000u32)
-            .map(|i| {
-                let p = Vec3::new(rnd() * 400.0 - 200.0, rnd() * 5.0, rnd() * 400.0 - 200.0);
-                // Mostly small, some for the coarser levels, one too large for the grid.
-                let r = match i % 50 {
-                    0 => 40.0,
-                    1 if i == 1 => 1e9,
-                    _ => 0.3 + rnd() * 2.7,
-                };
-                (Entity::from_raw_u32(i + 1).unwrap(), p, r)
-            })
-            .collect();
+        let mut lights = scattered(0xb0_11d);
         let mut store = LightStore::default();
         store.begin_build();
         // Every tenth light changed on the build's frame.
