@@ -452,6 +452,15 @@ pub fn exposed_too_large(entity: Entity, intensity: f32) -> LightingError {
 
 const EXPOSED: &str = "diffuse/specular × exposure";
 
+/// Whether the error is a colour times the exposure out of range
+/// ([`exposed_too_large`]): another exposure can mend it, or cause it.
+pub fn follows_exposure(error: &LightingError) -> bool {
+    matches!(
+        error,
+        LightingError::TooLarge { field: EXPOSED, .. } | LightingError::Overflow { field: EXPOSED, .. }
+    )
+}
+
 /// Checks the light record the GPU reads (exposed colours, `1 / range`,
 /// camera-relative position): finite inputs can still overflow there.
 ///

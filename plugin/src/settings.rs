@@ -346,6 +346,11 @@ pub struct LightingStats {
     pub lights_changed: Option<usize>,
     /// `Cull` took the indexed path this frame (see [`CullPath`]).
     pub indexed: bool,
+    /// The indexed path built its whole light store this frame (the frame
+    /// that costs it most): on entering the path, after a new `E_min`, or
+    /// after a new exposure that the stored lights cannot take (see
+    /// [`LightStore::takes_exposure`](crate::LightStore::takes_exposure)).
+    pub store_built: bool,
     /// Drawable entities rejected because their material is invalid.
     pub materials_invalid: usize,
     /// Drawable entities rejected because their transform is not finite, or

@@ -49,9 +49,25 @@ fn app(path: CullPath, threads: usize) -> App {
     app
 }
 
+thread_local! {
+    /// The share of the random lights (and of the random range edits) with
+    /// an infinite range, whose reach follows the exposure: 0.1, unless a
+    /// test sets it (each test runs on its own thread).
+    static RANGELESS: std::cell::Cell<f32> = const { std::cell::Cell::new(0.1) };
+}
+
+/// No range with probability `share`, else a range in `[lo, lo + span)`.
+fn random_range(rng: &mut Rng, share: f32, lo: f32, span: f32) -> Option<f32> {
+    if rng.f() < share {
+        None
+    } else {
+        Some(lo + rng.f() * span)
+    }
+}
+
 fn random_light(rng: &mut Rng, e: &mut EntityWorldMut) {
     let color = Vec3::new(rng.f(), rng.f(), rng.f()) * 3.0;
-    let range = if rng.f() < 0.1 { None } else { Some(0.3 + rng.f() * 6.0) };
+    let range = random_range(rng, RANGELESS.get(), 0.3, 6.0);
     if rng.f() < 0.3 {
         let outer = rng.f() * 1.5;
         e.insert(SpotLight {
@@ -100,11 +116,7 @@ fn step(world: &mut World, rng: &mut Rng, lights: &mut Vec<Entity>) {
         }
         6 if !lights.is_empty() => {
             let e = pick(rng, lights);
-            let range = if rng.f() < 0.2 {
-                None
-            } else {
-                Some(0.1 + rng.f() * 10.0)
-            };
+            let range = random_range(rng, 2.0 * RANGELESS.get(), 0.1, 10.0);
             if let Some(mut l) = world.get_mut::<PointLight>(e) {
                 l.range = range;
             } else if let Some(mut s) = world.get_mut::<SpotLight>(e) {
@@ -278,6 +290,34 @@ fn replace_one(world: &mut World, rng: &mut Rng, lights: &mut Vec<Entity>, rests
     rests.push(world.get::<Transform>(*lights.last().unwrap()).unwrap().translation);
 }
 
+/// One frame's changes of the random sequence: spawns first, then a few
+/// random changes per frame; every tenth frame nothing changes; in frames
+/// `burst_at..burst_at + 3` of every 100, most lights move.
+fn random_frame(world: &mut World, rng: &mut Rng, lights: &mut Vec<Entity>, frame: usize, burst_at: usize) {
+    let changes = if frame % 10 == 0 { 0 } else { 1 + frame * 7 % 5 };
+    if frame < 4 {
+        (0..250).for_each(|_| spawn(world, rng, lights));
+    }
+    for _ in 0..changes {
+        step(world, rng, lights);
+    }
+    if (burst_at..burst_at + 3).contains(&(frame % 100)) {
+        burst(world, rng, lights);
+    }
+    if frame % 10 != 0 {
+        move_camera(world, frame);
+    }
+}
+
+/// Runs one frame of the rebuild, auto, indexed and fused apps and asserts
+/// the last three equal the first.
+fn four_equal(apps: &mut [App; 4], frame: usize) {
+    let snaps = update_all(apps);
+    same(&snaps[0], &snaps[1], &format!("frame {frame}: the auto app"));
+    same(&snaps[0], &snaps[2], &format!("frame {frame}: the indexed app"));
+    same(&snaps[0], &snaps[3], &format!("frame {frame}: the fused app"));
+}
+
 /// Runs one frame of every app and snapshots each.
 fn update_all(apps: &mut [App]) -> Vec<Snapshot> {
     apps.iter_mut()
@@ -335,32 +375,14 @@ fn both_paths_equal_a_rebuild_every_frame() {
     let mut seen = Seen::default();
     let mut was_indexed = false;
     for frame in 0..500 {
-        // Spawns first, then a few random changes per frame; every tenth frame
-        // nothing changes; in frames 60..63 of every 100, most lights move.
-        let changes = if frame % 10 == 0 { 0 } else { 1 + frame * 7 % 5 };
         for i in 0..4 {
-            let world = apps[i].world_mut();
-            if frame < 4 {
-                (0..250).for_each(|_| spawn(world, &mut rngs[i], &mut lights[i]));
-            }
-            for _ in 0..changes {
-                step(world, &mut rngs[i], &mut lights[i]);
-            }
-            if (60..63).contains(&(frame % 100)) {
-                burst(world, &mut rngs[i], &lights[i]);
-            }
-            if frame % 10 != 0 {
-                move_camera(world, frame);
-            }
+            random_frame(apps[i].world_mut(), &mut rngs[i], &mut lights[i], frame, 60);
         }
         assert!(
             lights[0] == lights[1] && lights[1] == lights[2] && lights[2] == lights[3],
             "the worlds hold the same entities"
         );
-        let snaps = update_all(&mut apps);
-        same(&snaps[0], &snaps[1], &format!("frame {frame}: the auto app"));
-        same(&snaps[0], &snaps[2], &format!("frame {frame}: the indexed app"));
-        same(&snaps[0], &snaps[3], &format!("frame {frame}: the fused app"));
+        four_equal(&mut apps, frame);
         let s = *apps[1].world().resource::<LightingStats>();
         let changed = apps[2].world().resource::<LightingStats>().lights_changed;
         assert!(
@@ -620,13 +642,14 @@ fn assigning_during_cull_equals_one_thread_every_frame() {
     );
 }
 
-/// A new exposure or `E_min` makes every light's record new, so the auto
-/// app leaves the indexed path on the frame it changes and stays on the
-/// fused pass while it keeps changing (each such frame would rebuild the
-/// indexed path's whole store), then returns once it settles. Every frame
-/// it equals an always-fused app.
+/// A new `E_min`, or a new exposure while some lights have an infinite range
+/// (a tenth of these: their reach follows the exposure), makes every light's
+/// record new, so the auto app leaves the indexed path on the frame it
+/// changes and stays on the fused pass while it keeps changing (each such
+/// frame would rebuild the indexed path's whole store), then returns once it
+/// settles. Every frame it equals an always-fused app.
 #[test]
-fn a_changing_exposure_keeps_the_auto_choice_on_the_fused_pass() {
+fn a_changing_exposure_the_records_follow_keeps_the_auto_choice_on_the_fused_pass() {
     let mut apps = [app(CullPath::Auto, 1), app(CullPath::Fused, 1)];
     let mut rngs = [Rng(0xe4b0), Rng(0xe4b0)];
     let mut lights: [Vec<Entity>; 2] = Default::default();
@@ -671,5 +694,127 @@ fn a_changing_exposure_keeps_the_auto_choice_on_the_fused_pass() {
     assert!(
         indexed_after,
         "the indexed path again once the exposure and E_min settled"
+    );
+}
+
+/// Where every light has a range, the indexed path's records do not depend on
+/// the exposure (they hold the colours before it): an exposure changing every
+/// frame keeps the auto app on the indexed path, and neither it nor an
+/// always-indexed app builds its store for it. One light of infinite range
+/// spawned later makes the next new exposures build the store again, and the
+/// auto app leave the path. Every frame both equal an always-fused app.
+#[test]
+fn a_changing_exposure_keeps_the_indexed_path_where_every_light_has_a_range() {
+    RANGELESS.set(0.0);
+    let mut apps = [
+        app(CullPath::Auto, 1),
+        app(CullPath::Indexed, 2),
+        app(CullPath::Fused, 1),
+    ];
+    let mut rngs = [Rng(0xe4b1), Rng(0xe4b1), Rng(0xe4b1)];
+    let mut lights: [Vec<Entity>; 3] = Default::default();
+    for i in 0..3 {
+        for _ in 0..1500 {
+            spawn(apps[i].world_mut(), &mut rngs[i], &mut lights[i]);
+        }
+    }
+    for frame in 0..70 {
+        for a in &mut apps {
+            let world = a.world_mut();
+            if frame == 45 {
+                world.spawn((PointLight::new(Vec3::ONE), Transform::from_xyz(0.0, 1.0, -10.0)));
+            }
+            if (20..40).contains(&frame) || (50..55).contains(&frame) {
+                world.resource_mut::<LightingSettings>().exposure = 1.0 + 0.01 * (frame - 19) as f32;
+            }
+        }
+        let snaps = update_all(&mut apps);
+        same(&snaps[2], &snaps[0], &format!("frame {frame}: the auto app"));
+        same(&snaps[2], &snaps[1], &format!("frame {frame}: the indexed app"));
+        let [auto, indexed] = [0, 1].map(|i| *apps[i].world().resource::<LightingStats>());
+        assert!(indexed.indexed);
+        match frame {
+            19..40 => {
+                assert!(
+                    auto.indexed,
+                    "frame {frame}: a new exposure, yet the auto app left the indexed path"
+                );
+                assert!(
+                    !auto.store_built && !indexed.store_built,
+                    "frame {frame}: a new exposure built the store ({auto:?}, {indexed:?})"
+                );
+            }
+            50..55 => {
+                assert!(
+                    !auto.indexed,
+                    "frame {frame}: a new exposure over a light of infinite range, yet the auto app stayed on the indexed path"
+                );
+                assert!(
+                    indexed.store_built,
+                    "frame {frame}: a new exposure over a light of infinite range, yet the store stood"
+                );
+            }
+            _ => {}
+        }
+    }
+    assert!(
+        apps[0].world().resource::<LightingStats>().indexed,
+        "the auto app came back once the exposure settled"
+    );
+}
+
+/// `both_paths_equal_a_rebuild_every_frame`'s random sequence with every
+/// light given a range, so the indexed path's records do not depend on the
+/// exposure, and the exposure fading over stretches of frames, a new value
+/// every frame; now and then it jumps to a value at which most lights'
+/// exposed colours overflow (they are reported, and mend when it falls).
+/// Every frame the four apps are identical; the indexed app takes most new
+/// exposures without building its store, and the auto app stays on the
+/// indexed path through most of them.
+#[test]
+fn exposure_fades_over_ranged_lights_equal_a_rebuild_every_frame() {
+    RANGELESS.set(0.0);
+    let mut apps = [
+        app(CullPath::Rebuild, 3),
+        app(CullPath::Auto, 1),
+        app(CullPath::Indexed, 2),
+        app(CullPath::Fused, 2),
+    ];
+    let mut rngs = [Rng(0xfade), Rng(0xfade), Rng(0xfade), Rng(0xfade)];
+    let mut lights: [Vec<Entity>; 4] = Default::default();
+    let (mut fading, mut store_kept, mut auto_indexed, mut overflowed) = (0, 0, 0, 0);
+    let mut last_exposure = 1.0;
+    for frame in 0..300 {
+        let exposure = match frame % 100 {
+            40..80 if frame % 23 == 0 => 1e12,
+            40..80 => 1.0 + 0.5 * (frame as f32 * 0.2).sin(),
+            _ => 1.0,
+        };
+        for i in 0..4 {
+            let world = apps[i].world_mut();
+            random_frame(world, &mut rngs[i], &mut lights[i], frame, 20);
+            world.resource_mut::<LightingSettings>().exposure = exposure;
+        }
+        four_equal(&mut apps, frame);
+        let [auto, indexed] = [1, 2].map(|i| *apps[i].world().resource::<LightingStats>());
+        overflowed += usize::from(exposure == 1e12 && indexed.lights_invalid > indexed.lights_seen / 2);
+        if exposure != last_exposure && frame >= 4 {
+            fading += 1;
+            store_kept += usize::from(!indexed.store_built);
+            auto_indexed += usize::from(auto.indexed);
+        }
+        last_exposure = exposure;
+    }
+    println!(
+        "{fading} new exposures: the indexed app kept its store on {store_kept}, the auto app took the indexed path on {auto_indexed}; {overflowed} overflowing"
+    );
+    assert!(overflowed >= 3, "{overflowed} frames overflowed most lights");
+    assert!(
+        store_kept * 4 >= fading * 3,
+        "the store was kept on {store_kept} of {fading} new exposures"
+    );
+    assert!(
+        auto_indexed * 2 >= fading,
+        "the auto app was indexed on {auto_indexed} of {fading} new exposures"
     );
 }

@@ -464,59 +464,69 @@ fn an_error_is_gone_after_the_frame_that_finds_it_fixed() {
 /// rises are reported on the frame it rises, even though nothing about them
 /// changed and the fused pass's batched test passes them over; they come
 /// back when it falls, and an exposure changed while there is no camera
-/// counts the same.
+/// counts the same. On every path: the indexed path keeps the colours before
+/// the exposure, and must still see that the brightest light overflows, and
+/// that the lights invalid at one exposure mend at another.
 #[test]
 fn an_exposure_that_overflows_lights_out_of_view_reports_them() {
-    let (mut app, camera) = cpu_app(lantern::CullPath::Fused);
-    let cam = app.world_mut().spawn(camera).id();
-    // 64 bright lights behind the camera (out of view), 8 ordinary ones in view.
-    for i in 0..64 {
-        app.world_mut().spawn((
-            PointLight::new(Vec3::splat(6e11)).with_range(1.0),
-            Transform::from_xyz(i as f32 * 0.5 - 16.0, 4.0, 30.0),
-        ));
-    }
-    for i in 0..8 {
-        app.world_mut().spawn((
-            PointLight::new(Vec3::ONE).with_range(2.0),
-            Transform::from_xyz(i as f32 - 4.0, 0.5, 0.0),
-        ));
-    }
-    let invalid = |app: &mut bevy_app::App, exposure: f32| {
-        app.world_mut().resource_mut::<LightingSettings>().exposure = exposure;
-        app.update();
-        let s = *app.world().resource::<LightingStats>();
-        assert_eq!(s.lights_visible, 8, "{s:?}");
-        if s.lights_invalid > 0 {
-            let too_large = app
-                .world()
-                .resource::<LightingErrors>()
-                .iter()
-                .filter(|e| matches!(e, LightingError::TooLarge { .. }))
-                .count();
-            assert_eq!(too_large, s.lights_invalid, "{s:?}");
+    for path in [
+        lantern::CullPath::Fused,
+        lantern::CullPath::Indexed,
+        lantern::CullPath::Auto,
+    ] {
+        let (mut app, camera) = cpu_app(path);
+        let cam = app.world_mut().spawn(camera).id();
+        // 64 bright lights behind the camera (out of view), 8 ordinary ones in view.
+        for i in 0..64 {
+            app.world_mut().spawn((
+                PointLight::new(Vec3::splat(6e11)).with_range(1.0),
+                Transform::from_xyz(i as f32 * 0.5 - 16.0, 4.0, 30.0),
+            ));
         }
-        s.lights_invalid
-    };
-    for frame in 0..3 {
-        assert_eq!(invalid(&mut app, 1.0), 0, "frame {frame} at exposure 1");
-    }
-    for frame in 0..3 {
-        assert_eq!(invalid(&mut app, 2.0), 64, "frame {frame} at exposure 2");
-    }
-    for frame in 0..3 {
-        assert_eq!(invalid(&mut app, 1.0), 0, "frame {frame} back at exposure 1");
-    }
-    app.world_mut().despawn(cam);
-    app.world_mut().resource_mut::<LightingSettings>().exposure = 2.0;
-    app.update();
-    app.world_mut().spawn(camera);
-    for frame in 0..3 {
-        assert_eq!(
-            invalid(&mut app, 2.0),
-            64,
-            "frame {frame} after the camera came back at exposure 2"
-        );
+        for i in 0..8 {
+            app.world_mut().spawn((
+                PointLight::new(Vec3::ONE).with_range(2.0),
+                Transform::from_xyz(i as f32 - 4.0, 0.5, 0.0),
+            ));
+        }
+        let invalid = |app: &mut bevy_app::App, exposure: f32| {
+            app.world_mut().resource_mut::<LightingSettings>().exposure = exposure;
+            app.update();
+            let s = *app.world().resource::<LightingStats>();
+            assert_eq!(s.lights_visible, 8, "{path:?}: {s:?}");
+            if s.lights_invalid > 0 {
+                let too_large = app
+                    .world()
+                    .resource::<LightingErrors>()
+                    .iter()
+                    .filter(|e| matches!(e, LightingError::TooLarge { .. }))
+                    .count();
+                assert_eq!(too_large, s.lights_invalid, "{path:?}: {s:?}");
+            }
+            s.lights_invalid
+        };
+        // Exposures that differ but keep every light in range (the indexed
+        // path's records stand), then one past what the bright lights allow.
+        for (frame, e) in [1.0, 1.25, 1.0].into_iter().enumerate() {
+            assert_eq!(invalid(&mut app, e), 0, "{path:?}: frame {frame} at exposure {e}");
+        }
+        for frame in 0..3 {
+            assert_eq!(invalid(&mut app, 2.0), 64, "{path:?}: frame {frame} at exposure 2");
+        }
+        for frame in 0..3 {
+            assert_eq!(invalid(&mut app, 1.0), 0, "{path:?}: frame {frame} back at exposure 1");
+        }
+        app.world_mut().despawn(cam);
+        app.world_mut().resource_mut::<LightingSettings>().exposure = 2.0;
+        app.update();
+        app.world_mut().spawn(camera);
+        for frame in 0..3 {
+            assert_eq!(
+                invalid(&mut app, 2.0),
+                64,
+                "{path:?}: frame {frame} after the camera came back at exposure 2"
+            );
+        }
     }
 }
 

@@ -25,15 +25,16 @@
 //! `--exposure-fade` runs levels 5 and 7 (or the one `--level` names)
 //! through three exposure fades of 20 frames each, as an auto-exposure
 //! makes them: the auto path's light stages on still frames, on the
-//! frames of a fade, and on the frame after it that builds the indexed
-//! path's store again (the worst frame once the exposure settles); then the
-//! same fade with `CullPath::Indexed` forced, which builds the store on every
-//! frame of it.
+//! frames of a fade, and the worst frame after it (where the indexed path's
+//! store would be built again if the fade had left that path); then the
+//! same fade with `CullPath::Indexed` forced; and how many frames built the
+//! store (`LightingStats::store_built`). Every light of these levels has a
+//! range, so the store's records take a new exposure as they are.
 //!
 //! `--store-builds` times the indexed path's store builds alone on levels 5
 //! and 7 (or the one `--level` names), `CullPath::Indexed` forced: `Cull`
 //! on frames that build it from an empty store (`LightStore::clear` before
-//! the frame), and on frames with a new exposure, which build it over the
+//! the frame), and on frames with a new `E_min`, which build it over the
 //! last build (medians of `--frames`, at most 40 for level 5 and 10 for 7).
 //!
 //! `cargo run --release -p lantern-benches --bin light_cost -- [--frames 200] [--threads N] [--exact-cells] [--rebuild] [--level 5|6|7] [--grid 16x9x24] [--levels-only] [--no-levels] [--layout a|b] [--count N] [--crossover] [--exposure-fade] [--store-builds]`
@@ -257,6 +258,7 @@ fn exposure_fade(name: &str, level: Level) {
         let mut a = level_app(level, true);
         a.world_mut().resource_mut::<LightingSettings>().cull_path = path;
         let (mut still, mut fading, mut settles) = (Vec::new(), Vec::new(), Vec::new());
+        let mut builds = 0;
         let mut exposure = 1.0f32;
         // Past the auto path's first store build.
         for _ in 0..30 {
@@ -271,7 +273,9 @@ fn exposure_fade(name: &str, level: Level) {
                     a.world_mut().resource_mut::<LightingSettings>().exposure = exposure;
                 }
                 a.update();
-                let t = a.world().resource::<LightingStats>().timings.lights();
+                let stats = a.world().resource::<LightingStats>();
+                builds += usize::from(stats.store_built);
+                let t = stats.timings.lights();
                 match i {
                     10..30 => fading.push(t),
                     30.. => after = after.max(t),
@@ -285,7 +289,7 @@ fn exposure_fade(name: &str, level: Level) {
             settles.push(after);
         }
         println!(
-            "{name:<16} {:<8} still {:>9}  fading {:>9}  the frame that settles (three fades) {}",
+            "{name:<16} {:<8} still {:>9}  fading {:>9}  the frame that settles (three fades) {}  store builds {builds}",
             format!("{path:?}"),
             ms(median(still)),
             ms(median(fading)),
@@ -295,7 +299,7 @@ fn exposure_fade(name: &str, level: Level) {
 }
 
 /// `--store-builds`: `Cull`'s time on frames that build the store from an
-/// empty one, and on frames with a new exposure (see the module docs).
+/// empty one, and on frames with a new `E_min` (see the module docs).
 fn store_builds(name: &str, level: Level, frames: usize) {
     let mut a = level_app(level, true);
     a.world_mut().resource_mut::<LightingSettings>().cull_path = CullPath::Indexed;
@@ -306,12 +310,16 @@ fn store_builds(name: &str, level: Level, frames: usize) {
         a.world_mut().resource_mut::<LightStore>().clear();
         a.update();
         empty.push(cull(&a));
-        a.world_mut().resource_mut::<LightingSettings>().exposure = 1.0 + 0.01 * (i + 1) as f32;
+        a.world_mut().resource_mut::<LightingSettings>().min_irradiance = 1e-3 * (1.0 + 0.01 * (i + 1) as f32);
         a.update();
+        assert!(
+            a.world().resource::<LightingStats>().store_built,
+            "a new E_min builds the store"
+        );
         over.push(cull(&a));
     }
     println!(
-        "{name:<16} Cull building the store from an empty one {:>9}, over the last build (a new exposure) {:>9}  (medians of {frames})",
+        "{name:<16} Cull building the store from an empty one {:>9}, over the last build (a new E_min) {:>9}  (medians of {frames})",
         ms(median(empty)),
         ms(median(over))
     );

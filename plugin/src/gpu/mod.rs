@@ -137,6 +137,28 @@ impl GpuLight {
         let [_, direction, diffuse, specular]: [glam::Vec4; 4] = bytemuck::cast(self);
         Self::from_lanes([position.extend(f32::from_bits(self.kind)), direction, diffuse, specular])
     }
+
+    /// [`Self::at`] with both colours scaled by `exposure`: the same products
+    /// as a record built from the light's colours scaled first
+    /// (`PointLight::exposed`), so the two agree to the bit.
+    #[inline(always)]
+    pub fn at_exposed(self, position: glam::Vec3, exposure: f32) -> Self {
+        let [_, direction, diffuse, specular]: [glam::Vec4; 4] = bytemuck::cast(self);
+        let e = glam::Vec4::new(exposure, exposure, exposure, 1.0);
+        Self::from_lanes([
+            position.extend(f32::from_bits(self.kind)),
+            direction,
+            diffuse * e,
+            specular * e,
+        ])
+    }
+
+    /// Whether the light's reach follows the exposure: an infinite range, so
+    /// its bound is `r_cull`, which grows with the exposed intensity.
+    #[inline]
+    pub fn reach_follows_exposure(&self) -> bool {
+        self.inv_range == 0.0
+    }
 }
 
 /// One cluster's slice of the index list.

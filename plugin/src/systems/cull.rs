@@ -19,15 +19,18 @@
 //! again after a frame over [`LEAVE_INDEXED_ABOVE`]. While many lights
 //! change, the fused pass counts only every [`COUNT_EVERY`]th frame (reading
 //! every light's transform ticks measured 8% of the pass on a scene that is
-//! mostly out of view). A frame with a new exposure or `E_min` counts as one
-//! in which every light changed: both enter every light's record, so the
-//! indexed path would build its whole store again, far dearer than a fused
-//! pass (`light_cost --level 5`, 101k lights, the exposure changed every
-//! frame: `Cull` 18.5 ms a frame on the indexed path, against 93 µs with the
-//! exposure still). So while the exposure changes (an auto-exposure, a fade)
-//! the fused pass runs, and the indexed path comes back once the fused pass
-//! has counted [`QUIET_FRAMES`] quiet frames after it settles (within
-//! [`COUNT_EVERY`] + [`QUIET_FRAMES`] frames). Both thresholds come from
+//! mostly out of view). A frame with a new `E_min` counts as one in which
+//! every light changed: it enters every light's reach, so the indexed path
+//! builds its whole store again, far dearer than a fused pass (at 101k
+//! lights, 5–18 ms against under 1 ms; benches/README, "A build over the
+//! last one"). So does a new exposure where the store's records depend on
+//! it ([`LightStore::takes_exposure`](super::light_store::LightStore::takes_exposure): a light of infinite range, whose
+//! reach grows with the exposure, or one whose exposed colour is out of
+//! range); otherwise the records hold the colours before the exposure, the
+//! indexed path exposes only the visible lights, and an auto-exposure or a
+//! fade keeps it. Where the fused pass takes over, the indexed path comes
+//! back once the fused pass has counted [`QUIET_FRAMES`] quiet frames after
+//! the value settles (within [`COUNT_EVERY`] + [`QUIET_FRAMES`] frames). Both thresholds come from
 //! the `light_cost` bench (`benches/README.md`). Both paths hand `Rank` the same
 //! candidates, in orders that differ; `Rank` orders them by keys they share.
 //! Output: [`PackedLights::view`], [`VisibleLights`], and the visible
@@ -161,10 +164,15 @@ pub fn cull_lights(
     let records_key = [exposure.to_bits(), settings.min_irradiance.to_bits()];
     let last = last_records.replace(records_key);
     let exposure_same = last.map(|k| k[0]) == Some(records_key[0]);
-    // A new exposure or `E_min` makes every light's record new: the indexed
-    // path would rebuild its whole store (see the module docs), so the auto
-    // choice starts afresh on the fused pass, as after a burst of changes.
-    if settings.cull_path == CullPath::Auto && last != Some(records_key) {
+    // A new `E_min`, or a new exposure that the store's records cannot take,
+    // makes every light's record new: the indexed path would rebuild its
+    // whole store (see the module docs), so the auto choice starts afresh on
+    // the fused pass, as after a burst of changes.
+    let records_new = match last {
+        Some([x, m]) => m != records_key[1] || (x != records_key[0] && !indexed.takes_exposure(exposure)),
+        None => true,
+    };
+    if settings.cull_path == CullPath::Auto && records_new {
         *choice = PathChoice::default();
     }
     let use_index = match settings.cull_path {

@@ -8,9 +8,12 @@
 //!    slices table by table: `for_each_changed`); a
 //!    removed light (component, transform or entity gone) leaves the
 //!    [`LightStore`]. A stale store (the fused path ran last frame) or a new
-//!    exposure or `E_min` rebuilds every record once, over the records it
-//!    holds: a light still stored keeps its slot, and where no light moved
-//!    to another cell, came or went, the records and the index stay in place.
+//!    `E_min` rebuilds every record once, over the records it holds: a light
+//!    still stored keeps its slot, and where no light moved to another cell,
+//!    came or went, the records and the index stay in place. A new exposure
+//!    does so only where the records cannot take it
+//!    ([`LightStore::takes_exposure`]): they hold the colours before the
+//!    exposure, which step 4 applies to the visible lights.
 //! 2. **Nothing changed, nothing to do.** When the store, the directional
 //!    lights, the camera, the viewport, the settings and the ambient term are
 //!    as last frame, last frame's visible set, cluster lists and packed array
@@ -23,7 +26,7 @@
 //!    lights, a pass over the records in slot order replaces it.
 //! 4. **The exact test**, the fused pass's own: each candidate's view-space
 //!    bound against the frustum ([`ClusterLayout::sphere_visible`]), its
-//!    camera-relative GPU record checked, with the same arithmetic, so a light
+//!    camera-relative, exposed GPU record checked, with the same arithmetic, so a light
 //!    comes out bit-identical whichever path found it. `Rank` then orders the
 //!    visible lights by keys both paths share.
 
@@ -208,6 +211,13 @@ pub struct FrameInputs<'a> {
 }
 
 impl IndexedLights<'_, '_> {
+    /// Whether the store's records stand for `exposure` too
+    /// ([`LightStore::takes_exposure`]; while the fused path runs, as the
+    /// last indexed frame left them).
+    pub(super) fn takes_exposure(&self, exposure: f32) -> bool {
+        self.store.takes_exposure(exposure)
+    }
+
     /// The fused path runs instead this frame: consume the removals and mark the store stale.
     pub(super) fn stand_down(&mut self) {
         self.removed_points.clear();
@@ -227,7 +237,8 @@ impl IndexedLights<'_, '_> {
         errors: &mut LightingErrors,
         stats: &mut LightingStats,
     ) -> usize {
-        let changed = self.update_store(f, points, spots);
+        let (changed, built) = self.update_store(f, points, spots);
+        stats.store_built = built;
         let state = &mut *self.state;
         let dir_invalid = super::cull::directional_lights(
             directional,
@@ -259,7 +270,7 @@ impl IndexedLights<'_, '_> {
             start_records(records, &visible.directional);
             exact_test(
                 &self.store,
-                f.view,
+                (f.view, f.exposure),
                 &state.slots,
                 (visible, records),
                 &mut state.gpu_errors,
@@ -289,20 +300,30 @@ impl IndexedLights<'_, '_> {
         changed
     }
 
-    /// Brings the store up to date; returns how many lights changed since the last run.
+    /// Brings the store up to date; returns how many lights changed since
+    /// the last run, and whether the whole store was built.
     ///
     /// This and the two steps below are out of line: with them inlined into
     /// `cull_lights`, scene 6 of `light_cost` (101k lights, none changed)
     /// measured 73.7 against 57.7 µs when the change scan was a `Changed`
     /// query (code placement moves this path by up to 15% between builds).
     #[inline(never)]
-    fn update_store(&mut self, f: &FrameInputs, points: &PointQuery, spots: &SpotQuery) -> usize {
+    fn update_store(&mut self, f: &FrameInputs, points: &PointQuery, spots: &SpotQuery) -> (usize, bool) {
         let (exposure, e_min) = (f.exposure, f.settings.min_irradiance);
         let key = Some((exposure.to_bits(), e_min.to_bits()));
         let store = &mut *self.store;
+        // Only the exposure is new: where no record depends on it, they stand.
+        if let Some((x, m)) = store.build_key
+            && m == e_min.to_bits()
+            && x != exposure.to_bits()
+            && store.takes_exposure(exposure)
+        {
+            store.build_key = key;
+        }
         if store.build_key != key {
-            // Stale, or built with another exposure or E_min: every record
-            // again, each light still stored keeping its slot.
+            // Stale, or built with another E_min, or another exposure that
+            // the records cannot take: every record again, each light still
+            // stored keeping its slot.
             self.removed_points.clear();
             self.removed_spots.clear();
             self.removed_transforms.clear();
@@ -321,7 +342,7 @@ impl IndexedLights<'_, '_> {
                 store.build_set(StoredKind::Spot, e, spot_record(e, &l, &t, exposure, e_min), moved);
             }
             store.finish_build();
-            return changed;
+            return (changed, true);
         }
         for e in self.removed_points.read() {
             if !points.contains(e) {
@@ -347,7 +368,7 @@ impl IndexedLights<'_, '_> {
         let spots_changed = for_each_changed(spots, |e, l, t| {
             store.set(StoredKind::Spot, e, spot_record(e, l, t, exposure, e_min));
         });
-        points_changed + spots_changed
+        (points_changed + spots_changed, false)
     }
 }
 
@@ -407,14 +428,15 @@ fn coarse_candidates(store: &LightStore, view: &ViewState, out: &mut Vec<u32>) {
 /// over eight runs; 16 ahead measured the same.
 const RECORDS_AHEAD: usize = 8;
 
-/// The fused pass's exact test on the coarse candidates, into
+/// The fused pass's exact test on the coarse candidates (their colours and
+/// intensities exposed as the fused pass exposes them), into
 /// `visible.candidates` and their records into `records`; a visible light
 /// whose camera-relative record is out of range goes to `gpu_errors`
 /// (points, spots) instead.
 #[inline(never)]
 fn exact_test(
     store: &LightStore,
-    view: &ViewState,
+    (view, exposure): (&ViewState, f32),
     slots: &[u32],
     (visible, records): (&mut VisibleLights, &mut Vec<GpuLight>),
     gpu_errors: &mut [Vec<LightingError>; 2],
@@ -433,7 +455,7 @@ fn exact_test(
         if !layout.sphere_visible(bound.center, bound.radius) {
             continue;
         }
-        let gpu = r.gpu.at(pos);
+        let gpu = r.gpu.at_exposed(pos, exposure);
         if let Err(e) = error::validate_gpu_light(r.entity, &gpu) {
             gpu_errors[usize::from(gpu.kind == LIGHT_SPOT)].push(e);
             continue;
@@ -443,7 +465,7 @@ fn exact_test(
             order: visible.candidates.len() as u32,
             entity: r.entity,
             bound,
-            intensity: r.intensity,
+            intensity: r.intensity * exposure,
         };
         let key = c.order_key();
         visible.descending &= last_key.is_none_or(|last| last > key);

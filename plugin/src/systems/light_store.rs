@@ -18,16 +18,23 @@
 //! entity confirms the generation), so the lookups of a frame's changed lights
 //! run in the ECS's table order instead of hashing. A record is what a
 //! visible light needs each frame: the [`GpuLight`] with its world position
-//! (made camera-relative per frame), the exposed peak intensity, the reach
-//! and, for a spot, the outer angle. Invalid lights are kept apart with their
-//! error, so they are reported every frame without being validated again.
+//! (made camera-relative per frame) and its colours before the exposure, the
+//! peak intensity before the exposure, the reach and, for a spot, the outer
+//! angle. Invalid lights are kept apart with their error, so they are
+//! reported every frame without being validated again.
 //!
 //! A record is built by [`point_record`] / [`spot_record`], which validate
 //! exactly as the fused pass does ([`super::cull`]) and build the GPU record
-//! with the same helpers ([`point_gpu`], [`spot_gpu`]), so both paths produce
-//! bit-identical lights. The exposure and `E_min` enter the records (colours,
-//! intensity, reach of an infinite-range light); the store remembers the
-//! values they were built with, and a change rebuilds every record.
+//! with the same helpers ([`point_gpu`], [`spot_gpu`]); the visible lights'
+//! colours and intensities are exposed when they are read
+//! ([`GpuLight::at_exposed`]), with the fused pass's own products, so both
+//! paths produce bit-identical lights. What the exposure still decides in a
+//! record is whether its exposed intensity is in range and, for a light of
+//! infinite range, its reach; `E_min` decides that reach too. The store
+//! remembers the values it was built with: a new `E_min` rebuilds every
+//! record, and so does a new exposure unless [`LightStore::takes_exposure`]
+//! (no light of infinite range, no light whose error follows the exposure,
+//! and the brightest light's exposed intensity in range).
 //!
 //! A build (`LightStore::begin_build` … `finish_build`) stores every light
 //! again over what the store holds: a light already stored keeps its slot,
@@ -68,9 +75,9 @@ pub struct LightRecord {
     pub entity: Entity,
     /// The packed light, with `position` in world space (not yet camera-relative).
     pub gpu: GpuLight,
-    /// Largest channel of the exposed `i_d` and `i_s`.
+    /// Largest channel of `i_d` and `i_s`, before the exposure.
     pub intensity: f32,
-    /// Bound radius: the range, or `r_cull` from `E_min`.
+    /// Bound radius: the range, or `r_cull` from `E_min` and the exposed intensity.
     pub reach: f32,
     /// Spot outer half-angle φ (0 for a point light).
     pub outer: f32,
@@ -167,7 +174,8 @@ pub fn spot_gpu_with(l: &SpotLight, axis: Vec3, position: Vec3, (cos_in, cos_out
     ])
 }
 
-/// Validates a point light as the fused pass does and builds its record.
+/// Validates a point light as the fused pass does (with `exposure`) and
+/// builds its record, with the colours and intensity before the exposure.
 pub fn point_record(
     entity: Entity,
     light: &PointLight,
@@ -176,20 +184,24 @@ pub fn point_record(
     e_min: f32,
 ) -> Result<LightRecord, LightingError> {
     error::validate_point(entity, light, t)?;
-    let intensity = peak_intensity(light.diffuse, light.specular) * exposure;
-    if !error::exposed_ok(intensity) {
-        return Err(error::exposed_too_large(entity, intensity));
+    let intensity = peak_intensity(light.diffuse, light.specular);
+    // The fused pass's product (its peak of the exposed colours is the same
+    // number: scaling by an exposure ≥ 0 keeps the largest channel largest).
+    let exposed = intensity * exposure;
+    if !error::exposed_ok(exposed) {
+        return Err(error::exposed_too_large(entity, exposed));
     }
     Ok(LightRecord {
         entity,
-        gpu: point_gpu(&light.exposed(exposure), t.translation()),
+        gpu: point_gpu(light, t.translation()),
         intensity,
-        reach: reach(light.range, intensity, e_min),
+        reach: reach(light.range, exposed, e_min),
         outer: 0.0,
     })
 }
 
-/// Validates a spot light as the fused pass does and builds its record.
+/// Validates a spot light as the fused pass does (with `exposure`) and
+/// builds its record, with the colours and intensity before the exposure.
 pub fn spot_record(
     entity: Entity,
     light: &SpotLight,
@@ -198,17 +210,17 @@ pub fn spot_record(
     e_min: f32,
 ) -> Result<LightRecord, LightingError> {
     let axis = error::validate_spot(entity, light, t)?;
-    let l = &light.exposed(exposure);
-    let intensity = peak_intensity(l.diffuse, l.specular);
-    if !error::exposed_ok(intensity) {
-        return Err(error::exposed_too_large(entity, intensity));
+    let intensity = peak_intensity(light.diffuse, light.specular);
+    let exposed = intensity * exposure;
+    if !error::exposed_ok(exposed) {
+        return Err(error::exposed_too_large(entity, exposed));
     }
     Ok(LightRecord {
         entity,
-        gpu: spot_gpu(l, axis, t.translation()),
+        gpu: spot_gpu(light, axis, t.translation()),
         intensity,
-        reach: reach(l.range, intensity, e_min),
-        outer: l.outer_angle,
+        reach: reach(light.range, exposed, e_min),
+        outer: light.outer_angle,
     })
 }
 
@@ -229,6 +241,11 @@ pub struct LightStore {
     /// Bumped by every change to the records: an unchanged value means the
     /// store holds exactly what it held last frame.
     generation: u64,
+    /// Stored lights whose reach follows the exposure (infinite range).
+    reach_by_exposure: usize,
+    /// At least the largest stored intensity (before the exposure): raised
+    /// by every record stored, found again by every build.
+    max_intensity: f32,
     /// The `(exposure, E_min)` bits the records were built with; `None`: the
     /// store is stale (the fused path ran) and must be rebuilt before use.
     pub(super) build_key: Option<(u32, u32)>,
@@ -345,6 +362,8 @@ impl LightStore {
         self.invalid_count = 0;
         self.index.clear();
         self.generation += 1;
+        self.reach_by_exposure = 0;
+        self.max_intensity = 0.0;
         self.build_key = None;
         self.building = false;
         self.orderly = false;
@@ -368,6 +387,8 @@ impl LightStore {
     /// finds them in place; the standing errors are found again by the build.
     pub(super) fn begin_build(&mut self) {
         self.building = true;
+        // Every light is stored again.
+        self.max_intensity = 0.0;
         self.invalid.clear();
         self.invalid_count = 0;
         self.build_marks.clear();
@@ -511,6 +532,19 @@ impl LightStore {
         self.free.extend((live as u32..self.records.len() as u32).rev());
     }
 
+    /// Whether the records stand as they are for `exposure` as well as for
+    /// the one they were built with. They hold the colours and intensities
+    /// before the exposure, so that is so unless a light's reach follows the
+    /// exposure (an infinite range), a light's error does
+    /// ([`error::follows_exposure`]: it may mend), or the brightest light's
+    /// exposed intensity is out of range (then so may others' be; at most a
+    /// few invalid lights are read).
+    pub fn takes_exposure(&self, exposure: f32) -> bool {
+        self.reach_by_exposure == 0
+            && error::exposed_ok(self.max_intensity * exposure)
+            && !self.invalid.values().flatten().flatten().any(error::follows_exposure)
+    }
+
     /// Marks the store stale without freeing it: the next indexed frame rebuilds it.
     pub(super) fn invalidate(&mut self) {
         self.build_key = None;
@@ -529,9 +563,15 @@ impl LightStore {
             Ok(record) => {
                 self.clear_error(kind, entity);
                 let slot = match self.slot(kind, entity) {
-                    Some(s) => s,
+                    Some(s) => {
+                        let old = &self.records[s as usize];
+                        self.reach_by_exposure -= usize::from(old.gpu.reach_follows_exposure());
+                        s
+                    }
                     None => self.allocate(kind, entity),
                 };
+                self.reach_by_exposure += usize::from(record.gpu.reach_follows_exposure());
+                self.max_intensity = self.max_intensity.max(record.intensity);
                 if !self.building {
                     let (center, radius) = record.world_sphere();
                     self.index.set(slot, center, radius);
@@ -596,6 +636,7 @@ impl LightStore {
         self.orderly &= self.building;
         let r = &self.records[slot as usize];
         let (kind, i) = (r.kind() as usize, r.entity.index_u32() as usize);
+        self.reach_by_exposure -= usize::from(r.gpu.reach_follows_exposure());
         if let Some(slots) = self.slot_of.get_mut(i)
             && slots[kind] == slot
         {
@@ -870,6 +911,69 @@ mod tests {
     /// A build numbers the slots in the order a query visits the cells,
     /// keeps every light findable by its entity and in the index, and the
     /// store goes on as before after it: moves, removals, reused slots.
+    /// A new exposure stands on the stored records unless one of them follows
+    /// it: a light of infinite range (counted through stores, changes,
+    /// removals and builds), an error of an exposed colour, or the brightest
+    /// light overflowing at the new exposure (judged by the largest intensity
+    /// stored, which a build finds again).
+    #[test]
+    fn the_store_takes_a_new_exposure_unless_a_record_follows_it() {
+        let mut store = LightStore::default();
+        let e = |i: u32| Entity::from_raw_u32(i).unwrap();
+        let at = |x: f32| GlobalTransform::from_translation(Vec3::new(x, 0.0, 0.0));
+        let (ranged, infinite) = (PointLight::new(Vec3::ONE).with_range(2.0), PointLight::new(Vec3::ONE));
+        let bright = PointLight::new(Vec3::splat(1e11)).with_range(2.0);
+        let set = |store: &mut LightStore, i: u32, l: &PointLight| {
+            store.set(StoredKind::Point, e(i), point_record(e(i), l, &at(i as f32), 1.0, 1e-3));
+        };
+        (1..=10).for_each(|i| set(&mut store, i, &ranged));
+        assert!(store.takes_exposure(2.0));
+        assert_eq!(
+            store.get(0).unwrap().gpu.diffuse,
+            [1.0; 3],
+            "the colours before the exposure"
+        );
+        set(&mut store, 11, &infinite);
+        assert!(
+            !store.takes_exposure(2.0),
+            "an infinite range's reach follows the exposure"
+        );
+        set(&mut store, 11, &ranged);
+        assert!(store.takes_exposure(2.0), "given a range");
+        set(&mut store, 4, &infinite);
+        assert!(!store.takes_exposure(2.0));
+        store.remove(StoredKind::Point, e(4));
+        assert!(store.takes_exposure(2.0), "removed");
+        set(&mut store, 5, &infinite);
+        // Every light but 4 and 5 again, with a range.
+        let rebuild = |store: &mut LightStore| {
+            store.begin_build();
+            for i in (1..=11).filter(|&i| i != 5 && i != 4) {
+                let r = point_record(e(i), &ranged, &at(i as f32), 1.0, 1e-3);
+                store.build_set(StoredKind::Point, e(i), r, false);
+            }
+            store.finish_build();
+        };
+        rebuild(&mut store);
+        assert!(store.takes_exposure(2.0), "the build did not meet it");
+        set(&mut store, 3, &bright);
+        assert!(
+            store.takes_exposure(10.0) && !store.takes_exposure(20.0),
+            "1e11 times 20 is past MAX_COLOR"
+        );
+        store.set(
+            StoredKind::Point,
+            e(3),
+            point_record(e(3), &bright, &at(3.0), 20.0, 1e-3),
+        );
+        assert_eq!(store.invalid_len(), 1, "too bright at exposure 20");
+        assert!(!store.takes_exposure(1.0), "an exposed colour out of range may mend");
+        set(&mut store, 3, &ranged);
+        assert!(!store.takes_exposure(20.0), "the largest intensity stays until a build");
+        rebuild(&mut store);
+        assert!(store.takes_exposure(20.0), "found again by the build");
+    }
+
     #[test]
     fn a_build_numbers_the_slots_in_cell_order() {
         let mut lights = scattered(0xb0_11d);
