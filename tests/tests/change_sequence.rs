@@ -294,7 +294,7 @@ fn replace_one(world: &mut World, rng: &mut Rng, lights: &mut Vec<Entity>, rests
 /// random changes per frame; every tenth frame nothing changes; in frames
 /// `burst_at..burst_at + 3` of every 100, most lights move.
 fn random_frame(world: &mut World, rng: &mut Rng, lights: &mut Vec<Entity>, frame: usize, burst_at: usize) {
-    let changes = if frame % 10 == 0 { 0 } else { 1 + frame * 7 % 5 };
+    let changes = if frame.is_multiple_of(10) { 0 } else { 1 + frame * 7 % 5 };
     if frame < 4 {
         (0..250).for_each(|_| spawn(world, rng, lights));
     }
@@ -304,7 +304,7 @@ fn random_frame(world: &mut World, rng: &mut Rng, lights: &mut Vec<Entity>, fram
     if (burst_at..burst_at + 3).contains(&(frame % 100)) {
         burst(world, rng, lights);
     }
-    if frame % 10 != 0 {
+    if !frame.is_multiple_of(10) {
         move_camera(world, frame);
     }
 }
