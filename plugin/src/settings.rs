@@ -146,12 +146,13 @@ pub struct LightingSettings {
     /// leaves unitless colours as they are. Photometric scenes (candela, lux,
     /// as glTF files carry) set it from an EV100 with [`exposure_from_ev100`].
     ///
-    /// Changing it every frame (a fade, an auto-exposure) is cheap where
-    /// every point and spot light has a range: the indexed `Cull` path keeps
-    /// its stored lights and exposes only the visible ones. A light of
-    /// infinite range has a reach that grows with the exposure, so while one
-    /// exists each new exposure rebuilds that store, and [`CullPath::Auto`]
-    /// runs the fused pass instead until the value settles
+    /// Changing it every frame (a fade, an auto-exposure) is cheap: the
+    /// indexed `Cull` path keeps its stored lights and exposes only the
+    /// visible ones, and gives each light of infinite range (whose reach
+    /// grows with the exposure) its new reach. Where more than a quarter of
+    /// the point and spot lights have an infinite range, each new exposure
+    /// rebuilds that store instead, and [`CullPath::Auto`] runs the fused
+    /// pass until the value settles
     /// ([`LightStore::takes_exposure`](crate::LightStore::takes_exposure)).
     pub exposure: f32,
     /// Threads for cluster assignment: the calling thread and helper threads

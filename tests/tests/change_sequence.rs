@@ -642,14 +642,16 @@ fn assigning_during_cull_equals_one_thread_every_frame() {
     );
 }
 
-/// A new `E_min`, or a new exposure while some lights have an infinite range
-/// (a tenth of these: their reach follows the exposure), makes every light's
-/// record new, so the auto app leaves the indexed path on the frame it
-/// changes and stays on the fused pass while it keeps changing (each such
-/// frame would rebuild the indexed path's whole store), then returns once it
-/// settles. Every frame it equals an always-fused app.
+/// A new `E_min`, or a new exposure while more than a quarter of the lights
+/// have an infinite range (two fifths of these: their reach follows the
+/// exposure), makes every light's record new, so the auto app leaves the
+/// indexed path on the frame it changes and stays on the fused pass while it
+/// keeps changing (each such frame would rebuild the indexed path's whole
+/// store), then returns once it settles. Every frame it equals an
+/// always-fused app.
 #[test]
 fn a_changing_exposure_the_records_follow_keeps_the_auto_choice_on_the_fused_pass() {
+    RANGELESS.set(0.4);
     let mut apps = [app(CullPath::Auto, 1), app(CullPath::Fused, 1)];
     let mut rngs = [Rng(0xe4b0), Rng(0xe4b0)];
     let mut lights: [Vec<Entity>; 2] = Default::default();
@@ -697,14 +699,16 @@ fn a_changing_exposure_the_records_follow_keeps_the_auto_choice_on_the_fused_pas
     );
 }
 
-/// Where every light has a range, the indexed path's records do not depend on
-/// the exposure (they hold the colours before it): an exposure changing every
-/// frame keeps the auto app on the indexed path, and neither it nor an
-/// always-indexed app builds its store for it. One light of infinite range
-/// spawned later makes the next new exposures build the store again, and the
-/// auto app leave the path. Every frame both equal an always-fused app.
+/// The indexed path's records hold the colours before the exposure, and a new
+/// exposure changes only the reach of the lights of infinite range: an
+/// exposure changing every frame over 1,500 lights with a range and 300
+/// without keeps the auto app on the indexed path, and neither it nor an
+/// always-indexed app builds its store for it. 400 more lights of infinite
+/// range (more than a quarter in all) make the next new exposures build the
+/// store, and the auto app leave the path. Every frame both equal an
+/// always-fused app.
 #[test]
-fn a_changing_exposure_keeps_the_indexed_path_where_every_light_has_a_range() {
+fn a_changing_exposure_keeps_the_indexed_path_unless_a_quarter_has_an_infinite_range() {
     RANGELESS.set(0.0);
     let mut apps = [
         app(CullPath::Auto, 1),
@@ -719,11 +723,16 @@ fn a_changing_exposure_keeps_the_indexed_path_where_every_light_has_a_range() {
         }
     }
     for frame in 0..70 {
-        for a in &mut apps {
+        for (i, a) in apps.iter_mut().enumerate() {
             let world = a.world_mut();
-            if frame == 45 {
-                world.spawn((PointLight::new(Vec3::ONE), Transform::from_xyz(0.0, 1.0, -10.0)));
-            }
+            let spawns = match frame {
+                15 => 300,
+                45 => 400,
+                _ => 0,
+            };
+            RANGELESS.set(1.0);
+            (0..spawns).for_each(|_| spawn(world, &mut rngs[i], &mut lights[i]));
+            RANGELESS.set(0.0);
             if (20..40).contains(&frame) || (50..55).contains(&frame) {
                 world.resource_mut::<LightingSettings>().exposure = 1.0 + 0.01 * (frame - 19) as f32;
             }
@@ -747,11 +756,11 @@ fn a_changing_exposure_keeps_the_indexed_path_where_every_light_has_a_range() {
             50..55 => {
                 assert!(
                     !auto.indexed,
-                    "frame {frame}: a new exposure over a light of infinite range, yet the auto app stayed on the indexed path"
+                    "frame {frame}: a new exposure over 700 lights of infinite range in 2,200, yet the auto app stayed on the indexed path"
                 );
                 assert!(
                     indexed.store_built,
-                    "frame {frame}: a new exposure over a light of infinite range, yet the store stood"
+                    "frame {frame}: a new exposure over 700 lights of infinite range in 2,200, yet the store stood"
                 );
             }
             _ => {}
@@ -763,17 +772,16 @@ fn a_changing_exposure_keeps_the_indexed_path_where_every_light_has_a_range() {
     );
 }
 
-/// `both_paths_equal_a_rebuild_every_frame`'s random sequence with every
-/// light given a range, so the indexed path's records do not depend on the
-/// exposure, and the exposure fading over stretches of frames, a new value
-/// every frame; now and then it jumps to a value at which most lights'
-/// exposed colours overflow (they are reported, and mend when it falls).
-/// Every frame the four apps are identical; the indexed app takes most new
-/// exposures without building its store, and the auto app stays on the
-/// indexed path through most of them.
-#[test]
-fn exposure_fades_over_ranged_lights_equal_a_rebuild_every_frame() {
-    RANGELESS.set(0.0);
+/// `both_paths_equal_a_rebuild_every_frame`'s random sequence with the
+/// exposure fading over stretches of frames, a new value every frame; now
+/// and then it jumps to a value at which most lights' exposed colours
+/// overflow (they are reported, and mend when it falls). Every frame the four
+/// apps are identical; the indexed app takes most new exposures without
+/// building its store (giving the lights of infinite range, `rangeless` of
+/// them, their new reach), and the auto app stays on the indexed path
+/// through most of them.
+fn exposure_fades_equal_a_rebuild_every_frame(rangeless: f32) {
+    RANGELESS.set(rangeless);
     let mut apps = [
         app(CullPath::Rebuild, 3),
         app(CullPath::Auto, 1),
@@ -806,7 +814,7 @@ fn exposure_fades_over_ranged_lights_equal_a_rebuild_every_frame() {
         last_exposure = exposure;
     }
     println!(
-        "{fading} new exposures: the indexed app kept its store on {store_kept}, the auto app took the indexed path on {auto_indexed}; {overflowed} overflowing"
+        "{rangeless} of infinite range, {fading} new exposures: the indexed app kept its store on {store_kept}, the auto app took the indexed path on {auto_indexed}; {overflowed} overflowing"
     );
     assert!(overflowed >= 3, "{overflowed} frames overflowed most lights");
     assert!(
@@ -817,4 +825,65 @@ fn exposure_fades_over_ranged_lights_equal_a_rebuild_every_frame() {
         auto_indexed * 2 >= fading,
         "the auto app was indexed on {auto_indexed} of {fading} new exposures"
     );
+}
+
+#[test]
+fn exposure_fades_over_ranged_lights_equal_a_rebuild_every_frame() {
+    exposure_fades_equal_a_rebuild_every_frame(0.0);
+}
+
+/// The same with a tenth of the lights of infinite range, whose reach the
+/// indexed path updates for each new exposure.
+#[test]
+fn exposure_fades_over_lights_of_infinite_range_equal_a_rebuild_every_frame() {
+    exposure_fades_equal_a_rebuild_every_frame(0.1);
+}
+
+/// A light of infinite range 150 m behind the camera, among 1,000 lights with
+/// a range spread over a square kilometre (so the index's coarse query, not a
+/// pass over every light, finds the candidates): its reach (`r_cull`, 31.6 m at exposure 1) grows with the
+/// exposure until it reaches the view, at 32. The indexed path takes each new
+/// exposure without a build, so it must move the light's index entry as its
+/// reach grows, or its coarse query would not find it. Every frame the auto
+/// and the indexed app equal an always-fused app, and the light is visible
+/// at the end.
+#[test]
+fn a_light_of_infinite_range_reaches_the_view_as_the_exposure_rises() {
+    RANGELESS.set(0.0);
+    let mut apps = [
+        app(CullPath::Auto, 1),
+        app(CullPath::Indexed, 1),
+        app(CullPath::Fused, 1),
+    ];
+    let far = apps.each_mut().map(|a| {
+        let world = a.world_mut();
+        world.resource_mut::<LightingSettings>().min_irradiance = 1e-3;
+        for i in 0..1000 {
+            let (x, z) = ((i % 40) as f32 * 25.0 - 500.0, (i / 40) as f32 * 40.0 - 500.0);
+            let light = PointLight::new(Vec3::ONE).with_range(1.0);
+            world.spawn((light, Transform::from_xyz(x, 0.5, z)));
+        }
+        world
+            .spawn((PointLight::new(Vec3::ONE), Transform::from_xyz(0.0, 2.0, 150.0)))
+            .id()
+    });
+    for frame in 0..12 {
+        let exposure = if frame < 5 { 1.0 } else { (1 << (frame - 5)) as f32 };
+        for a in &mut apps {
+            a.world_mut().resource_mut::<LightingSettings>().exposure = exposure;
+        }
+        let snaps = update_all(&mut apps);
+        same(&snaps[2], &snaps[0], &format!("frame {frame}: the auto app"));
+        same(&snaps[2], &snaps[1], &format!("frame {frame}: the indexed app"));
+        let indexed = *apps[1].world().resource::<LightingStats>();
+        assert!(frame == 0 || !indexed.store_built, "frame {frame}: the store was built");
+        let seen = apps[2]
+            .world()
+            .resource::<VisibleLights>()
+            .candidates
+            .iter()
+            .any(|c| c.entity == far[2]);
+        assert_eq!(seen, exposure >= 32.0, "frame {frame}: exposure {exposure}");
+    }
+    assert!(apps[0].world().resource::<LightingStats>().indexed);
 }

@@ -29,7 +29,10 @@
 //! store would be built again if the fade had left that path); then the
 //! same fade with `CullPath::Indexed` forced; and how many frames built the
 //! store (`LightingStats::store_built`). Every light of these levels has a
-//! range, so the store's records take a new exposure as they are.
+//! range, so the store's records take a new exposure as they are; then both
+//! again with every tenth point light of infinite range (its colours scaled
+//! so that its reach at exposure 1 is its range), whose reach the indexed
+//! path updates on each new exposure.
 //!
 //! `--store-builds` times the indexed path's store builds alone on levels 5
 //! and 7 (or the one `--level` names), `CullPath::Indexed` forced: `Cull`
@@ -254,9 +257,28 @@ fn ms(d: Duration) -> String {
 /// `--exposure-fade`: the light stages of a level through three exposure
 /// fades, on the auto path and with `CullPath::Indexed` forced (see the module docs).
 fn exposure_fade(name: &str, level: Level) {
-    for path in [CullPath::Auto, CullPath::Indexed] {
+    for (path, rangeless) in [
+        (CullPath::Auto, false),
+        (CullPath::Indexed, false),
+        (CullPath::Auto, true),
+        (CullPath::Indexed, true),
+    ] {
         let mut a = level_app(level, true);
         a.world_mut().resource_mut::<LightingSettings>().cull_path = path;
+        if rangeless {
+            // Every tenth point light of infinite range, its reach (`r_cull`)
+            // at exposure 1 what its range was (its colours scaled to match),
+            // so the view sees about the same lights: its reach follows the exposure.
+            let world = a.world_mut();
+            let e_min = world.resource::<LightingSettings>().min_irradiance;
+            let mut lights = world.query::<&mut PointLight>();
+            for mut l in lights.iter_mut(world).step_by(10) {
+                let range = l.range.take().expect("the level's lights have a range");
+                let scale = range * range * e_min / l.diffuse.max(l.specular).max_element();
+                l.diffuse *= scale;
+                l.specular *= scale;
+            }
+        }
         let (mut still, mut fading, mut settles) = (Vec::new(), Vec::new(), Vec::new());
         let mut builds = 0;
         let mut exposure = 1.0f32;
@@ -289,8 +311,9 @@ fn exposure_fade(name: &str, level: Level) {
             settles.push(after);
         }
         println!(
-            "{name:<16} {:<8} still {:>9}  fading {:>9}  the frame that settles (three fades) {}  store builds {builds}",
+            "{name:<16} {:<8} {:<16} still {:>9}  fading {:>9}  the frame that settles (three fades) {}  store builds {builds}",
             format!("{path:?}"),
+            if rangeless { "a tenth infinite" } else { "all ranged" },
             ms(median(still)),
             ms(median(fading)),
             settles.iter().map(|&d| ms(d)).collect::<Vec<_>>().join(" ")

@@ -328,6 +328,15 @@ impl LightIndex {
         (u64::from(level.min(31)) << 57) | (biased(c[2]) << 38) | (biased(c[1]) << 19) | biased(c[0])
     }
 
+    /// Asks for `id`'s entry (where it sits) to be brought into cache, for a
+    /// [`Self::set`] to come (a hint only); an id past the end is ignored.
+    #[inline(always)]
+    pub(crate) fn prefetch(&self, id: u32) {
+        if let Some(loc) = self.locs.get(id as usize) {
+            crate::systems::prefetch::prefetch(loc);
+        }
+    }
+
     /// Puts `id` with the bound (`center`, `radius`) in the index, or moves it there.
     pub fn set(&mut self, id: u32, center: Vec3, radius: f32) {
         let i = id as usize;

@@ -23,12 +23,13 @@
 //! every light changed: it enters every light's reach, so the indexed path
 //! builds its whole store again, far dearer than a fused pass (at 101k
 //! lights, 5–18 ms against under 1 ms; benches/README, "A build over the
-//! last one"). So does a new exposure where the store's records depend on
-//! it ([`LightStore::takes_exposure`](super::light_store::LightStore::takes_exposure): a light of infinite range, whose
-//! reach grows with the exposure, or one whose exposed colour is out of
-//! range); otherwise the records hold the colours before the exposure, the
-//! indexed path exposes only the visible lights, and an auto-exposure or a
-//! fade keeps it. Where the fused pass takes over, the indexed path comes
+//! last one"). So does a new exposure where the store cannot take it
+//! ([`LightStore::takes_exposure`](super::light_store::LightStore::takes_exposure):
+//! more than a quarter of the lights of infinite range, whose reach grows
+//! with the exposure, or an exposed colour out of range); otherwise the
+//! records hold the colours before the exposure, the indexed path exposes
+//! only the visible lights and gives the lights of infinite range their new
+//! reach, and an auto-exposure or a fade keeps it. Where the fused pass takes over, the indexed path comes
 //! back once the fused pass has counted [`QUIET_FRAMES`] quiet frames after
 //! the value settles (within [`COUNT_EVERY`] + [`QUIET_FRAMES`] frames). Both thresholds come from
 //! the `light_cost` bench (`benches/README.md`). Both paths hand `Rank` the same

@@ -13,7 +13,8 @@
 //!    came or went, the records and the index stay in place. A new exposure
 //!    does so only where the records cannot take it
 //!    ([`LightStore::takes_exposure`]): they hold the colours before the
-//!    exposure, which step 4 applies to the visible lights.
+//!    exposure, which step 4 applies to the visible lights, and only the
+//!    lights of infinite range get a new reach (`LightStore::expose`).
 //! 2. **Nothing changed, nothing to do.** When the store, the directional
 //!    lights, the camera, the viewport, the settings and the ambient term are
 //!    as last frame, last frame's visible set, cluster lists and packed array
@@ -312,12 +313,14 @@ impl IndexedLights<'_, '_> {
         let (exposure, e_min) = (f.exposure, f.settings.min_irradiance);
         let key = Some((exposure.to_bits(), e_min.to_bits()));
         let store = &mut *self.store;
-        // Only the exposure is new: where no record depends on it, they stand.
+        // Only the exposure is new: the records stand, but for the reach of
+        // the lights of infinite range, where they take it.
         if let Some((x, m)) = store.build_key
             && m == e_min.to_bits()
             && x != exposure.to_bits()
             && store.takes_exposure(exposure)
         {
+            store.expose(exposure, e_min);
             store.build_key = key;
         }
         if store.build_key != key {

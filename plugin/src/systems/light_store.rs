@@ -33,8 +33,9 @@
 //! infinite range, its reach; `E_min` decides that reach too. The store
 //! remembers the values it was built with: a new `E_min` rebuilds every
 //! record, and so does a new exposure unless [`LightStore::takes_exposure`]
-//! (no light of infinite range, no light whose error follows the exposure,
-//! and the brightest light's exposed intensity in range).
+//! (at most a quarter of the lights of infinite range, which then get their
+//! new reach one by one, in slot order; no light whose error follows the
+//! exposure; the brightest light's exposed intensity in range).
 //!
 //! A build (`LightStore::begin_build` … `finish_build`) stores every light
 //! again over what the store holds: a light already stored keeps its slot,
@@ -55,6 +56,23 @@ use glam::{Vec3, Vec4};
 /// How many entity indices ahead of the light it stores a build prefetches
 /// the stored record ([`LightStore::prefetch_entity`]).
 const BUILD_AHEAD: u32 = 16;
+
+/// How many lights of infinite range ahead [`LightStore::expose`] prefetches the record.
+const EXPOSE_AHEAD: usize = 8;
+
+/// The positions of the set bits of `words`, ascending.
+fn set_bits(words: &[u64]) -> impl Iterator<Item = u32> + '_ {
+    (0u32..).zip(words).flat_map(|(w, &word)| {
+        let mut bits = word;
+        std::iter::from_fn(move || {
+            (bits != 0).then(|| {
+                let b = bits.trailing_zeros();
+                bits &= bits - 1;
+                w * 64 + b
+            })
+        })
+    })
+}
 
 /// No slot: an entity index without a stored light of that kind.
 const NO_SLOT: u32 = u32::MAX;
@@ -241,8 +259,11 @@ pub struct LightStore {
     /// Bumped by every change to the records: an unchanged value means the
     /// store holds exactly what it held last frame.
     generation: u64,
-    /// Stored lights whose reach follows the exposure (infinite range).
-    reach_by_exposure: usize,
+    /// One bit per slot: it holds a light whose reach follows the exposure
+    /// (infinite range). Slot order, so [`Self::expose`] reads the records in memory order.
+    rangeless: Vec<u64>,
+    /// How many bits of `rangeless` are set.
+    rangeless_count: usize,
     /// At least the largest stored intensity (before the exposure): raised
     /// by every record stored, found again by every build.
     max_intensity: f32,
@@ -362,7 +383,8 @@ impl LightStore {
         self.invalid_count = 0;
         self.index.clear();
         self.generation += 1;
-        self.reach_by_exposure = 0;
+        self.rangeless.clear();
+        self.rangeless_count = 0;
         self.max_intensity = 0.0;
         self.build_key = None;
         self.building = false;
@@ -518,6 +540,12 @@ impl LightStore {
                 }
             }
             self.index.clear();
+            // The lights of infinite range moved with their records.
+            self.rangeless.iter_mut().for_each(|w| *w = 0);
+            self.rangeless_count = 0;
+            for slot in 0..live as u32 {
+                self.mark_rangeless(slot, self.records[slot as usize].gpu.reach_follows_exposure());
+            }
         }
         // In place, the index keeps its entries and follows the bounds that changed.
         self.index.begin_bulk();
@@ -532,17 +560,78 @@ impl LightStore {
         self.free.extend((live as u32..self.records.len() as u32).rev());
     }
 
-    /// Whether the records stand as they are for `exposure` as well as for
-    /// the one they were built with. They hold the colours and intensities
-    /// before the exposure, so that is so unless a light's reach follows the
-    /// exposure (an infinite range), a light's error does
-    /// ([`error::follows_exposure`]: it may mend), or the brightest light's
-    /// exposed intensity is out of range (then so may others' be; at most a
-    /// few invalid lights are read).
+    /// Whether the store takes `exposure` without a build. The records
+    /// hold the colours and intensities before the exposure, so what a new
+    /// one changes is the reach of the lights of infinite range, which
+    /// `expose` updates, one by one. So it does unless more than a
+    /// quarter of the lights have an infinite range (more than the changes
+    /// the indexed path takes on a frame, [`LEAVE_INDEXED_ABOVE`](super::cull::LEAVE_INDEXED_ABOVE)),
+    /// a light's error follows the exposure ([`error::follows_exposure`]:
+    /// it may mend), or the brightest light's exposed intensity is out of
+    /// range (then so may others' be). At most a few invalid lights are read.
     pub fn takes_exposure(&self, exposure: f32) -> bool {
-        self.reach_by_exposure == 0
+        self.rangeless_len() * 4 <= self.stored
             && error::exposed_ok(self.max_intensity * exposure)
             && !self.invalid.values().flatten().flatten().any(error::follows_exposure)
+    }
+
+    /// Stored lights of infinite range, whose reach follows the exposure.
+    pub fn rangeless_len(&self) -> usize {
+        self.rangeless_count
+    }
+
+    /// Marks whether `slot` holds a light of infinite range.
+    fn mark_rangeless(&mut self, slot: u32, rangeless: bool) {
+        let (word, bit) = (slot as usize / 64, 1u64 << (slot % 64));
+        if self.rangeless.len() <= word {
+            if !rangeless {
+                return;
+            }
+            self.rangeless.resize(word + 1, 0);
+        }
+        let w = &mut self.rangeless[word];
+        if (*w & bit != 0) != rangeless {
+            *w ^= bit;
+            if rangeless {
+                self.rangeless_count += 1;
+            } else {
+                self.rangeless_count -= 1;
+            }
+        }
+    }
+
+    /// Gives each stored light of infinite range its reach at `exposure`
+    /// (`r_cull` from the exposed intensity, as the fused pass computes it)
+    /// and its index entry; the other records do not depend on the
+    /// exposure. For a new exposure that [`Self::takes_exposure`].
+    pub(super) fn expose(&mut self, exposure: f32, e_min: f32) {
+        if self.rangeless_count == 0 {
+            return;
+        }
+        self.generation += 1;
+        let Self {
+            rangeless,
+            records,
+            index,
+            orderly,
+            moving_from,
+            ..
+        } = self;
+        // The slots are ascending, but the gaps between them are irregular
+        // where the records are in cell order: the records are prefetched.
+        let mut ahead = set_bits(rangeless).skip(EXPOSE_AHEAD);
+        for slot in set_bits(rangeless) {
+            if let Some(a) = ahead.next() {
+                super::prefetch::prefetch(&records[a as usize]);
+                index.prefetch(a);
+            }
+            let r = &mut records[slot as usize];
+            r.reach = reach(None, r.intensity * exposure, e_min);
+            let (center, radius) = r.world_sphere();
+            index.set(slot, center, radius);
+            // A still light's bound changed: the next build numbers the slots again.
+            *orderly &= slot as usize >= *moving_from;
+        }
     }
 
     /// Marks the store stale without freeing it: the next indexed frame rebuilds it.
@@ -563,14 +652,10 @@ impl LightStore {
             Ok(record) => {
                 self.clear_error(kind, entity);
                 let slot = match self.slot(kind, entity) {
-                    Some(s) => {
-                        let old = &self.records[s as usize];
-                        self.reach_by_exposure -= usize::from(old.gpu.reach_follows_exposure());
-                        s
-                    }
+                    Some(s) => s,
                     None => self.allocate(kind, entity),
                 };
-                self.reach_by_exposure += usize::from(record.gpu.reach_follows_exposure());
+                self.mark_rangeless(slot, record.gpu.reach_follows_exposure());
                 self.max_intensity = self.max_intensity.max(record.intensity);
                 if !self.building {
                     let (center, radius) = record.world_sphere();
@@ -636,12 +721,12 @@ impl LightStore {
         self.orderly &= self.building;
         let r = &self.records[slot as usize];
         let (kind, i) = (r.kind() as usize, r.entity.index_u32() as usize);
-        self.reach_by_exposure -= usize::from(r.gpu.reach_follows_exposure());
         if let Some(slots) = self.slot_of.get_mut(i)
             && slots[kind] == slot
         {
             slots[kind] = NO_SLOT;
         }
+        self.mark_rangeless(slot, false);
         self.stored -= 1;
         self.live[slot as usize] = false;
         self.index.remove(slot);
@@ -669,6 +754,7 @@ impl LightStore {
             + self.free.capacity() * 4
             + self.slot_of.capacity() * size_of::<[u32; 2]>()
             + self.invalid.capacity() * (size_of::<(Entity, [Option<LightingError>; 2])>() + 1)
+            + self.rangeless.capacity() * 8
             + self.index.heap_bytes()
     }
 }
@@ -695,6 +781,13 @@ mod tests {
     /// Every slot's record, by entity, and the index's ids of the whole world.
     fn check(store: &LightStore, lights: &[(Entity, Vec3, f32)]) {
         assert_eq!(store.len(), lights.len());
+        // The bits of the lights of infinite range (every test record: `inv_range` 0) follow their slots.
+        let bit = |s: usize| store.rangeless.get(s / 64).is_some_and(|w| w & (1 << (s % 64)) != 0);
+        for s in 0..store.records.len() {
+            let want = store.live[s] && store.records[s].gpu.reach_follows_exposure();
+            assert_eq!(bit(s), want, "slot {s}'s bit of infinite range");
+        }
+        assert_eq!(store.rangeless_len(), lights.len());
         for &(e, p, r) in lights {
             let slot = store.slot(StoredKind::Point, e).expect("a stored light");
             assert_eq!(store.get(slot), Some(&record(e, p, r)), "{e:?}");
@@ -911,11 +1004,12 @@ mod tests {
     /// A build numbers the slots in the order a query visits the cells,
     /// keeps every light findable by its entity and in the index, and the
     /// store goes on as before after it: moves, removals, reused slots.
-    /// A new exposure stands on the stored records unless one of them follows
-    /// it: a light of infinite range (counted through stores, changes,
-    /// removals and builds), an error of an exposed colour, or the brightest
-    /// light overflowing at the new exposure (judged by the largest intensity
-    /// stored, which a build finds again).
+    /// A new exposure stands on the stored records unless too many of them
+    /// have an infinite range (more than a quarter: counted through stores,
+    /// changes, removals and builds, each given its new reach by `expose`),
+    /// an exposed colour's error stands, or the brightest light would
+    /// overflow at the new exposure (judged by the largest intensity stored,
+    /// which a build finds again).
     #[test]
     fn the_store_takes_a_new_exposure_unless_a_record_follows_it() {
         let mut store = LightStore::default();
@@ -926,36 +1020,49 @@ mod tests {
         let set = |store: &mut LightStore, i: u32, l: &PointLight| {
             store.set(StoredKind::Point, e(i), point_record(e(i), l, &at(i as f32), 1.0, 1e-3));
         };
-        (1..=10).for_each(|i| set(&mut store, i, &ranged));
+        let reach_of = |store: &LightStore, i: u32| {
+            let slot = store.slot(StoredKind::Point, e(i)).expect("stored");
+            store.get(slot).unwrap().reach
+        };
+        (1..=9).for_each(|i| set(&mut store, i, &ranged));
         assert!(store.takes_exposure(2.0));
         assert_eq!(
             store.get(0).unwrap().gpu.diffuse,
             [1.0; 3],
             "the colours before the exposure"
         );
-        set(&mut store, 11, &infinite);
-        assert!(
-            !store.takes_exposure(2.0),
-            "an infinite range's reach follows the exposure"
+        // Three of twelve with an infinite range: a quarter, taken.
+        (10..=12).for_each(|i| set(&mut store, i, &infinite));
+        assert_eq!(store.rangeless_len(), 3);
+        assert!(store.takes_exposure(2.0), "a quarter of infinite range");
+        assert_eq!(reach_of(&store, 10), reach(None, 1.0, 1e-3));
+        store.expose(4.0, 1e-3);
+        assert_eq!(
+            reach_of(&store, 10),
+            reach(None, 4.0, 1e-3),
+            "the reach at the new exposure"
         );
-        set(&mut store, 11, &ranged);
+        assert_eq!(reach_of(&store, 1), 2.0, "a range stands");
+        set(&mut store, 4, &infinite);
+        assert!(!store.takes_exposure(2.0), "four of twelve: more than a quarter");
+        set(&mut store, 4, &ranged);
         assert!(store.takes_exposure(2.0), "given a range");
         set(&mut store, 4, &infinite);
-        assert!(!store.takes_exposure(2.0));
         store.remove(StoredKind::Point, e(4));
-        assert!(store.takes_exposure(2.0), "removed");
-        set(&mut store, 5, &infinite);
-        // Every light but 4 and 5 again, with a range.
+        assert_eq!(store.rangeless_len(), 3, "removed");
+        set(&mut store, 13, &infinite);
+        assert!(!store.takes_exposure(2.0), "four of twelve");
+        // Every light but 4, 12 and 13 again, with a range.
         let rebuild = |store: &mut LightStore| {
             store.begin_build();
-            for i in (1..=11).filter(|&i| i != 5 && i != 4) {
+            for i in (1..=11).filter(|&i| i != 4) {
                 let r = point_record(e(i), &ranged, &at(i as f32), 1.0, 1e-3);
                 store.build_set(StoredKind::Point, e(i), r, false);
             }
             store.finish_build();
         };
         rebuild(&mut store);
-        assert!(store.takes_exposure(2.0), "the build did not meet it");
+        assert_eq!(store.rangeless_len(), 0, "given ranges, or not met by the build");
         set(&mut store, 3, &bright);
         assert!(
             store.takes_exposure(10.0) && !store.takes_exposure(20.0),

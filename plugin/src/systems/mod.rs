@@ -36,7 +36,7 @@ pub mod cull_indexed;
 pub mod light_store;
 pub mod objects;
 pub mod pack;
-mod prefetch;
+pub(crate) mod prefetch;
 pub mod rank;
 pub mod render;
 
