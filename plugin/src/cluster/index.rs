@@ -328,13 +328,11 @@ impl LightIndex {
         (u64::from(level.min(31)) << 57) | (biased(c[2]) << 38) | (biased(c[1]) << 19) | biased(c[0])
     }
 
-    /// Asks for `id`'s entry (where it sits) to be brought into cache, for a
-    /// [`Self::set`] to come (a hint only); an id past the end is ignored.
+    /// `id`'s entry (where it sits), for a caller to prefetch before a
+    /// [`Self::set`] of it (`None` past the end).
     #[inline(always)]
-    pub(crate) fn prefetch(&self, id: u32) {
-        if let Some(loc) = self.locs.get(id as usize) {
-            crate::systems::prefetch::prefetch(loc);
-        }
+    pub(crate) fn entry(&self, id: u32) -> Option<&impl Sized> {
+        self.locs.get(id as usize)
     }
 
     /// Puts `id` with the bound (`center`, `radius`) in the index, or moves it there.

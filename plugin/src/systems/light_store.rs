@@ -623,7 +623,9 @@ impl LightStore {
         for slot in set_bits(rangeless) {
             if let Some(a) = ahead.next() {
                 super::prefetch::prefetch(&records[a as usize]);
-                index.prefetch(a);
+                if let Some(entry) = index.entry(a) {
+                    super::prefetch::prefetch(entry);
+                }
             }
             let r = &mut records[slot as usize];
             r.reach = reach(None, r.intensity * exposure, e_min);

@@ -36,7 +36,7 @@ pub mod cull_indexed;
 pub mod light_store;
 pub mod objects;
 pub mod pack;
-pub(crate) mod prefetch;
+mod prefetch;
 pub mod rank;
 pub mod render;
 

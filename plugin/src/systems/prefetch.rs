@@ -34,7 +34,7 @@ fn lines<T>(items: &[T]) -> std::iter::StepBy<std::ops::Range<usize>> {
 
 /// Asks for the cache lines of one value.
 #[inline(always)]
-pub(crate) fn prefetch<T>(item: &T) {
+pub(super) fn prefetch<T>(item: &T) {
     prefetch_slice(std::slice::from_ref(item));
 }
 
