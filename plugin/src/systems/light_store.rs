@@ -405,7 +405,7 @@ impl LightStore {
     /// with [`Self::build_set`], and [`Self::finish_build`] then drops the
     /// stored lights the build did not meet. A light already stored keeps
     /// its slot, so a build over a store that still holds last build's lights
-    /// (a new exposure, or the indexed path coming back after the fused one)
+    /// (a new `E_min`, or the indexed path coming back after the fused one)
     /// finds them in place; the standing errors are found again by the build.
     pub(super) fn begin_build(&mut self) {
         self.building = true;
@@ -856,7 +856,7 @@ mod tests {
     }
 
     /// A build over a store that still holds the last build's lights (a new
-    /// exposure, or the indexed path back after the fused one) keeps every
+    /// `E_min`, or the indexed path back after the fused one) keeps every
     /// slot where nothing changed, and otherwise gives what a build from an
     /// empty store gives: the lights it did not meet gone (also one whose
     /// entity index went to a new entity), moved, new, fixed and broken
