@@ -131,15 +131,9 @@ impl GpuLight {
         bytemuck::cast(lanes)
     }
 
-    /// The same record at `position`, built lane by lane (see [`Self::from_lanes`]).
-    #[inline(always)]
-    pub fn at(self, position: glam::Vec3) -> Self {
-        let [_, direction, diffuse, specular]: [glam::Vec4; 4] = bytemuck::cast(self);
-        Self::from_lanes([position.extend(f32::from_bits(self.kind)), direction, diffuse, specular])
-    }
-
-    /// [`Self::at`] with both colours scaled by `exposure`: the same products
-    /// as a record built from the light's colours scaled first
+    /// The same record at `position` with both colours scaled by `exposure`,
+    /// built lane by lane (see [`Self::from_lanes`]): the same products as a
+    /// record built from the light's colours scaled first
     /// (`PointLight::exposed`), so the two agree to the bit.
     #[inline(always)]
     pub fn at_exposed(self, position: glam::Vec3, exposure: f32) -> Self {
@@ -360,13 +354,23 @@ mod tests {
             inv_cone_span: 15.0,
         };
         assert_eq!(l, want);
-        let moved = l.at(Vec3::new(-1.0, 0.5, 99.0));
+        let moved = l.at_exposed(Vec3::new(-1.0, 0.5, 99.0), 1.0);
         assert_eq!(
             moved,
             GpuLight {
                 position: [-1.0, 0.5, 99.0],
                 ..want
             }
+        );
+        assert_eq!(
+            l.at_exposed(Vec3::ZERO, 0.5),
+            GpuLight {
+                position: [0.0; 3],
+                diffuse: [4.0, 4.5, 5.0],
+                specular: [6.0, 6.5, 7.0],
+                ..want
+            },
+            "the colours scaled, cos φ and the cone span not"
         );
     }
 }

@@ -169,10 +169,7 @@ pub fn cull_lights(
     // makes every light's record new: the indexed path would rebuild its
     // whole store (see the module docs), so the auto choice starts afresh on
     // the fused pass, as after a burst of changes.
-    let records_new = match last {
-        Some([x, m]) => m != records_key[1] || (x != records_key[0] && !indexed.takes_exposure(exposure)),
-        None => true,
-    };
+    let records_new = !last.is_some_and(|[x, m]| indexed.takes((x, m), exposure, settings.min_irradiance));
     if settings.cull_path == CullPath::Auto && records_new {
         *choice = PathChoice::default();
     }

@@ -212,11 +212,11 @@ pub struct FrameInputs<'a> {
 }
 
 impl IndexedLights<'_, '_> {
-    /// Whether the store's records stand for `exposure` too
-    /// ([`LightStore::takes_exposure`]; while the fused path runs, as the
-    /// last indexed frame left them).
-    pub(super) fn takes_exposure(&self, exposure: f32) -> bool {
-        self.store.takes_exposure(exposure)
+    /// Whether the store's records, built with the bits `built`, stand for
+    /// `exposure` and `e_min` ([`LightStore::takes`]; while the fused path
+    /// runs, as the last indexed frame left them).
+    pub(super) fn takes(&self, built: (u32, u32), exposure: f32, e_min: f32) -> bool {
+        self.store.takes(built, exposure, e_min)
     }
 
     /// The fused path runs instead this frame: consume the removals and mark the store stale.
@@ -313,12 +313,11 @@ impl IndexedLights<'_, '_> {
         let (exposure, e_min) = (f.exposure, f.settings.min_irradiance);
         let key = Some((exposure.to_bits(), e_min.to_bits()));
         let store = &mut *self.store;
-        // Only the exposure is new: the records stand, but for the reach of
-        // the lights of infinite range, where they take it.
-        if let Some((x, m)) = store.build_key
-            && m == e_min.to_bits()
-            && x != exposure.to_bits()
-            && store.takes_exposure(exposure)
+        // Only the exposure is new, and the records take it: they stand, but
+        // for the reach of the lights of infinite range.
+        if let Some(built) = store.build_key
+            && store.build_key != key
+            && store.takes(built, exposure, e_min)
         {
             store.expose(exposure, e_min);
             store.build_key = key;

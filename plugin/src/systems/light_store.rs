@@ -575,6 +575,15 @@ impl LightStore {
             && !self.invalid.values().flatten().flatten().any(error::follows_exposure)
     }
 
+    /// Whether records built with the `(exposure, E_min)` bits `built` stand
+    /// for `exposure` and `e_min`: the same `E_min`, and the same exposure or
+    /// one the store [takes](Self::takes_exposure). The one test of both the
+    /// auto choice (from the last frame's values) and the indexed path (from
+    /// the store's).
+    pub fn takes(&self, built: (u32, u32), exposure: f32, e_min: f32) -> bool {
+        built.1 == e_min.to_bits() && (built.0 == exposure.to_bits() || self.takes_exposure(exposure))
+    }
+
     /// Stored lights of infinite range, whose reach follows the exposure.
     pub fn rangeless_len(&self) -> usize {
         self.rangeless_count
