@@ -309,6 +309,17 @@ fn random_frame(world: &mut World, rng: &mut Rng, lights: &mut Vec<Entity>, fram
     }
 }
 
+/// The rebuild (three assignment threads), auto (one), indexed (two) and
+/// fused (two) apps of the random sequences.
+fn four_apps() -> [App; 4] {
+    [
+        app(CullPath::Rebuild, 3),
+        app(CullPath::Auto, 1),
+        app(CullPath::Indexed, 2),
+        app(CullPath::Fused, 2),
+    ]
+}
+
 /// Runs one frame of the rebuild, auto, indexed and fused apps and asserts
 /// the last three equal the first.
 fn four_equal(apps: &mut [App; 4], frame: usize) {
@@ -364,12 +375,7 @@ struct Seen {
 
 #[test]
 fn both_paths_equal_a_rebuild_every_frame() {
-    let mut apps = [
-        app(CullPath::Rebuild, 3),
-        app(CullPath::Auto, 1),
-        app(CullPath::Indexed, 2),
-        app(CullPath::Fused, 2),
-    ];
+    let mut apps = four_apps();
     let mut rngs = [Rng(0x5eed), Rng(0x5eed), Rng(0x5eed), Rng(0x5eed)];
     let mut lights: [Vec<Entity>; 4] = Default::default();
     let mut seen = Seen::default();
@@ -782,12 +788,7 @@ fn a_changing_exposure_keeps_the_indexed_path_unless_a_quarter_has_an_infinite_r
 /// through most of them.
 fn exposure_fades_equal_a_rebuild_every_frame(rangeless: f32) {
     RANGELESS.set(rangeless);
-    let mut apps = [
-        app(CullPath::Rebuild, 3),
-        app(CullPath::Auto, 1),
-        app(CullPath::Indexed, 2),
-        app(CullPath::Fused, 2),
-    ];
+    let mut apps = four_apps();
     let mut rngs = [Rng(0xfade), Rng(0xfade), Rng(0xfade), Rng(0xfade)];
     let mut lights: [Vec<Entity>; 4] = Default::default();
     let (mut fading, mut store_kept, mut auto_indexed, mut overflowed) = (0, 0, 0, 0);

@@ -236,11 +236,7 @@ fn a_light_array_over_the_buffer_limit_is_reported_not_truncated() {
 /// light's unchanged (and never fixed) component would be taken as valid.
 #[test]
 fn an_invalid_light_stays_out_across_frames_without_a_camera() {
-    for path in [
-        lantern::CullPath::Fused,
-        lantern::CullPath::Indexed,
-        lantern::CullPath::Auto,
-    ] {
+    for path in THREE_PATHS {
         let mut app = bevy_app::App::new();
         app.add_plugins(LanternPlugin::headless(W, H).without_renderer());
         app.world_mut().resource_mut::<LightingSettings>().cull_path = path;
@@ -294,6 +290,13 @@ fn an_invalid_light_stays_out_across_frames_without_a_camera() {
     }
 }
 
+/// The three `Cull` paths a game picks between (the fourth, `Rebuild`, trusts no change tick).
+const THREE_PATHS: [lantern::CullPath; 3] = [
+    lantern::CullPath::Fused,
+    lantern::CullPath::Indexed,
+    lantern::CullPath::Auto,
+];
+
 /// A CPU-only app (no renderer) on `Cull` path `path`, and a camera to spawn
 /// that looks at the origin from above.
 fn cpu_app(path: lantern::CullPath) -> (bevy_app::App, (Camera, Transform)) {
@@ -321,11 +324,7 @@ fn spawn_point(app: &mut bevy_app::App, range: f32, at: Vec3) -> Entity {
 /// change must not be taken as seen (on either path, and for both kinds).
 #[test]
 fn a_light_broken_while_there_is_no_camera_is_found_when_it_comes_back() {
-    for path in [
-        lantern::CullPath::Fused,
-        lantern::CullPath::Indexed,
-        lantern::CullPath::Auto,
-    ] {
+    for path in THREE_PATHS {
         let (mut app, camera) = cpu_app(path);
         let cam = app.world_mut().spawn(camera).id();
         let point = spawn_point(&mut app, 4.0, Vec3::new(0.0, 1.0, 0.0));
@@ -469,11 +468,7 @@ fn an_error_is_gone_after_the_frame_that_finds_it_fixed() {
 /// that the lights invalid at one exposure mend at another.
 #[test]
 fn an_exposure_that_overflows_lights_out_of_view_reports_them() {
-    for path in [
-        lantern::CullPath::Fused,
-        lantern::CullPath::Indexed,
-        lantern::CullPath::Auto,
-    ] {
+    for path in THREE_PATHS {
         let (mut app, camera) = cpu_app(path);
         let cam = app.world_mut().spawn(camera).id();
         // 64 bright lights behind the camera (out of view), 8 ordinary ones in view.
