@@ -877,7 +877,13 @@ fn a_light_of_infinite_range_reaches_the_view_as_the_exposure_rises() {
         same(&snaps[2], &snaps[0], &format!("frame {frame}: the auto app"));
         same(&snaps[2], &snaps[1], &format!("frame {frame}: the indexed app"));
         let indexed = *apps[1].world().resource::<LightingStats>();
-        assert!(frame == 0 || !indexed.store_built, "frame {frame}: the store was built");
+        // Frame 0 builds the store with every light new; frame 2 numbers
+        // them by cell, since none moved on frame 1 (`LightStore::renumber_due`).
+        assert_eq!(
+            indexed.store_built,
+            frame == 0 || frame == 2,
+            "frame {frame}: whether the store was built"
+        );
         let seen = apps[2]
             .world()
             .resource::<VisibleLights>()
@@ -887,4 +893,46 @@ fn a_light_of_infinite_range_reaches_the_view_as_the_exposure_rises() {
         assert_eq!(seen, exposure >= 32.0, "frame {frame}: exposure {exposure}");
     }
     assert!(apps[0].world().resource::<LightingStats>().indexed);
+}
+
+/// With `CullPath::Indexed` from the first frame, that frame's build finds
+/// every light new, so it numbers them all as moving lights, in the order
+/// the change scan meets them, not by cell. Once most of them sit still (a
+/// frame on which a quarter or fewer of those changed), the next frame builds the
+/// store again and numbers the still ones by cell
+/// (`LightStore::renumber_due`); then no more builds while the same few
+/// lights move, nor after a burst (most lights moving on one frame, which
+/// the indexed path takes light by light). Every frame equals an always-fused app.
+#[test]
+fn a_forced_indexed_store_is_numbered_by_cell_once_its_lights_sit_still() {
+    RANGELESS.set(0.0);
+    let mut apps = [app(CullPath::Indexed, 2), app(CullPath::Fused, 1)];
+    let mut rngs = [Rng(0x5eed), Rng(0x5eed)];
+    let mut lights: [Vec<Entity>; 2] = Default::default();
+    for i in 0..2 {
+        for _ in 0..2000 {
+            spawn(apps[i].world_mut(), &mut rngs[i], &mut lights[i]);
+        }
+    }
+    let mut built = Vec::new();
+    for frame in 0..40 {
+        for (i, a) in apps.iter_mut().enumerate() {
+            let world = a.world_mut();
+            if frame == 20 {
+                burst(world, &mut rngs[i], &lights[i]);
+            }
+            // Every fiftieth light moves on every frame.
+            for &e in lights[i].iter().step_by(50) {
+                world.get_mut::<Transform>(e).unwrap().translation += Vec3::new(0.05, 0.0, 0.02);
+            }
+        }
+        let snaps = update_all(&mut apps);
+        same(&snaps[1], &snaps[0], &format!("frame {frame}: the indexed app"));
+        let stats = *apps[0].world().resource::<LightingStats>();
+        assert!(stats.indexed);
+        if stats.store_built {
+            built.push(frame);
+        }
+    }
+    assert_eq!(built, [0, 2], "the frames that built the store");
 }

@@ -28,11 +28,12 @@
 //! frames of a fade, and the worst frame after it (where the indexed path's
 //! store would be built again if the fade had left that path); then the
 //! same fade with `CullPath::Indexed` forced; and how many frames built the
-//! store (`LightingStats::store_built`). Every light of these levels has a
-//! range, so the store's records take a new exposure as they are; then both
-//! again with every tenth point light of infinite range (its colours scaled
-//! so that its reach at exposure 1 is its range), whose reach the indexed
-//! path updates on each new exposure.
+//! store (`LightingStats::store_built`), and which warm-up frames built it,
+//! with what each took. Every light of these levels has a range, so the
+//! store's records take a new exposure as they are; then both again with
+//! every tenth point light of infinite range (its colours scaled so that
+//! its reach at exposure 1 is its range), whose reach the indexed path
+//! updates on each new exposure.
 //!
 //! `--store-builds` times the indexed path's store builds alone on levels 5
 //! and 7 (or the one `--level` names), `CullPath::Indexed` forced: `Cull`
@@ -282,9 +283,14 @@ fn exposure_fade(name: &str, level: Level) {
         let (mut still, mut fading, mut settles) = (Vec::new(), Vec::new(), Vec::new());
         let mut builds = 0;
         let mut exposure = 1.0f32;
-        // Past the auto path's first store build.
-        for _ in 0..30 {
+        // Past the auto path's first store build. The warm-up's builds, and what each took.
+        let mut warm_builds = Vec::new();
+        for i in 0..30 {
             a.update();
+            let stats = a.world().resource::<LightingStats>();
+            if stats.store_built {
+                warm_builds.push(format!("{i} ({})", ms(stats.timings.lights())));
+            }
         }
         for _ in 0..3 {
             // 10 still frames, 20 of the fade, then 30 still: the worst of those is the settling build.
@@ -311,12 +317,13 @@ fn exposure_fade(name: &str, level: Level) {
             settles.push(after);
         }
         println!(
-            "{name:<16} {:<8} {:<16} still {:>9}  fading {:>9}  the frame that settles (three fades) {}  store builds {builds}",
+            "{name:<16} {:<8} {:<16} still {:>9}  fading {:>9}  the frame that settles (three fades) {}  store builds {builds}  (warm-up frames that built: {})",
             format!("{path:?}"),
             if rangeless { "a tenth infinite" } else { "all ranged" },
             ms(median(still)),
             ms(median(fading)),
-            settles.iter().map(|&d| ms(d)).collect::<Vec<_>>().join(" ")
+            settles.iter().map(|&d| ms(d)).collect::<Vec<_>>().join(" "),
+            warm_builds.join(", ")
         );
     }
 }

@@ -193,6 +193,8 @@ pub struct IndexedState {
     slots: Vec<u32>,
     directional: Vec<GpuLight>,
     directional_entities: Vec<Entity>,
+    /// Build the store on the next frame, to number it by cell ([`LightStore::renumber_due`]).
+    renumber: bool,
 }
 
 /// One frame's inputs to the indexed path.
@@ -322,10 +324,11 @@ impl IndexedLights<'_, '_> {
             store.expose(exposure, e_min);
             store.build_key = key;
         }
-        if store.build_key != key {
+        if store.build_key != key || std::mem::take(&mut self.state.renumber) {
             // Stale, or built with another E_min, or another exposure that
-            // the records cannot take: every record again, each light still
-            // stored keeping its slot.
+            // the records cannot take, or most lights the last build found
+            // moving sat still on the last frame (`LightStore::renumber_due`):
+            // every record again, each light still stored keeping its slot.
             self.removed_points.clear();
             self.removed_spots.clear();
             self.removed_transforms.clear();
@@ -370,7 +373,9 @@ impl IndexedLights<'_, '_> {
         let spots_changed = for_each_changed(spots, |e, l, t| {
             store.set(StoredKind::Spot, e, spot_record(e, l, t, exposure, e_min));
         });
-        (points_changed + spots_changed, false)
+        let changed = points_changed + spots_changed;
+        self.state.renumber = store.renumber_due(changed);
+        (changed, false)
     }
 }
 

@@ -560,6 +560,20 @@ impl LightStore {
         self.free.extend((live as u32..self.records.len() as u32).rev());
     }
 
+    /// Whether a build would number the store better than it stands, after a
+    /// frame on which `changed` lights changed: more than a quarter of the
+    /// stored lights sit among the moving ones, which a build numbers in the
+    /// order the change scan meets them, not by cell (every light, where
+    /// the build's frame changed them all: a level's first frame, with
+    /// `CullPath::Indexed` forced), and at most a quarter of those changed.
+    /// The slots of a query's still lights are then scattered through the
+    /// store, and a build numbers them by cell (at a million lights, still
+    /// frames 2.8–3.1 ms against 2.0–2.1 ms).
+    pub fn renumber_due(&self, changed: usize) -> bool {
+        let moving = self.stored.saturating_sub(self.moving_from);
+        moving * 4 > self.stored && changed * 4 <= moving
+    }
+
     /// Whether the store takes `exposure` without a build. The records
     /// hold the colours and intensities before the exposure, so what a new
     /// one changes is the reach of the lights of infinite range, which
@@ -1090,6 +1104,25 @@ mod tests {
         assert!(!store.takes_exposure(20.0), "the largest intensity stays until a build");
         rebuild(&mut store);
         assert!(store.takes_exposure(20.0), "found again by the build");
+    }
+
+    /// A build on whose frame every light changed numbers them all as
+    /// moving: once a quarter or fewer of them change on a frame, the store
+    /// asks for a build, which numbers the still ones by cell. A build with a
+    /// tenth moving does not ask, however few change.
+    #[test]
+    fn a_store_numbered_as_moving_asks_for_a_build_once_its_lights_sit_still() {
+        let lights = scattered(0x0dd);
+        let n = lights.len();
+        let mut store = LightStore::default();
+        build_moving(&mut store, &lights, &[], |_| true);
+        assert!(!store.renumber_due(n), "every light changed again");
+        assert!(!store.renumber_due(n / 4 + 1), "more than a quarter changed");
+        assert!(store.renumber_due(n / 4), "a quarter changed");
+        assert!(store.renumber_due(0), "none changed");
+        build(&mut store, &lights, &[]);
+        assert!(!store.renumber_due(0), "a tenth moving, numbered by cell");
+        check(&store, &lights);
     }
 
     #[test]
