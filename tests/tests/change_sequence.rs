@@ -936,3 +936,38 @@ fn a_forced_indexed_store_is_numbered_by_cell_once_its_lights_sit_still() {
     }
     assert_eq!(built, [0, 2], "the frames that built the store");
 }
+
+/// Bursts every other frame under `CullPath::Indexed`, from the first
+/// frame: each quiet frame finds most of the lights the last build found
+/// moving still, so a store built to renumber them on a burst frame finds
+/// as many moving again. Such builds then wait, twice as long each time
+/// (`RENUMBER_WAIT` frames first), instead of coming every other frame.
+/// Every frame equals an always-fused app.
+#[test]
+fn bursts_every_other_frame_do_not_build_the_store_every_other_frame() {
+    RANGELESS.set(0.0);
+    let mut apps = [app(CullPath::Indexed, 2), app(CullPath::Fused, 1)];
+    let mut rngs = [Rng(0xb0b), Rng(0xb0b)];
+    let mut lights: [Vec<Entity>; 2] = Default::default();
+    for i in 0..2 {
+        for _ in 0..2000 {
+            spawn(apps[i].world_mut(), &mut rngs[i], &mut lights[i]);
+        }
+    }
+    let mut built = Vec::new();
+    for frame in 0..200 {
+        if frame % 2 == 0 {
+            for (i, a) in apps.iter_mut().enumerate() {
+                burst(a.world_mut(), &mut rngs[i], &lights[i]);
+            }
+        }
+        let snaps = update_all(&mut apps);
+        same(&snaps[1], &snaps[0], &format!("frame {frame}: the indexed app"));
+        if apps[0].world().resource::<LightingStats>().store_built {
+            built.push(frame);
+        }
+    }
+    // Built on spawning, then to renumber on frame 2 (after the still frame
+    // 1), 60 frames later, then 120 frames after that.
+    assert_eq!(built, [0, 2, 64, 186], "the frames that built the store");
+}

@@ -195,7 +195,19 @@ pub struct IndexedState {
     directional_entities: Vec<Entity>,
     /// Build the store on the next frame, to number it by cell ([`LightStore::renumber_due`]).
     renumber: bool,
+    /// Frames before the next such build may come, and the last wait (see
+    /// `update_store`: a build to renumber that found as many lights moving).
+    renumber_after: u32,
+    renumber_wait: u32,
 }
+
+/// Frames a build to renumber the store ([`LightStore::renumber_due`]) waits
+/// after one that found as many lights moving (bursts of changes every other
+/// frame); each such build doubles the wait, up to [`RENUMBER_WAIT_MAX`].
+pub const RENUMBER_WAIT: u32 = 60;
+
+/// The longest wait between builds to renumber the store.
+pub const RENUMBER_WAIT_MAX: u32 = 3840;
 
 /// One frame's inputs to the indexed path.
 pub struct FrameInputs<'a> {
@@ -324,7 +336,8 @@ impl IndexedLights<'_, '_> {
             store.expose(exposure, e_min);
             store.build_key = key;
         }
-        if store.build_key != key || std::mem::take(&mut self.state.renumber) {
+        let (stale, renumber) = (store.build_key != key, std::mem::take(&mut self.state.renumber));
+        if stale || renumber {
             // Stale, or built with another E_min, or another exposure that
             // the records cannot take, or most lights the last build found
             // moving sat still on the last frame (`LightStore::renumber_due`):
@@ -347,6 +360,19 @@ impl IndexedLights<'_, '_> {
                 store.build_set(StoredKind::Spot, e, spot_record(e, &l, &t, exposure, e_min), moved);
             }
             store.finish_build();
+            // A build to renumber the store whose own frame changed over a
+            // quarter of its lights (bursts every other frame) found as many
+            // moving. The next such build waits twice as long as the last
+            // (from RENUMBER_WAIT frames, up to RENUMBER_WAIT_MAX), or they
+            // would come every other frame; a build for another reason
+            // starts the wait afresh.
+            let st = &mut *self.state;
+            if stale {
+                (st.renumber_wait, st.renumber_after) = (0, 0);
+            } else if store.renumber_due(0) {
+                st.renumber_wait = (st.renumber_wait * 2).clamp(RENUMBER_WAIT, RENUMBER_WAIT_MAX);
+                st.renumber_after = st.renumber_wait;
+            }
             return (changed, true);
         }
         for e in self.removed_points.read() {
@@ -374,7 +400,9 @@ impl IndexedLights<'_, '_> {
             store.set(StoredKind::Spot, e, spot_record(e, l, t, exposure, e_min));
         });
         let changed = points_changed + spots_changed;
-        self.state.renumber = store.renumber_due(changed);
+        let st = &mut *self.state;
+        st.renumber_after = st.renumber_after.saturating_sub(1);
+        st.renumber = st.renumber_after == 0 && store.renumber_due(changed);
         (changed, false)
     }
 }

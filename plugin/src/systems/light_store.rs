@@ -567,8 +567,11 @@ impl LightStore {
     /// the build's frame changed them all: a level's first frame, with
     /// `CullPath::Indexed` forced), and at most a quarter of those changed.
     /// The slots of a query's still lights are then scattered through the
-    /// store, and a build numbers them by cell (at a million lights, still
-    /// frames 2.8–3.1 ms against 2.0–2.1 ms).
+    /// store, and a build numbers them by cell (with `CullPath::Indexed`
+    /// forced at a million lights, still frames took 3.3–5.0 ms numbered
+    /// so, against 2.0–2.9 ms by cell, on `light_cost --exposure-fade`).
+    /// The indexed path builds on the next frame, unless the last such
+    /// build found as many lights moving (then it waits, longer each time).
     pub fn renumber_due(&self, changed: usize) -> bool {
         let moving = self.stored.saturating_sub(self.moving_from);
         moving * 4 > self.stored && changed * 4 <= moving
