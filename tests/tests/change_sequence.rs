@@ -895,6 +895,22 @@ fn a_light_of_infinite_range_reaches_the_view_as_the_exposure_rises() {
     assert!(apps[0].world().resource::<LightingStats>().indexed);
 }
 
+/// An always-indexed app (two threads) and an always-fused one (one), each
+/// with the same `n` random lights of a range spawned from `seed`, and their
+/// random number generators.
+fn indexed_and_fused_with_lights(seed: u64, n: usize) -> ([App; 2], [Rng; 2], [Vec<Entity>; 2]) {
+    RANGELESS.set(0.0);
+    let mut apps = [app(CullPath::Indexed, 2), app(CullPath::Fused, 1)];
+    let mut rngs = [Rng(seed), Rng(seed)];
+    let mut lights: [Vec<Entity>; 2] = Default::default();
+    for i in 0..2 {
+        for _ in 0..n {
+            spawn(apps[i].world_mut(), &mut rngs[i], &mut lights[i]);
+        }
+    }
+    (apps, rngs, lights)
+}
+
 /// With `CullPath::Indexed` from the first frame, that frame's build finds
 /// every light new, so it numbers them all as moving lights, in the order
 /// the change scan meets them, not by cell. Once most of them sit still (a
@@ -905,15 +921,7 @@ fn a_light_of_infinite_range_reaches_the_view_as_the_exposure_rises() {
 /// the indexed path takes light by light). Every frame equals an always-fused app.
 #[test]
 fn a_forced_indexed_store_is_numbered_by_cell_once_its_lights_sit_still() {
-    RANGELESS.set(0.0);
-    let mut apps = [app(CullPath::Indexed, 2), app(CullPath::Fused, 1)];
-    let mut rngs = [Rng(0x5eed), Rng(0x5eed)];
-    let mut lights: [Vec<Entity>; 2] = Default::default();
-    for i in 0..2 {
-        for _ in 0..2000 {
-            spawn(apps[i].world_mut(), &mut rngs[i], &mut lights[i]);
-        }
-    }
+    let (mut apps, mut rngs, lights) = indexed_and_fused_with_lights(0x5eed, 2000);
     let mut built = Vec::new();
     for frame in 0..40 {
         for (i, a) in apps.iter_mut().enumerate() {
@@ -945,15 +953,7 @@ fn a_forced_indexed_store_is_numbered_by_cell_once_its_lights_sit_still() {
 /// Every frame equals an always-fused app.
 #[test]
 fn bursts_every_other_frame_do_not_build_the_store_every_other_frame() {
-    RANGELESS.set(0.0);
-    let mut apps = [app(CullPath::Indexed, 2), app(CullPath::Fused, 1)];
-    let mut rngs = [Rng(0xb0b), Rng(0xb0b)];
-    let mut lights: [Vec<Entity>; 2] = Default::default();
-    for i in 0..2 {
-        for _ in 0..2000 {
-            spawn(apps[i].world_mut(), &mut rngs[i], &mut lights[i]);
-        }
-    }
+    let (mut apps, mut rngs, lights) = indexed_and_fused_with_lights(0xb0b, 2000);
     let mut built = Vec::new();
     for frame in 0..200 {
         if frame % 2 == 0 {
