@@ -358,9 +358,10 @@ pub struct LightingStats {
     /// The indexed path built its whole light store this frame (the frame
     /// that costs it most): on entering the path, after a new `E_min`, or
     /// after a new exposure that the stored lights cannot take (see
-    /// [`LightStore::takes_exposure`](crate::LightStore::takes_exposure)),
-    /// and once more after a frame on which most of the lights that the
-    /// last build found changed sat still (see
+    /// [`LightStore::takes_exposure`](crate::LightStore::takes_exposure));
+    /// also on the frame that numbers it again by cell, where most of the
+    /// lights that the last build found changed sat still (no pass over
+    /// the lights, but the slots are sorted and indexed again: see
     /// [`LightStore::renumber_due`](crate::LightStore::renumber_due)).
     pub store_built: bool,
     /// Drawable entities rejected because their material is invalid.

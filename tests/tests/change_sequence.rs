@@ -877,11 +877,11 @@ fn a_light_of_infinite_range_reaches_the_view_as_the_exposure_rises() {
         same(&snaps[2], &snaps[0], &format!("frame {frame}: the auto app"));
         same(&snaps[2], &snaps[1], &format!("frame {frame}: the indexed app"));
         let indexed = *apps[1].world().resource::<LightingStats>();
-        // Frame 0 builds the store with every light new; frame 2 numbers
-        // them by cell, since none moved on frame 1 (`LightStore::renumber_due`).
+        // Frame 0 builds the store with every light new; frame 1 numbers
+        // them again by cell, since none moved (`LightStore::renumber_due`).
         assert_eq!(
             indexed.store_built,
-            frame == 0 || frame == 2,
+            frame <= 1,
             "frame {frame}: whether the store was built"
         );
         let seen = apps[2]
@@ -913,12 +913,13 @@ fn indexed_and_fused_with_lights(seed: u64, n: usize) -> ([App; 2], [Rng; 2], [V
 
 /// With `CullPath::Indexed` from the first frame, that frame's build finds
 /// every light new, so it numbers them all as moving lights, in the order
-/// the change scan meets them, not by cell. Once most of them sit still (a
-/// frame on which a quarter or fewer of those changed), the next frame builds the
-/// store again and numbers the still ones by cell
-/// (`LightStore::renumber_due`); then no more builds while the same few
-/// lights move, nor after a burst (most lights moving on one frame, which
-/// the indexed path takes light by light). Every frame equals an always-fused app.
+/// the change scan meets them, not by cell. On the first frame on which most
+/// of them sit still (a quarter or fewer of those changed), the store is
+/// numbered again, the still ones by cell (`LightStore::renumber_due`,
+/// counted as a build by `LightingStats::store_built`); then no more while
+/// the same few lights move, nor after a burst (most lights moving on one
+/// frame, which the indexed path takes light by light). Every frame equals
+/// an always-fused app.
 #[test]
 fn a_forced_indexed_store_is_numbered_by_cell_once_its_lights_sit_still() {
     let (mut apps, mut rngs, lights) = indexed_and_fused_with_lights(0x5eed, 2000);
@@ -942,15 +943,16 @@ fn a_forced_indexed_store_is_numbered_by_cell_once_its_lights_sit_still() {
             built.push(frame);
         }
     }
-    assert_eq!(built, [0, 2], "the frames that built the store");
+    assert_eq!(built, [0, 1], "the frames that built or renumbered the store");
 }
 
 /// Bursts every other frame under `CullPath::Indexed`, from the first
-/// frame: each quiet frame finds most of the lights the last build found
-/// moving still, so a store built to renumber them on a burst frame finds
-/// as many moving again. Such builds then wait, twice as long each time
-/// (`RENUMBER_WAIT` frames first), instead of coming every other frame.
-/// Every frame equals an always-fused app.
+/// frame: the first quiet frame numbers the store by cell, with the lights
+/// it changed (none) as the moving ones, so the bursts after it (which the
+/// indexed path takes light by light) find it in order and it is not
+/// numbered again. (Built on the next frame instead, it would land on a
+/// burst and find as many lights moving, every other frame.) Every frame
+/// equals an always-fused app.
 #[test]
 fn bursts_every_other_frame_do_not_build_the_store_every_other_frame() {
     let (mut apps, mut rngs, lights) = indexed_and_fused_with_lights(0xb0b, 2000);
@@ -967,7 +969,5 @@ fn bursts_every_other_frame_do_not_build_the_store_every_other_frame() {
             built.push(frame);
         }
     }
-    // Built on spawning, then to renumber on frame 2 (after the still frame
-    // 1), 60 frames later, then 120 frames after that.
-    assert_eq!(built, [0, 2, 64, 186], "the frames that built the store");
+    assert_eq!(built, [0, 1], "the frames that built or renumbered the store");
 }

@@ -193,21 +193,9 @@ pub struct IndexedState {
     slots: Vec<u32>,
     directional: Vec<GpuLight>,
     directional_entities: Vec<Entity>,
-    /// Build the store on the next frame, to number it by cell ([`LightStore::renumber_due`]).
-    renumber: bool,
-    /// Frames before the next such build may come, and the last wait (see
-    /// `update_store`: a build to renumber that found as many lights moving).
-    renumber_after: u32,
-    renumber_wait: u32,
+    /// The slots a frame changed, where the store may be numbered again ([`LightStore::renumber_due`]).
+    changed_slots: Vec<u32>,
 }
-
-/// Frames a build to renumber the store ([`LightStore::renumber_due`]) waits
-/// after one that found as many lights moving (bursts of changes every other
-/// frame); each such build doubles the wait, up to [`RENUMBER_WAIT_MAX`].
-pub const RENUMBER_WAIT: u32 = 60;
-
-/// The longest wait between builds to renumber the store.
-pub const RENUMBER_WAIT_MAX: u32 = 3840;
 
 /// One frame's inputs to the indexed path.
 pub struct FrameInputs<'a> {
@@ -336,12 +324,10 @@ impl IndexedLights<'_, '_> {
             store.expose(exposure, e_min);
             store.build_key = key;
         }
-        let (stale, renumber) = (store.build_key != key, std::mem::take(&mut self.state.renumber));
-        if stale || renumber {
+        if store.build_key != key {
             // Stale, or built with another E_min, or another exposure that
-            // the records cannot take, or most lights the last build found
-            // moving sat still on the last frame (`LightStore::renumber_due`):
-            // every record again, each light still stored keeping its slot.
+            // the records cannot take: every record again, each light still
+            // stored keeping its slot.
             self.removed_points.clear();
             self.removed_spots.clear();
             self.removed_transforms.clear();
@@ -360,19 +346,6 @@ impl IndexedLights<'_, '_> {
                 store.build_set(StoredKind::Spot, e, spot_record(e, &l, &t, exposure, e_min), moved);
             }
             store.finish_build();
-            // A build to renumber the store whose own frame changed over a
-            // quarter of its lights (bursts every other frame) found as many
-            // moving. The next such build waits twice as long as the last
-            // (from RENUMBER_WAIT frames, up to RENUMBER_WAIT_MAX), or they
-            // would come every other frame; a build for another reason
-            // starts the wait afresh.
-            let st = &mut *self.state;
-            if stale {
-                (st.renumber_wait, st.renumber_after) = (0, 0);
-            } else if store.renumber_due(0) {
-                st.renumber_wait = (st.renumber_wait * 2).clamp(RENUMBER_WAIT, RENUMBER_WAIT_MAX);
-                st.renumber_after = st.renumber_wait;
-            }
             return (changed, true);
         }
         for e in self.removed_points.read() {
@@ -393,17 +366,34 @@ impl IndexedLights<'_, '_> {
                 store.remove(StoredKind::Spot, e);
             }
         }
+        // Where the store may be due to be numbered again by cell, the slots
+        // this frame changes (`LightStore::renumber_due`).
+        let mut marks = store
+            .renumber_due(0)
+            .then(|| std::mem::take(&mut self.state.changed_slots));
         let points_changed = for_each_changed(points, |e, l, t| {
-            store.set(StoredKind::Point, e, point_record(e, l, t, exposure, e_min));
+            let slot = store.set(StoredKind::Point, e, point_record(e, l, t, exposure, e_min));
+            if let Some(m) = &mut marks {
+                m.extend(slot);
+            }
         });
         let spots_changed = for_each_changed(spots, |e, l, t| {
-            store.set(StoredKind::Spot, e, spot_record(e, l, t, exposure, e_min));
+            let slot = store.set(StoredKind::Spot, e, spot_record(e, l, t, exposure, e_min));
+            if let Some(m) = &mut marks {
+                m.extend(slot);
+            }
         });
         let changed = points_changed + spots_changed;
-        let st = &mut *self.state;
-        st.renumber_after = st.renumber_after.saturating_sub(1);
-        st.renumber = st.renumber_after == 0 && store.renumber_due(changed);
-        (changed, false)
+        let Some(mut marks) = marks else {
+            return (changed, false);
+        };
+        let renumber = store.renumber_due(changed);
+        if renumber {
+            store.renumber(&marks);
+        }
+        marks.clear();
+        self.state.changed_slots = marks;
+        (changed, renumber)
     }
 }
 

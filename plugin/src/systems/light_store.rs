@@ -568,13 +568,31 @@ impl LightStore {
     /// `CullPath::Indexed` forced), and at most a quarter of those changed.
     /// The slots of a query's still lights are then scattered through the
     /// store, and a build numbers them by cell (with `CullPath::Indexed`
-    /// forced at a million lights, still frames took 3.3–5.0 ms numbered
-    /// so, against 2.0–2.9 ms by cell, on `light_cost --exposure-fade`).
-    /// The indexed path builds on the next frame, unless the last such
-    /// build found as many lights moving (then it waits, longer each time).
+    /// forced at a million lights, still frames took 2.9–5.2 ms numbered
+    /// so, against 2.0–3.1 ms by cell, on `light_cost --exposure-fade`).
+    /// The indexed path then numbers the store again at once (`LightStore::renumber`).
+    /// `renumber_due(0)`: whether a frame's changes could make it due.
     pub fn renumber_due(&self, changed: usize) -> bool {
         let moving = self.stored.saturating_sub(self.moving_from);
         moving * 4 > self.stored && changed * 4 <= moving
+    }
+
+    /// Numbers the slots again as a build would on this frame, the records
+    /// as they stand (each current): by cell, the lights in `changed` (the
+    /// slots this frame's changes set) after the others, as moving ones
+    /// ([`Self::finish_build`]). Without the pass over every light a build
+    /// makes, its records or its errors. The moving lights it leaves are at
+    /// most a quarter of the store where [`Self::renumber_due`] asked, so it
+    /// does not ask again until a build numbers more as moving.
+    pub(super) fn renumber(&mut self, changed: &[u32]) {
+        self.generation += 1;
+        self.build_marks.clear();
+        self.build_marks.resize(self.records.len(), STILL);
+        for &s in changed {
+            self.build_marks[s as usize] = MOVING;
+        }
+        self.build_reorder = true;
+        self.finish_build();
     }
 
     /// Whether the store takes `exposure` without a build. The records
@@ -1111,8 +1129,10 @@ mod tests {
 
     /// A build on whose frame every light changed numbers them all as
     /// moving: once a quarter or fewer of them change on a frame, the store
-    /// asks for a build, which numbers the still ones by cell. A build with a
-    /// tenth moving does not ask, however few change.
+    /// asks to be numbered again. A build with a tenth moving does not ask,
+    /// however few change. Renumbered with a twentieth changed, the store
+    /// holds the same lights, the still ones by cell and the changed ones
+    /// after them, and does not ask again.
     #[test]
     fn a_store_numbered_as_moving_asks_for_a_build_once_its_lights_sit_still() {
         let lights = scattered(0x0dd);
@@ -1126,6 +1146,27 @@ mod tests {
         build(&mut store, &lights, &[]);
         assert!(!store.renumber_due(0), "a tenth moving, numbered by cell");
         check(&store, &lights);
+        // Renumbered instead: every twentieth light changed on this frame.
+        build_moving(&mut store, &lights, &[], |_| true);
+        let changed: Vec<u32> = store.live_slots().filter(|s| s % 20 == 7).collect();
+        let moving: Vec<Entity> = changed.iter().map(|&s| store.get(s).unwrap().entity).collect();
+        let generation = store.generation();
+        store.renumber(&changed);
+        assert!(store.generation() > generation, "the slots changed");
+        check(&store, &lights);
+        assert!(!store.renumber_due(0), "a twentieth moving");
+        let still = n - moving.len();
+        let orders: Vec<u64> = (0..still as u32)
+            .map(|s| {
+                let r = store.get(s).unwrap();
+                assert!(!moving.contains(&r.entity), "slot {s}: the still lights first");
+                let (c, radius) = r.world_sphere();
+                LightIndex::visit_order(c, radius)
+            })
+            .collect();
+        assert!(orders.is_sorted(), "the still lights' slots in visit order");
+        let after: Vec<Entity> = (still as u32..n as u32).map(|s| store.get(s).unwrap().entity).collect();
+        assert_eq!(after, moving, "then the changed ones, in their old slots' order");
     }
 
     #[test]
