@@ -320,6 +320,17 @@ fn four_apps() -> [App; 4] {
     ]
 }
 
+/// An auto app and an always-fused one on one thread, and an always-indexed
+/// one on `indexed_threads`, with every random light given a range.
+fn auto_indexed_fused(indexed_threads: usize) -> [App; 3] {
+    RANGELESS.set(0.0);
+    [
+        app(CullPath::Auto, 1),
+        app(CullPath::Indexed, indexed_threads),
+        app(CullPath::Fused, 1),
+    ]
+}
+
 /// Runs one frame of the rebuild, auto, indexed and fused apps and asserts
 /// the last three equal the first.
 fn four_equal(apps: &mut [App; 4], frame: usize) {
@@ -715,12 +726,7 @@ fn a_changing_exposure_the_records_follow_keeps_the_auto_choice_on_the_fused_pas
 /// always-fused app.
 #[test]
 fn a_changing_exposure_keeps_the_indexed_path_unless_a_quarter_has_an_infinite_range() {
-    RANGELESS.set(0.0);
-    let mut apps = [
-        app(CullPath::Auto, 1),
-        app(CullPath::Indexed, 2),
-        app(CullPath::Fused, 1),
-    ];
+    let mut apps = auto_indexed_fused(2);
     let mut rngs = [Rng(0xe4b1), Rng(0xe4b1), Rng(0xe4b1)];
     let mut lights: [Vec<Entity>; 3] = Default::default();
     for i in 0..3 {
@@ -850,12 +856,7 @@ fn exposure_fades_over_lights_of_infinite_range_equal_a_rebuild_every_frame() {
 /// at the end.
 #[test]
 fn a_light_of_infinite_range_reaches_the_view_as_the_exposure_rises() {
-    RANGELESS.set(0.0);
-    let mut apps = [
-        app(CullPath::Auto, 1),
-        app(CullPath::Indexed, 1),
-        app(CullPath::Fused, 1),
-    ];
+    let mut apps = auto_indexed_fused(1);
     let far = apps.each_mut().map(|a| {
         let world = a.world_mut();
         world.resource_mut::<LightingSettings>().min_irradiance = 1e-3;

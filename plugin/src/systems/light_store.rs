@@ -1127,6 +1127,21 @@ mod tests {
         assert!(store.takes_exposure(20.0), "found again by the build");
     }
 
+    /// Asserts that slots `0..still` hold lights `moving` says are not, in
+    /// the order a query visits their cells; returns those orders.
+    fn still_lights_by_cell(store: &LightStore, still: usize, moving: impl Fn(Entity) -> bool) -> Vec<u64> {
+        let orders: Vec<u64> = (0..still as u32)
+            .map(|s| {
+                let r = store.get(s).unwrap();
+                assert!(!moving(r.entity), "slot {s}: the still lights first");
+                let (c, radius) = r.world_sphere();
+                LightIndex::visit_order(c, radius)
+            })
+            .collect();
+        assert!(orders.is_sorted(), "the still lights' slots in visit order");
+        orders
+    }
+
     /// A build on whose frame every light changed numbers them all as
     /// moving: once a quarter or fewer of them change on a frame, the store
     /// asks to be numbered again. A build with a tenth moving does not ask,
@@ -1156,15 +1171,7 @@ mod tests {
         check(&store, &lights);
         assert!(!store.renumber_due(0), "a twentieth moving");
         let still = n - moving.len();
-        let orders: Vec<u64> = (0..still as u32)
-            .map(|s| {
-                let r = store.get(s).unwrap();
-                assert!(!moving.contains(&r.entity), "slot {s}: the still lights first");
-                let (c, radius) = r.world_sphere();
-                LightIndex::visit_order(c, radius)
-            })
-            .collect();
-        assert!(orders.is_sorted(), "the still lights' slots in visit order");
+        still_lights_by_cell(&store, still, |e| moving.contains(&e));
         let after: Vec<Entity> = (still as u32..n as u32).map(|s| store.get(s).unwrap().entity).collect();
         assert_eq!(after, moving, "then the changed ones, in their old slots' order");
     }
@@ -1183,15 +1190,7 @@ mod tests {
         store.finish_build();
         check(&store, &lights);
         let still = lights.len() - lights.iter().filter(|l| moving(l.0)).count();
-        let orders: Vec<u64> = (0..still as u32)
-            .map(|s| {
-                let r = store.get(s).unwrap();
-                assert!(!moving(r.entity), "slot {s}: the still lights first");
-                let (c, radius) = r.world_sphere();
-                LightIndex::visit_order(c, radius)
-            })
-            .collect();
-        assert!(orders.is_sorted(), "the still lights' slots in visit order");
+        let orders = still_lights_by_cell(&store, still, moving);
         assert!(
             orders.windows(2).filter(|w| w[0] == w[1]).count() > 1000,
             "cells shared"
