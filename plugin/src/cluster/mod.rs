@@ -479,7 +479,10 @@ pub struct AssignBuffers {
     runs: Vec<(u32, u32, u32)>,
     /// The blocks this thread claimed, in the order it claimed them, and where each ends in `pairs` (or `runs`).
     blocks: Vec<(u32, u32)>,
-    /// Pairs per cluster.
+    /// Pairs per cluster; recording runs, their differences instead: each
+    /// run adds 1 at its first cluster and takes 1 off after its last (so
+    /// a run costs two counts whatever its length; [`start_lists`] sums
+    /// them). One more than the clusters, and wrapping.
     counts: Vec<u32>,
     /// Where each light's pairs (or runs) end, light after light, when the
     /// blocks were added with `ends` ([`join_shares_permuted`] reads them).
@@ -647,7 +650,7 @@ impl AssignBuffers {
     pub fn begin(&mut self, clusters: usize) -> AssignBuffers {
         let mut own = std::mem::take(self);
         own.clear();
-        own.counts.resize(clusters, 0);
+        own.counts.resize(clusters + 1, 0);
         own
     }
 
@@ -675,7 +678,8 @@ impl AssignBuffers {
             let b = b.borrow();
             if RUNS {
                 layout.for_each_run(b, exact, |c, n| {
-                    counts[c..c + n].iter_mut().for_each(|k| *k += 1);
+                    counts[c] = counts[c].wrapping_add(1);
+                    counts[c + n] = counts[c + n].wrapping_sub(1);
                     runs.push((c as u32, n as u32, light));
                 });
             } else {
@@ -697,24 +701,40 @@ impl AssignBuffers {
     }
 }
 
-/// The shares' counts summed into the first share's (slice by slice).
-fn sum_counts(layout: &ClusterLayout, shares: &mut [AssignBuffers]) {
+/// Empties `out` for the lists of the pairs `shares` hold: each cluster's
+/// offset, with a count of 0 (the fill cursor, which ends as the count),
+/// and the indices to fill. The shares' counts (with `runs`, their
+/// differences: [`AssignBuffers`]' `counts`) are summed as the offsets are
+/// laid out, in one pass over the clusters for one or two shares (wrapping,
+/// so a share's counts may hold what the others make up for).
+fn start_lists(layout: &ClusterLayout, shares: &mut [AssignBuffers], runs: bool, out: &mut ClusterLists) {
+    let clusters = layout.cluster_count();
     let (first, rest) = shares.split_first_mut().expect("at least one share");
-    first.counts.resize(layout.cluster_count(), 0);
-    for b in rest.iter() {
-        for (t, &c) in first.counts.iter_mut().zip(&b.counts) {
-            *t += c;
+    first.counts.resize(clusters + 1, 0);
+    match rest {
+        [] => lay_out(first.counts.iter().copied(), clusters, runs, out),
+        [b] if b.counts.len() == first.counts.len() => {
+            let totals = first.counts.iter().zip(&b.counts).map(|(a, b)| a.wrapping_add(*b));
+            lay_out(totals, clusters, runs, out);
+        }
+        _ => {
+            for b in rest.iter() {
+                for (t, &c) in first.counts.iter_mut().zip(&b.counts) {
+                    *t = t.wrapping_add(c);
+                }
+            }
+            lay_out(first.counts.iter().copied(), clusters, runs, out);
         }
     }
 }
 
-/// Empties `out` for lists of `totals` pairs per cluster: each cluster's
-/// offset, with a count of 0 (the fill cursor, which ends as the count),
-/// and the indices to fill.
-fn start_lists(totals: &[u32], out: &mut ClusterLists) {
-    let mut offset = 0;
+/// [`start_lists`] from the summed counts (or differences) of the first `clusters` clusters.
+#[inline(always)]
+fn lay_out(totals: impl Iterator<Item = u32>, clusters: usize, runs: bool, out: &mut ClusterLists) {
+    let (mut offset, mut count) = (0u32, 0u32);
     out.ranges.clear();
-    out.ranges.extend(totals.iter().map(|&count| {
+    out.ranges.extend(totals.take(clusters).map(|t| {
+        count = if runs { count.wrapping_add(t) } else { t };
         let r = GpuCluster { offset, count: 0 };
         offset += count;
         r
@@ -730,8 +750,7 @@ fn start_lists(totals: &[u32], out: &mut ClusterLists) {
 /// whichever share claimed each block.
 pub fn join_shares<B: HasBound>(share: &AssignShare<B>, shares: &mut [AssignBuffers], out: &mut ClusterLists) {
     let blocks = share.bounds.len().div_ceil(share.block.max(1));
-    sum_counts(share.layout, shares);
-    start_lists(&shares[0].counts, out);
+    start_lists(share.layout, shares, share.runs, out);
     // Where each block's pairs are: (share, start, end).
     let mut at = vec![(0u32, 0u32, 0u32); blocks];
     for (t, s) in (0u32..).zip(shares.iter()) {
@@ -790,23 +809,25 @@ pub fn join_shares_permuted(
             }
         }
     }
-    sum_counts(layout, shares);
     let mut totals = std::mem::take(&mut shares[0].counts);
-    // The lights left out: their pairs come off the totals.
+    totals.resize(layout.cluster_count() + 1, 0);
+    // The lights left out: their pairs come off the first share's counts
+    // (the shares' counts are summed wrapping, so which share's does not matter).
     for (&(t, start, end), _) in at.iter().zip(kept).filter(|(_, k)| !**k) {
         let (s, range) = (&shares[t as usize], start as usize..end as usize);
         if runs {
             for &(c, n, _) in &s.runs[range] {
-                totals[c as usize..(c + n) as usize].iter_mut().for_each(|k| *k -= 1);
+                totals[c as usize] = totals[c as usize].wrapping_sub(1);
+                totals[(c + n) as usize] = totals[(c + n) as usize].wrapping_add(1);
             }
         } else {
             for &(c, _) in &s.pairs[range] {
-                totals[c as usize] -= 1;
+                totals[c as usize] = totals[c as usize].wrapping_sub(1);
             }
         }
     }
-    start_lists(&totals, out);
     shares[0].counts = totals;
+    start_lists(layout, shares, runs, out);
     for (light, &i) in (index_base..).zip(order) {
         let (t, start, end) = at[i as usize];
         let (s, range) = (&shares[t as usize], start as usize..end as usize);
