@@ -12,7 +12,10 @@
 //! - `level`: `light_cost`'s scene 5 (1,024 of 101,000 lights kept, about
 //!   29 clusters each, the default 32×18×48 grid; runs);
 //! - `frustum-1k` and `frustum-10k`: `frame`'s `a-frustum` layout (range 1,
-//!   uniform in the frustum; pairs).
+//!   uniform in the frustum; pairs);
+//! - `large-1k`: the same 1,000 lights with range 10, as `peer-bevy`'s
+//!   scene 3 (runs; on this finer grid about 189 pairs a light, five times
+//!   that scene's).
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use lantern::cluster::{self, ClusterLayout, ClusterLists, LightBound};
@@ -43,16 +46,19 @@ fn assign(c: &mut Criterion) {
         .sample_size(50)
         .measurement_time(Duration::from_secs(4))
         .warm_up_time(Duration::from_secs(1));
+    let frustum_1k = kept_bounds(&mut app(Layout::Frustum, 1_000, ClusterGrid::default()), 3);
+    let large_1k = (
+        frustum_1k.0.clone(),
+        frustum_1k.1.iter().map(|b| LightBound::point(b.center, 10.0)).collect(),
+    );
     let cases = [
         ("level", kept_bounds(&mut level_app(Level::static_level(), true), 30)),
-        (
-            "frustum-1k",
-            kept_bounds(&mut app(Layout::Frustum, 1_000, ClusterGrid::default()), 3),
-        ),
+        ("frustum-1k", frustum_1k),
         (
             "frustum-10k",
             kept_bounds(&mut app(Layout::Frustum, 10_000, ClusterGrid::default()), 3),
         ),
+        ("large-1k", large_1k),
     ];
     for (name, (layout, bounds)) in &cases {
         let (mut scratch, mut out) = (Vec::new(), ClusterLists::default());
