@@ -175,6 +175,12 @@ pub struct ClusterLayout {
     slice_table: Option<SliceTable>,
     /// Orthographic: absolute padding of slice depths (perspective pads relatively).
     depth_pad: f32,
+    /// Per slice and column (`z · columns + x`): the column's extent over
+    /// the slice's padded slab, the x range of every box in that column and
+    /// slice (`slab_extent`), which the walk reads instead of rebuilding.
+    slab_cols: Vec<[f32; 2]>,
+    /// Per slice and row (`z · rows + y`, rows from the top): the same in y.
+    slab_rows: Vec<[f32; 2]>,
     /// Per cluster: inflated view-space AABB (min, max).
     aabbs: Vec<(Vec3, Vec3)>,
     /// Per cluster: bounding sphere of the AABB (centre, radius), for the cone test.
@@ -244,6 +250,8 @@ impl ClusterLayout {
             } else {
                 0.0
             },
+            slab_cols: Vec::new(),
+            slab_rows: Vec::new(),
             aabbs: Vec::new(),
             spheres: Vec::new(),
         };
@@ -289,9 +297,29 @@ impl ClusterLayout {
             .collect()
     }
 
-    /// Fills the per-cluster AABBs and their bounding spheres, in cluster order.
+    /// Fills the per-cluster AABBs and their bounding spheres, in cluster
+    /// order, and the per-slice column and row extents they are made of.
     fn compute_bounds(&mut self) {
         let [gx, gy, gz] = self.dims;
+        let extent = if self.orthographic {
+            Self::slab_extent::<true>
+        } else {
+            Self::slab_extent::<false>
+        };
+        let slabs: Vec<(f32, f32)> = (0..gz)
+            .map(|z| {
+                let (zn, zf) = self.slice_depths(z);
+                self.pad_depths(zn, zf)
+            })
+            .collect();
+        let per_slice = |slopes: &[[f32; 2]]| -> Vec<[f32; 2]> {
+            slabs
+                .iter()
+                .flat_map(|&(zn, zf)| slopes.iter().map(move |&s| extent(s, zn, zf).into()))
+                .collect()
+        };
+        self.slab_cols = per_slice(&self.col_slopes);
+        self.slab_rows = per_slice(&self.row_slopes);
         self.aabbs.reserve_exact(self.cluster_count());
         for zi in 0..gz {
             for yi in 0..gy {
@@ -486,7 +514,8 @@ impl ClusterLayout {
     /// A cluster box's extent along one axis, from its column's (or row's)
     /// padded slopes `[s0, s1]` and its padded slab `[zn, zf]`: the box of
     /// the cell over the slab. Orthographic: the slopes are the extent at
-    /// every depth. The walk rebuilds boxes with it, so they equal the stored ones.
+    /// every depth. The per-slice tables the walk reads are made with it, so
+    /// the walk's boxes equal the stored ones.
     #[inline(always)]
     fn slab_extent<const ORTHO: bool>([s0, s1]: [f32; 2], zn: f32, zf: f32) -> (f32, f32) {
         if ORTHO {
@@ -630,6 +659,34 @@ mod tests {
 
     fn layout(grid: ClusterGrid) -> ClusterLayout {
         ClusterLayout::new(&grid, 1.0, 16.0 / 9.0, 0.1, 100.0)
+    }
+
+    #[test]
+    fn the_slice_tables_hold_the_stored_boxes_extents() {
+        let grid = ClusterGrid {
+            x: 7,
+            y: 5,
+            z: 11,
+            first_slice_depth: 2.0,
+        };
+        for l in [
+            layout(ClusterGrid::default()),
+            ClusterLayout::new(&grid, 1.2, 1.5, 0.05, 300.0),
+            ClusterLayout::orthographic(&grid, 10.0, 1.5, 0.0, 200.0),
+        ] {
+            let [gx, gy, gz] = l.dims;
+            assert_eq!(l.slab_cols.len(), (gx * gz) as usize);
+            assert_eq!(l.slab_rows.len(), (gy * gz) as usize);
+            for z in 0..gz {
+                for y in 0..gy {
+                    for x in 0..gx {
+                        let (lo, hi) = l.cluster_aabb(x, y, z);
+                        assert_eq!(l.slab_cols[(z * gx + x) as usize], [lo.x, hi.x], "({x}, {y}, {z})");
+                        assert_eq!(l.slab_rows[(z * gy + y) as usize], [lo.y, hi.y], "({x}, {y}, {z})");
+                    }
+                }
+            }
+        }
     }
 
     /// The shader's per-vertex test, in f32: inside the view in clip space.

@@ -25,21 +25,22 @@ impl ClusterLayout {
         // Padded like the cluster bounds (2·INFLATE of the half-slope), so rounding cannot drop an edge tile.
         let half = 0.5 * n as f32;
         let pad = INFLATE * n as f32;
-        // `as i32` truncates instead of flooring; after clamping to [0, n − 1] the result is the same
-        // (and avoids a libm call on baseline x86-64).
-        // Clamping to [−1, n] before the cast changes nothing after the final clamp to
-        // [0, n − 1], and keeps a huge bound's `last − b` from overflowing.
-        let edge = |s: f32| s.clamp(-1.0, n as f32) as i32;
-        let (mut a, mut b) = (
+        // Clamped to [0, n − 1] as a float, then truncated: for a value in that
+        // range truncating is flooring (and avoids a libm call on baseline
+        // x86-64), and below it or above it the clamp gives the edge tile, as
+        // flooring and then clamping would. (NaN casts to 0.)
+        let last = n - 1;
+        let edge = |s: f32| s.clamp(0.0, last as f32) as u32;
+        let (a, b) = (
             edge(s_lo * tiles_per_slope + half - pad),
             edge(s_hi * tiles_per_slope + half + pad),
         );
-        let last = n as i32 - 1;
         if flip {
             // Screen rows grow downwards.
-            (a, b) = (last - b, last - a);
+            (last - b, last - a)
+        } else {
+            (a, b)
         }
-        (a.clamp(0, last) as u32, b.clamp(0, last) as u32)
     }
 
     /// The reciprocals of a depth range for [`Self::tile_range`] (1 for an orthographic view).
@@ -248,13 +249,14 @@ impl ClusterLayout {
             if x0 > x1 || y0 > y1 {
                 continue;
             }
+            // The cluster boxes are put together from this slice's column and
+            // row extents (the numbers `compute_aabb` builds them from) instead
+            // of read from the per-cluster array, whose lines a walk mostly
+            // misses in cache.
+            let slice_cols = &self.slab_cols[(z * gx) as usize..][..gx as usize];
             for y in y0..=y1 {
                 let row = self.index(0, y, z);
-                // The cluster boxes are rebuilt from the small slope tables
-                // (`slab_extent`, as `compute_aabb` builds them, so the same
-                // numbers) instead of read from the per-cluster array, whose
-                // lines a walk mostly misses in cache.
-                let (row_lo, row_hi) = Self::slab_extent::<ORTHO>(self.row_slopes[y as usize], zn, zf);
+                let [row_lo, row_hi] = self.slab_rows[(z * gy + y) as usize];
                 // The row's and the slab's parts of the squared distance from the
                 // centre to the cell's cross-section at depth `dc`.
                 let row_part = if EXACT {
@@ -276,7 +278,7 @@ impl ClusterLayout {
                             return true;
                         }
                     }
-                    let (col_lo, col_hi) = Self::slab_extent::<ORTHO>(self.col_slopes[x as usize], zn, zf);
+                    let [col_lo, col_hi] = slice_cols[x as usize];
                     let (lo, hi) = (Vec3::new(col_lo, row_lo, -zf), Vec3::new(col_hi, row_hi, -zn));
                     c.clamp(lo, hi).distance_squared(c) <= r2
                         && (!EXACT || self.sphere_reaches_cell(c, r, reach2, [x, y], [zn, zf]))
@@ -315,5 +317,65 @@ impl ClusterLayout {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `tile_range` as it was written before it clamped as a float:
+    /// truncated, then clamped to the tiles as integers.
+    fn tile_range_by_integers(
+        lo: f32,
+        hi: f32,
+        inv_d0: f32,
+        inv_d1: f32,
+        tiles_per_slope: f32,
+        n: u32,
+        flip: bool,
+    ) -> (u32, u32) {
+        let s_lo = lo * if lo < 0.0 { inv_d0 } else { inv_d1 };
+        let s_hi = hi * if hi > 0.0 { inv_d0 } else { inv_d1 };
+        let (half, pad) = (0.5 * n as f32, INFLATE * n as f32);
+        let edge = |s: f32| s.clamp(-1.0, n as f32) as i32;
+        let (mut a, mut b) = (
+            edge(s_lo * tiles_per_slope + half - pad),
+            edge(s_hi * tiles_per_slope + half + pad),
+        );
+        let last = n as i32 - 1;
+        if flip {
+            (a, b) = (last - b, last - a);
+        }
+        (a.clamp(0, last) as u32, b.clamp(0, last) as u32)
+    }
+
+    #[test]
+    fn tile_ranges_clamped_as_floats_equal_those_clamped_as_integers() {
+        let mut values = vec![f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 1e30, -1e30, -0.0, 0.0];
+        for k in -3..40 {
+            let v = k as f32 * 0.5;
+            values.extend([v, v.next_up(), v.next_down(), v * 0.01]);
+        }
+        let mut f = crate::cluster::xorshift_unit(0x9e37_79b9_7f4a_7c15);
+        values.extend((0..200).map(|_| 60.0 * f() - 30.0));
+        let mut checked = 0;
+        for n in [1, 2, 7, 16, 32] {
+            for flip in [false, true] {
+                for &lo in &values {
+                    for &hi in values.iter().step_by(3) {
+                        for (inv_d0, inv_d1, per) in [(1.0, 1.0, 1.0), (0.5, 0.25, 3.0), (10.0, 0.1, 0.7)] {
+                            assert_eq!(
+                                ClusterLayout::tile_range(lo, hi, inv_d0, inv_d1, per, n, flip),
+                                tile_range_by_integers(lo, hi, inv_d0, inv_d1, per, n, flip),
+                                "lo {lo}, hi {hi}, n {n}, flip {flip}, inverses {inv_d0} {inv_d1}, {per} a slope"
+                            );
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(checked > 100_000, "{checked}");
     }
 }
