@@ -187,21 +187,32 @@ impl ClusterLayout {
         // the slope range of the whole sphere, then trimmed at both ends.
         let [gx, gy, _] = self.dims;
         let (inv_lo, inv_hi) = Self::inv::<ORTHO>(d_lo, d_hi);
-        // The offsets are read only for an orthographic view.
-        let touches = |planes: &[[Vec3; 2]], offsets: &[[f32; 2]], i: u32| {
+        // The offsets are read only for an orthographic view. A column's
+        // boundary planes contain the y axis and a row's the x axis (their
+        // normals have no y part, or no x part), so that zero term of the dot
+        // product is left out: without it no comparison changes (at most
+        // the sign of a zero).
+        let touches = |planes: &[[Vec3; 2]], offsets: &[[f32; 2]], i: u32, row: bool| {
             let p = &planes[i as usize];
+            let dot = |n: Vec3| {
+                if row {
+                    n.y * c.y + n.z * c.z
+                } else {
+                    n.x * c.x + n.z * c.z
+                }
+            };
             if ORTHO {
                 let w = &offsets[i as usize];
-                p[0].dot(c) + w[0] >= -r && p[1].dot(c) + w[1] >= -r
+                dot(p[0]) + w[0] >= -r && dot(p[1]) + w[1] >= -r
             } else {
-                p[0].dot(c) >= -r && p[1].dot(c) >= -r
+                dot(p[0]) >= -r && dot(p[1]) >= -r
             }
         };
-        let trim = |(mut a, mut b): (u32, u32), planes: &[[Vec3; 2]], offsets: &[[f32; 2]]| {
-            while a <= b && !touches(planes, offsets, a) {
+        let trim = |(mut a, mut b): (u32, u32), planes: &[[Vec3; 2]], offsets: &[[f32; 2]], row: bool| {
+            while a <= b && !touches(planes, offsets, a, row) {
                 a += 1;
             }
-            while b > a && !touches(planes, offsets, b) {
+            while b > a && !touches(planes, offsets, b, row) {
                 b -= 1;
             }
             (a, b)
@@ -210,11 +221,13 @@ impl ClusterLayout {
             Self::tile_range(c.x - r, c.x + r, inv_lo, inv_hi, self.tiles_per_slope[0], gx, false),
             &self.col_planes,
             &self.col_offsets,
+            false,
         );
         let (py0, py1) = trim(
             Self::tile_range(c.y - r, c.y + r, inv_lo, inv_hi, self.tiles_per_slope[1], gy, true),
             &self.row_planes,
             &self.row_offsets,
+            true,
         );
         if px0 > px1 || py0 > py1 {
             return;
