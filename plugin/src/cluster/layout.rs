@@ -118,6 +118,37 @@ impl SliceTable {
     }
 }
 
+/// One screen axis of `n` tiles, as the walk turns a bound's view slopes
+/// into a tile range: the numbers it would otherwise compute from `n` for
+/// every bound.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct TileAxis {
+    /// Tiles per unit of view slope (perspective) or of view-space extent
+    /// (orthographic): `n / (2 tan_half)`.
+    per_slope: f32,
+    /// `n / 2`, the tile coordinate of the axis's centre.
+    half: f32,
+    /// An edge's padding in tiles, `INFLATE · n`.
+    pad: f32,
+    /// The last tile, `n − 1`.
+    last: u32,
+    /// The last tile as a float.
+    last_f: f32,
+}
+
+impl TileAxis {
+    /// An axis of `n ≥ 1` tiles, `per_slope` of them per unit of slope.
+    fn new(per_slope: f32, n: u32) -> Self {
+        Self {
+            per_slope,
+            half: 0.5 * n as f32,
+            pad: INFLATE * n as f32,
+            last: n - 1,
+            last_f: (n - 1) as f32,
+        }
+    }
+}
+
 /// The grid fitted to one camera and viewport, with per-cluster bounds
 /// precomputed. It depends only on the grid and the projection (not on the
 /// camera's pose, since bounds are in view space), so a frame with an
@@ -151,9 +182,8 @@ pub struct ClusterLayout {
     side_planes: [Vec3; 4],
     /// The side planes' offsets `w`.
     side_offsets: [f32; 4],
-    /// Tiles per unit of view slope (perspective) or of view-space extent
-    /// (orthographic), across and down: `n / (2 tan_half)`.
-    tiles_per_slope: [f32; 2],
+    /// The tiles across and down, as the walk finds a bound's tile range.
+    tile_axes: [TileAxis; 2],
     /// Per screen column: the unit normals of its left and right boundary
     /// planes (pointing into the column, padded like the bounds).
     col_planes: Vec<[Vec3; 2]>,
@@ -230,7 +260,10 @@ impl ClusterLayout {
             source: (*grid, param, aspect, ortho),
             side_planes: sides.map(|p| p.0),
             side_offsets: sides.map(|p| p.1),
-            tiles_per_slope: [dims[0] as f32 * 0.5 / tan_half_x, dims[1] as f32 * 0.5 / tan_half_y],
+            tile_axes: [
+                TileAxis::new(dims[0] as f32 * 0.5 / tan_half_x, dims[0]),
+                TileAxis::new(dims[1] as f32 * 0.5 / tan_half_y, dims[1]),
+            ],
             col_planes: cols.iter().map(|p| [p[0].0, p[1].0]).collect(),
             col_offsets: cols.iter().map(|p| [p[0].1, p[1].1]).collect(),
             row_planes: rows.iter().map(|p| [p[0].0, p[1].0]).collect(),

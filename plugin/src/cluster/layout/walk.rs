@@ -10,31 +10,35 @@
 //! const parameter, so each projection compiles to one loop nest without
 //! branches on the other.
 
-use super::{ClusterLayout, INFLATE};
+use super::{ClusterLayout, TileAxis};
 use crate::cluster::{LightBound, cone_touches_sphere};
 use glam::Vec3;
 
 impl ClusterLayout {
     /// Inclusive range of tiles along one axis covered by view-space extent
-    /// `[lo, hi]` over depths with reciprocals `inv_d0 ≥ inv_d1 > 0`, where
-    /// `tiles_per_slope = n / (2 tan_half)` and the axis has `n` tiles.
+    /// `[lo, hi]` over depths with reciprocals `inv_d0 ≥ inv_d1 > 0`, the
+    /// axis's tiles described by `axis` ([`TileAxis`]).
     /// (Orthographic: both reciprocals are 1 and `tan_half` is the half-extent.)
-    fn tile_range(lo: f32, hi: f32, inv_d0: f32, inv_d1: f32, tiles_per_slope: f32, n: u32, flip: bool) -> (u32, u32) {
+    #[inline(always)]
+    fn tile_range(lo: f32, hi: f32, inv_d0: f32, inv_d1: f32, axis: &TileAxis, flip: bool) -> (u32, u32) {
         let s_lo = lo * if lo < 0.0 { inv_d0 } else { inv_d1 };
         let s_hi = hi * if hi > 0.0 { inv_d0 } else { inv_d1 };
-        // Padded like the cluster bounds (2·INFLATE of the half-slope), so rounding cannot drop an edge tile.
-        let half = 0.5 * n as f32;
-        let pad = INFLATE * n as f32;
+        // Padded like the cluster bounds (2·INFLATE of the half-slope, `axis.pad`), so rounding cannot drop an edge tile.
+        let TileAxis {
+            per_slope,
+            half,
+            pad,
+            last,
+            last_f,
+        } = *axis;
         // Clamped to [0, n − 1] as a float, then truncated: for a value in that
         // range truncating is flooring (and avoids a libm call on baseline
         // x86-64), and below it or above it the clamp gives the edge tile, as
-        // flooring and then clamping would. (NaN casts to 0.)
-        let last = n - 1;
-        let edge = |s: f32| s.clamp(0.0, last as f32) as u32;
-        let (a, b) = (
-            edge(s_lo * tiles_per_slope + half - pad),
-            edge(s_hi * tiles_per_slope + half + pad),
-        );
+        // flooring and then clamping would. NaN becomes 0 (`max` takes the
+        // number), as the cast would make it; and with `max` and `min` instead
+        // of `clamp` the compiler knows no NaN reaches the cast.
+        let edge = |s: f32| s.max(0.0).min(last_f) as u32;
+        let (a, b) = (edge(s_lo * per_slope + half - pad), edge(s_hi * per_slope + half + pad));
         if flip {
             // Screen rows grow downwards.
             (last - b, last - a)
@@ -218,13 +222,13 @@ impl ClusterLayout {
             (a, b)
         };
         let (px0, px1) = trim(
-            Self::tile_range(c.x - r, c.x + r, inv_lo, inv_hi, self.tiles_per_slope[0], gx, false),
+            Self::tile_range(c.x - r, c.x + r, inv_lo, inv_hi, &self.tile_axes[0], false),
             &self.col_planes,
             &self.col_offsets,
             false,
         );
         let (py0, py1) = trim(
-            Self::tile_range(c.y - r, c.y + r, inv_lo, inv_hi, self.tiles_per_slope[1], gy, true),
+            Self::tile_range(c.y - r, c.y + r, inv_lo, inv_hi, &self.tile_axes[1], true),
             &self.row_planes,
             &self.row_offsets,
             true,
@@ -255,8 +259,8 @@ impl ClusterLayout {
                 (px0, px1, py0, py1)
             } else {
                 let (inv_lo, inv_hi) = Self::inv::<ORTHO>(lo, hi);
-                let (x0, x1) = Self::tile_range(c.x - rs, c.x + rs, inv_lo, inv_hi, self.tiles_per_slope[0], gx, false);
-                let (y0, y1) = Self::tile_range(c.y - rs, c.y + rs, inv_lo, inv_hi, self.tiles_per_slope[1], gy, true);
+                let (x0, x1) = Self::tile_range(c.x - rs, c.x + rs, inv_lo, inv_hi, &self.tile_axes[0], false);
+                let (y0, y1) = Self::tile_range(c.y - rs, c.y + rs, inv_lo, inv_hi, &self.tile_axes[1], true);
                 (x0.max(px0), x1.min(px1), y0.max(py0), y1.min(py1))
             };
             if x0 > x1 || y0 > y1 {
@@ -335,6 +339,7 @@ impl ClusterLayout {
 
 #[cfg(test)]
 mod tests {
+    use super::super::INFLATE;
     use super::*;
 
     /// `tile_range` as it was written before it clamped as a float:
@@ -379,7 +384,7 @@ mod tests {
                     for &hi in values.iter().step_by(3) {
                         for (inv_d0, inv_d1, per) in [(1.0, 1.0, 1.0), (0.5, 0.25, 3.0), (10.0, 0.1, 0.7)] {
                             assert_eq!(
-                                ClusterLayout::tile_range(lo, hi, inv_d0, inv_d1, per, n, flip),
+                                ClusterLayout::tile_range(lo, hi, inv_d0, inv_d1, &TileAxis::new(per, n), flip),
                                 tile_range_by_integers(lo, hi, inv_d0, inv_d1, per, n, flip),
                                 "lo {lo}, hi {hi}, n {n}, flip {flip}, inverses {inv_d0} {inv_d1}, {per} a slope"
                             );
