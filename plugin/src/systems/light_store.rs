@@ -1149,7 +1149,7 @@ mod tests {
     /// holds the same lights, the still ones by cell and the changed ones
     /// after them, and does not ask again.
     #[test]
-    fn a_store_numbered_as_moving_asks_for_a_build_once_its_lights_sit_still() {
+    fn a_store_numbered_as_moving_asks_to_be_renumbered_once_its_lights_sit_still() {
         let lights = scattered(0x0dd);
         let n = lights.len();
         let mut store = LightStore::default();
