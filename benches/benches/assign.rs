@@ -15,7 +15,10 @@
 //!   uniform in the frustum; pairs);
 //! - `large-1k`: the same 1,000 lights with range 10, as `peer-bevy`'s
 //!   scene 3 (runs; on this finer grid about 189 pairs a light, five times
-//!   that scene's).
+//!   that scene's);
+//! - `spots-5k`: the first 5,000 of `frustum-10k`'s lights as spots of
+//!   range 5 and outer half-angle π/6 pointing every way, as `peer-bevy`'s
+//!   scene 4 (each cluster of a spot's rows tested against its cone).
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use lantern::cluster::{self, ClusterLayout, ClusterLists, LightBound};
@@ -51,14 +54,25 @@ fn assign(c: &mut Criterion) {
         frustum_1k.0.clone(),
         frustum_1k.1.iter().map(|b| LightBound::point(b.center, 10.0)).collect(),
     );
+    let frustum_10k = kept_bounds(&mut app(Layout::Frustum, 10_000, ClusterGrid::default()), 3);
+    // Directions spread over the sphere (a golden-angle spiral).
+    let direction = |i: usize, n: usize| {
+        let z = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
+        let (s, c) = (i as f32 * 2.399_963).sin_cos();
+        glam::Vec3::new((1.0 - z * z).sqrt() * c, (1.0 - z * z).sqrt() * s, z)
+    };
+    let spots_5k = (
+        frustum_10k.0.clone(),
+        (frustum_10k.1.iter().take(5_000).enumerate())
+            .map(|(i, b)| LightBound::spot(b.center, direction(i, 5_000), 5.0, std::f32::consts::FRAC_PI_6))
+            .collect(),
+    );
     let cases = [
         ("level", kept_bounds(&mut level_app(Level::static_level(), true), 30)),
         ("frustum-1k", frustum_1k),
-        (
-            "frustum-10k",
-            kept_bounds(&mut app(Layout::Frustum, 10_000, ClusterGrid::default()), 3),
-        ),
+        ("frustum-10k", frustum_10k),
         ("large-1k", large_1k),
+        ("spots-5k", spots_5k),
     ];
     for (name, (layout, bounds)) in &cases {
         let (mut scratch, mut out) = (Vec::new(), ClusterLists::default());
