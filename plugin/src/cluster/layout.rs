@@ -330,8 +330,8 @@ impl ClusterLayout {
             .collect()
     }
 
-    /// Fills the per-cluster AABBs and their bounding spheres, in cluster
-    /// order, and the per-slice column and row extents they are made of.
+    /// Fills the per-slice column and row extents, then from them the
+    /// per-cluster AABBs and their bounding spheres, in cluster order.
     fn compute_bounds(&mut self) {
         let [gx, gy, gz] = self.dims;
         let extent = if self.orthographic {
@@ -530,25 +530,24 @@ impl ClusterLayout {
         }
     }
 
+    /// Cluster `(x, y, z)`'s box, from its slice's column and row extents
+    /// (`slab_cols`, `slab_rows`, which must be filled) and the padded slab:
+    /// the same numbers the walk puts its boxes together from.
     fn compute_aabb(&self, x: u32, y: u32, z: u32) -> (Vec3, Vec3) {
         let (zn, zf) = self.slice_depths(z);
         let (zn, zf) = self.pad_depths(zn, zf);
+        let [gx, gy, _] = self.dims;
         // Row 0 is the top of the screen.
-        let (cols, rows) = (self.col_slopes[x as usize], self.row_slopes[y as usize]);
-        let extent = if self.orthographic {
-            Self::slab_extent::<true>
-        } else {
-            Self::slab_extent::<false>
-        };
-        let ((x0, x1), (y0, y1)) = (extent(cols, zn, zf), extent(rows, zn, zf));
+        let [x0, x1] = self.slab_cols[(z * gx + x) as usize];
+        let [y0, y1] = self.slab_rows[(z * gy + y) as usize];
         (Vec3::new(x0, y0, -zf), Vec3::new(x1, y1, -zn))
     }
 
     /// A cluster box's extent along one axis, from its column's (or row's)
     /// padded slopes `[s0, s1]` and its padded slab `[zn, zf]`: the box of
     /// the cell over the slab. Orthographic: the slopes are the extent at
-    /// every depth. The per-slice tables the walk reads are made with it, so
-    /// the walk's boxes equal the stored ones.
+    /// every depth. The per-slice tables (`slab_cols`, `slab_rows`) are made
+    /// with it, and both the stored boxes and the walk's are read from them.
     #[inline(always)]
     fn slab_extent<const ORTHO: bool>([s0, s1]: [f32; 2], zn: f32, zf: f32) -> (f32, f32) {
         if ORTHO {

@@ -18,7 +18,8 @@ impl ClusterLayout {
     /// Inclusive range of tiles along one axis covered by view-space extent
     /// `[lo, hi]` over depths with reciprocals `inv_d0 ≥ inv_d1 > 0`, the
     /// axis's tiles described by `axis` ([`TileAxis`]).
-    /// (Orthographic: both reciprocals are 1 and `tan_half` is the half-extent.)
+    /// (Orthographic: both reciprocals are 1, and `axis` counts tiles per
+    /// unit of extent.)
     #[inline(always)]
     fn tile_range(lo: f32, hi: f32, inv_d0: f32, inv_d1: f32, axis: &TileAxis, flip: bool) -> (u32, u32) {
         let s_lo = lo * if lo < 0.0 { inv_d0 } else { inv_d1 };
@@ -267,7 +268,7 @@ impl ClusterLayout {
                 continue;
             }
             // The cluster boxes are put together from this slice's column and
-            // row extents (the numbers `compute_aabb` builds them from) instead
+            // row extents (the numbers `compute_aabb` builds the stored ones from) instead
             // of read from the per-cluster array, whose lines a walk mostly
             // misses in cache.
             let slice_cols = &self.slab_cols[(z * gx) as usize..][..gx as usize];
