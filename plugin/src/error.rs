@@ -365,6 +365,14 @@ fn position(entity: Entity, t: &GlobalTransform) -> Result<(), LightingError> {
     finite3(entity, "GlobalTransform.translation", t.translation())
 }
 
+/// Validates only a spot light's position and direction (what changes every
+/// frame for a moving or turning light); returns its unit axis. The checks
+/// and their order are the last two of [`validate_spot`].
+pub fn validate_spot_placement(entity: Entity, t: &GlobalTransform) -> Result<Vec3, LightingError> {
+    position(entity, t)?;
+    direction(entity, t)
+}
+
 /// Validates a directional light; returns its unit direction of travel.
 pub fn validate_directional(entity: Entity, l: &DirectionalLight, t: &GlobalTransform) -> Result<Vec3, LightingError> {
     color(entity, "DirectionalLight.diffuse", l.diffuse)?;
@@ -401,8 +409,7 @@ pub fn validate_spot(entity: Entity, l: &SpotLight, t: &GlobalTransform) -> Resu
     if !(0.0 <= inner && inner <= outer && outer <= FRAC_PI_2) {
         return Err(LightingError::InvalidConeAngles { entity, inner, outer });
     }
-    position(entity, t)?;
-    direction(entity, t)
+    validate_spot_placement(entity, t)
 }
 
 /// Validates a material.

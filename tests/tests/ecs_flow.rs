@@ -2,7 +2,7 @@
 //! and invalid lights.
 
 use bevy_ecs::prelude::*;
-use glam::Vec3;
+use glam::{Quat, Vec3};
 use lantern::prelude::*;
 use lantern::{FrameImage, PackedLights};
 use lantern_tests::*;
@@ -575,4 +575,78 @@ fn the_rebuild_path_sees_a_light_changed_without_change_detection() {
     app.update();
     assert_eq!(app.world().resource::<LightingStats>().lights_invalid, 0);
     assert!(app.world().resource::<PackedLights>().entities.contains(&near));
+}
+
+/// A spot light whose component is unchanged has only its transform checked
+/// by the fused pass; an edit to the component is still validated in full.
+/// On every path: an edit to invalid cone angles is reported and the light
+/// left out on that frame, a rotation made NaN (component untouched) too,
+/// and the light comes back once each is mended. Moving neighbours keep the
+/// frames busy, as in a game loop.
+#[test]
+fn a_spot_light_is_checked_in_full_when_edited_and_by_its_transform_otherwise() {
+    for path in THREE_PATHS {
+        let (mut app, camera) = cpu_app(path);
+        app.world_mut().spawn(camera);
+        let spot = app
+            .world_mut()
+            .spawn((
+                SpotLight::new(Vec3::ONE).with_range(4.0),
+                Transform::from_xyz(1.0, 1.0, 0.0).looking_at(Vec3::ZERO, Vec3::Y),
+            ))
+            .id();
+        let others: Vec<Entity> = (0..20)
+            .map(|i| {
+                let at = Vec3::new(i as f32 * 0.2 - 2.0, 0.5, 0.0);
+                let t = Transform::from_translation(at).looking_at(Vec3::ZERO, Vec3::Y);
+                app.world_mut()
+                    .spawn((SpotLight::new(Vec3::ONE).with_range(2.0), t))
+                    .id()
+            })
+            .collect();
+        let mut frame = 0;
+        let mut step = |app: &mut bevy_app::App| {
+            frame += 1;
+            for &e in &others {
+                app.world_mut().get_mut::<Transform>(e).unwrap().translation.z = 0.01 * frame as f32;
+            }
+            app.update();
+            let kept = app.world().resource::<PackedLights>().entities.contains(&spot);
+            let error = app.world().resource::<LightingErrors>().get(spot).cloned();
+            (kept, error)
+        };
+        for _ in 0..4 {
+            assert_eq!(step(&mut app), (true, None), "{path:?}");
+        }
+        app.world_mut().get_mut::<SpotLight>(spot).unwrap().outer_angle = 2.0;
+        for _ in 0..3 {
+            let (kept, error) = step(&mut app);
+            assert!(!kept, "{path:?}");
+            assert!(
+                matches!(error, Some(LightingError::InvalidConeAngles { .. })),
+                "{path:?}: {error:?}"
+            );
+        }
+        app.world_mut().get_mut::<SpotLight>(spot).unwrap().outer_angle = 0.6;
+        assert_eq!(step(&mut app), (true, None), "{path:?}");
+        for _ in 0..3 {
+            assert_eq!(step(&mut app), (true, None), "{path:?}");
+        }
+        let good = *app.world().get::<Transform>(spot).unwrap();
+        app.world_mut().get_mut::<Transform>(spot).unwrap().rotation = Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0);
+        for _ in 0..3 {
+            let (kept, error) = step(&mut app);
+            assert!(!kept, "{path:?}");
+            assert_eq!(
+                error,
+                Some(LightingError::NonFinite {
+                    entity: spot,
+                    field: "GlobalTransform.rotation"
+                }),
+                "{path:?}"
+            );
+        }
+        *app.world_mut().get_mut::<Transform>(spot).unwrap() = good;
+        assert_eq!(step(&mut app), (true, None), "{path:?}");
+    }
 }

@@ -371,6 +371,18 @@ struct PassCtx<'a> {
     errors: &'a LightingErrors,
 }
 
+impl PassCtx<'_> {
+    /// Whether a light is validated in full: its component changed (or
+    /// `revalidate`, which the caller folds into `light_changed`), or it has
+    /// a standing error. Otherwise its component is unchanged and was valid,
+    /// and only its transform needs checking (its position, and a spot's
+    /// direction).
+    #[inline(always)]
+    fn checks_in_full(&self, entity: Entity, light_changed: bool) -> bool {
+        light_changed || (self.errors.has_light_errors() && self.errors.light_error(entity).is_some())
+    }
+}
+
 /// Where a fused pass puts what it finds.
 struct PassSink<'a> {
     candidates: &'a mut Vec<Candidate>,
@@ -493,8 +505,7 @@ impl PassLight for PointLight {
         t: &GlobalTransform,
         sink: &mut PassSink,
     ) {
-        // A light whose component is unchanged and was valid only needs its position checked.
-        let check = if light_changed || (ctx.errors.has_light_errors() && ctx.errors.light_error(entity).is_some()) {
+        let check = if ctx.checks_in_full(entity, light_changed) {
             error::validate_point(entity, light, t)
         } else {
             error::validate_position(entity, t)
@@ -598,8 +609,20 @@ impl PassLight for PointLight {
 
 impl PassLight for SpotLight {
     #[inline(always)]
-    fn visit(ctx: &PassCtx, entity: Entity, light: &Self, _: bool, t: &GlobalTransform, sink: &mut PassSink) {
-        let axis = match error::validate_spot(entity, light, t) {
+    fn visit(
+        ctx: &PassCtx,
+        entity: Entity,
+        light: &Self,
+        light_changed: bool,
+        t: &GlobalTransform,
+        sink: &mut PassSink,
+    ) {
+        let check = if ctx.checks_in_full(entity, light_changed) {
+            error::validate_spot(entity, light, t)
+        } else {
+            error::validate_spot_placement(entity, t)
+        };
+        let axis = match check {
             Ok(axis) => axis,
             Err(e) => {
                 sink.errors.push(e);
