@@ -319,6 +319,15 @@ fn spawn_point(app: &mut bevy_app::App, range: f32, at: Vec3) -> Entity {
     app.world_mut().spawn(light).id()
 }
 
+/// A white spot light of range `range` at `at`, shining at the origin.
+fn spawn_spot(app: &mut bevy_app::App, range: f32, at: Vec3) -> Entity {
+    let light = (
+        SpotLight::new(Vec3::ONE).with_range(range),
+        Transform::from_translation(at).looking_at(Vec3::ZERO, Vec3::Y),
+    );
+    app.world_mut().spawn(light).id()
+}
+
 /// A light that becomes invalid during a frame without a camera is found
 /// invalid when the camera comes back: that frame validated no light, so the
 /// change must not be taken as seen (on either path, and for both kinds).
@@ -328,13 +337,7 @@ fn a_light_broken_while_there_is_no_camera_is_found_when_it_comes_back() {
         let (mut app, camera) = cpu_app(path);
         let cam = app.world_mut().spawn(camera).id();
         let point = spawn_point(&mut app, 4.0, Vec3::new(0.0, 1.0, 0.0));
-        let spot = app
-            .world_mut()
-            .spawn((
-                SpotLight::new(Vec3::ONE).with_range(4.0),
-                Transform::from_xyz(1.0, 1.0, 0.0).looking_at(Vec3::ZERO, Vec3::Y),
-            ))
-            .id();
+        let spot = spawn_spot(&mut app, 4.0, Vec3::new(1.0, 1.0, 0.0));
         for _ in 0..4 {
             app.update();
         }
@@ -588,21 +591,9 @@ fn a_spot_light_is_checked_in_full_when_edited_and_by_its_transform_otherwise() 
     for path in THREE_PATHS {
         let (mut app, camera) = cpu_app(path);
         app.world_mut().spawn(camera);
-        let spot = app
-            .world_mut()
-            .spawn((
-                SpotLight::new(Vec3::ONE).with_range(4.0),
-                Transform::from_xyz(1.0, 1.0, 0.0).looking_at(Vec3::ZERO, Vec3::Y),
-            ))
-            .id();
+        let spot = spawn_spot(&mut app, 4.0, Vec3::new(1.0, 1.0, 0.0));
         let others: Vec<Entity> = (0..20)
-            .map(|i| {
-                let at = Vec3::new(i as f32 * 0.2 - 2.0, 0.5, 0.0);
-                let t = Transform::from_translation(at).looking_at(Vec3::ZERO, Vec3::Y);
-                app.world_mut()
-                    .spawn((SpotLight::new(Vec3::ONE).with_range(2.0), t))
-                    .id()
-            })
+            .map(|i| spawn_spot(&mut app, 2.0, Vec3::new(i as f32 * 0.2 - 2.0, 0.5, 0.0)))
             .collect();
         let mut frame = 0;
         let mut step = |app: &mut bevy_app::App| {
