@@ -194,6 +194,22 @@ pub struct LightingSettings {
     /// (`benches/README.md`, "Exact cells"). The image is the same either
     /// way. Default off.
     pub exact_cells: bool,
+    /// Keep each light's cluster runs from frame to frame, and reuse them
+    /// while the light has moved less than a margin that cannot change them
+    /// (3e-4 of its view depth): the walk gives the same runs for the
+    /// light's sphere shrunk and grown by a little more than the margin, so
+    /// it gives them for every position within it (`cluster`'s `reuse`
+    /// module; a spot's cone test is shrunk and grown too, and its runs are
+    /// kept only while its cone is the same to the bit). The lists are the
+    /// same either way (`tests/tests/reuse.rs`). A light moving slowly, as in
+    /// a game's flickering torches or swaying lamps, is walked twice once in
+    /// several frames instead of once every frame; one moving faster than
+    /// its margin a frame is walked as usual. Used where a helper assigns
+    /// during `Cull` ([`Self::assign_during_cull`]). Default on. With every
+    /// light wobbling, it took `peer-bevy`'s scenes 2, 3 and 4 from 0.98 to
+    /// 0.76, 0.37 to 0.31 and 1.05 to 0.75 ms (`benches/README.md`, "Kept
+    /// cluster runs").
+    pub reuse_runs: bool,
     /// How `Cull` finds the visible lights. Default [`CullPath::Auto`].
     pub cull_path: CullPath,
     /// Leave out drawables whose bounding sphere is outside the view frustum
@@ -321,6 +337,7 @@ impl Default for LightingSettings {
             threads: default_threads(),
             assign_during_cull: true,
             exact_cells: false,
+            reuse_runs: true,
             cull_path: CullPath::Auto,
             cull_objects: true,
             tone_mapping: ToneMapping::None,
@@ -491,6 +508,12 @@ pub struct AssignSplit {
     /// not `Cull`'s candidates as sent (`Rank` reordered or dropped some):
     /// its work was dropped and the lists built as usual.
     pub ahead_dropped: bool,
+    /// With `ahead`: lights whose runs were reused from an earlier frame
+    /// (they moved less than their margin since; see
+    /// [`LightingSettings::reuse_runs`])...
+    pub reused: usize,
+    /// ... and those certified this frame (walked twice, their runs kept).
+    pub certified: usize,
 }
 
 impl StageTimings {

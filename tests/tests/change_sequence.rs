@@ -8,7 +8,8 @@
 //!
 //! - `scan` takes [`CullPath::Rebuild`]: every light validated in full and
 //!   tested every frame, trusting no change tick, the from-scratch rebuild
-//!   (three assignment threads);
+//!   (three assignment threads, and no cluster runs kept between frames:
+//!   `LightingSettings::reuse_runs` off);
 //! - `auto` takes [`CullPath::Auto`] (one thread) and so switches between the
 //!   fused pass and the indexed path as the bursts come and go;
 //! - `indexed` takes [`CullPath::Indexed`] (two threads): the change-driven
@@ -43,6 +44,8 @@ fn app(path: CullPath, threads: usize) -> App {
         s.max_lights = 60;
         s.threads = threads;
         s.cull_path = path;
+        // The rebuild walks every light every frame: no runs kept from one frame to the next.
+        s.reuse_runs = path != CullPath::Rebuild;
     }
     app.world_mut()
         .spawn((Camera::perspective(1.0, 0.1, 80.0), Transform::from_xyz(0.0, 2.0, 0.0)));

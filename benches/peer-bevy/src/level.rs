@@ -83,6 +83,7 @@ pub fn run(args: &Args) {
 fn run_level(name: &str, level: Level, args: &Args) {
     let mut lantern = level_app(level, true);
     lantern.world_mut().resource_mut::<LightingSettings>().exact_cells = args.exact_cells;
+    lantern.world_mut().resource_mut::<LightingSettings>().reuse_runs = !args.no_reuse;
     if let Some(t) = args.lantern_threads {
         lantern.world_mut().resource_mut::<LightingSettings>().threads = t;
     }

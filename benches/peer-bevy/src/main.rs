@@ -5,7 +5,7 @@
 //! ```text
 //! cargo run --release -- [--frames 200] [--warmup 20] [--scenes 1,2,3,4]
 //!     [--grid 16x9x24] [--bevy-config matched|default] [--lantern-threads N]
-//!     [--exact-cells] [--alternate-ahead] [--churn] [--levels] [--sweep PLOT.svg [--sweep-counts 1000,10000,100000]]
+//!     [--exact-cells] [--no-reuse] [--alternate-ahead] [--churn] [--levels] [--sweep PLOT.svg [--sweep-counts 1000,10000,100000]]
 //! ```
 //!
 //! `--alternate-ahead` switches `LightingSettings::assign_during_cull` on
@@ -41,7 +41,7 @@ use std::time::{Duration, Instant};
 
 /// The command line, as `--help` prints it.
 const USAGE: &str = "cargo run --release -- [--frames 200] [--warmup 20] [--scenes 1,2,3,4] [--grid 16x9x24] \
-[--bevy-config matched|default] [--lantern-threads N] [--exact-cells] [--alternate-ahead] [--churn] [--levels] \
+[--bevy-config matched|default] [--lantern-threads N] [--exact-cells] [--no-reuse] [--alternate-ahead] [--churn] [--levels] \
 [--sweep PLOT.svg [--sweep-counts 1000,10000,100000]]";
 
 /// Median and 90th percentile of a set of frame times.
@@ -78,7 +78,8 @@ fn split_line(splits: &[lantern::AssignSplit]) -> String {
     };
     format!(
         "start {}, pack {}, own share {}, wait {}, join {} ms; helpers started {} ms after their jobs; \
-         this thread took {} of {} blocks; {} threads; assigned during Cull on {} of {} frames ({} dropped)",
+         this thread took {} of {} blocks; {} threads; assigned during Cull on {} of {} frames ({} dropped); \
+         lights' runs reused {}, certified {} (medians a frame)",
         med(|s| s.start),
         med(|s| s.pack),
         med(|s| s.share),
@@ -91,6 +92,8 @@ fn split_line(splits: &[lantern::AssignSplit]) -> String {
         splits.iter().filter(|s| s.ahead).count(),
         splits.len(),
         splits.iter().filter(|s| s.ahead_dropped).count(),
+        count(|s| s.reused),
+        count(|s| s.certified),
     )
 }
 
@@ -103,6 +106,8 @@ struct Args {
     lantern_threads: Option<usize>,
     /// `LightingSettings::exact_cells` on Lantern's side.
     exact_cells: bool,
+    /// `--no-reuse`: `LightingSettings::reuse_runs` off on Lantern's side.
+    no_reuse: bool,
     /// `--sweep PLOT.svg`: the light-count sweep instead of the scenes.
     sweep: Option<std::path::PathBuf>,
     /// Light counts of the sweep.
@@ -132,6 +137,7 @@ fn parse_args() -> Args {
         bevy_config: bevy_side::BevyConfig::Matched,
         lantern_threads: None,
         exact_cells: false,
+        no_reuse: false,
         sweep: None,
         sweep_counts: vec![1_000, 3_000, 10_000, 30_000, 100_000],
         levels: false,
@@ -166,6 +172,7 @@ fn parse_args() -> Args {
             }
             "--lantern-threads" => a.lantern_threads = Some(value().parse().expect("--lantern-threads N")),
             "--exact-cells" => a.exact_cells = true,
+            "--no-reuse" => a.no_reuse = true,
             "--levels" => a.levels = true,
             "--alternate-ahead" => a.alternate_ahead = true,
             "--churn" => a.churn = true,
@@ -252,10 +259,11 @@ fn run_apps(
     still: bool,
     args: &Args,
 ) -> Row {
-    lantern_app
-        .world_mut()
-        .resource_mut::<lantern::LightingSettings>()
-        .exact_cells = args.exact_cells;
+    {
+        let mut settings = lantern_app.world_mut().resource_mut::<lantern::LightingSettings>();
+        settings.exact_cells = args.exact_cells;
+        settings.reuse_runs = !args.no_reuse;
+    }
     let dims = UVec3::new(args.grid.x, args.grid.y, args.grid.z);
     let config = args
         .bevy_config

@@ -14,6 +14,8 @@ const INFLATE: f32 = 1e-4;
 
 mod walk;
 
+pub use walk::ConeGrowth;
+
 /// The view frustum's near, far and side planes, copied out of a
 /// [`ClusterLayout`] ([`ClusterLayout::frustum_test`]).
 #[derive(Clone, Copy, Debug)]

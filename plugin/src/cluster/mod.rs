@@ -60,9 +60,14 @@
 
 mod index;
 mod layout;
+mod reuse;
 
 pub use index::{BASE_CELL, LEVELS, LightIndex};
-pub use layout::{ClusterLayout, FrustumTest};
+pub use layout::{ClusterLayout, ConeGrowth, FrustumTest};
+pub use reuse::{
+    REUSE_CONE_ROUNDING, REUSE_MARGIN, REUSE_RETRY, REUSE_ROUNDING, ReuseCache, ReuseCounts, reuse_growths,
+    reuse_margins,
+};
 
 use crate::gpu::GpuCluster;
 use glam::{Mat3, Vec3};

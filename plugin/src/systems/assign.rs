@@ -36,6 +36,13 @@
 //! them every frame; over the budget `Rank` drops lights. Those frames take
 //! the second way.
 //!
+//! **Kept runs.** On this path each chunk's lights also keep their cluster
+//! runs from frame to frame ([`LightingSettings::reuse_runs`]): chunk `k`'s
+//! cache is taken by whichever thread assigns chunk `k`, and a light whose
+//! bound moved less than its certified margin since has its runs copied
+//! from it instead of walked ([`cluster::ReuseCache`]). The caches hold
+//! about 64 bytes a candidate, and 8 bytes a run.
+//!
 //! The indexed `Cull` does not start the helper: its candidates all come
 //! from its exact test at its end. Tried (`peer-bevy --levels
 //! --alternate-ahead`, scene 5): the helper, woken as that `Cull` starts,
@@ -46,11 +53,14 @@
 
 use super::{Candidate, PackedLights, VisibleLights, pack};
 use crate::cluster::{self, AssignBuffers, ClusterLayout, ClusterLists, ConeBound, HasBound, LightBound};
+use crate::cluster::{ReuseCache, ReuseCounts};
 use crate::settings::{AssignSplit, LightingSettings, LightingStats, ShadingMode};
 use bevy_ecs::change_detection::Tick;
 use bevy_ecs::prelude::*;
 use crossbeam::channel::{Receiver, Sender, TryRecvError};
+use crossbeam::utils::CachePadded;
 use std::sync::Arc;
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
@@ -165,6 +175,15 @@ pub struct AssignScratch {
     last_runs: bool,
     /// Emptied chunks, back from the threads that assigned them, for the next `Cull` to fill.
     spare_chunks: Option<(Sender<ChunkBounds>, Receiver<ChunkBounds>)>,
+    /// The point lights' kept runs, one cache per chunk ([`ReusePlan`]).
+    reuse_caches: Arc<Vec<CachePadded<Mutex<ReuseCache>>>>,
+    /// Numbers the grid (and `exact` flag) the caches are for: a new shared layout, or another flag, is a new number.
+    reuse_generation: u64,
+    reuse_exact: bool,
+    /// Candidates of the last `Cull` (what the caches are sized for).
+    reuse_lights: usize,
+    /// Frames that assigned during `Cull`.
+    reuse_frame: u32,
 }
 
 /// What an assignment started during `Cull` assigns with: the helper and
@@ -180,6 +199,20 @@ struct AheadPlan {
     /// Record where each light's pairs end ([`AssignBuffers::add_block`]'s
     /// `ends`), for kept lights that `Rank` reorders ([`cluster::join_shares_permuted`]).
     ends: bool,
+    /// The lights' kept runs ([`LightingSettings::reuse_runs`]), or `None`.
+    reuse: Option<ReusePlan>,
+}
+
+/// The kept runs of an assignment during `Cull`: one cache per chunk (the
+/// chunks are numbered in `Cull`'s order, which stays the same from frame to
+/// frame while the visible lights do), each taken by the one thread that
+/// assigns its chunk.
+#[derive(Clone)]
+struct ReusePlan {
+    caches: Arc<Vec<CachePadded<Mutex<ReuseCache>>>>,
+    /// The grid and `exact` flag the caches are for.
+    generation: u64,
+    frame: u32,
 }
 
 impl AheadPlan {
@@ -193,14 +226,15 @@ impl AheadPlan {
         spare: &Sender<ChunkBounds>,
         cancel: Option<&AtomicBool>,
         buf: &mut AssignBuffers,
-    ) {
+    ) -> ReuseCounts {
         let mut own = buf.begin(self.layout.cluster_count());
-        if self.runs {
-            self.take_chunks_as::<true>(chunks, spare, cancel, &mut own);
+        let counts = if self.runs {
+            self.take_chunks_as::<true>(chunks, spare, cancel, &mut own)
         } else {
-            self.take_chunks_as::<false>(chunks, spare, cancel, &mut own);
-        }
+            self.take_chunks_as::<false>(chunks, spare, cancel, &mut own)
+        };
         own.end(buf);
+        counts
     }
 
     fn take_chunks_as<const RUNS: bool>(
@@ -209,19 +243,32 @@ impl AheadPlan {
         spare: &Sender<ChunkBounds>,
         cancel: Option<&AtomicBool>,
         own: &mut AssignBuffers,
-    ) {
+    ) -> ReuseCounts {
+        let mut counts = ReuseCounts::default();
         loop {
             if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-                return;
+                return counts;
             }
             match chunks.try_recv() {
                 Ok((k, mut bounds)) => {
                     let first = self.index_base + k * AHEAD_CHUNK as u32;
-                    own.add_block::<RUNS>(&self.layout, self.exact, k as usize, bounds.bounds(), first, self.ends);
+                    let (layout, exact, kk, ends) = (&self.layout, self.exact, k as usize, self.ends);
+                    match self.reuse.as_ref().and_then(|r| Some((r, r.caches.get(kk)?))) {
+                        Some((plan, cache)) => {
+                            // Only this thread assigns chunk `k`: the lock is never contended.
+                            let mut cache = cache.lock().unwrap_or_else(|e| e.into_inner());
+                            let at = (plan.generation, plan.frame);
+                            let lights = bounds.bounds();
+                            counts.add(
+                                own.add_block_reusing::<RUNS>(layout, exact, kk, lights, first, ends, &mut cache, at),
+                            );
+                        }
+                        None => own.add_block::<RUNS>(layout, exact, kk, bounds.bounds(), first, ends),
+                    }
                     bounds.clear();
                     let _ = spare.send(bounds);
                 }
-                Err(TryRecvError::Disconnected) => return,
+                Err(TryRecvError::Disconnected) => return counts,
                 Err(TryRecvError::Empty) => std::thread::park_timeout(AHEAD_POLL),
             }
         }
@@ -291,11 +338,14 @@ struct AheadJob {
     buf: AssignBuffers,
     sent: Instant,
     started: Duration,
+    /// What the helper's chunks took ([`ReuseCounts`]).
+    counts: ReuseCounts,
 }
 
 impl AheadJob {
     fn run(&mut self) {
-        self.plan
+        self.counts = self
+            .plan
             .take_chunks(&self.chunks, &self.spare, Some(&self.cancel), &mut self.buf);
     }
 }
@@ -415,6 +465,7 @@ impl AssignScratch {
             _ => {
                 let l = Arc::new(layout.clone());
                 self.layout = Some(l.clone());
+                self.reuse_generation += 1;
                 l
             }
         }
@@ -459,6 +510,7 @@ impl AssignScratch {
             exact: settings.exact_cells,
             runs: self.last_runs,
             ends: self.ends_next,
+            reuse: settings.reuse_runs.then(|| self.reuse_plan(settings.exact_cells)),
         };
         let job = AheadJob {
             plan: plan.clone(),
@@ -468,6 +520,7 @@ impl AssignScratch {
             buf: std::mem::take(&mut self.shares[1]),
             sent: Instant::now(),
             started: Duration::ZERO,
+            counts: ReuseCounts::default(),
         };
         if let Err(back) = self.helpers[0].jobs.send(Work::Ahead(job)) {
             if let Work::Ahead(job) = back.into_inner() {
@@ -512,6 +565,7 @@ impl AssignScratch {
         self.arrays_tick = tick;
         self.rank_tick = None;
         self.cull_candidates = candidates;
+        self.reuse_lights = candidates;
     }
 
     /// `Rank` changed `VisibleLights` from tick `before` to `after`: if
@@ -554,13 +608,37 @@ impl AssignScratch {
         }
     }
 
-    /// Waits for the helper's assignment during `Cull`: its start delay, or
-    /// `None` where the helper is gone (then removed; its chunks are lost).
-    fn take_back_ahead(&mut self) -> Option<Duration> {
+    /// The caches for this frame's assignment during `Cull`: one per chunk
+    /// of last frame's candidates, and one more.
+    fn reuse_plan(&mut self, exact: bool) -> ReusePlan {
+        if exact != self.reuse_exact {
+            self.reuse_exact = exact;
+            self.reuse_generation += 1;
+        }
+        self.reuse_frame = self.reuse_frame.wrapping_add(1);
+        let chunks = self.reuse_lights.div_ceil(AHEAD_CHUNK) + 1;
+        if self.reuse_caches.len() < chunks {
+            // The helpers hand their clones back each frame, so this is the only one.
+            match Arc::get_mut(&mut self.reuse_caches) {
+                Some(caches) => caches.resize_with(chunks, Default::default),
+                None => self.reuse_caches = Arc::new((0..chunks).map(|_| Default::default()).collect()),
+            }
+        }
+        ReusePlan {
+            caches: self.reuse_caches.clone(),
+            generation: self.reuse_generation,
+            frame: self.reuse_frame,
+        }
+    }
+
+    /// Waits for the helper's assignment during `Cull`: its start delay and
+    /// what its chunks took, or `None` where the helper is gone (then
+    /// removed; its chunks are lost).
+    fn take_back_ahead(&mut self) -> Option<(Duration, ReuseCounts)> {
         match self.helpers.first().map(Helper::wait) {
             Some(Some(Work::Ahead(job))) => {
                 self.shares[1] = job.buf;
-                Some(job.started)
+                Some((job.started, job.counts))
             }
             Some(_) => {
                 log::warn!("lantern: a cluster assignment thread stopped; starting another next frame");
@@ -588,9 +666,10 @@ impl AssignScratch {
         meanwhile(candidates);
         let packed = Instant::now();
         let spare = &self.spare_chunks.as_ref().expect("made with the chunks").0;
-        a.plan.take_chunks(&a.chunks, spare, None, &mut self.shares[0]);
+        let mut reuse = a.plan.take_chunks(&a.chunks, spare, None, &mut self.shares[0]);
         let own_done = Instant::now();
-        let helper_start = self.take_back_ahead()?;
+        let (helper_start, helper_reuse) = self.take_back_ahead()?;
+        reuse.add(helper_reuse);
         let waited = Instant::now();
         if reordered {
             let assigned = (a.lights, AHEAD_CHUNK, a.plan.runs);
@@ -622,6 +701,8 @@ impl AssignScratch {
             ahead: true,
             ahead_reordered: reordered,
             ahead_dropped: false,
+            reused: reuse.reused as usize,
+            certified: reuse.certified as usize,
         })
     }
 }
@@ -740,6 +821,8 @@ fn assign_with_helpers(
         ahead: false,
         ahead_reordered: false,
         ahead_dropped: false,
+        reused: 0,
+        certified: 0,
     }
 }
 

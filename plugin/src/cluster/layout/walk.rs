@@ -14,6 +14,27 @@ use super::{ClusterLayout, TileAxis};
 use crate::cluster::{LightBound, cone_touches_sphere};
 use glam::Vec3;
 
+/// How a spot's cone test sees each cluster's bounding sphere in
+/// [`ClusterLayout::for_each_run_grown`]: radius `r` as `r · scale + add`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConeGrowth {
+    /// Factor on the radius.
+    pub scale: f32,
+    /// Added after.
+    pub add: f32,
+}
+
+impl ConeGrowth {
+    /// The cone test as it is (`r · 1 + 0` is `r` for every radius ≥ 0).
+    pub const NONE: Self = Self { scale: 1.0, add: 0.0 };
+
+    /// The radius the cone test sees.
+    #[inline(always)]
+    pub fn apply(self, r: f32) -> f32 {
+        r * self.scale + self.add
+    }
+}
+
 impl ClusterLayout {
     /// Inclusive range of tiles along one axis covered by view-space extent
     /// `[lo, hi]` over depths with reciprocals `inv_d0 ≥ inv_d1 > 0`, the
@@ -149,26 +170,50 @@ impl ClusterLayout {
     /// misses a cluster.
     #[inline(always)]
     pub fn for_each_run(&self, bound: &LightBound, exact: bool, f: impl FnMut(usize, usize)) {
+        self.dispatch::<false>(bound, exact, ConeGrowth::NONE, f);
+    }
+
+    /// [`Self::for_each_run`] with a spot's cone test given a sphere of
+    /// radius `grow.apply(r)` for each cluster's bounding sphere of radius
+    /// `r` (the bound's own sphere is the bound's): the wider and narrower
+    /// walks that certify kept runs (`cluster::reuse`). With
+    /// [`ConeGrowth::NONE`] it is `for_each_run`.
+    #[inline(never)]
+    pub fn for_each_run_grown(&self, bound: &LightBound, exact: bool, grow: ConeGrowth, f: impl FnMut(usize, usize)) {
+        self.dispatch::<true>(bound, exact, grow, f);
+    }
+
+    /// `GROWN`: the cone test sees `grow.apply(r)`; otherwise `r` itself (the
+    /// plain walk carries no extra arithmetic: `r · 1 + 0` cost the spot
+    /// scene's walk 1.2% more instructions).
+    #[inline(always)]
+    fn dispatch<const GROWN: bool>(
+        &self,
+        bound: &LightBound,
+        exact: bool,
+        grow: ConeGrowth,
+        f: impl FnMut(usize, usize),
+    ) {
         // One walk per projection and test, so the default path carries no
         // orthographic or exact branches; the others are out of line so this
         // stays small enough to inline.
         if self.orthographic {
-            self.walk_orthographic(bound, f);
+            self.walk_orthographic::<GROWN>(bound, grow, f);
         } else if exact {
-            self.walk_exact(bound, f);
+            self.walk_exact::<GROWN>(bound, grow, f);
         } else {
-            self.walk::<false, false>(bound, f);
+            self.walk::<false, false, GROWN>(bound, grow, f);
         }
     }
 
     #[inline(never)]
-    fn walk_orthographic(&self, bound: &LightBound, f: impl FnMut(usize, usize)) {
-        self.walk::<true, false>(bound, f);
+    fn walk_orthographic<const GROWN: bool>(&self, bound: &LightBound, grow: ConeGrowth, f: impl FnMut(usize, usize)) {
+        self.walk::<true, false, GROWN>(bound, grow, f);
     }
 
     #[inline(never)]
-    fn walk_exact(&self, bound: &LightBound, f: impl FnMut(usize, usize)) {
-        self.walk::<false, true>(bound, f);
+    fn walk_exact<const GROWN: bool>(&self, bound: &LightBound, grow: ConeGrowth, f: impl FnMut(usize, usize)) {
+        self.walk::<false, true, GROWN>(bound, grow, f);
     }
 
     // One function on purpose: split into helpers (each `#[inline(always)]`),
@@ -176,7 +221,12 @@ impl ClusterLayout {
     // inlined loops out differently), so it stays whole; the steps are the
     // module docs' list.
     #[inline(always)]
-    fn walk<const ORTHO: bool, const EXACT: bool>(&self, bound: &LightBound, mut f: impl FnMut(usize, usize)) {
+    fn walk<const ORTHO: bool, const EXACT: bool, const GROWN: bool>(
+        &self,
+        bound: &LightBound,
+        grow: ConeGrowth,
+        mut f: impl FnMut(usize, usize),
+    ) {
         let (c, r) = (bound.center, bound.radius);
         let depth = -c.z;
         let d_lo = (depth - r).max(self.near);
@@ -324,6 +374,7 @@ impl ClusterLayout {
                 let mut run = None;
                 for i in first..=last {
                     let (sc, sr) = self.spheres[i];
+                    let sr = if GROWN { grow.apply(sr) } else { sr };
                     if cone_touches_sphere(cone, sc, sr) {
                         run = run.or(Some(i));
                     } else if let Some(start) = run.take() {
