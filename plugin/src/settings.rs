@@ -204,11 +204,13 @@ pub struct LightingSettings {
     /// same either way (`tests/tests/reuse.rs`). A light moving slowly, as in
     /// a game's flickering torches or swaying lamps, is walked twice once in
     /// several frames instead of once every frame; one moving faster than
-    /// its margin a frame is walked as usual. Used where a helper assigns
+    /// its margin a frame is walked as usual. Where few lights' runs
+    /// changed, last frame's lists are patched with those changes instead
+    /// of joined afresh ([`AssignSplit::patched`]). Used where a helper assigns
     /// during `Cull` ([`Self::assign_during_cull`]). Default on. With every
-    /// light wobbling, it took `peer-bevy`'s scenes 2, 3 and 4 from 0.98 to
-    /// 0.76, 0.37 to 0.31 and 1.05 to 0.75 ms (`benches/README.md`, "Kept
-    /// cluster runs").
+    /// light wobbling, it took `peer-bevy`'s scenes 2, 3 and 4 from 1.41 to
+    /// 1.04, 0.52 to 0.34 and 1.47 to 0.96 ms in one set of six rounds
+    /// (`benches/README.md`, "Kept cluster runs").
     pub reuse_runs: bool,
     /// How `Cull` finds the visible lights. Default [`CullPath::Auto`].
     pub cull_path: CullPath,
@@ -486,7 +488,7 @@ pub struct AssignSplit {
     pub share: std::time::Duration,
     /// Waiting for the helpers' shares after its own.
     pub wait: std::time::Duration,
-    /// Joining the shares into the lists.
+    /// Joining the shares into the lists (or patching last frame's: `patched`).
     pub join: std::time::Duration,
     /// The longest a helper took from its job being sent to starting on it
     /// (0 with one thread): how late a sleeping thread wakes.
@@ -514,6 +516,11 @@ pub struct AssignSplit {
     pub reused: usize,
     /// ... and those certified this frame (walked twice, their runs kept).
     pub certified: usize,
+    /// With `ahead`: the lists are last frame's with this frame's changes
+    /// applied (the lights whose runs changed taken out of their old
+    /// clusters and put into their new ones) instead of joined from the
+    /// shares. The lists are the same either way.
+    pub patched: bool,
 }
 
 impl StageTimings {

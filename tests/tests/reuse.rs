@@ -13,7 +13,9 @@
 //!   runs kept, give the lists of an app that walks every light every frame,
 //!   frame after frame, while most lights' runs are reused, and while
 //!   lights leaving the view and coming back, despawns and spawns shrink,
-//!   shift and grow the chunks the runs are kept by.
+//!   shift and grow the chunks the runs are kept by; most frames' lists are
+//!   last frame's patched with the lights whose runs changed
+//!   (`AssignSplit::patched`).
 
 use bevy_app::App;
 use bevy_ecs::prelude::*;
@@ -121,12 +123,15 @@ fn runs_certified_at_a_point_hold_for_every_move_within_the_margin() {
     assert!(moves > 100_000, "only {moves} moves checked");
 }
 
-/// Lights on a wobble, as the benches move them: about 0.0015 units a frame.
+/// Lights on a wobble, as the benches move them: about 0.0015 units a
+/// frame. With `true`, the light blinks as [`Blink`] makes it.
 #[derive(Component)]
-struct Wobble(Vec3, f32);
+struct Wobble(Vec3, f32, bool);
 
 /// The last lights spawned leave the view on every fifth frame and come
-/// back on the next: the last chunk loses them and gets them back.
+/// back on the next: the last chunk loses them and gets them back. As a
+/// component it also puts them in a table of their own, which `Cull` visits
+/// first, so `Rank` reorders the candidates every frame.
 #[derive(Component)]
 struct Blink;
 
@@ -135,7 +140,7 @@ fn wobble(time: Res<Tick>, mut q: Query<(&Wobble, &mut Transform, Has<Blink>)>) 
     for (w, mut t, blink) in &mut q {
         let a = w.1 + time.0;
         t.translation = w.0 + Vec3::new(a.sin(), (a * 1.3).cos(), (a * 0.7).sin()) * 0.05;
-        if blink && frame % 5 == 4 {
+        if (blink || w.2) && frame % 5 == 4 {
             t.translation = Vec3::new(0.0, 0.0, 100.0);
         }
     }
@@ -144,7 +149,7 @@ fn wobble(time: Res<Tick>, mut q: Query<(&Wobble, &mut Transform, Has<Blink>)>) 
 #[derive(Resource, Default)]
 struct Tick(f32);
 
-fn app(reuse: bool, lights: usize) -> App {
+fn app(reuse: bool, lights: usize, blink_component: bool) -> App {
     let mut app = App::new();
     app.add_plugins(LanternPlugin::headless(640, 360).without_renderer());
     {
@@ -173,10 +178,10 @@ fn app(reuse: bool, lights: usize) -> App {
         let range = rng.pick(&[0.5, 1.0, 4.0, 10.0]);
         let mut e = app.world_mut().spawn((
             PointLight::new(Vec3::ONE).with_range(range),
-            Wobble(rest, i as f32 * 0.618),
+            Wobble(rest, i as f32 * 0.618, !blink_component && i + 3 >= lights),
             Transform::from_translation(rest),
         ));
-        if i + 3 >= lights {
+        if blink_component && i + 3 >= lights {
             e.insert(Blink);
         }
     }
@@ -185,9 +190,21 @@ fn app(reuse: bool, lights: usize) -> App {
 
 #[test]
 fn kept_runs_give_the_lists_of_a_walk_every_frame() {
+    kept_runs_against_walks(false);
+}
+
+#[test]
+fn kept_runs_give_the_lists_of_a_walk_every_frame_as_rank_reorders_them() {
+    kept_runs_against_walks(true);
+}
+
+/// `reordered`: the blinking lights are in a table of their own, and `Rank`
+/// reorders the candidates every frame (the lists are then joined in the
+/// kept order, never patched).
+fn kept_runs_against_walks(reordered: bool) {
     let lights = 5000;
-    let (mut kept, mut walked) = (app(true, lights), app(false, lights));
-    let (mut reused, mut ahead_frames) = (0usize, 0usize);
+    let (mut kept, mut walked) = (app(true, lights, reordered), app(false, lights, reordered));
+    let (mut reused, mut ahead_frames, mut patched, mut reordered_frames) = (0usize, 0usize, 0usize, 0usize);
     let frames = 60;
     for frame in 0..frames {
         for a in [&mut kept, &mut walked] {
@@ -208,7 +225,7 @@ fn kept_runs_give_the_lists_of_a_walk_every_frame() {
                     let rest = Vec3::new(rng.range(-10.0, 10.0), rng.range(-5.0, 5.0), -rng.range(2.0, 40.0));
                     a.world_mut().spawn((
                         PointLight::new(Vec3::ONE).with_range(rng.pick(&[0.5, 2.0])),
-                        Wobble(rest, i as f32),
+                        Wobble(rest, i as f32, false),
                         Transform::from_translation(rest),
                     ));
                 }
@@ -227,7 +244,9 @@ fn kept_runs_give_the_lists_of_a_walk_every_frame() {
         );
         if split.ahead {
             ahead_frames += 1;
+            reordered_frames += split.ahead_reordered as usize;
             reused += split.reused;
+            patched += split.patched as usize;
         }
         assert_eq!(
             walked.world().resource::<LightingStats>().timings.assign_split.reused,
@@ -246,10 +265,22 @@ fn kept_runs_give_the_lists_of_a_walk_every_frame() {
         "assigned during Cull on {ahead_frames} of {frames} frames"
     );
     println!(
-        "{reused} runs reused over {ahead_frames} frames of {} lights ({:.0}%)",
+        "{reused} runs reused over {ahead_frames} frames of {} lights ({:.0}%); lists patched on {patched} frames, reordered on {reordered_frames}",
         stats.lights_kept,
         100.0 * reused as f64 / (ahead_frames * stats.lights_kept) as f64
     );
+    // Last frame's lists patched with the changes on most frames that
+    // follow one assigned the same way (not after the chunks shifted).
+    if reordered {
+        assert!(
+            reordered_frames * 2 >= ahead_frames,
+            "reordered on {reordered_frames} of {ahead_frames} frames"
+        );
+    } else {
+        // Patched until the first despawns, but on the frames the blinking
+        // lights change the candidates (after that `Rank` reorders them).
+        assert!(patched >= 8, "lists patched on {patched} of {ahead_frames} frames");
+    }
     assert!(
         reused > ahead_frames * stats.lights_kept / 4,
         "{reused} runs reused over {ahead_frames} frames of {} lights",

@@ -79,7 +79,7 @@ fn split_line(splits: &[lantern::AssignSplit]) -> String {
     format!(
         "start {}, pack {}, own share {}, wait {}, join {} ms; helpers started {} ms after their jobs; \
          this thread took {} of {} blocks; {} threads; assigned during Cull on {} of {} frames ({} dropped); \
-         lights' runs reused {}, certified {} (medians a frame)",
+         lights' runs reused {}, certified {} (medians a frame); lists patched on {} frames",
         med(|s| s.start),
         med(|s| s.pack),
         med(|s| s.share),
@@ -94,6 +94,7 @@ fn split_line(splits: &[lantern::AssignSplit]) -> String {
         splits.iter().filter(|s| s.ahead_dropped).count(),
         count(|s| s.reused),
         count(|s| s.certified),
+        splits.iter().filter(|s| s.patched).count(),
     )
 }
 

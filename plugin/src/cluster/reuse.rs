@@ -46,7 +46,8 @@
 //! spot's runs are kept only while its cone (axis, range, angles) is the
 //! same to the bit.
 
-use super::{AssignBuffers, ClusterLayout, ConeBound, ConeGrowth, LightBound};
+use super::{AssignBuffers, ClusterLayout, ClusterLists, ConeBound, ConeGrowth, LightBound};
+use crate::gpu::GpuCluster;
 use glam::Vec3;
 
 /// How far a light may move before its runs are walked again, as a fraction
@@ -78,11 +79,14 @@ struct Entry {
     radius: u32,
     /// A spot's cone, to the bit: 1, the axis, range, `cos φ` and `sin φ` (all 0 for a point light).
     cone: [u32; 7],
-    /// The squared distance the centre may move; negative: no runs kept.
+    /// The squared distance the centre may move; negative: the runs are
+    /// not to be reused (walked plainly, or none).
     move2: f32,
-    /// The runs, in the cache's pool.
+    /// The runs the light at this place had on frame `emitted`, in the cache's pool.
     start: u32,
     len: u32,
+    /// The frame those runs were listed on (`u32::MAX`: none yet).
+    emitted: u32,
     /// The frame they were certified on.
     certified: u32,
     /// No certification is tried before this frame.
@@ -97,6 +101,7 @@ impl Entry {
         move2: -1.0,
         start: 0,
         len: 0,
+        emitted: u32::MAX,
         certified: 0,
         retry: 0,
     };
@@ -116,8 +121,11 @@ pub struct ReuseCache {
     compacted: usize,
     /// The compacted pool, while it is made.
     spare: Vec<(u32, u32)>,
-    /// The wider walk of a certification, or a plain walk.
+    /// The wider walk of a certification.
     check: Vec<(u32, u32)>,
+    /// This frame's changes against the last: `(cluster, light, listed)`,
+    /// the light taken out of the cluster's list (`false`) or put in.
+    changes: Vec<(u32, u32, bool)>,
 }
 
 /// What a chunk's lights took: runs reused, certified (two walks), or walked plainly.
@@ -129,6 +137,10 @@ pub struct ReuseCounts {
     pub certified: u32,
     /// Lights walked once: lights too small or too fast, and those whose certification failed (three walks).
     pub walked: u32,
+    /// Lights whose place had no runs listed on the frame before (the changes do not cover them).
+    pub unknown: u32,
+    /// Cluster–light changes against the frame before ([`ReuseCache::changes`]).
+    pub changes: u32,
 }
 
 impl ReuseCounts {
@@ -137,6 +149,8 @@ impl ReuseCounts {
         self.reused += o.reused;
         self.certified += o.certified;
         self.walked += o.walked;
+        self.unknown += o.unknown;
+        self.changes += o.changes;
     }
 }
 
@@ -215,9 +229,12 @@ impl AssignBuffers {
             pool,
             spare,
             check,
+            changes,
             compacted,
             ..
         } = cache;
+        changes.clear();
+        let last_frame = frame.wrapping_sub(1);
         let mut counts = ReuseCounts::default();
         let mut lights_seen = 0;
         for (n, (light, b)) in (first..).zip(lights).enumerate() {
@@ -227,6 +244,7 @@ impl AssignBuffers {
                 entries.resize(n + 1, Entry::EMPTY);
             }
             let e = &mut entries[n];
+            let known = e.emitted == last_frame;
             let same_cone = match &b.cone {
                 None => e.cone[0] == 0,
                 Some(c) => e.cone == cone_key(Some(c)),
@@ -234,14 +252,14 @@ impl AssignBuffers {
             let same = e.move2 >= 0.0 && e.radius == b.radius.to_bits() && same_cone;
             if same && (b.center - e.center).length_squared() <= e.move2 {
                 self.push_runs::<RUNS>(light, &pool[e.start as usize..(e.start + e.len) as usize]);
+                e.emitted = frame;
                 counts.reused += 1;
+                counts.unknown += !known as u32;
             } else {
                 if same && frame.wrapping_sub(e.certified) <= 1 {
                     // Moved past the margin within a frame: too fast to gain.
                     e.retry = frame.wrapping_add(REUSE_RETRY);
                 }
-                // Its runs in the pool are left for the next compaction.
-                e.move2 = -1.0;
                 let (m, big) = reuse_margins(b.center, b.radius);
                 let start = pool.len();
                 let mut kept = false;
@@ -256,42 +274,54 @@ impl AssignBuffers {
                     walk(1.0, check);
                     kept = pool[start..] == check[..];
                     if kept {
-                        *e = Entry {
-                            center: b.center,
-                            radius: b.radius.to_bits(),
-                            cone: cone_key(b.cone.as_ref()),
-                            move2: m * m,
-                            start: start as u32,
-                            len: (pool.len() - start) as u32,
-                            certified: frame,
-                            retry: e.retry,
-                        };
                         counts.certified += 1;
-                        self.push_runs::<RUNS>(light, &pool[start..]);
                     } else {
                         pool.truncate(start);
                         e.retry = frame.wrapping_add(REUSE_RETRY);
                     }
                 }
                 if !kept {
-                    check.clear();
-                    layout.for_each_run(b, exact, |c, n| check.push((c as u32, n as u32)));
-                    self.push_runs::<RUNS>(light, check);
+                    layout.for_each_run(b, exact, |c, n| pool.push((c as u32, n as u32)));
                     counts.walked += 1;
                 }
+                let now = start..pool.len();
+                self.push_runs::<RUNS>(light, &pool[now.clone()]);
+                // Its listing against last frame's (those runs stay in the
+                // pool, left for the next compaction).
+                let before = e.start as usize..(e.start + e.len) as usize;
+                if !known {
+                    counts.unknown += 1;
+                } else if pool[before.clone()] != pool[now.clone()] {
+                    let (old, new) = (&pool[before], &pool[now.clone()]);
+                    for (&(c, n), listed) in old.iter().map(|r| (r, false)).chain(new.iter().map(|r| (r, true))) {
+                        changes.extend((c..c + n).map(|c| (c, light, listed)));
+                    }
+                }
+                *e = Entry {
+                    center: b.center,
+                    radius: b.radius.to_bits(),
+                    cone: cone_key(b.cone.as_ref()),
+                    move2: if kept { m * m } else { -1.0 },
+                    start: start as u32,
+                    len: (pool.len() - start) as u32,
+                    emitted: frame,
+                    certified: if kept { frame } else { e.certified },
+                    retry: e.retry,
+                };
             }
             if ends {
                 self.ends
                     .push(if RUNS { self.runs.len() } else { self.pairs.len() } as u32);
             }
         }
+        counts.changes = changes.len() as u32;
         // Entries past this chunk's lights are dropped with their runs.
         entries.truncate(lights_seen);
         if pool.len() > 2 * *compacted + 256 {
-            // Runs of entries certified again, or dropped, pile up at the
-            // pool's end: copied out, the pool holds only the live ones.
+            // Each light walked appends its runs, and its last ones are left
+            // behind: copied out, the pool holds only the current ones.
             spare.clear();
-            for e in entries.iter_mut().filter(|e| e.move2 >= 0.0) {
+            for e in entries.iter_mut() {
                 let start = spare.len() as u32;
                 spare.extend_from_slice(&pool[e.start as usize..(e.start + e.len) as usize]);
                 e.start = start;
@@ -319,6 +349,180 @@ impl AssignBuffers {
                     self.pairs.push((c as u32, light));
                 }
             }
+        }
+    }
+}
+
+impl ReuseCache {
+    /// This chunk's changes against the frame before, as
+    /// [`AssignBuffers::add_block_reusing`] left them: `(cluster, light,
+    /// listed)` (see [`patch_lists`]).
+    pub fn changes(&self) -> &[(u32, u32, bool)] {
+        &self.changes
+    }
+}
+
+/// Last frame's lists `out` made this frame's by `changes`, `(cluster,
+/// light, listed)`: the light taken out of the cluster's list (`listed`
+/// false) or put into it. A light whose runs changed lists its old clusters
+/// as taken out and its new ones as put in, so a cluster in both cancels.
+/// The unchanged clusters' lights are copied in spans and their offsets
+/// shifted; a changed cluster's list is merged with its changes, so it stays
+/// in ascending light order, as [`super::join_shares`] lists it. The result
+/// goes through `spare`, which is swapped with `out`. `false` (and `out`
+/// untouched) where a change does not fit the lists (a light taken out of a
+/// cluster that does not list it, or put into one that does): then the
+/// lists are to be joined afresh.
+pub fn patch_lists(out: &mut ClusterLists, changes: &mut [(u32, u32, bool)], spare: &mut ClusterLists) -> bool {
+    changes.sort_unstable();
+    let clusters = out.ranges.len();
+    spare.ranges.clear();
+    spare.indices.clear();
+    spare.indices.reserve(out.indices.len() + changes.len());
+    let mut done = 0;
+    let mut rest = &changes[..];
+    while let Some(&(c, _, _)) = rest.first() {
+        let c = c as usize;
+        if c >= clusters {
+            return false;
+        }
+        copy_span(out, done..c, spare);
+        let here = rest.iter().take_while(|x| x.0 as usize == c).count();
+        let (mine, next) = rest.split_at(here);
+        let offset = spare.indices.len() as u32;
+        if !merge_cluster(out.lights(c), mine, &mut spare.indices) {
+            return false;
+        }
+        let count = spare.indices.len() as u32 - offset;
+        spare.ranges.push(GpuCluster { offset, count });
+        (done, rest) = (c + 1, next);
+    }
+    copy_span(out, done..clusters, spare);
+    spare.outside = GpuCluster::default();
+    spare.outside_grid = Default::default();
+    std::mem::swap(out, spare);
+    true
+}
+
+/// Clusters `span` of `out`, unchanged, onto the end of `spare`.
+fn copy_span(out: &ClusterLists, span: std::ops::Range<usize>, spare: &mut ClusterLists) {
+    if span.is_empty() {
+        return;
+    }
+    let from = out.ranges[span.start].offset as usize;
+    let to = out.ranges[span.end - 1].offset as usize + out.ranges[span.end - 1].count as usize;
+    let at = spare.indices.len() as u32;
+    spare.indices.extend_from_slice(&out.indices[from..to]);
+    let shift = at.wrapping_sub(from as u32);
+    spare.ranges.extend(out.ranges[span].iter().map(|r| GpuCluster {
+        offset: r.offset.wrapping_add(shift),
+        count: r.count,
+    }));
+}
+
+/// One cluster's list `old` (ascending) with its changes `mine` (sorted by
+/// light, a taking out before a putting in), onto `into`: the lights
+/// between changes copied in slices. `false` where a change does not fit.
+fn merge_cluster(old: &[u32], mine: &[(u32, u32, bool)], into: &mut Vec<u32>) -> bool {
+    let mut rest = old;
+    let mut changes = mine;
+    while let Some(&(_, x, first)) = changes.first() {
+        let k = rest.partition_point(|&l| l < x);
+        into.extend_from_slice(&rest[..k]);
+        rest = &rest[k..];
+        let listed = rest.first() == Some(&x);
+        // A light's changes here: taken out, put in, or taken out and put back.
+        let group = changes.iter().take_while(|c| c.1 == x).count();
+        let put_back = match (first, group, changes.get(1).map(|c| c.2)) {
+            (false, 1, _) => false,
+            (false, 2, Some(true)) => true,
+            (true, 1, _) if !listed => {
+                into.push(x);
+                changes = &changes[1..];
+                continue;
+            }
+            _ => return false,
+        };
+        if !listed {
+            return false;
+        }
+        if put_back {
+            into.push(x);
+        }
+        rest = &rest[1..];
+        changes = &changes[group..];
+    }
+    into.extend_from_slice(rest);
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The lists of lights `0..sets.len()`, light `l` in the clusters of `sets[l]`.
+    fn lists_of(sets: &[Vec<u32>], clusters: usize) -> ClusterLists {
+        let mut out = ClusterLists::default();
+        for c in 0..clusters as u32 {
+            let offset = out.indices.len() as u32;
+            out.indices
+                .extend((0u32..).zip(sets).filter(|(_, s)| s.contains(&c)).map(|(l, _)| l));
+            out.ranges.push(GpuCluster {
+                offset,
+                count: out.indices.len() as u32 - offset,
+            });
+        }
+        out
+    }
+
+    #[test]
+    fn patched_lists_are_the_lists_of_the_changed_lights() {
+        let mut next = crate::cluster::xorshift_unit(0x9a7c);
+        let mut rand = |n: usize| ((next() * n as f32) as usize).min(n - 1);
+        let (mut spare, mut changes) = (ClusterLists::default(), Vec::new());
+        for round in 0..300 {
+            let (clusters, lights) = (1 + rand(40), 1 + rand(60));
+            let pick = |rand: &mut dyn FnMut(usize) -> usize| {
+                let mut s: Vec<u32> = (0..rand(6)).map(|_| rand(clusters) as u32).collect();
+                s.sort_unstable();
+                s.dedup();
+                s
+            };
+            let before: Vec<Vec<u32>> = (0..lights).map(|_| pick(&mut rand)).collect();
+            let mut after = before.clone();
+            changes.clear();
+            for _ in 0..rand(8) {
+                let l = rand(lights);
+                after[l] = pick(&mut rand);
+            }
+            for (l, (old, new)) in (0u32..).zip(before.iter().zip(&after)) {
+                if old != new {
+                    changes.extend(old.iter().map(|&c| (c, l, false)));
+                    changes.extend(new.iter().map(|&c| (c, l, true)));
+                }
+            }
+            let mut out = lists_of(&before, clusters);
+            assert!(patch_lists(&mut out, &mut changes, &mut spare), "round {round}");
+            assert_eq!(out, lists_of(&after, clusters), "round {round}");
+        }
+    }
+
+    #[test]
+    fn a_change_that_does_not_fit_leaves_the_lists_alone() {
+        let sets = vec![vec![0, 2], vec![1], vec![2]];
+        let lists = lists_of(&sets, 3);
+        let mut spare = ClusterLists::default();
+        // Light 1 taken out of cluster 0, which does not list it; light 0
+        // put into cluster 2, which does; a cluster past the grid.
+        for bad in [
+            vec![(0, 1, false)],
+            vec![(2, 0, true)],
+            vec![(3, 1, true)],
+            vec![(1, 1, true), (1, 1, true)],
+        ] {
+            let (mut out, mut bad) = (lists.clone(), bad);
+            assert!(!patch_lists(&mut out, &mut bad, &mut spare), "{bad:?}");
+            assert_eq!(out, lists);
         }
     }
 }

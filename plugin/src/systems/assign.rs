@@ -41,7 +41,14 @@
 //! cache is taken by whichever thread assigns chunk `k`, and a light whose
 //! bound moved less than its certified margin since has its runs copied
 //! from it instead of walked ([`cluster::ReuseCache`]). The caches hold
-//! about 64 bytes a candidate, and 8 bytes a run.
+//! about 64 bytes a candidate, and 8 bytes a run. Each cache also records
+//! the lights whose runs changed since the frame before. Where last frame's
+//! lists were made the same way from the same places (the same candidate
+//! count, not reordered, and every place's runs known), those changes
+//! patch last frame's lists instead of a join of the shares
+//! ([`cluster::patch_lists`]): on `peer-bevy`'s scenes 2 to 4 a frame
+//! changes a few lights' runs, and the patch copies the rest of the lists
+//! in spans.
 //!
 //! The indexed `Cull` does not start the helper: its candidates all come
 //! from its exact test at its end. Tried (`peer-bevy --levels
@@ -184,6 +191,12 @@ pub struct AssignScratch {
     reuse_lights: usize,
     /// Frames that assigned during `Cull`.
     reuse_frame: u32,
+    /// What the lists in `PackedLights` were made from, where the next
+    /// frame may patch them; `None` where it may not.
+    patch_base: Option<PatchBase>,
+    /// The changes gathered from the caches, and the lists' second buffer, for a patch.
+    changes: Vec<(u32, u32, bool)>,
+    spare_lists: ClusterLists,
 }
 
 /// What an assignment started during `Cull` assigns with: the helper and
@@ -263,7 +276,11 @@ impl AheadPlan {
                                 own.add_block_reusing::<RUNS>(layout, exact, kk, lights, first, ends, &mut cache, at),
                             );
                         }
-                        None => own.add_block::<RUNS>(layout, exact, kk, bounds.bounds(), first, ends),
+                        None => {
+                            // No cache for this chunk: its lights' changes are not known.
+                            counts.unknown += self.reuse.is_some() as u32 * bounds.spheres.len() as u32;
+                            own.add_block::<RUNS>(layout, exact, kk, bounds.bounds(), first, ends);
+                        }
                     }
                     bounds.clear();
                     let _ = spare.send(bounds);
@@ -663,6 +680,8 @@ impl AssignScratch {
         meanwhile: impl FnOnce(&[Candidate]),
     ) -> Option<AssignSplit> {
         let start = Instant::now();
+        // Set again below where these lists can be patched next frame.
+        let patch_from = self.patch_base.take();
         meanwhile(candidates);
         let packed = Instant::now();
         let spare = &self.spare_chunks.as_ref().expect("made with the chunks").0;
@@ -671,7 +690,33 @@ impl AssignScratch {
         let (helper_start, helper_reuse) = self.take_back_ahead()?;
         reuse.add(helper_reuse);
         let waited = Instant::now();
-        if reordered {
+        // Where last frame's lists are those of the same places, and every
+        // place's runs then are known, the changes make this frame's lists.
+        let this = a.plan.reuse.as_ref().map(|p| PatchBase {
+            generation: p.generation,
+            frame: p.frame,
+            lights: a.lights,
+            index_base: a.plan.index_base,
+        });
+        let patchable = match (&this, patch_from) {
+            (Some(now), Some(then)) => {
+                !reordered
+                    && then
+                        == PatchBase {
+                            frame: now.frame.wrapping_sub(1),
+                            ..*now
+                        }
+                    && reuse.unknown == 0
+                    && out.outside.count == 0
+                    && out.ranges.len() == a.plan.layout.cluster_count()
+                    && reuse.changes as usize <= out.pair_count() / 4
+            }
+            _ => false,
+        };
+        let patched = patchable && self.patch(&a, out);
+        if patched {
+            // The shares' pairs are not needed.
+        } else if reordered {
             let assigned = (a.lights, AHEAD_CHUNK, a.plan.runs);
             let base = a.plan.index_base;
             let kept = (&self.order[..], &self.placed[..]);
@@ -688,6 +733,9 @@ impl AssignScratch {
             };
             cluster::join_shares(&share, &mut self.shares[..2], out);
         }
+        if !reordered {
+            self.patch_base = this;
+        }
         Some(AssignSplit {
             threads: 2,
             start: Duration::ZERO,
@@ -703,8 +751,32 @@ impl AssignScratch {
             ahead_dropped: false,
             reused: reuse.reused as usize,
             certified: reuse.certified as usize,
+            patched,
         })
     }
+
+    /// Last frame's lists `out` patched with this frame's changes
+    /// ([`cluster::patch_lists`]): `false`, and `out` untouched, where they do not fit.
+    fn patch(&mut self, a: &AheadState, out: &mut ClusterLists) -> bool {
+        let Some(plan) = &a.plan.reuse else { return false };
+        self.changes.clear();
+        for cache in plan.caches.iter().take(a.lights.div_ceil(AHEAD_CHUNK)) {
+            let cache = cache.lock().unwrap_or_else(|e| e.into_inner());
+            self.changes.extend_from_slice(cache.changes());
+        }
+        cluster::patch_lists(out, &mut self.changes, &mut self.spare_lists)
+    }
+}
+
+/// What a frame's lists were made from, for patching them the next frame
+/// (see [`AssignScratch::finish_ahead`]): the same caches, places and
+/// directional count, on the frame after.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct PatchBase {
+    generation: u64,
+    frame: u32,
+    lights: usize,
+    index_base: u32,
 }
 
 /// The kept lights' lists: share 0 on the calling thread, the others on
@@ -823,6 +895,7 @@ fn assign_with_helpers(
         ahead_dropped: false,
         reused: 0,
         certified: 0,
+        patched: false,
     }
 }
 
@@ -873,6 +946,7 @@ pub fn assign_clusters(
             scratch.cancel_ahead(a);
         }
         *lists = ClusterLists::default();
+        scratch.patch_base = None;
         stats.timings.assign_split = AssignSplit::default();
         return;
     };
@@ -930,6 +1004,10 @@ pub fn assign_clusters(
         }
     });
     scratch.spare_records = spare;
+    if !split.ahead || settings.shading == ShadingMode::PerVertex {
+        // Lists not made from the caches, or with the outside lights appended.
+        scratch.patch_base = None;
+    }
     if settings.shading == ShadingMode::PerVertex {
         cluster::append_outside_grid(
             &view.layout,
