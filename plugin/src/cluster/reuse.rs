@@ -292,10 +292,7 @@ impl AssignBuffers {
                 if !known {
                     counts.unknown += 1;
                 } else if pool[before.clone()] != pool[now.clone()] {
-                    let (old, new) = (&pool[before], &pool[now.clone()]);
-                    for (&(c, n), listed) in old.iter().map(|r| (r, false)).chain(new.iter().map(|r| (r, true))) {
-                        changes.extend((c..c + n).map(|c| (c, light, listed)));
-                    }
+                    record_difference(&pool[before], &pool[now.clone()], light, changes);
                 }
                 *e = Entry {
                     center: b.center,
@@ -353,6 +350,52 @@ impl AssignBuffers {
     }
 }
 
+/// The clusters in exactly one of `old` and `new` (runs `(first, count)`,
+/// ascending and disjoint, as the walk gives them) onto `changes` as
+/// `(cluster, light, listed)`: listed where only `new` holds the cluster,
+/// taken out where only `old` does, in ascending cluster order. A light
+/// crossing one cluster boundary changes a few clusters of its dozens.
+fn record_difference(old: &[(u32, u32)], new: &[(u32, u32)], light: u32, changes: &mut Vec<(u32, u32, bool)>) {
+    let mut emit = |from: u32, to: u32, listed: bool| changes.extend((from..to).map(|c| (c, light, listed)));
+    let (mut olds, mut news) = (
+        old.iter().map(|&(c, n)| (c, c + n)),
+        new.iter().map(|&(c, n)| (c, c + n)),
+    );
+    let (mut a, mut b) = (olds.next(), news.next());
+    loop {
+        match (a, b) {
+            (None, None) => break,
+            (Some((s, e)), None) => {
+                emit(s, e, false);
+                a = olds.next();
+            }
+            (None, Some((s, e))) => {
+                emit(s, e, true);
+                b = news.next();
+            }
+            (Some((s0, e0)), Some((s1, e1))) => {
+                if e0 <= s1 {
+                    emit(s0, e0, false);
+                    a = olds.next();
+                } else if e1 <= s0 {
+                    emit(s1, e1, true);
+                    b = news.next();
+                } else {
+                    // They overlap on `max(s0, s1)..end`, which stays listed.
+                    if s0 < s1 {
+                        emit(s0, s1, false);
+                    } else {
+                        emit(s1, s0, true);
+                    }
+                    let end = e0.min(e1);
+                    a = if e0 == end { olds.next() } else { Some((end, e0)) };
+                    b = if e1 == end { news.next() } else { Some((end, e1)) };
+                }
+            }
+        }
+    }
+}
+
 impl ReuseCache {
     /// This chunk's changes against the frame before, as
     /// [`AssignBuffers::add_block_reusing`] left them: `(cluster, light,
@@ -364,8 +407,9 @@ impl ReuseCache {
 
 /// Last frame's lists `out` made this frame's by `changes`, `(cluster,
 /// light, listed)`: the light taken out of the cluster's list (`listed`
-/// false) or put into it. A light whose runs changed lists its old clusters
-/// as taken out and its new ones as put in, so a cluster in both cancels.
+/// false) or put into it. The caches record only the clusters a light's
+/// runs left or entered ([`record_difference`]); a light both taken out of
+/// and put into one cluster (its whole old and new runs) cancels there.
 /// The unchanged clusters' lights are copied in spans and their offsets
 /// shifted; a changed cluster's list is merged with its changes, so it stays
 /// in ascending light order, as [`super::join_shares`] lists it. The result
@@ -475,6 +519,46 @@ mod tests {
         out
     }
 
+    /// Ascending clusters as runs `(first, count)`.
+    fn runs_of(set: &[u32]) -> Vec<(u32, u32)> {
+        let mut runs: Vec<(u32, u32)> = Vec::new();
+        for &c in set {
+            match runs.last_mut() {
+                Some((first, n)) if *first + *n == c => *n += 1,
+                _ => runs.push((c, 1)),
+            }
+        }
+        runs
+    }
+
+    #[test]
+    fn the_recorded_difference_is_the_clusters_left_and_entered() {
+        let mut next = crate::cluster::xorshift_unit(0x51d3);
+        let mut rand = |n: usize| ((next() * n as f32) as usize).min(n - 1);
+        let mut changes = Vec::new();
+        for round in 0..2000 {
+            let clusters = 1 + rand(30);
+            let mut pick = || -> Vec<u32> { (0..clusters as u32).filter(|_| rand(3) == 0).collect() };
+            let (old, new) = (pick(), pick());
+            // Runs split at random, as the walk splits them at rows.
+            let split = |set: &[u32], rand: &mut dyn FnMut(usize) -> usize| -> Vec<(u32, u32)> {
+                let mut runs = Vec::new();
+                for (c, n) in runs_of(set) {
+                    let cut = rand(n as usize + 1) as u32;
+                    runs.extend([(c, cut), (c + cut, n - cut)].into_iter().filter(|r| r.1 > 0));
+                }
+                runs
+            };
+            changes.clear();
+            record_difference(&split(&old, &mut rand), &split(&new, &mut rand), 7, &mut changes);
+            let expected: Vec<(u32, u32, bool)> = (0..clusters as u32)
+                .filter(|c| old.contains(c) != new.contains(c))
+                .map(|c| (c, 7, new.contains(&c)))
+                .collect();
+            assert_eq!(changes, expected, "round {round}: {old:?} -> {new:?}");
+        }
+    }
+
     #[test]
     fn patched_lists_are_the_lists_of_the_changed_lights() {
         let mut next = crate::cluster::xorshift_unit(0x9a7c);
@@ -496,9 +580,14 @@ mod tests {
                 after[l] = pick(&mut rand);
             }
             for (l, (old, new)) in (0u32..).zip(before.iter().zip(&after)) {
-                if old != new {
+                if old == new {
+                } else if round % 2 == 0 {
+                    // Whole old and new sets: the clusters in both cancel.
                     changes.extend(old.iter().map(|&c| (c, l, false)));
                     changes.extend(new.iter().map(|&c| (c, l, true)));
+                } else {
+                    // Only the clusters left and entered, as the caches record them.
+                    record_difference(&runs_of(old), &runs_of(new), l, &mut changes);
                 }
             }
             let mut out = lists_of(&before, clusters);

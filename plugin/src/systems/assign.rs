@@ -714,14 +714,13 @@ impl AssignScratch {
             _ => false,
         };
         let patched = patchable && self.patch(&a, out);
-        if patched {
-            // The shares' pairs are not needed.
-        } else if reordered {
+        // Patched, the shares' pairs are not needed.
+        if !patched && reordered {
             let assigned = (a.lights, AHEAD_CHUNK, a.plan.runs);
             let base = a.plan.index_base;
             let kept = (&self.order[..], &self.placed[..]);
             cluster::join_shares_permuted(&a.plan.layout, assigned, &mut self.shares[..2], kept, base, out);
-        } else {
+        } else if !patched {
             let share = cluster::AssignShare {
                 layout: &a.plan.layout,
                 bounds: candidates,
