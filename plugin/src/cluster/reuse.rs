@@ -408,7 +408,7 @@ impl ReuseCache {
 /// Last frame's lists `out` made this frame's by `changes`, `(cluster,
 /// light, listed)`: the light taken out of the cluster's list (`listed`
 /// false) or put into it. The caches record only the clusters a light's
-/// runs left or entered ([`record_difference`]); a light both taken out of
+/// runs left or entered (`record_difference`); a light both taken out of
 /// and put into one cluster (its whole old and new runs) cancels there.
 /// The unchanged clusters' lights are copied in spans and their offsets
 /// shifted; a changed cluster's list is merged with its changes, so it stays
