@@ -2,7 +2,7 @@
 //! `reuse` module) against fresh walks.
 //!
 //! - The claim the cache rests on: where the walk gives the same runs for a
-//!   light's sphere shrunk and grown by `M` ([`reuse_margins`]; a spot's
+//!   light's sphere shrunk and grown by `M` ([`reuse_margins_at`], at each level; a spot's
 //!   cone tests too, [`reuse_growths`]), it gives them for the light moved
 //!   by up to `m` in any direction. Checked
 //!   over random grids, perspective and orthographic projections, box and
@@ -22,7 +22,7 @@ use bevy_ecs::prelude::*;
 use glam::Vec3;
 use lantern::ClusterGrid;
 use lantern::PackedLights;
-use lantern::cluster::{ClusterLayout, LightBound, reuse_growths, reuse_margins};
+use lantern::cluster::{ClusterLayout, LightBound, REUSE_LEVELS, reuse_growths, reuse_margins_at};
 use lantern::prelude::*;
 use lantern_tests::rng::Rng;
 
@@ -82,7 +82,9 @@ fn runs_certified_at_a_point_hold_for_every_move_within_the_margin() {
             let r = scale * rng.pick(&[0.003, 0.01, 0.05, 0.3]) * rng.range(0.5, 1.0);
             let spot = (rng.f() < 0.5).then(|| (rng.unit(), rng.range(0.02, std::f32::consts::FRAC_PI_2)));
             let b0 = light_at(apex, r, spot);
-            let (m, big) = reuse_margins(b0.center, b0.radius);
+            // Every margin level a certification may try.
+            let level = (rng.f() * REUSE_LEVELS as f32) as u32 % REUSE_LEVELS;
+            let (m, big) = reuse_margins_at(b0.center, b0.radius, level);
             if b0.radius <= big {
                 continue;
             }
@@ -108,7 +110,7 @@ fn runs_certified_at_a_point_hold_for_every_move_within_the_margin() {
                 assert_eq!(
                     runs(&layout, &b, exact),
                     lists,
-                    "a light certified at {b0:?} (m {m}, M {big}, exact {exact}) walked to other runs at {b:?}, \
+                    "a light certified at {b0:?} (level {level}, m {m}, M {big}, exact {exact}) walked to other runs at {b:?}, \
                      on {layout:?}"
                 );
             }

@@ -65,8 +65,8 @@ mod reuse;
 pub use index::{BASE_CELL, LEVELS, LightIndex};
 pub use layout::{ClusterLayout, ConeGrowth, FrustumTest};
 pub use reuse::{
-    REUSE_CONE_ROUNDING, REUSE_MARGIN, REUSE_RETRY, REUSE_ROUNDING, ReuseCache, ReuseCounts, patch_lists,
-    reuse_growths, reuse_margins,
+    REUSE_CONE_ROUNDING, REUSE_LEVELS, REUSE_MARGIN, REUSE_NARROWING, REUSE_RETRY, REUSE_ROUNDING, ReuseCache,
+    ReuseCounts, patch_lists, reuse_growths, reuse_margins, reuse_margins_at,
 };
 
 use crate::gpu::GpuCluster;

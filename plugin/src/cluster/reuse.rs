@@ -27,10 +27,14 @@
 //!
 //! The margin `m` is [`REUSE_MARGIN`] of the light's view depth, so it scales
 //! with the clusters (a tile is about 0.09 depths wide on the default
-//! grid). A light certified then moved more than `m` on the very next frame
-//! moves too fast to gain; it, and a light whose two walks differ (a
-//! cluster boundary within `M` of its sphere), is walked plainly for
-//! [`REUSE_RETRY`] frames before it is tried again.
+//! grid). A light whose two walks differ has a cluster boundary within `M`
+//! of its sphere: it is walked plainly, and its next certification tries a
+//! margin [`REUSE_NARROWING`] as wide, down to [`REUSE_LEVELS`] levels; each
+//! time its runs expire (it moved past the margin), it steps a level back
+//! up. A light certified then moved more than `m` on the very next frame
+//! moves too fast to gain; it, and a light whose walks differ at the
+//! narrowest level, is walked plainly for [`REUSE_RETRY`] frames before it
+//! is tried again at the widest.
 //!
 //! **Spot lights.** The cone test ([`super::cone_touches_sphere`]) is a
 //! distance too: `cos φ · across − sin φ · along`, with `along` and
@@ -51,12 +55,13 @@ use crate::gpu::GpuCluster;
 use glam::Vec3;
 
 /// How far a light may move before its runs are walked again, as a fraction
-/// of its view depth. Simulated on `peer-bevy`'s scenes 2 and 3 (lights
-/// moving about 0.0015 units a frame at depths 1 to 100, the walk itself over
-/// 120 frames), `3e-4` walked the least: 0.14 and 0.22 walks a light and
-/// frame (certifications counting two), against 0.30 and 0.32 at `1e-4` and
-/// 0.15 and 0.38 at `1e-3`.
-pub const REUSE_MARGIN: f32 = 3e-4;
+/// of its view depth, at the widest level ([`REUSE_LEVELS`]). Chosen by
+/// simulating `peer-bevy`'s scenes 2 and 3 (10,000 lights of range 1 and
+/// 1,000 of range 10 at depths 1 to 100, through [`AssignBuffers::add_block_reusing`]
+/// itself, 180 frames), with the lights wobbling as there and moving in
+/// straight lines at 0.0015, 0.01 and 0.05 units a frame: see
+/// `benches/README.md`, "Narrower margins where a certification fails".
+pub const REUSE_MARGIN: f32 = 2e-3;
 
 /// The rounding allowance: `M − m`, as a fraction of `1 + max |c| + r`.
 pub const REUSE_ROUNDING: f32 = 4e-6;
@@ -67,8 +72,19 @@ pub const REUSE_ROUNDING: f32 = 4e-6;
 /// at the moved one.
 pub const REUSE_CONE_ROUNDING: f32 = 4e-3;
 
-/// Frames a light whose certification failed, or expired on the next frame, is walked plainly.
+/// Frames a light whose certification failed at the narrowest margin, or
+/// expired on the next frame, is walked plainly.
 pub const REUSE_RETRY: u32 = 8;
+
+/// Margins a light's certification may narrow through: level `k` keeps
+/// runs within `m · REUSE_NARROWING^k` ([`reuse_margins_at`]). A light
+/// whose walks at one level differ has a cluster boundary within `M` of its
+/// sphere; it tries the next level on the next frame, and steps back a
+/// level each time its runs expire after it moved past the margin.
+pub const REUSE_LEVELS: u32 = 5;
+
+/// Each margin level's width against the one before ([`REUSE_LEVELS`]).
+pub const REUSE_NARROWING: f32 = 0.35;
 
 /// One light's kept runs (see the module docs).
 #[derive(Clone, Copy, Debug)]
@@ -91,6 +107,8 @@ struct Entry {
     certified: u32,
     /// No certification is tried before this frame.
     retry: u32,
+    /// The margin's level ([`REUSE_LEVELS`]) the next certification tries.
+    level: u32,
 }
 
 impl Entry {
@@ -104,6 +122,7 @@ impl Entry {
         emitted: u32::MAX,
         certified: 0,
         retry: 0,
+        level: 0,
     };
 }
 
@@ -137,6 +156,8 @@ pub struct ReuseCounts {
     pub certified: u32,
     /// Lights walked once: lights too small or too fast, and those whose certification failed (three walks).
     pub walked: u32,
+    /// Certifications that failed (two walks each, counted in `walked` too).
+    pub failed: u32,
     /// Lights whose place had no runs listed on the frame before (the changes do not cover them).
     pub unknown: u32,
     /// Cluster–light changes against the frame before ([`ReuseCache::changes`]).
@@ -149,6 +170,7 @@ impl ReuseCounts {
         self.reused += o.reused;
         self.certified += o.certified;
         self.walked += o.walked;
+        self.failed += o.failed;
         self.unknown += o.unknown;
         self.changes += o.changes;
     }
@@ -157,7 +179,14 @@ impl ReuseCounts {
 /// `m` and `M` for a light at view-space `center` with radius `radius` ([`REUSE_MARGIN`], [`REUSE_ROUNDING`]).
 #[inline]
 pub fn reuse_margins(center: Vec3, radius: f32) -> (f32, f32) {
-    let m = REUSE_MARGIN * center.z.abs().max(1.0);
+    reuse_margins_at(center, radius, 0)
+}
+
+/// [`reuse_margins`] at margin level `level` ([`REUSE_LEVELS`]): `m`
+/// narrowed by [`REUSE_NARROWING`] a level, `M − m` the same rounding allowance.
+#[inline]
+pub fn reuse_margins_at(center: Vec3, radius: f32, level: u32) -> (f32, f32) {
+    let m = REUSE_MARGIN * center.z.abs().max(1.0) * REUSE_NARROWING.powi(level as i32);
     let rounding = REUSE_ROUNDING * (1.0 + center.abs().max_element() + radius);
     (m, m + rounding)
 }
@@ -259,8 +288,12 @@ impl AssignBuffers {
                 if same && frame.wrapping_sub(e.certified) <= 1 {
                     // Moved past the margin within a frame: too fast to gain.
                     e.retry = frame.wrapping_add(REUSE_RETRY);
+                    e.level = 0;
+                } else if e.move2 >= 0.0 {
+                    // Its runs held until it moved past the margin: a wider one may hold too.
+                    e.level = e.level.saturating_sub(1);
                 }
-                let (m, big) = reuse_margins(b.center, b.radius);
+                let (m, big) = reuse_margins_at(b.center, b.radius, e.level);
                 let start = pool.len();
                 let mut kept = false;
                 if b.radius > big && reached(frame, e.retry) {
@@ -277,7 +310,14 @@ impl AssignBuffers {
                         counts.certified += 1;
                     } else {
                         pool.truncate(start);
-                        e.retry = frame.wrapping_add(REUSE_RETRY);
+                        counts.failed += 1;
+                        // A boundary within `M`: a narrower margin next frame, or, past the narrowest, a rest.
+                        if e.level + 1 < REUSE_LEVELS {
+                            e.level += 1;
+                        } else {
+                            e.retry = frame.wrapping_add(REUSE_RETRY);
+                            e.level = 0;
+                        }
                     }
                 }
                 if !kept {
@@ -304,6 +344,7 @@ impl AssignBuffers {
                     emitted: frame,
                     certified: if kept { frame } else { e.certified },
                     retry: e.retry,
+                    level: e.level,
                 };
             }
             if ends {
