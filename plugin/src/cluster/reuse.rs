@@ -293,7 +293,12 @@ impl AssignBuffers {
                     // Its runs held until it moved past the margin: a wider one may hold too.
                     e.level = e.level.saturating_sub(1);
                 }
-                let (m, big) = reuse_margins_at(b.center, b.radius, e.level);
+                let (mut m, mut big) = reuse_margins_at(b.center, b.radius, e.level);
+                while b.radius <= big && e.level + 1 < REUSE_LEVELS {
+                    // A light smaller than the margin (far away): a narrower one.
+                    e.level += 1;
+                    (m, big) = reuse_margins_at(b.center, b.radius, e.level);
+                }
                 let start = pool.len();
                 let mut kept = false;
                 if b.radius > big && reached(frame, e.retry) {
@@ -598,6 +603,42 @@ mod tests {
                 .collect();
             assert_eq!(changes, expected, "round {round}: {old:?} -> {new:?}");
         }
+    }
+
+    #[test]
+    fn a_light_smaller_than_the_widest_margin_is_certified_at_a_narrower_one() {
+        use crate::settings::ClusterGrid;
+        let grid = ClusterGrid {
+            x: 16,
+            y: 9,
+            z: 24,
+            first_slice_depth: 5.0,
+        };
+        let layout = ClusterLayout::new(&grid, std::f32::consts::FRAC_PI_4, 16.0 / 9.0, 0.1, 1000.0);
+        // At depth 900 the widest margin is 1.8, more than the radius.
+        let at = Vec3::new(3.0, -2.0, -900.0);
+        assert!(reuse_margins(at, 1.0).1 > 1.0);
+        let (mut cache, mut buffers) = (ReuseCache::default(), AssignBuffers::default());
+        let mut total = ReuseCounts::default();
+        for frame in 0..10u32 {
+            let light = LightBound::point(at + Vec3::X * (frame as f32 * 1e-3), 1.0);
+            let mut own = buffers.begin(layout.cluster_count());
+            total.add(own.add_block_reusing::<true>(
+                &layout,
+                false,
+                0,
+                [light].iter(),
+                0,
+                false,
+                &mut cache,
+                (1, frame),
+            ));
+            buffers = own;
+        }
+        assert_eq!(total.certified, 1, "{total:?}");
+        assert_eq!(total.reused, 9, "{total:?}");
+        // What `systems::assign`'s docs say a candidate costs.
+        assert_eq!(size_of::<Entry>(), 72);
     }
 
     #[test]

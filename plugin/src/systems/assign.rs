@@ -41,7 +41,7 @@
 //! cache is taken by whichever thread assigns chunk `k`, and a light whose
 //! bound moved less than its certified margin since has its runs copied
 //! from it instead of walked ([`cluster::ReuseCache`]). The caches hold
-//! about 64 bytes a candidate, and 8 bytes a run. Each cache also records
+//! 72 bytes a candidate, and 8 bytes a run. Each cache also records
 //! the lights whose runs changed since the frame before. Where last frame's
 //! lists were made the same way from the same places (the same candidate
 //! count, not reordered, and every place's runs known), those changes
