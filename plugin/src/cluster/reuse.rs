@@ -453,16 +453,15 @@ impl ReuseCache {
 
 /// Last frame's lists `out` made this frame's by `changes`, `(cluster,
 /// light, listed)`: the light taken out of the cluster's list (`listed`
-/// false) or put into it. The caches record only the clusters a light's
-/// runs left or entered (`record_difference`); a light both taken out of
-/// and put into one cluster (its whole old and new runs) cancels there.
+/// false) or put into it, at most once a cluster and light: the caches
+/// record the clusters a light's runs left or entered (`record_difference`).
 /// The unchanged clusters' lights are copied in spans and their offsets
 /// shifted; a changed cluster's list is merged with its changes, so it stays
 /// in ascending light order, as [`super::join_shares`] lists it. The result
 /// goes through `spare`, which is swapped with `out`. `false` (and `out`
 /// untouched) where a change does not fit the lists (a light taken out of a
-/// cluster that does not list it, or put into one that does): then the
-/// lists are to be joined afresh.
+/// cluster that does not list it, put into one that does, or changed twice
+/// in one cluster): then the lists are to be joined afresh.
 pub fn patch_lists(out: &mut ClusterLists, changes: &mut [(u32, u32, bool)], spare: &mut ClusterLists) -> bool {
     changes.sort_unstable();
     let clusters = out.ranges.len();
@@ -511,36 +510,26 @@ fn copy_span(out: &ClusterLists, span: std::ops::Range<usize>, spare: &mut Clust
 }
 
 /// One cluster's list `old` (ascending) with its changes `mine` (sorted by
-/// light, a taking out before a putting in), onto `into`: the lights
-/// between changes copied in slices. `false` where a change does not fit.
+/// light, at most one a light), onto `into`: the lights between changes
+/// copied in slices. `false` where a change does not fit.
 fn merge_cluster(old: &[u32], mine: &[(u32, u32, bool)], into: &mut Vec<u32>) -> bool {
     let mut rest = old;
-    let mut changes = mine;
-    while let Some(&(_, x, first)) = changes.first() {
+    for (i, &(_, x, put_in)) in mine.iter().enumerate() {
+        if mine.get(i + 1).is_some_and(|next| next.1 == x) {
+            return false;
+        }
         let k = rest.partition_point(|&l| l < x);
         into.extend_from_slice(&rest[..k]);
         rest = &rest[k..];
         let listed = rest.first() == Some(&x);
-        // A light's changes here: taken out, put in, or taken out and put back.
-        let group = changes.iter().take_while(|c| c.1 == x).count();
-        let put_back = match (first, group, changes.get(1).map(|c| c.2)) {
-            (false, 1, _) => false,
-            (false, 2, Some(true)) => true,
-            (true, 1, _) if !listed => {
-                into.push(x);
-                changes = &changes[1..];
-                continue;
-            }
-            _ => return false,
-        };
-        if !listed {
+        if listed == put_in {
             return false;
         }
-        if put_back {
+        if listed {
+            rest = &rest[1..];
+        } else {
             into.push(x);
         }
-        rest = &rest[1..];
-        changes = &changes[group..];
     }
     into.extend_from_slice(rest);
     true
@@ -607,13 +596,7 @@ mod tests {
 
     #[test]
     fn a_light_smaller_than_the_widest_margin_is_certified_at_a_narrower_one() {
-        use crate::settings::ClusterGrid;
-        let grid = ClusterGrid {
-            x: 16,
-            y: 9,
-            z: 24,
-            first_slice_depth: 5.0,
-        };
+        let grid = crate::settings::ClusterGrid::default();
         let layout = ClusterLayout::new(&grid, std::f32::consts::FRAC_PI_4, 16.0 / 9.0, 0.1, 1000.0);
         // At depth 900 the widest margin is 1.8, more than the radius.
         let at = Vec3::new(3.0, -2.0, -900.0);
@@ -662,15 +645,8 @@ mod tests {
                 after[l] = pick(&mut rand);
             }
             for (l, (old, new)) in (0u32..).zip(before.iter().zip(&after)) {
-                if old == new {
-                } else if round % 2 == 0 {
-                    // Whole old and new sets: the clusters in both cancel.
-                    changes.extend(old.iter().map(|&c| (c, l, false)));
-                    changes.extend(new.iter().map(|&c| (c, l, true)));
-                } else {
-                    // Only the clusters left and entered, as the caches record them.
-                    record_difference(&runs_of(old), &runs_of(new), l, &mut changes);
-                }
+                // The clusters left and entered, as the caches record them.
+                record_difference(&runs_of(old), &runs_of(new), l, &mut changes);
             }
             let mut out = lists_of(&before, clusters);
             assert!(patch_lists(&mut out, &mut changes, &mut spare), "round {round}");
@@ -684,12 +660,14 @@ mod tests {
         let lists = lists_of(&sets, 3);
         let mut spare = ClusterLists::default();
         // Light 1 taken out of cluster 0, which does not list it; light 0
-        // put into cluster 2, which does; a cluster past the grid.
+        // put into cluster 2, which does; a cluster past the grid; a light
+        // changed twice in one cluster.
         for bad in [
             vec![(0, 1, false)],
             vec![(2, 0, true)],
             vec![(3, 1, true)],
             vec![(1, 1, true), (1, 1, true)],
+            vec![(0, 0, false), (0, 0, true)],
         ] {
             let (mut out, mut bad) = (lists.clone(), bad);
             assert!(!patch_lists(&mut out, &mut bad, &mut spare), "{bad:?}");
