@@ -7,7 +7,7 @@
 
 use crate::settings::ClusterGrid;
 use crate::transform::Camera;
-use glam::Vec3;
+use glam::{BVec4A, Vec3, Vec4};
 
 /// Relative inflation of cluster bounds against rounding in the shader's lookup.
 const INFLATE: f32 = 1e-4;
@@ -30,9 +30,8 @@ pub struct FrustumTest {
 
 impl FrustumTest {
     /// [`ClusterLayout::sphere_visible`]: the sphere is not wholly beyond
-    /// the near or far plane, nor beyond any side plane. Without branches,
-    /// so the fused `Cull`'s batched test, which calls it lane by lane,
-    /// compiles to vector instructions.
+    /// the near or far plane, nor beyond any side plane. Without branches;
+    /// [`Self::spheres_visible`] is the same test on four spheres at once.
     ///
     /// The side planes' dot products share their products (`a·x` and `b·z`
     /// for the two column planes, `c·y` and `d·z` for the two row planes)
@@ -49,6 +48,23 @@ impl FrustumTest {
             & (bz - ax + o1 <= radius)
             & (cy + dz + o2 <= radius)
             & (dz - cy + o3 <= radius)
+    }
+
+    /// [`Self::sphere_visible`] for four spheres at once, lane by lane: the
+    /// same operations in the same order, so each lane's answer is the
+    /// scalar test's (a NaN coordinate or radius fails a comparison, and
+    /// the sphere is not visible, in both).
+    #[inline(always)]
+    pub fn spheres_visible(&self, x: Vec4, y: Vec4, z: Vec4, radius: Vec4) -> BVec4A {
+        let depth = -z;
+        let [a, b, c, d] = self.normals.map(Vec4::splat);
+        let [o0, o1, o2, o3] = self.offsets.map(Vec4::splat);
+        let (ax, bz, cy, dz) = (a * x, b * z, c * y, d * z);
+        !((depth + radius).cmplt(Vec4::splat(self.near)) | (depth - radius).cmpgt(Vec4::splat(self.far)))
+            & (ax + bz + o0).cmple(radius)
+            & (bz - ax + o1).cmple(radius)
+            & (cy + dz + o2).cmple(radius)
+            & (dz - cy + o3).cmple(radius)
     }
 }
 
@@ -775,6 +791,59 @@ mod tests {
             }
         }
         assert!(seen > 10_000 && hidden > 10_000, "{seen} visible, {hidden} not");
+    }
+
+    /// `FrustumTest::spheres_visible`'s lanes give `sphere_visible`'s
+    /// answers, for spheres near each plane and for non-finite centres and
+    /// radii, in perspective and orthographic views.
+    #[test]
+    fn four_spheres_at_once_are_decided_as_one_at_a_time() {
+        use crate::transform::Camera;
+        let mut f = crate::cluster::xorshift_unit(0x6a09_e667_f3bc_c908u64);
+        let odd = [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -0.0, f32::MAX, -f32::MAX];
+        let (mut seen, mut hidden, mut odd_lanes) = (0, 0, 0);
+        for case in 0..100 {
+            let aspect = 0.3 + 3.0 * f();
+            let cam = if case % 2 == 0 {
+                Camera::perspective(0.05 + 3.0 * f(), 0.01 + f(), 20.0 + 500.0 * f())
+            } else {
+                Camera::orthographic(0.5 + 40.0 * f(), 0.1 * f(), 20.0 + 500.0 * f())
+            };
+            let l = ClusterLayout::for_camera(&ClusterGrid::default(), &cam, aspect);
+            let test = l.frustum_test();
+            for _ in 0..500 {
+                let spheres: [(Vec3, f32); 4] = std::array::from_fn(|_| {
+                    let depth = (l.far + 2.0) * (1.2 * f() - 0.1);
+                    let (w, h) = l.half_extent_at(depth.abs().max(1.0));
+                    let mut c = [(2.4 * f() - 1.2) * w, (2.4 * f() - 1.2) * h, -depth];
+                    let nearest = (0..4)
+                        .map(|i| (l.side_planes[i].dot(Vec3::from(c)) + l.side_offsets[i]).abs())
+                        .fold(f32::MAX, f32::min);
+                    let mut r = [0.0, nearest, nearest * (1.0 + 1e-6), 10.0 * f()][(4.0 * f()) as usize % 4];
+                    if f() < 0.05 {
+                        let v = odd[(f() * odd.len() as f32) as usize % odd.len()];
+                        match (4.0 * f()) as usize {
+                            3 => r = v,
+                            i => c[i] = v,
+                        }
+                    }
+                    (Vec3::from(c), r)
+                });
+                let lanes = |k: fn(&(Vec3, f32)) -> f32| Vec4::from_array(spheres.each_ref().map(k));
+                let got = test.spheres_visible(lanes(|s| s.0.x), lanes(|s| s.0.y), lanes(|s| s.0.z), lanes(|s| s.1));
+                for (j, (c, r)) in spheres.iter().enumerate() {
+                    let want = test.sphere_visible(*c, *r);
+                    assert_eq!((got.bitmask() >> j) & 1 == 1, want, "case {case}: {c} {r}");
+                    seen += usize::from(want);
+                    hidden += usize::from(!want);
+                    odd_lanes += usize::from(!(c.is_finite() && r.is_finite()) || *r == f32::MAX);
+                }
+            }
+        }
+        assert!(
+            seen > 10_000 && hidden > 10_000 && odd_lanes > 1_000,
+            "{seen} visible, {hidden} not, {odd_lanes} odd"
+        );
     }
 
     #[test]

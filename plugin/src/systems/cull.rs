@@ -53,7 +53,7 @@ use crate::light::{DirectionalLight, PointLight, SpotLight, peak_intensity};
 use crate::settings::{CullPath, LightingSettings, LightingStats};
 use crate::transform::{Camera, GlobalTransform};
 use bevy_ecs::prelude::*;
-use glam::{DVec3, Mat3, Mat4, Vec3};
+use glam::{DVec3, Mat3, Mat4, Vec3, Vec4};
 use std::time::Instant;
 
 /// The auto choice enters the indexed path when at most this fraction of the
@@ -454,16 +454,9 @@ trait PassLight: Component + Sized {
 
     /// [`Self::visit`] for a light the batched test found valid and in view
     /// ([`BatchTest::seen`]), unchanged and without a standing error: its
-    /// bound (view-space centre and radius) comes from that test.
+    /// radius comes from that test.
     #[inline(always)]
-    fn visit_seen(
-        ctx: &PassCtx,
-        entity: Entity,
-        light: &Self,
-        t: &GlobalTransform,
-        _bound: (Vec3, f32),
-        sink: &mut PassSink,
-    ) {
+    fn visit_seen(ctx: &PassCtx, entity: Entity, light: &Self, t: &GlobalTransform, _radius: f32, sink: &mut PassSink) {
         Self::visit(ctx, entity, light, false, t, sink);
     }
 }
@@ -475,10 +468,9 @@ struct BatchTest {
     /// Valid and out of view, provided the light is unchanged with no
     /// standing error ([`PassLight::out_of_view`]).
     skip: u32,
-    /// Valid and in view on the same proviso; `center` and `radius` are
-    /// their bounds, computed as [`PassLight::visit`] computes them.
+    /// Valid and in view on the same proviso; `radius` holds their
+    /// radii, computed as [`PassLight::visit`] computes them.
     seen: u32,
-    center: [Vec3; LANES],
     radius: [f32; LANES],
 }
 
@@ -529,14 +521,25 @@ impl PassLight for PointLight {
     }
 
     /// `visit`'s arithmetic for an unchanged light (position check, exposed
-    /// intensity, reach, view-space centre, frustum test), lane by lane over
-    /// arrays so it compiles to vector instructions. It calls the functions
-    /// `visit` calls (`reach`, glam's `Mat3 * Vec3`,
-    /// `FrustumTest::sphere_visible`; for a batch whose lights all have a
-    /// range, that range, which is what `reach` returns), so a light is
+    /// intensity, reach, view-space centre, frustum test), four lights at a
+    /// time in glam's `Vec4`. The intensity and reach come from the
+    /// functions `visit` calls (`reach`; for a batch whose lights all have
+    /// a range, that range, which is what `reach` returns). The centre and
+    /// the frustum test are glam's `Mat3 * Vec3` and
+    /// [`FrustumTest::sphere_visible`] done lane by lane, the same
+    /// operations in the same order, so every bit agrees and a light is
     /// passed over exactly when `visit` would find it valid and out of view.
     /// With `intensity_ok` and a range on every light, the intensity is
     /// neither computed nor checked (it is known to pass).
+    ///
+    /// Against the same test written light by light over arrays (which the
+    /// compiler had vectorized in part), this and the prefetch without a
+    /// loop ([`super::prefetch`]) take `Cull`'s instructions on `peer-bevy`
+    /// scene 1 from 186.4 M to 149.6 M over 25 frames (−20%, callgrind).
+    /// `Cull` is only 1–2% faster: on
+    /// `light_cost`'s many_lights 100k, with the two tests switched every two
+    /// frames within one process (four sets of 400 frames), 0.983–0.990×:
+    /// the pass waits on memory, not on arithmetic.
     #[inline(always)]
     fn out_of_view(
         ctx: &PassCtx,
@@ -544,7 +547,6 @@ impl PassLight for PointLight {
         t: &[GlobalTransform; LANES],
         intensity_ok: bool,
     ) -> BatchTest {
-        // Gathered into arrays first: over arrays the second loop vectorizes.
         let (mut x, mut y, mut z) = ([0f32; LANES], [0f32; LANES], [0f32; LANES]);
         let mut range = [None; LANES];
         for j in 0..LANES {
@@ -556,8 +558,9 @@ impl PassLight for PointLight {
         // that all have one needs no square root or division. (Within one
         // process: `Cull` 5–9% faster on peer-bevy's scene 1, 5–6% on
         // `light_cost`'s many_lights 100k.)
-        let (radius, ok): ([f32; LANES], [bool; LANES]) = if ranged && intensity_ok {
-            (range.map(Option::unwrap_or_default), [true; LANES])
+        // `ok`: bit `j` for an acceptable exposed intensity.
+        let (radius, ok): ([f32; LANES], u32) = if ranged && intensity_ok {
+            (range.map(Option::unwrap_or_default), (1 << LANES) - 1)
         } else {
             let intensity: [f32; LANES] =
                 std::array::from_fn(|j| peak_intensity(lights[j].diffuse, lights[j].specular) * ctx.exposure);
@@ -566,42 +569,49 @@ impl PassLight for PointLight {
             } else {
                 std::array::from_fn(|j| reach(range[j], intensity[j], ctx.e_min))
             };
-            (radius, intensity.map(error::exposed_ok))
+            let ok = intensity.iter().enumerate();
+            (
+                radius,
+                ok.fold(0, |bits, (j, &i)| bits | u32::from(error::exposed_ok(i)) << j),
+            )
         };
+        // Four lanes at a time (SSE2 on x86-64), each lane the same
+        // operations in the same order as `visit`'s scalar ones: `p − origin`,
+        // then glam's `Mat3 * Vec3`, whose row is `(m.x·d.x + m.y·d.y) + m.z·d.z`.
+        let (o, m) = (ctx.origin, ctx.view_rotation);
         let (mut skip, mut seen) = (0u32, 0u32);
-        let mut center = [Vec3::ZERO; LANES];
-        for j in 0..LANES {
-            let p = Vec3::new(x[j], y[j], z[j]);
-            center[j] = ctx.view_rotation * (p - ctx.origin);
-            let visible = ctx.frustum.sphere_visible(center[j], radius[j]);
-            let valid = p.is_finite() & ok[j];
-            skip |= u32::from(valid & !visible) << j;
-            seen |= u32::from(valid & visible) << j;
+        for h in (0..LANES).step_by(4) {
+            let lane = |v: &[f32; LANES]| Vec4::new(v[h], v[h + 1], v[h + 2], v[h + 3]);
+            let (px, py, pz) = (lane(&x), lane(&y), lane(&z));
+            let (dx, dy, dz) = (px - Vec4::splat(o.x), py - Vec4::splat(o.y), pz - Vec4::splat(o.z));
+            let row = |a: f32, b: f32, c: f32| Vec4::splat(a) * dx + Vec4::splat(b) * dy + Vec4::splat(c) * dz;
+            let cx = row(m.x_axis.x, m.y_axis.x, m.z_axis.x);
+            let cy = row(m.x_axis.y, m.y_axis.y, m.z_axis.y);
+            let cz = row(m.x_axis.z, m.y_axis.z, m.z_axis.z);
+            let visible = ctx.frustum.spheres_visible(cx, cy, cz, lane(&radius));
+            let finite = px.is_finite_mask() & py.is_finite_mask() & pz.is_finite_mask();
+            skip |= (finite & !visible).bitmask() << h;
+            seen |= (finite & visible).bitmask() << h;
         }
         BatchTest {
-            skip,
-            seen,
-            center,
+            skip: skip & ok,
+            seen: seen & ok,
             radius,
         }
     }
 
     /// `visit`'s work for a light the batch found valid and in view: its
-    /// intensity, record and candidate; the position check, the view-space
-    /// centre, the reach and the frustum test are the batch's.
+    /// intensity, view-space centre, record and candidate; the position
+    /// check, the reach and the frustum test are the batch's. (The centre is
+    /// computed again here rather than kept from the batch: few lights are
+    /// seen, and storing every lane's centre cost more.)
     #[inline(always)]
-    fn visit_seen(
-        ctx: &PassCtx,
-        entity: Entity,
-        light: &Self,
-        t: &GlobalTransform,
-        (center, radius): (Vec3, f32),
-        sink: &mut PassSink,
-    ) {
+    fn visit_seen(ctx: &PassCtx, entity: Entity, light: &Self, t: &GlobalTransform, radius: f32, sink: &mut PassSink) {
         let intensity = peak_intensity(light.diffuse, light.specular) * ctx.exposure;
         let pos = t.translation() - ctx.origin;
         let gpu = point_gpu(&light.exposed(ctx.exposure), pos);
-        if let Err(e) = keep(sink, entity, gpu, LightBound::point(center, radius), intensity) {
+        let bound = LightBound::point(ctx.view_rotation * pos, radius);
+        if let Err(e) = keep(sink, entity, gpu, bound, intensity) {
             sink.errors.push(e);
         }
     }
@@ -755,7 +765,7 @@ fn walk_rows<L: PassLight, const COUNT: bool>(ctx: &PassCtx, rows: &Rows<L>, sin
                     left &= left - 1;
                     let (e, l, t) = (rows.entities[i + j], &rows.lights[i + j], &rows.transforms[i + j]);
                     if (b.seen >> j) & 1 == 1 {
-                        L::visit_seen(ctx, e, l, t, (b.center[j], b.radius[j]), sink);
+                        L::visit_seen(ctx, e, l, t, b.radius[j], sink);
                     } else {
                         L::visit(ctx, e, l, false, t, sink);
                     }
