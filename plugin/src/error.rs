@@ -362,7 +362,19 @@ pub fn validate_position(entity: Entity, t: &GlobalTransform) -> Result<(), Ligh
 }
 
 fn position(entity: Entity, t: &GlobalTransform) -> Result<(), LightingError> {
-    finite3(entity, "GlobalTransform.translation", t.translation())
+    // The same test as `finite3`'s, on the translation as a `Vec3A`: one
+    // vector compare and a mask, where `Vec3::is_finite` tested each
+    // coordinate's bits in turn (about 17 instructions, on every light
+    // `Cull` visits): scene 2's `Cull` 5% fewer instructions, 0–4% faster (median 1.7%)
+    // within one process (`benches/results/2026-12-25/position-check-vec3a.txt`).
+    if t.translation_vec3a().is_finite() {
+        Ok(())
+    } else {
+        Err(LightingError::NonFinite {
+            entity,
+            field: "GlobalTransform.translation",
+        })
+    }
 }
 
 /// Validates only a spot light's position and direction (what changes every
@@ -656,6 +668,22 @@ mod tests {
                 ..
             })
         ));
+        // The position alone, each coordinate non-finite in turn.
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            for axis in 0..3 {
+                let mut at = Vec3::new(1.0, -2.0, f32::MAX);
+                at[axis] = bad;
+                let t = GlobalTransform::from_translation(at);
+                assert!(matches!(
+                    validate_position(e(), &t),
+                    Err(LightingError::NonFinite {
+                        field: "GlobalTransform.translation",
+                        ..
+                    })
+                ));
+            }
+        }
+        assert!(validate_position(e(), &GlobalTransform::from_xyz(f32::MAX, -f32::MAX, 0.0)).is_ok());
 
         let s = SpotLight::new(Vec3::ONE);
         assert!(validate_spot(e(), &s, &t).is_ok());
