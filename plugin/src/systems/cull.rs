@@ -533,13 +533,13 @@ impl PassLight for PointLight {
     /// neither computed nor checked (it is known to pass).
     ///
     /// Against the same test written light by light over arrays (which the
-    /// compiler had vectorized in part), this and the prefetch without a
-    /// loop ([`super::prefetch`]) take `Cull`'s instructions on `peer-bevy`
-    /// scene 1 from 186.4 M to 149.6 M over 25 frames (−20%, callgrind).
-    /// `Cull` is only 1–2% faster: on
-    /// `light_cost`'s many_lights 100k, with the two tests switched every two
-    /// frames within one process (four sets of 400 frames), 0.983–0.990×:
-    /// the pass waits on memory, not on arithmetic.
+    /// compiler had vectorized in part), `Cull` executes 11% fewer
+    /// instructions on `peer-bevy` scene 1 (186.4 M → 165.4 M over 25 frames,
+    /// callgrind), and is 1–2% faster with the two tests switched every two
+    /// frames within one process on `light_cost`'s many_lights 100k
+    /// (0.983–0.990× over four sets of 400 frames, beside a prefetch without
+    /// a loop that was then reverted): the pass waits on memory, not on
+    /// arithmetic.
     #[inline(always)]
     fn out_of_view(
         ctx: &PassCtx,

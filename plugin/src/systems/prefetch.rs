@@ -12,28 +12,24 @@
 /// Asks for every cache line `items` covers to be brought into cache.
 #[inline(always)]
 pub(super) fn prefetch_slice<T>(items: &[T]) {
-    each_line(items, line);
+    for l in lines(items) {
+        line(l as *const u8);
+    }
 }
 
-/// Calls `f` with an address in each cache line `items` covers (a line may
-/// come twice): one every [`LINE`] bytes from the first byte, and the last
-/// byte. Consecutive addresses are at most a line apart, so no line between
-/// the first and the last is passed over. Without an iterator adapter, a
-/// slice of constant length unrolls to that many prefetches and no loop
-/// (the `Cull` batch's eight light components: five prefetches, where a
-/// `step_by` over the lines took about 70 instructions a batch).
+/// The addresses of the cache lines `items` covers, one per line.
 #[inline(always)]
-fn each_line<T>(items: &[T], mut f: impl FnMut(*const u8)) {
-    let bytes = size_of_val(items);
-    let p = items.as_ptr().cast::<u8>();
-    let mut offset = 0;
-    while offset < bytes {
-        f(p.wrapping_add(offset));
-        offset += LINE;
-    }
-    if bytes > 0 {
-        f(p.wrapping_add(bytes - 1));
-    }
+fn lines<T>(items: &[T]) -> std::iter::StepBy<std::ops::Range<usize>> {
+    let range = items.as_ptr_range();
+    let (start, end) = (range.start as usize, range.end as usize);
+    let first = start & !(LINE - 1);
+    // Empty: no line.
+    let past = if end > start {
+        ((end - 1) & !(LINE - 1)) + LINE
+    } else {
+        first
+    };
+    (first..past).step_by(LINE)
 }
 
 /// Asks for the cache lines of one value.
@@ -77,9 +73,7 @@ mod tests {
         for a in 0..v.len() {
             for b in a..=v.len() {
                 let s = &v[a..b];
-                let mut got = Vec::new();
-                each_line(s, |p| got.push(p as usize / LINE * LINE));
-                got.dedup();
+                let got: Vec<usize> = lines(s).collect();
                 let want: Vec<usize> = {
                     let bytes = s.as_ptr_range();
                     let mut w: Vec<usize> = (bytes.start as usize..bytes.end as usize)
