@@ -604,7 +604,8 @@ impl PassLight for PointLight {
     /// intensity, view-space centre, record and candidate; the position
     /// check, the reach and the frustum test are the batch's. (The centre is
     /// computed again here rather than kept from the batch: few lights are
-    /// seen, and storing every lane's centre cost more.)
+    /// seen, and storing every lane's centre took more instructions, about
+    /// a dozen a batch against nine a light seen.)
     #[inline(always)]
     fn visit_seen(ctx: &PassCtx, entity: Entity, light: &Self, t: &GlobalTransform, radius: f32, sink: &mut PassSink) {
         let intensity = peak_intensity(light.diffuse, light.specular) * ctx.exposure;
