@@ -746,23 +746,45 @@ mod tests {
         clip.w > 0.0 && ndc.x.abs() <= 1.0 && ndc.y.abs() <= 1.0 && ndc.z >= 0.0 && ndc.z <= 1.0
     }
 
+    /// A perspective (even `case`) or orthographic view of random shape,
+    /// for the frustum tests.
+    fn random_view(f: &mut impl FnMut() -> f32, case: usize) -> ClusterLayout {
+        use crate::transform::Camera;
+        let aspect = 0.3 + 3.0 * f();
+        let cam = if case.is_multiple_of(2) {
+            Camera::perspective(0.05 + 3.0 * f(), 0.01 + f(), 20.0 + 500.0 * f())
+        } else {
+            Camera::orthographic(0.5 + 40.0 * f(), 0.1 * f(), 20.0 + 500.0 * f())
+        };
+        ClusterLayout::for_camera(&ClusterGrid::default(), &cam, aspect)
+    }
+
+    /// A sphere in and around `l`'s view, beyond its near and far planes
+    /// too, whose radius is 0, the distance to the nearest side plane, just
+    /// past it, or random: the cases near each plane the frustum tests need.
+    fn sphere_near_planes(l: &ClusterLayout, f: &mut impl FnMut() -> f32) -> (Vec3, f32) {
+        let depth = (l.far + 2.0) * (1.2 * f() - 0.1);
+        let (w, h) = l.half_extent_at(depth.abs().max(1.0));
+        let c = Vec3::new((2.4 * f() - 1.2) * w, (2.4 * f() - 1.2) * h, -depth);
+        let nearest = (0..4)
+            .map(|i| (l.side_planes[i].dot(c) + l.side_offsets[i]).abs())
+            .fold(f32::MAX, f32::min);
+        (
+            c,
+            [0.0, nearest, nearest * (1.0 + 1e-6), 10.0 * f()][(4.0 * f()) as usize % 4],
+        )
+    }
+
     /// The side planes have the shape `FrustumTest` reads them with, and its
     /// shared products decide every sphere as the four full dot products
     /// do, for perspective and orthographic views of many shapes, spheres
     /// near each plane included.
     #[test]
     fn the_frustum_test_decides_as_the_full_plane_dot_products() {
-        use crate::transform::Camera;
         let mut f = crate::cluster::xorshift_unit(0x2545_f491_4f6c_dd1du64);
         let (mut seen, mut hidden) = (0, 0);
         for case in 0..200 {
-            let aspect = 0.3 + 3.0 * f();
-            let cam = if case % 2 == 0 {
-                Camera::perspective(0.05 + 3.0 * f(), 0.01 + f(), 20.0 + 500.0 * f())
-            } else {
-                Camera::orthographic(0.5 + 40.0 * f(), 0.1 * f(), 20.0 + 500.0 * f())
-            };
-            let l = ClusterLayout::for_camera(&ClusterGrid::default(), &cam, aspect);
+            let l = random_view(&mut f, case);
             let [p0, p1, p2, p3] = l.side_planes;
             assert_eq!(
                 (p1, p3),
@@ -772,14 +794,8 @@ mod tests {
             assert_eq!((p0.y, p2.x), (0.0, 0.0), "case {case}");
             let test = l.frustum_test();
             for _ in 0..500 {
-                let depth = (l.far + 2.0) * (1.2 * f() - 0.1);
-                let (w, h) = l.half_extent_at(depth.abs().max(1.0));
-                let c = Vec3::new((2.4 * f() - 1.2) * w, (2.4 * f() - 1.2) * h, -depth);
-                // Radii up to the distance to the nearest plane and past it.
-                let nearest = (0..4)
-                    .map(|i| (l.side_planes[i].dot(c) + l.side_offsets[i]).abs())
-                    .fold(f32::MAX, f32::min);
-                let r = [0.0, nearest, nearest * (1.0 + 1e-6), 10.0 * f()][(4.0 * f()) as usize % 4];
+                let (c, r) = sphere_near_planes(&l, &mut f);
+                let depth = -c.z;
                 let full = !((depth + r < l.near) | (depth - r > l.far))
                     && (0..4).all(|i| l.side_planes[i].dot(c) + l.side_offsets[i] <= r);
                 assert_eq!(test.sphere_visible(c, r), full, "case {case}: {c} {r}");
@@ -798,28 +814,15 @@ mod tests {
     /// radii, in perspective and orthographic views.
     #[test]
     fn four_spheres_at_once_are_decided_as_one_at_a_time() {
-        use crate::transform::Camera;
         let mut f = crate::cluster::xorshift_unit(0x6a09_e667_f3bc_c908u64);
         let odd = [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -0.0, f32::MAX, -f32::MAX];
         let (mut seen, mut hidden, mut odd_lanes) = (0, 0, 0);
         for case in 0..100 {
-            let aspect = 0.3 + 3.0 * f();
-            let cam = if case % 2 == 0 {
-                Camera::perspective(0.05 + 3.0 * f(), 0.01 + f(), 20.0 + 500.0 * f())
-            } else {
-                Camera::orthographic(0.5 + 40.0 * f(), 0.1 * f(), 20.0 + 500.0 * f())
-            };
-            let l = ClusterLayout::for_camera(&ClusterGrid::default(), &cam, aspect);
+            let l = random_view(&mut f, case);
             let test = l.frustum_test();
             for _ in 0..500 {
                 let spheres: [(Vec3, f32); 4] = std::array::from_fn(|_| {
-                    let depth = (l.far + 2.0) * (1.2 * f() - 0.1);
-                    let (w, h) = l.half_extent_at(depth.abs().max(1.0));
-                    let mut c = [(2.4 * f() - 1.2) * w, (2.4 * f() - 1.2) * h, -depth];
-                    let nearest = (0..4)
-                        .map(|i| (l.side_planes[i].dot(Vec3::from(c)) + l.side_offsets[i]).abs())
-                        .fold(f32::MAX, f32::min);
-                    let mut r = [0.0, nearest, nearest * (1.0 + 1e-6), 10.0 * f()][(4.0 * f()) as usize % 4];
+                    let (mut c, mut r) = sphere_near_planes(&l, &mut f);
                     if f() < 0.05 {
                         let v = odd[(f() * odd.len() as f32) as usize % odd.len()];
                         match (4.0 * f()) as usize {
@@ -827,7 +830,7 @@ mod tests {
                             i => c[i] = v,
                         }
                     }
-                    (Vec3::from(c), r)
+                    (c, r)
                 });
                 let lanes = |k: fn(&(Vec3, f32)) -> f32| Vec4::from_array(spheres.each_ref().map(k));
                 let got = test.spheres_visible(lanes(|s| s.0.x), lanes(|s| s.0.y), lanes(|s| s.0.z), lanes(|s| s.1));
